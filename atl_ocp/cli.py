@@ -1,0 +1,67 @@
+"""Command line: ``atl <command> ...``.
+
+Each command lives in :mod:`atl_ocp.commands` as a module with
+``register(subparsers)``; add a module name to :data:`COMMANDS` to add one.
+Errors in the arguments or the inputs exit with status 2 and one line on
+stderr; a solve that fails exits with status 1 and one line; no traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+from typing import Sequence
+
+__all__ = ["main", "build_parser", "COMMANDS", "UsageError"]
+
+#: Command modules under atl_ocp.commands, in the order shown in --help.
+COMMANDS: tuple[str, ...] = ("solve", "demo")
+
+
+class UsageError(Exception):
+    """Bad command-line usage (exit status 2)."""
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str) -> None:  # one line, no usage block
+        raise UsageError(f"{self.prog}: {message}")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The ``atl`` argument parser with every command registered."""
+    from . import __version__
+
+    parser = _Parser(prog="atl", description="Mechanics of adhesive tape loops (atl_ocp).")
+    parser.add_argument("--version", action="version", version=f"atl_ocp {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+    sub.required = True
+    for name in COMMANDS:
+        importlib.import_module(f"atl_ocp.commands.{name}").register(sub)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``atl`` console script; returns the exit status."""
+    from .solve import SolveError
+
+    try:
+        parser = build_parser()
+        args = parser.parse_args(argv)
+        return int(args.func(args) or 0)
+    except UsageError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    except (ValueError, FileNotFoundError, IsADirectoryError, PermissionError) as exc:
+        print(f"atl: error: {exc}", file=sys.stderr)
+        return 2
+    except SolveError as exc:
+        print(f"atl: error: {exc}", file=sys.stderr)
+        return 1
+    except KeyboardInterrupt:
+        print("atl: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,1 @@
+"""Sub-commands of the ``atl`` command line, one module each."""

@@ -1,0 +1,69 @@
+"""``atl solve``: one loop, a summary, JSON or a drawing."""
+
+from __future__ import annotations
+
+import argparse
+import json
+
+from .common import add_mesh_arguments, finite_float, mesh_from_args
+
+#: Keys that ``atl solve --json`` always prints.
+JSON_KEYS = ("delta", "tau", "s1", "s2", "H_C", "u_A_s1", "u_B_s1", "gamma_paper", "energy",
+             "residual", "iterations", "status")
+
+
+def register(sub) -> None:
+    p = sub.add_parser("solve", help="solve one loop", description="Solve the equilibrium of one adhesive tape loop.")
+    p.add_argument("--delta", type=finite_float, required=True, help="overlap Delta/L in (0, 0.5)")
+    p.add_argument("--tau", type=finite_float, default=0.0, help="thickness t/L in [0, 0.2] (default 0)")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument("--plot", metavar="PNG", help="draw the loop to this file")
+    add_mesh_arguments(p)
+    p.set_defaults(func=run)
+
+
+def solution_json(sol) -> dict:
+    """The JSON object of ``atl solve --json``."""
+    d = sol.summary()
+    out = {k: d[k] for k in JSON_KEYS}
+    out.update({k: v for k, v in d.items() if k not in out})
+    extra = getattr(sol, "json_extras", None)
+    if callable(extra):
+        out.update(extra())
+    return out
+
+
+def format_summary(sol) -> str:
+    """A readable multi-line summary of a :class:`~atl_ocp.solve.LoopSolution`."""
+    m = sol.mesh
+    lines = [
+        f"adhesive tape loop  delta = {sol.delta:.6g}   tau = {sol.tau:.6g}",
+        f"  s1          = {sol.s1:.12f}",
+        f"  s2          = {sol.s2:.12f}",
+        f"  H_C         = {sol.H_C:.12g}",
+        f"  u_A(s1)     = {sol.u_A_s1:.12g}",
+        f"  u_B(s1)     = {sol.u_B_s1:.12g}",
+        f"  gamma_paper = {sol.gamma_paper:.12g}   (G_c L^2/K, jump of inner-layer energy density)",
+        f"  energy      = {sol.energy:.12g}   (K/L)",
+        f"  residual    = {sol.residual:.2e}   (tolerance {sol.tolerance.residual:.0e}, fine grid)",
+        f"  solver      : IPOPT {sol.status}, {sol.iterations} iterations, {1e3 * sol.solve_time:.1f} ms",
+        f"  mesh        : {m.intervals} intervals x degree {m.degree} ({m.scheme}) per phase",
+    ]
+    return "\n".join(lines)
+
+
+def run(args: argparse.Namespace) -> int:
+    from ..solve import solve_loop
+
+    sol = solve_loop(args.delta, args.tau, mesh=mesh_from_args(args))
+    if args.plot:
+        from ..plotting import plot_loops
+
+        plot_loops([sol], args.plot)
+    if args.json:
+        print(json.dumps(solution_json(sol)))
+    else:
+        print(format_summary(sol))
+        if args.plot:
+            print(f"  figure      : {args.plot}")
+    return 0

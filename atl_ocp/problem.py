@@ -1,0 +1,167 @@
+"""The loop problem: phases A and B, their links and the boundary conditions.
+
+One NLP per mesh: decision vector ``w = [A block | B block | s1, s2, H_C]``,
+parameters ``p = [delta, tau]``, equality constraints ``g(w, p) = 0`` made of
+the collocation defects and continuity conditions of each phase and the 17
+conditions of the paper's BVP. The NLP, its IPOPT instance and the CasADi
+functions for the residual and its Jacobians are built once per mesh and
+cached (:func:`loop_problem`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from functools import lru_cache
+
+import casadi as ca
+import numpy as np
+
+from . import model
+from .collocation import Mesh, PhaseGrid
+
+__all__ = ["LoopProblem", "loop_problem", "BC_NAMES", "IPOPT_DEFAULTS"]
+
+#: Names of the 17 boundary and junction conditions, in order.
+BC_NAMES: tuple[str, ...] = (
+    "x_A(0) = 0",
+    "y_A(0) = 0",
+    "theta_A(0) = 0",
+    "[x]_s1 = 0",
+    "[y]_s1 = 0",
+    "[theta]_s1 = 0",
+    "[n1]_s1 = 0",
+    "[n3]_s1 = 0",
+    "mbar(u_A(s1)) = u_B(s1)",
+    "x_B(s2) = -tau",
+    "y_B(s2) = 0",
+    "theta_B(s2) = 2 pi",
+    "s_C(0) = s2",
+    "s_C(s1) = 1",
+    "s_I(0) = 0",
+    "s_I(s1) = delta",
+    "H_C = n3_B(s2) + u_B(s2)^2/2",
+)
+
+#: IPOPT options used unless overridden. The problem is square (as many
+#: equality constraints as unknowns, no objective), so IPOPT's steps are Newton
+#: steps on g = 0. The exact Hessian is kept: with a quasi-Newton Hessian
+#: IPOPT's inertia correction misfires on this KKT matrix and stalls. The
+#: residual floor set by round-off is about 1e-11 (forces reach O(10^3)), so
+#: the tolerances sit just above it.
+IPOPT_DEFAULTS: dict = {
+    "print_level": 0,
+    "sb": "yes",
+    "tol": 1e-10,
+    "constr_viol_tol": 1e-10,
+    "acceptable_tol": 1e-9,
+    "acceptable_constr_viol_tol": 1e-9,
+    "acceptable_iter": 3,
+    "max_iter": 200,
+    "nlp_scaling_method": "none",
+    # MUMPS' scaling and permutation analysis costs more than the whole
+    # factorisation at this size; accuracy is unchanged (checked by the tests).
+    "mumps_permuting_scaling": 0,
+    "mumps_scaling": 0,
+    "mu_strategy": "monotone",
+    "warm_start_init_point": "yes",
+}
+
+
+@dataclass(frozen=True)
+class ParamIndex:
+    """Positions of the global unknowns in the decision vector."""
+
+    s1: int
+    s2: int
+    H_C: int
+
+
+class LoopProblem:
+    """Transcribed BVP of one loop for a given mesh.
+
+    Attributes
+    ----------
+    mesh : Mesh
+    A, B : PhaseGrid
+        Index maps of the two phases.
+    index : ParamIndex
+        Positions of s1, s2 and H_C.
+    n : int
+        Length of the decision vector (equals the number of constraints).
+    g : casadi.Function
+        ``g(w, p) -> residual`` (collocation and boundary conditions).
+    jac_w, jac_p : casadi.Function
+        Sparse Jacobians of ``g`` with respect to ``w`` and ``p``.
+    solver : casadi.Function
+        IPOPT instance for the square feasibility NLP.
+    """
+
+    def __init__(self, mesh: Mesh) -> None:
+        self.mesh = mesh
+        nA, nB = len(model.STATES_A), len(model.STATES_B)
+        self.A = PhaseGrid("A", nA, mesh, offset=0)
+        self.B = PhaseGrid("B", nB, mesh, offset=self.A.size)
+        base = self.A.size + self.B.size
+        self.index = ParamIndex(s1=base, s2=base + 1, H_C=base + 2)
+        self.n = base + 3
+
+        w = ca.SX.sym("w", self.n)
+        p = ca.SX.sym("p", 2)
+        delta, tau = p[0], p[1]
+        s1, s2, H_C = w[self.index.s1], w[self.index.s2], w[self.index.H_C]
+
+        g = []
+        g += self.A.constraints(w, s1, lambda z: model.rhs_A(z, tau, lib=ca), ca.vertcat)
+        g += self.B.constraints(w, s2 - s1, lambda z: model.rhs_B(z, lib=ca), ca.vertcat)
+        self.n_collocation = int(sum(e.numel() for e in g))
+
+        a0, a1 = w[self.A.first], w[self.A.last]
+        b0, b1 = w[self.B.first], w[self.B.last]
+        bc = [
+            a0[0],
+            a0[1],
+            a0[2],
+            a1[0] - b0[0],
+            a1[1] - b0[1],
+            a1[2] - b0[2],
+            a1[3] - b0[3],
+            a1[4] - b0[4],
+            model.mbar(a1[5], tau, H_C) - b0[5],
+            b1[0] + tau,
+            b1[1],
+            b1[2] - 2 * math.pi,
+            a0[6] - s2,
+            a1[6] - 1.0,
+            a0[7],
+            a1[7] - delta,
+            H_C - model.hamiltonian_B(b1[4], b1[5]),
+        ]
+        assert len(bc) == len(BC_NAMES)
+        gv = ca.vertcat(*g, *bc)
+        assert gv.numel() == self.n, (gv.numel(), self.n)
+        self._w, self._p, self._g = w, p, gv
+
+        self.g = ca.Function("g", [w, p], [gv], ["w", "p"], ["g"])
+        self.jac_w = ca.Function("jac_w", [w, p], [ca.jacobian(gv, w)], ["w", "p"], ["J"])
+        self.jac_p = ca.Function("jac_p", [w, p], [ca.jacobian(gv, p)], ["w", "p"], ["Jp"])
+        self._solvers: dict = {}
+
+    def solver(self, options: dict | None = None) -> ca.Function:
+        """IPOPT instance for this mesh (cached per option set)."""
+        opts = dict(IPOPT_DEFAULTS)
+        if options:
+            opts.update(options)
+        key = tuple(sorted((k, str(v)) for k, v in opts.items()))
+        if key not in self._solvers:
+            nlp = {"x": self._w, "p": self._p, "f": ca.SX(0), "g": self._g}
+            self._solvers[key] = ca.nlpsol(
+                "atl_loop", "ipopt", nlp, {"ipopt": opts, "print_time": False, "error_on_fail": False}
+            )
+        return self._solvers[key]
+
+
+@lru_cache(maxsize=16)
+def loop_problem(mesh: Mesh) -> LoopProblem:
+    """The :class:`LoopProblem` of ``mesh``, built once and cached."""
+    return LoopProblem(mesh)

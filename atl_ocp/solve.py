@@ -1,0 +1,570 @@
+"""Solve one adhesive tape loop and certify the answer.
+
+:func:`solve_loop` poses the paper's BVP on a :class:`~atl_ocp.collocation.Mesh`
+(cached NLP, ``delta`` and ``tau`` as parameters), solves it with IPOPT from a
+circle-like guess or a previous solution, and returns a frozen
+:class:`LoopSolution` that carries its own check: the residual of the ODEs on
+a fine grid that is not the collocation grid, and of the boundary conditions.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+from typing import Literal
+
+import numpy as np
+
+from . import model
+from .collocation import Mesh
+from .problem import BC_NAMES, LoopProblem, loop_problem
+
+__all__ = [
+    "LoopSolution",
+    "RegionFields",
+    "SolveError",
+    "Tolerance",
+    "solve_loop",
+    "check_inputs",
+    "max_overlap",
+    "TAU_MAX",
+    "DEFAULT_MESH",
+]
+
+#: Largest thickness accepted.
+TAU_MAX = 0.2
+#: Mesh used when none is given.
+DEFAULT_MESH = Mesh()
+
+Criterion = Literal["paper", "energy"]
+
+
+class SolveError(RuntimeError):
+    """The solver did not return a certified solution.
+
+    Attributes
+    ----------
+    delta, tau : float
+        The requested overlap and thickness.
+    status : str
+        IPOPT's return status (or the name of the check that failed).
+    residual : float
+        The residual reached (``nan`` if not evaluated).
+    """
+
+    def __init__(self, delta: float, tau: float, status: str, residual: float, detail: str = "") -> None:
+        self.delta, self.tau, self.status, self.residual = delta, tau, status, residual
+        msg = f"loop not solved for delta={delta:.10g}, tau={tau:.10g}: status {status}, residual {residual:.3g}"
+        if detail:
+            msg += f" ({detail})"
+        super().__init__(msg)
+
+
+@dataclass(frozen=True)
+class Tolerance:
+    """What a solution must satisfy to be returned.
+
+    Parameters
+    ----------
+    ipopt : float
+        IPOPT's ``tol`` (its overall convergence tolerance).
+    constraints : float
+        Largest admissible absolute violation of any collocation or boundary
+        condition at the solver's solution.
+    residual : float
+        Largest admissible scaled residual of the ODEs on the fine check grid
+        (see :attr:`LoopSolution.residual`).
+    """
+
+    ipopt: float = 1e-10
+    constraints: float = 1e-9
+    residual: float = 1e-4
+
+
+@dataclass(frozen=True)
+class RegionFields:
+    """Fields of one region sampled by arc length.
+
+    Attributes
+    ----------
+    s : ndarray, shape (n,)
+        Arc length of the region's own centreline (A: [0, s1], B: [s1, s2],
+        C: [s2, 1]).
+    x, y : ndarray, shape (n,)
+        Centreline position.
+    theta, u : ndarray, shape (n,)
+        Tangent angle and curvature.
+    n1, n3 : ndarray, shape (n,)
+        Internal force on the region's d1, d3. For A these are the forces of
+        the equivalent rod (A and C together); for C those of layer C alone.
+    moment : ndarray, shape (n,)
+        Bending moment. For A the moment of the equivalent rod ``mbar``; for B
+        and C the layer's own moment ``u``.
+    """
+
+    s: np.ndarray = field(repr=False)
+    x: np.ndarray = field(repr=False)
+    y: np.ndarray = field(repr=False)
+    theta: np.ndarray = field(repr=False)
+    u: np.ndarray = field(repr=False)
+    n1: np.ndarray = field(repr=False)
+    n3: np.ndarray = field(repr=False)
+    moment: np.ndarray = field(repr=False)
+
+
+@dataclass(frozen=True)
+class LoopSolution:
+    """A solved, checked equilibrium of an adhesive tape loop.
+
+    Attributes
+    ----------
+    delta, tau : float
+        Overlap (along the A/C interface) and thickness.
+    s1, s2 : float
+        Free boundaries.
+    H_C : float
+        Hamiltonian of region C.
+    u_A_s1, u_B_s1 : float
+        Curvature on either side of s1.
+    gamma_paper : float
+        ``(u_B(s1)^2 - u_A(s1)^2)/2``, the paper's critical adhesion strength.
+    energy : float
+        Total bending energy ``int_A [u^2/2 + u^2/(2(1+tau u))] ds + int_B u^2/2 ds``.
+    A, B, C : RegionFields
+        Sampled fields of the three regions.
+    mesh : Mesh
+        Discretisation that produced the solution.
+    tolerance : Tolerance
+        Tolerances it satisfies.
+    residual : float
+        Largest residual on a fine grid (points of every interval that are
+        not collocation points): for each ODE ``|dz/ds - f(z)|`` divided by
+        ``max(1, max |f|)`` of that equation, together with the largest
+        absolute violation of the boundary and continuity conditions.
+    status : str
+        IPOPT's return status.
+    iterations : int
+        IPOPT iterations (summed over an internal homotopy).
+    solve_time : float
+        Wall time of the solve in seconds, excluding the NLP build.
+    w, lam_g : ndarray
+        Primal solution and constraint multipliers (for warm starts).
+    """
+
+    delta: float
+    tau: float
+    s1: float
+    s2: float
+    H_C: float
+    u_A_s1: float
+    u_B_s1: float
+    gamma_paper: float
+    energy: float
+    A: RegionFields = field(repr=False)
+    B: RegionFields = field(repr=False)
+    C: RegionFields = field(repr=False)
+    mesh: Mesh
+    tolerance: Tolerance
+    residual: float
+    status: str
+    iterations: int
+    solve_time: float
+    w: np.ndarray = field(repr=False)
+    lam_g: np.ndarray = field(repr=False)
+
+    def gamma(self, criterion: Criterion = "paper") -> float:
+        """Critical adhesion strength under ``criterion``.
+
+        ``"paper"`` is the jump of the inner layer's energy density at s1;
+        ``"energy"`` is the energy release rate along the peeling path.
+        """
+        if criterion == "paper":
+            return self.gamma_paper
+        if criterion == "energy":
+            from .energy_release import gamma_energy  # local: optional heavier module
+
+            return gamma_energy(self)
+        raise ValueError(f"criterion must be 'paper' or 'energy', got {criterion!r}")
+
+    def summary(self) -> dict:
+        """The key numbers as a plain dict (JSON-serialisable)."""
+        return {
+            "delta": self.delta,
+            "tau": self.tau,
+            "s1": self.s1,
+            "s2": self.s2,
+            "H_C": self.H_C,
+            "u_A_s1": self.u_A_s1,
+            "u_B_s1": self.u_B_s1,
+            "gamma_paper": self.gamma_paper,
+            "energy": self.energy,
+            "residual": self.residual,
+            "iterations": self.iterations,
+            "status": self.status,
+            "solve_time": self.solve_time,
+            "mesh": {"intervals": self.mesh.intervals, "degree": self.mesh.degree, "scheme": self.mesh.scheme},
+            "tolerance": {
+                "ipopt": self.tolerance.ipopt,
+                "constraints": self.tolerance.constraints,
+                "residual": self.tolerance.residual,
+            },
+        }
+
+
+# ---------------------------------------------------------------------------
+# input checks
+
+
+def max_overlap(tau: float) -> float:
+    """Largest overlap accepted for thickness ``tau``: ``(1 - tau)/2``.
+
+    Region B has length exactly ``1 - 2 delta`` (``s_I(s1) = delta`` and the
+    ``s_C`` conditions give ``2 delta = 2 s1 + tau theta_A(s1)``), so
+    ``delta < 1/2`` is the bare limit. B also has to climb from the inner
+    layer (it leaves the end of A) to the outer one (it joins C beside the
+    start of A), a radial step of ``tau``; a single layer shorter than that
+    step cannot make it, hence ``1 - 2 delta > tau``. Whether a solution
+    exists right up to this bound depends on tau (the family can end or
+    fold earlier); :func:`solve_loop` then raises :class:`SolveError`.
+    """
+    return 0.5 * (1.0 - tau)
+
+
+def check_inputs(delta: float, tau: float) -> tuple[float, float]:
+    """Validate ``delta`` and ``tau``; return them as floats.
+
+    Raises
+    ------
+    ValueError
+        With a one-line message stating what is allowed.
+    """
+    try:
+        tau_f = float(tau)
+    except (TypeError, ValueError):
+        raise ValueError(f"tau must be a number in [0, {TAU_MAX}], got {tau!r}") from None
+    if not math.isfinite(tau_f) or not 0.0 <= tau_f <= TAU_MAX:
+        raise ValueError(f"tau must be finite and in [0, {TAU_MAX}], got {tau!r}")
+    try:
+        delta_f = float(delta)
+    except (TypeError, ValueError):
+        raise ValueError(f"delta must be a number in the open interval (0, 0.5), got {delta!r}") from None
+    dmax = max_overlap(tau_f)
+    if not math.isfinite(delta_f) or not 0.0 < delta_f < 0.5:
+        raise ValueError(f"delta must be finite and in the open interval (0, 0.5), got {delta!r}")
+    if delta_f >= dmax:
+        raise ValueError(
+            f"delta must be below {dmax:.6g}, the largest overlap a strip of thickness tau={tau_f:g} allows "
+            f"((1 - tau)/2: region B, of length 1 - 2 delta, must exceed the thickness), got {delta_f:g}"
+        )
+    return delta_f, tau_f
+
+
+# ---------------------------------------------------------------------------
+# guesses
+
+
+def circle_guess(problem: LoopProblem, delta: float, tau: float) -> np.ndarray:
+    """A circle-like initial guess: one circle of circumference ``1 - delta``."""
+    u0 = 2 * math.pi / (1 - delta)
+    s1 = delta / (1 + 0.5 * tau * u0)
+    s2 = 1 - s1 * (1 + tau * u0)
+    w = np.zeros(problem.n)
+    for ph, s_start, s_len in ((problem.A, 0.0, s1), (problem.B, s1, s2 - s1)):
+        xi = ph.xi_points()
+        s = s_start + s_len * xi
+        th = u0 * s
+        R = 1 / u0
+        z = np.zeros((len(xi), ph.nx))
+        z[:, 0] = R * (1 - np.cos(th))
+        z[:, 1] = R * np.sin(th)
+        z[:, 2] = th
+        z[:, 5] = u0
+        if ph.nx == 8:
+            z[:, 6] = s2 + s * (1 + tau * u0)
+            z[:, 7] = s * (1 + 0.5 * tau * u0)
+        w[ph.block] = z.ravel()
+    w[problem.index.s1] = s1
+    w[problem.index.s2] = s2
+    w[problem.index.H_C] = 0.5 * u0 * u0
+    return w
+
+
+def transfer(sol: LoopSolution, problem: LoopProblem) -> np.ndarray:
+    """Interpolate ``sol`` onto ``problem``'s mesh (for warm starts across meshes)."""
+    old = loop_problem(sol.mesh)
+    w = np.zeros(problem.n)
+    for ph_old, ph_new in ((old.A, problem.A), (old.B, problem.B)):
+        z, _ = ph_old.interpolate(sol.w, ph_new.xi_points())
+        w[ph_new.block] = z.ravel()
+    for name in ("s1", "s2", "H_C"):
+        w[getattr(problem.index, name)] = sol.w[getattr(old.index, name)]
+    return w
+
+
+# ---------------------------------------------------------------------------
+# the certificate
+
+
+def _fine_grid(mesh: Mesh) -> np.ndarray:
+    """Check points: 2 d + 2 per interval, offset from every collocation node."""
+    m = 2 * mesh.degree + 2
+    t = (np.arange(m) + 0.5) / m
+    N = mesh.intervals
+    return ((np.arange(N)[:, None] + t[None, :]) / N).ravel()
+
+
+def ode_residual(problem: LoopProblem, w: np.ndarray, tau: float) -> float:
+    """Largest scaled ODE residual of the collocation polynomials on the fine grid."""
+    s1, s2 = w[problem.index.s1], w[problem.index.s2]
+    xi = _fine_grid(problem.mesh)
+    worst = 0.0
+    for ph, length in ((problem.A, s1), (problem.B, s2 - s1)):
+        z, dz = ph.interpolate(w, xi)
+        if ph.nx == 8:
+            f = np.array(model.rhs_A(z.T, tau)).T
+        else:
+            f = np.array(model.rhs_B(z.T)).T
+        scale = np.maximum(1.0, np.max(np.abs(f), axis=0))
+        res = np.abs(dz / length - f) / scale
+        worst = max(worst, float(np.max(res)))
+    return worst
+
+
+def _sample_fields(problem: LoopProblem, w: np.ndarray, tau: float, samples: int):
+    ix = problem.index
+    s1, s2, H_C = float(w[ix.s1]), float(w[ix.s2]), float(w[ix.H_C])
+    xi = np.linspace(0.0, 1.0, samples)
+    zA, _ = problem.A.interpolate(w, xi)
+    zB, _ = problem.B.interpolate(w, xi)
+    xA, yA, thA, n1A, n3A, uA, sC, _sI = zA.T
+    A = RegionFields(s1 * xi, xA, yA, thA, uA, n1A, n3A, model.mbar(uA, tau, H_C))
+    xB, yB, thB, n1B, n3B, uB = zB.T
+    B = RegionFields(s1 + (s2 - s1) * xi, xB, yB, thB, uB, n1B, n3B, uB.copy())
+    xC, yC = model.position_C(xA, yA, thA, tau)
+    uC = model.curvature_C(uA, tau)
+    n1C, n3C = model.force_C(uA, n1A, tau, H_C)
+    C = RegionFields(sC, xC, yC, thA.copy(), uC, n1C, n3C, uC.copy())
+    return A, B, C
+
+
+# ---------------------------------------------------------------------------
+# solving
+
+
+def _run_ipopt(problem: LoopProblem, w0, lam0, delta, tau, tol: Tolerance, newton: bool = True):
+    # First IPOPT with every trial step accepted: on this square system that is
+    # Newton's method, which converges from far better than IPOPT's filter line
+    # search (the filter rejects the long first steps of a homotopy). The
+    # globalised default is the fallback.
+    if newton:
+        solver = problem.solver({"tol": tol.ipopt, "accept_every_trial_step": "yes", "max_iter": 30})
+    else:
+        solver = problem.solver({"tol": tol.ipopt})
+    args = {"x0": w0, "p": [delta, tau], "lbg": 0.0, "ubg": 0.0}
+    if lam0 is not None:
+        args["lam_g0"] = lam0
+    res = solver(**args)
+    st = solver.stats()
+    return (
+        np.asarray(res["x"]).ravel(),
+        np.asarray(res["lam_g"]).ravel(),
+        str(st.get("return_status", "unknown")),
+        int(st.get("iter_count", 0)),
+        bool(st.get("success", False)),
+    )
+
+
+def _max_violation(problem: LoopProblem, w: np.ndarray, delta: float, tau: float) -> float:
+    return float(np.max(np.abs(np.asarray(problem.g(w, [delta, tau])).ravel())))
+
+
+def _plausible(problem: LoopProblem, w: np.ndarray) -> str:
+    s1, s2 = w[problem.index.s1], w[problem.index.s2]
+    if not (0.0 < s1 < s2 < 1.0):
+        return f"free boundaries out of order: s1={s1:.6g}, s2={s2:.6g}"
+    return ""
+
+
+def _solve_on(problem, w0, lam0, delta, tau, tol):
+    """One IPOPT solve (Newton first, globalised IPOPT as fallback).
+
+    Returns (w, lam, status, iters, ok, violation).
+    """
+    total = 0
+    for newton in (True, False):
+        w, lam, status, iters, ok = _run_ipopt(problem, w0, lam0, delta, tau, tol, newton=newton)
+        total += iters
+        viol = _max_violation(problem, w, delta, tau) if np.all(np.isfinite(w)) else math.inf
+        ok = ok and viol <= tol.constraints and not _plausible(problem, w)
+        if ok:
+            break
+    return w, lam, status, total, ok, viol
+
+
+def _cold_path(problem, delta, tau, tol):
+    """Cold start: circle guess at tau = 0, then homotopy in tau if needed."""
+    total = 0
+    w, lam, status, iters, ok, viol = _solve_on(problem, circle_guess(problem, delta, 0.0), None, delta, 0.0, tol)
+    total += iters
+    if not ok:
+        # homotopy in delta from a moderate overlap where the circle guess is good
+        w, lam, status, iters, ok, viol, n = _delta_homotopy(problem, delta, tol)
+        total += n
+    if not ok:
+        return w, lam, status, total, ok, viol
+    if tau == 0.0:
+        return w, lam, status, total, ok, viol
+    # homotopy in thickness, halving the step on failure
+    t_done, step = 0.0, min(tau, 0.01)
+    while t_done < tau:
+        t_next = min(tau, t_done + step)
+        w1, lam1, st1, it1, ok1, v1 = _solve_on(problem, w, lam, delta, t_next, tol)
+        total += it1
+        if ok1:
+            w, lam, status, viol, t_done = w1, lam1, st1, v1, t_next
+            step = min(2 * step, tau)
+        else:
+            step /= 2
+            if step < 1e-6:
+                return w1, lam1, st1, total, False, v1
+    return w, lam, status, total, True, viol
+
+
+def _delta_homotopy(problem, delta, tol):
+    start = 0.2
+    w, lam, status, iters, ok, viol = _solve_on(problem, circle_guess(problem, start, 0.0), None, start, 0.0, tol)
+    total = iters
+    if not ok:
+        return w, lam, status, iters, ok, viol, total
+    d_done, step = start, 0.05 * (1 if delta > start else -1)
+    while abs(delta - d_done) > 0:
+        d_next = d_done + step
+        if (step > 0 and d_next > delta) or (step < 0 and d_next < delta):
+            d_next = delta
+        w1, lam1, st1, it1, ok1, v1 = _solve_on(problem, w, lam, d_next, 0.0, tol)
+        total += it1
+        if ok1:
+            w, lam, status, viol, d_done = w1, lam1, st1, v1, d_next
+            step *= 1.5
+        else:
+            step /= 2
+            if abs(step) < 1e-7:
+                return w1, lam1, st1, 0, False, v1, total
+    return w, lam, status, 0, True, viol, total
+
+
+def solve_loop(
+    delta: float,
+    tau: float = 0.0,
+    *,
+    guess: LoopSolution | None = None,
+    mesh: Mesh | None = None,
+    tolerance: Tolerance | None = None,
+    samples: int = 201,
+) -> LoopSolution:
+    """Solve the equilibrium of an adhesive tape loop.
+
+    Parameters
+    ----------
+    delta : float
+        Overlap Delta/L measured along the A/C interface, in (0, 1/2) and below
+        :func:`max_overlap` ``(tau)``.
+    tau : float, optional
+        Thickness t/L in [0, 0.2].
+    guess : LoopSolution, optional
+        Warm start (primal and multipliers). Without it the solve starts from
+        a circle at tau = 0 and reaches ``tau`` by homotopy in thickness.
+    mesh : Mesh, optional
+        Discretisation; :data:`DEFAULT_MESH` if omitted.
+    tolerance : Tolerance, optional
+        Convergence and certification tolerances.
+    samples : int, optional
+        Number of arc-length samples of each region's fields.
+
+    Returns
+    -------
+    LoopSolution
+
+    Raises
+    ------
+    ValueError
+        If ``delta`` or ``tau`` is out of range or not finite.
+    SolveError
+        If IPOPT fails or the certified residual exceeds the tolerance.
+    """
+    delta, tau = check_inputs(delta, tau)
+    mesh = mesh or DEFAULT_MESH
+    tol = tolerance or Tolerance()
+    problem = loop_problem(mesh)
+    t0 = time.perf_counter()
+    if guess is not None:
+        if guess.mesh == mesh:
+            w0, lam0 = guess.w, guess.lam_g
+        else:
+            w0, lam0 = transfer(guess, problem), None
+        w, lam, status, iters, ok, viol = _solve_on(problem, w0, lam0, delta, tau, tol)
+        if not ok:
+            raise SolveError(delta, tau, status, viol, _plausible(problem, w) or "warm start did not converge")
+    else:
+        w, lam, status, iters, ok, viol = _cold_path(problem, delta, tau, tol)
+        if not ok:
+            raise SolveError(delta, tau, status, viol, _plausible(problem, w) or "cold start did not converge")
+    elapsed = time.perf_counter() - t0
+    return build_solution(problem, w, lam, delta, tau, tol, status, iters, elapsed, samples)
+
+
+def build_solution(
+    problem: LoopProblem,
+    w: np.ndarray,
+    lam: np.ndarray,
+    delta: float,
+    tau: float,
+    tol: Tolerance,
+    status: str,
+    iters: int,
+    elapsed: float,
+    samples: int = 201,
+) -> LoopSolution:
+    """Certify a converged decision vector and wrap it as a :class:`LoopSolution`.
+
+    Raises
+    ------
+    SolveError
+        If the fine-grid residual or the constraint violation is above tolerance.
+    """
+    viol = _max_violation(problem, w, delta, tau)
+    res = max(ode_residual(problem, w, tau), viol)
+    if not (res <= tol.residual) or viol > tol.constraints:
+        g = np.abs(np.asarray(problem.g(w, [delta, tau])).ravel())
+        worst_bc = BC_NAMES[int(np.argmax(g[-len(BC_NAMES):]))]
+        raise SolveError(delta, tau, status, res, f"residual above tolerance {tol.residual:g}; worst condition {worst_bc}")
+    ix = problem.index
+    s1, s2, H_C = float(w[ix.s1]), float(w[ix.s2]), float(w[ix.H_C])
+    uA1 = float(w[problem.A.last][5])
+    uB1 = float(w[problem.B.first][5])
+    eA = problem.A.quadrature(w, lambda z: model.energy_density_A(z[:, 5], tau)) * s1
+    eB = problem.B.quadrature(w, lambda z: model.energy_density_B(z[:, 5])) * (s2 - s1)
+    A, B, C = _sample_fields(problem, w, tau, samples)
+    return LoopSolution(
+        delta=delta,
+        tau=tau,
+        s1=s1,
+        s2=s2,
+        H_C=H_C,
+        u_A_s1=uA1,
+        u_B_s1=uB1,
+        gamma_paper=float(model.gamma_paper(uA1, uB1)),
+        energy=float(eA + eB),
+        A=A,
+        B=B,
+        C=C,
+        mesh=problem.mesh,
+        tolerance=tol,
+        residual=res,
+        status=status,
+        iterations=iters,
+        solve_time=elapsed,
+        w=np.array(w, copy=True),
+        lam_g=np.array(lam, copy=True),
+    )

@@ -1,0 +1,49 @@
+"""Command line: summaries, JSON, plots, and one-line errors with exit status 2."""
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+from atl_ocp.cli import main
+
+JSON_KEYS = {"delta", "tau", "s1", "s2", "H_C", "u_A_s1", "u_B_s1", "gamma_paper", "energy",
+             "residual", "iterations", "status"}
+
+
+def test_solve_json(capsys):
+    assert main(["solve", "--delta", "0.1", "--tau", "0.03", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert JSON_KEYS <= set(out)
+    assert out["delta"] == 0.1 and out["tau"] == 0.03
+    assert 0 < out["s1"] < out["s2"] < 1
+
+
+def test_solve_summary_and_plot(tmp_path, capsys):
+    png = tmp_path / "loop.png"
+    assert main(["solve", "--delta", "0.2", "--plot", str(png)]) == 0
+    assert "gamma_paper" in capsys.readouterr().out
+    assert png.stat().st_size > 1000
+    assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]  # no temp file left
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [["solve", "--delta", "0.7"], ["solve", "--delta", "nan"], ["solve"], ["solve", "--delta", "x"],
+     ["solve", "--delta", "0.1", "--tau", "0.5"], ["nosuchcommand"], ["solve", "--delta", "0.1", "--intervals", "0"]],
+)
+def test_bad_arguments_exit_2(argv, capsys):
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip()
+    assert err and "\n" not in err and "Traceback" not in err
+
+
+def test_plot_to_missing_directory_exit_2(tmp_path, capsys):
+    assert main(["solve", "--delta", "0.2", "--plot", str(tmp_path / "no" / "x.png")]) == 2
+
+
+def test_console_module_no_traceback():
+    r = subprocess.run([sys.executable, "-m", "atl_ocp.cli", "solve", "--delta", "-1"], capture_output=True, text=True)
+    assert r.returncode == 2
+    assert "Traceback" not in r.stderr and len(r.stderr.strip().splitlines()) == 1
