@@ -1,0 +1,803 @@
+"""Curves of limiting equilibria by warm-started homotopy in the overlap.
+
+:func:`trace_limit_curve` follows the family of loop equilibria of one
+thickness ``tau`` in the overlap ``delta`` and returns, for each requested
+overlap, the critical adhesion strength ``gamma`` (paper's Figure 4) in a
+:class:`LimitCurve`.
+
+How it works
+------------
+1. One loop is solved cold at ``delta_min`` (:func:`~atl_ocp.solve.solve_loop`:
+   a circle at ``tau = 0``, then homotopy in thickness up to ``tau``).
+2. If ``delta_max`` is None the end of the family is found first by
+   pseudo-arclength continuation in ``(w, delta)`` (the arclength condition is
+   appended to the collocation system, so the corrector passes folds). This
+   exploration works on the :class:`~atl_ocp.problem.LoopProblem` directly
+   and so may go beyond the public cap ``delta < (1 - tau)/2``
+   (:func:`~atl_ocp.solve.max_overlap`); it stops at a fold (the family turns
+   back in ``delta``), where region B's length ``1 - 2 delta`` reaches zero,
+   or where the corrector loses convergence or certification. ``delta_end``
+   is the first of: the fold, that loss, and the cap (less ``end_margin``);
+   ``LimitCurve.delta_end_reason`` says which, and every fold found is
+   listed in ``LimitCurve.folds`` even when it lies beyond the cap.
+3. The requested points ``linspace(delta_min, delta_end, points)`` are
+   solved by natural continuation in ``delta`` with a tangent predictor
+   ``w + h dw/d delta`` and a Newton corrector
+   (:class:`~atl_ocp.newton.NewtonCorrector`; IPOPT is the fallback). Steps
+   grow after easy corrections and halve after a failed or slow one, and
+   every requested ``delta`` is hit exactly. Each point is certified by
+   :func:`~atl_ocp.solve.build_solution`.
+
+If a requested point cannot be reached, :class:`ContinuationError` says where
+and why; no point is skipped.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import math
+import os
+import time
+from dataclasses import dataclass, field
+from typing import Callable, Literal, Sequence
+
+import numpy as np
+from .collocation import Mesh
+from .newton import NewtonCorrector, NewtonOptions
+from .problem import LoopProblem, loop_problem
+from .solve import (
+    DEFAULT_MESH,
+    LoopSolution,
+    SolveError,
+    Tolerance,
+    build_solution,
+    check_inputs,
+    max_overlap,
+    ode_residual,
+    solve_loop,
+)
+
+__all__ = [
+    "LimitCurve",
+    "Fold",
+    "ContinuationError",
+    "ContinuationOptions",
+    "trace_limit_curve",
+    "trace_limit_curves",
+    "write_curves_csv",
+    "read_curves_csv",
+]
+
+Criterion = Literal["paper", "energy"]
+CRITERIA: tuple[str, ...] = ("paper", "energy")
+
+#: Columns of the curve CSV, in order.
+CSV_COLUMNS: tuple[str, ...] = (
+    "tau", "delta", "gamma", "s1", "s2", "H_C", "residual", "iterations", "corrector", "fold",
+)
+#: Units of the CSV columns (written in the header).
+CSV_UNITS: dict[str, str] = {
+    "tau": "t/L",
+    "delta": "Delta/L",
+    "gamma": "G_c L^2/K",
+    "s1": "L",
+    "s2": "L",
+    "H_C": "K/L^2",
+    "residual": "1 (scaled, fine grid)",
+    "iterations": "1",
+    "corrector": "newton|ipopt",
+    "fold": "0|1",
+}
+
+
+class ContinuationError(SolveError):
+    """The continuation could not reach a requested point.
+
+    Attributes
+    ----------
+    delta, tau : float
+        Where it stopped (the last point reached and the thickness).
+    target : float
+        The requested overlap it could not reach.
+    """
+
+    def __init__(self, delta: float, tau: float, target: float, detail: str, residual: float = math.nan) -> None:
+        self.target = target
+        super().__init__(delta, tau, "continuation stopped", residual,
+                         f"could not reach delta={target:.10g}: {detail}")
+
+
+@dataclass(frozen=True)
+class ContinuationOptions:
+    """Step control of the continuation.
+
+    Parameters
+    ----------
+    initial_step : float
+        First natural step in ``delta``.
+    max_step : float
+        Largest natural step in ``delta``.
+    min_step : float
+        Smallest natural step before giving up.
+    grow : float
+        Step growth factor after an easy correction (at most ``easy_iterations``).
+    easy_iterations, slow_iterations : int
+        A correction with at most ``easy_iterations`` Newton steps grows the
+        step; one with more than ``slow_iterations`` halves the next step.
+    ipopt_fallback : bool
+        Try IPOPT (warm) when Newton fails, before halving.
+    corrector : {"newton", "ipopt"}
+        Corrector of the natural steps. ``"ipopt"`` uses
+        :func:`~atl_ocp.solve.solve_loop` warm-started (the benchmark compares both).
+    end_margin : float
+        Distance kept from the cap ``(1 - tau)/2`` (and from ``1/2``) when
+        ``delta_max`` is None.
+    arclength_step, arclength_max_step : float
+        First and largest pseudo-arclength step (scaled norm, see
+        :func:`_scaled_weights`).
+    newton : NewtonOptions
+        Stopping rules of the Newton corrector.
+    """
+
+    initial_step: float = 0.01
+    max_step: float = 0.05
+    min_step: float = 1e-7
+    grow: float = 2.0
+    easy_iterations: int = 3
+    slow_iterations: int = 6
+    ipopt_fallback: bool = True
+    corrector: Literal["newton", "ipopt"] = "newton"
+    end_margin: float = 1e-4
+    arclength_step: float = 0.05
+    arclength_max_step: float = 0.5
+    newton: NewtonOptions = field(default_factory=NewtonOptions)
+
+    def __post_init__(self) -> None:
+        if self.corrector not in ("newton", "ipopt"):
+            raise ValueError(f"corrector must be 'newton' or 'ipopt', got {self.corrector!r}")
+        if not (0 < self.min_step <= self.initial_step <= self.max_step):
+            raise ValueError("steps must satisfy 0 < min_step <= initial_step <= max_step")
+
+
+@dataclass(frozen=True)
+class Fold:
+    """A fold (turning point in ``delta``) of the family of equilibria.
+
+    Attributes
+    ----------
+    delta, gamma : float
+        Location of the fold (``gamma`` for the curve's criterion).
+    beyond_cap : bool
+        Whether it lies at or beyond the public cap ``(1 - tau)/2``.
+    """
+
+    delta: float
+    gamma: float
+    beyond_cap: bool
+
+
+@dataclass(frozen=True)
+class LimitCurve:
+    """A curve of limiting equilibria ``gamma(delta)`` at one thickness.
+
+    Attributes
+    ----------
+    tau : float
+        Thickness t/L.
+    criterion : {"paper", "energy"}
+        Adhesion criterion of ``gamma`` (:meth:`LoopSolution.gamma`).
+    delta, gamma, s1, s2, H_C, residual : ndarray, shape (n,)
+        Per point: overlap Delta/L, critical adhesion strength G_c L^2/K,
+        free boundaries (units of L), Hamiltonian of C (K/L^2) and certified
+        fine-grid residual.
+    iterations : ndarray of int, shape (n,)
+        Corrector iterations spent on the point (intermediate steps included).
+    corrector : tuple of str
+        ``"newton"`` or ``"ipopt"`` (which corrector produced the point).
+    fold : ndarray of bool, shape (n,)
+        True at points that are folds of the family.
+    delta_end : float
+        Where the curve ends (the last point).
+    delta_end_reason : str
+        Why it ends there: a fold, loss of convergence or certification, the
+        cap ``(1 - tau)/2``, or the requested ``delta_max``.
+    folds : tuple of Fold
+        Every fold found (also beyond the cap).
+    mesh : Mesh
+        Discretisation.
+    tolerance : Tolerance
+        Certification tolerances.
+    elapsed : float
+        Wall time of the trace in seconds.
+    failed_steps : int
+        Corrector failures that made the step halve.
+    """
+
+    tau: float
+    criterion: str
+    delta: np.ndarray = field(repr=False)
+    gamma: np.ndarray = field(repr=False)
+    s1: np.ndarray = field(repr=False)
+    s2: np.ndarray = field(repr=False)
+    H_C: np.ndarray = field(repr=False)
+    residual: np.ndarray = field(repr=False)
+    iterations: np.ndarray = field(repr=False)
+    corrector: tuple[str, ...] = field(repr=False)
+    fold: np.ndarray = field(repr=False)
+    delta_end: float = math.nan
+    delta_end_reason: str = ""
+    folds: tuple[Fold, ...] = ()
+    mesh: Mesh = DEFAULT_MESH
+    tolerance: Tolerance = Tolerance()
+    elapsed: float = 0.0
+    failed_steps: int = 0
+
+    def __len__(self) -> int:
+        return len(self.delta)
+
+    def metadata(self) -> dict:
+        """Everything but the per-point arrays, as a JSON-serialisable dict."""
+        return {
+            "tau": self.tau,
+            "criterion": self.criterion,
+            "delta_end": self.delta_end,
+            "delta_end_reason": self.delta_end_reason,
+            "folds": [[f.delta, f.gamma, f.beyond_cap] for f in self.folds],
+            "mesh": {"intervals": self.mesh.intervals, "degree": self.mesh.degree, "scheme": self.mesh.scheme},
+            "tolerance": {"ipopt": self.tolerance.ipopt, "constraints": self.tolerance.constraints,
+                          "residual": self.tolerance.residual},
+            "elapsed": self.elapsed,
+            "failed_steps": self.failed_steps,
+        }
+
+    def to_csv(self, path: str | os.PathLike) -> None:
+        """Write this curve to ``path`` (see :func:`write_curves_csv`)."""
+        write_curves_csv([self], path)
+
+    @classmethod
+    def from_csv(cls, path: str | os.PathLike, tau: float | None = None) -> "LimitCurve":
+        """Read one curve from ``path``; ``tau`` selects one of several."""
+        curves = read_curves_csv(path)
+        if tau is None:
+            if len(curves) != 1:
+                raise ValueError(f"{path} holds {len(curves)} curves (tau = "
+                                 f"{', '.join(f'{c.tau:g}' for c in curves)}); pass tau to choose one")
+            return curves[0]
+        for c in curves:
+            if c.tau == tau:
+                return c
+        raise ValueError(f"{path} holds no curve with tau={tau:g}")
+
+
+# ---------------------------------------------------------------------------
+# CSV
+
+
+_META_PREFIX = "# curve "
+
+
+def write_curves_csv(curves: Sequence[LimitCurve], path: str | os.PathLike) -> None:
+    """Write curves to one CSV file (atomically).
+
+    The header comment names the criterion, units and, per curve, its
+    metadata as JSON; floats are written with ``repr`` so that
+    :func:`read_curves_csv` gives back exactly the same numbers.
+    """
+    from .io import atomic_write_text
+
+    criteria = sorted({c.criterion for c in curves})
+    buf = io.StringIO()
+    buf.write("# atl_ocp curves of limiting equilibria\n")
+    buf.write(f"# criterion: {', '.join(criteria)} (gamma = G_c L^2/K under that criterion)\n")
+    buf.write("# units: " + "; ".join(f"{k} [{v}]" for k, v in CSV_UNITS.items()) + "\n")
+    for c in curves:
+        buf.write(_META_PREFIX + json.dumps(c.metadata()) + "\n")
+    writer = csv.writer(buf, lineterminator="\n")
+    writer.writerow(CSV_COLUMNS)
+    for c in curves:
+        for i in range(len(c)):
+            writer.writerow([
+                repr(float(c.tau)), repr(float(c.delta[i])), repr(float(c.gamma[i])), repr(float(c.s1[i])),
+                repr(float(c.s2[i])), repr(float(c.H_C[i])), repr(float(c.residual[i])), int(c.iterations[i]),
+                c.corrector[i], int(bool(c.fold[i])),
+            ])
+    atomic_write_text(path, buf.getvalue())
+
+
+def read_curves_csv(path: str | os.PathLike) -> tuple[LimitCurve, ...]:
+    """Read the curves written by :func:`write_curves_csv`.
+
+    Raises
+    ------
+    ValueError
+        If the file is not such a CSV (the message names the line).
+    """
+    text = open(path, encoding="utf-8").read()  # FileNotFoundError propagates (exit 2 in the CLI)
+    metas: list[dict] = []
+    rows: list[tuple[int, list[str]]] = []
+    header: list[str] | None = None
+    for lineno, line in enumerate(text.splitlines(), start=1):
+        if line.startswith(_META_PREFIX):
+            try:
+                metas.append(json.loads(line[len(_META_PREFIX):]))
+            except json.JSONDecodeError as exc:
+                raise ValueError(f"{path}, line {lineno}: unreadable curve metadata ({exc})") from None
+            continue
+        if line.startswith("#") or not line.strip():
+            continue
+        fields = next(csv.reader([line]))
+        if header is None:
+            header = fields
+            if tuple(header) != CSV_COLUMNS:
+                raise ValueError(f"{path}, line {lineno}: expected columns {','.join(CSV_COLUMNS)}, got {line!r}")
+            continue
+        rows.append((lineno, fields))
+    if header is None:
+        raise ValueError(f"{path}: no column header {','.join(CSV_COLUMNS)} found")
+    by_tau: dict[float, list] = {}
+    for lineno, f in rows:
+        if len(f) != len(CSV_COLUMNS):
+            raise ValueError(f"{path}, line {lineno}: expected {len(CSV_COLUMNS)} fields, got {len(f)}")
+        try:
+            vals = [float(x) for x in f[:7]] + [int(f[7]), f[8], bool(int(f[9]))]
+        except ValueError:
+            raise ValueError(f"{path}, line {lineno}: malformed number in {','.join(f)!r}") from None
+        by_tau.setdefault(vals[0], []).append(vals)
+    curves = []
+    for meta in metas:
+        tau = float(meta["tau"])
+        pts = by_tau.pop(tau, [])
+        arr = lambda k: np.array([p[k] for p in pts], dtype=float)  # noqa: E731
+        m, t = meta["mesh"], meta["tolerance"]
+        curves.append(LimitCurve(
+            tau=tau,
+            criterion=str(meta["criterion"]),
+            delta=arr(1), gamma=arr(2), s1=arr(3), s2=arr(4), H_C=arr(5), residual=arr(6),
+            iterations=np.array([p[7] for p in pts], dtype=int),
+            corrector=tuple(p[8] for p in pts),
+            fold=np.array([p[9] for p in pts], dtype=bool),
+            delta_end=float(meta["delta_end"]),
+            delta_end_reason=str(meta["delta_end_reason"]),
+            folds=tuple(Fold(float(a), float(b), bool(c)) for a, b, c in meta["folds"]),
+            mesh=Mesh(int(m["intervals"]), int(m["degree"]), m["scheme"]),
+            tolerance=Tolerance(float(t["ipopt"]), float(t["constraints"]), float(t["residual"])),
+            elapsed=float(meta["elapsed"]),
+            failed_steps=int(meta.get("failed_steps", 0)),
+        ))
+    if by_tau:
+        raise ValueError(f"{path}: rows with tau = {', '.join(f'{t:g}' for t in by_tau)} have no '# curve' metadata line")
+    return tuple(curves)
+
+
+# ---------------------------------------------------------------------------
+# pseudo-arclength exploration (on the LoopProblem, no public cap)
+
+
+def _scaled_weights(w0: np.ndarray) -> np.ndarray:
+    """Weights of the arclength norm on ``X = (w, delta)``.
+
+    Each unknown is measured relative to its size at the start
+    (``max(1, |w_i|)``) and averaged over the ``n`` unknowns; ``delta`` counts
+    with weight 1. So a unit step changes the state by about one part in one
+    (rms) or ``delta`` by one, whichever the family does.
+    """
+    n = len(w0)
+    scale = np.maximum(1.0, np.abs(w0))
+    return np.r_[1.0 / (n * scale * scale), 1.0]
+
+
+@dataclass
+class _Explored:
+    """What the exploration found."""
+
+    delta_end: float
+    reason: str
+    folds: list  # list of (delta, w)
+    last_w: np.ndarray | None = None
+
+
+class _Arclength:
+    """Pseudo-arclength continuation of ``g(w, [delta, tau]) = 0`` in ``(w, delta)``."""
+
+    def __init__(self, problem: LoopProblem, newton: NewtonCorrector, tau: float, weights: np.ndarray,
+                 tol: Tolerance) -> None:
+        self.P, self.nc, self.tau, self.theta, self.tol = problem, newton, tau, weights, tol
+        self.n = problem.n
+
+    def _bordered(self, X: np.ndarray, t: np.ndarray):
+        n = self.n
+        return self.nc.factorise(self.nc.bordered(X[:n], X[n], self.tau, self.theta * t))
+
+    def norm(self, v: np.ndarray) -> float:
+        return float(np.sqrt(np.sum(self.theta * v * v)))
+
+    def tangent(self, X: np.ndarray, t_prev: np.ndarray) -> np.ndarray:
+        lu = self._bordered(X, t_prev)
+        t = lu.solve(np.r_[np.zeros(self.n), 1.0])
+        t /= self.norm(t)
+        if np.sum(self.theta * t * t_prev) < 0:
+            t = -t
+        return t
+
+    def correct(self, X0: np.ndarray, t: np.ndarray, h: float, max_iter: int = 8):
+        """Newton on ``g = 0`` and ``theta t . (X - X0) = h`` from ``X0 + h t``."""
+        n = self.n
+        X = X0 + h * t
+        for it in range(max_iter + 1):
+            r = np.r_[self.nc.residual(X[:n], X[n], self.tau), np.sum(self.theta * t * (X - X0)) - h]
+            viol = float(np.max(np.abs(r))) if np.all(np.isfinite(r)) else math.inf
+            if not math.isfinite(viol):
+                return None, it
+            if viol <= self.tol.ipopt and it > 0:
+                return X, it
+            if it == max_iter:
+                return None, it
+            try:
+                lu = self._bordered(X, t)
+            except RuntimeError:
+                return None, it
+            X = X - lu.solve(r)
+        return None, max_iter
+
+    def admissible(self, X: np.ndarray) -> str:
+        P, w = self.P, X[:self.n]
+        s1, s2 = w[P.index.s1], w[P.index.s2]
+        if not (0.0 < s1 < s2 < 1.0):
+            return f"free boundaries out of order (s1={s1:.6g}, s2={s2:.6g})"
+        if not (0.0 < X[self.n] < 0.5):
+            return f"delta={X[self.n]:.6g} left (0, 1/2)"
+        if ode_residual(P, w, self.tau) > self.tol.residual:
+            return "fine-grid residual above tolerance"
+        return ""
+
+
+def _explore(problem: LoopProblem, newton: NewtonCorrector, sol0: LoopSolution, tau: float,
+             opts: ContinuationOptions, tol: Tolerance) -> _Explored:
+    """Follow the family upward in delta from ``sol0`` until it ends or folds."""
+    n = problem.n
+    theta = _scaled_weights(sol0.w)
+    arc = _Arclength(problem, newton, tau, theta, tol)
+    X = np.r_[sol0.w, sol0.delta]
+    dw = newton.tangent(sol0.w, sol0.delta, tau, refactor=True)[:, 0]
+    t = np.r_[dw, 1.0]
+    t /= arc.norm(t)
+    t = arc.tangent(X, t)
+    h = opts.arclength_step
+    limit = 0.5 - opts.end_margin  # region B's length 1 - 2 delta -> 0
+    folds: list = []
+    h_min = 1e-9
+    while True:
+        Y, it = arc.correct(X, t, h)
+        bad = "corrector did not converge" if Y is None else arc.admissible(Y)
+        if bad:
+            h /= 2
+            if h < h_min:
+                return _Explored(float(X[n]), f"loss of {'certification' if 'residual' in bad else 'convergence'} "
+                                 f"at delta={X[n]:.8g} ({bad})", folds, X[:n].copy())
+            continue
+        if Y[n] >= limit:
+            # land exactly on the limit by a secant on the step size
+            return _Explored(limit, "region B's length 1 - 2 delta tends to zero (delta -> 1/2)", folds, None)
+        tn = arc.tangent(Y, t)
+        if tn[n] * t[n] < 0:
+            Xf = _refine_fold(arc, X, t, h)
+            folds.append((float(Xf[n]), Xf[:n].copy()))
+            return _Explored(float(Xf[n]), f"fold of the family at delta={Xf[n]:.10g}", folds, Xf[:n].copy())
+        X, t = Y, tn
+        if it <= opts.easy_iterations:
+            h = min(h * 1.5, opts.arclength_max_step)
+        elif it > opts.slow_iterations:
+            h /= 2
+
+
+def _refine_fold(arc: _Arclength, X0: np.ndarray, t0: np.ndarray, h: float) -> np.ndarray:
+    """Locate the fold between ``X0`` and the step ``h`` beyond it: zero of the tangent's delta."""
+    n = arc.n
+    sign = 1.0 if t0[n] > 0 else -1.0
+    # regula falsi (Illinois) on f(s) = t_delta at arclength s from X0; f(0) > 0 > f(h)
+    lo, hi = 0.0, h
+    f_lo = sign * t0[n]
+    Y, _ = arc.correct(X0, t0, h)
+    f_hi = sign * arc.tangent(Y, t0)[n] if Y is not None else -f_lo
+    best, side = (Y if Y is not None else X0), 0
+    for _ in range(40):
+        mid = (lo * f_hi - hi * f_lo) / (f_hi - f_lo)
+        if not lo < mid < hi:
+            mid = 0.5 * (lo + hi)
+        Y, _ = arc.correct(X0, t0, mid)
+        if Y is None:
+            hi, f_hi = mid, -abs(f_lo)
+            continue
+        best = Y
+        f = sign * arc.tangent(Y, t0)[n]
+        if abs(f) < 1e-9:
+            break
+        if f > 0:
+            lo, f_lo = mid, f
+            if side == 1:
+                f_hi /= 2
+            side = 1
+        else:
+            hi, f_hi = mid, f
+            if side == -1:
+                f_lo /= 2
+            side = -1
+        if hi - lo < 1e-13 * h:
+            break
+    return best
+
+
+# ---------------------------------------------------------------------------
+# natural continuation through the requested points
+
+
+def _gamma(sol: LoopSolution, criterion: str) -> float:
+    return float(sol.gamma(criterion))
+
+
+class _Natural:
+    """Natural continuation in delta with tangent predictor and step control."""
+
+    def __init__(self, problem: LoopProblem, tau: float, opts: ContinuationOptions, tol: Tolerance,
+                 newton: NewtonCorrector) -> None:
+        self.P, self.tau, self.opts, self.tol, self.nc = problem, tau, opts, tol, newton
+        self.h = opts.initial_step
+        self.failed = 0
+
+    def _certify(self, w, delta, status, iters, elapsed):
+        lam = np.zeros(self.P.n)
+        return build_solution(self.P, w, lam, delta, self.tau, self.tol, status, iters, elapsed)
+
+    def step(self, sol: LoopSolution, dw: np.ndarray, delta: float):
+        """One corrector solve at ``delta`` from ``sol``; returns (solution, iterations, corrector) or None."""
+        t0 = time.perf_counter()
+        h = delta - sol.delta
+        if self.opts.corrector == "newton":
+            r = self.nc.solve(sol.w + h * dw, delta, self.tau)
+            if r.converged:
+                try:
+                    s = self._certify(r.w, delta, "newton: converged", r.iterations, time.perf_counter() - t0)
+                    if 0.0 < s.s1 < s.s2 < 1.0:
+                        return s, r.iterations, "newton"
+                except SolveError:
+                    pass
+            if not self.opts.ipopt_fallback:
+                return None, r.iterations, "newton"
+        try:
+            s = solve_loop(delta, self.tau, guess=sol, mesh=self.P.mesh, tolerance=self.tol)
+        except SolveError:
+            return None, 0, "ipopt"
+        return s, s.iterations, "ipopt"
+
+    def tangent(self, sol: LoopSolution, corrector: str) -> np.ndarray:
+        return self.nc.tangent(sol.w, sol.delta, self.tau, refactor=(corrector != "newton"))[:, 0]
+
+    def reach(self, sol: LoopSolution, dw: np.ndarray, target: float):
+        """Continue from ``sol`` to exactly ``target``; returns (solution, tangent, iterations, corrector)."""
+        total = 0
+        corr = "newton"
+        while sol.delta != target:
+            h = min(self.h, target - sol.delta)
+            d_next = target if h >= target - sol.delta else sol.delta + h
+            new, it, corr = self.step(sol, dw, d_next)
+            total += it
+            if new is None:
+                self.failed += 1
+                self.h = h / 2
+                if self.h < self.opts.min_step:
+                    raise ContinuationError(sol.delta, self.tau, target,
+                                            f"step fell below {self.opts.min_step:g} after repeated corrector "
+                                            f"failures (last tried delta={d_next:.10g}); the family may fold or end here")
+                continue
+            sol = new
+            dw = self.tangent(sol, corr)
+            if it <= self.opts.easy_iterations:
+                self.h = min(max(self.h, h) * self.opts.grow, self.opts.max_step)
+            elif it > self.opts.slow_iterations:
+                self.h = h / 2
+        return sol, dw, total, corr
+
+
+def trace_limit_curve(
+    tau: float,
+    *,
+    delta_min: float = 0.001,
+    delta_max: float | None = None,
+    points: int = 200,
+    criterion: Criterion = "paper",
+    callback: Callable[[int, LoopSolution], None] | None = None,
+    mesh: Mesh | None = None,
+    tolerance: Tolerance | None = None,
+    options: ContinuationOptions | None = None,
+) -> LimitCurve:
+    """Trace the curve of limiting equilibria ``gamma(delta)`` at thickness ``tau``.
+
+    Parameters
+    ----------
+    tau : float
+        Thickness t/L in [0, 0.2].
+    delta_min : float, optional
+        First overlap.
+    delta_max : float or None, optional
+        Last overlap. If None, the end of the family is found (a fold, loss of
+        convergence or certification, or the cap ``(1 - tau)/2`` less
+        ``options.end_margin``) and the points span ``[delta_min, delta_end]``.
+    points : int, optional
+        Number of equally spaced overlaps, at least 2; all are in the result.
+    criterion : {"paper", "energy"}, optional
+        Adhesion criterion (:meth:`LoopSolution.gamma`).
+    callback : callable, optional
+        ``callback(i, solution)`` after point ``i`` is solved.
+    mesh : Mesh, optional
+        Discretisation (:data:`~atl_ocp.solve.DEFAULT_MESH`).
+    tolerance : Tolerance, optional
+        Certification tolerances.
+    options : ContinuationOptions, optional
+        Step control and corrector.
+
+    Returns
+    -------
+    LimitCurve
+
+    Raises
+    ------
+    ValueError
+        If an input is out of range.
+    SolveError
+        If the first loop cannot be solved, or :class:`ContinuationError` if a
+        requested point cannot be reached (it names where and why).
+    """
+    if criterion not in CRITERIA:
+        raise ValueError(f"criterion must be 'paper' or 'energy', got {criterion!r}")
+    if isinstance(points, bool) or not isinstance(points, (int, np.integer)) or points < 2:
+        raise ValueError(f"points must be an integer >= 2, got {points!r}")
+    delta_min, tau = check_inputs(delta_min, tau)
+    if delta_max is not None:
+        delta_max, _ = check_inputs(delta_max, tau)
+        if not delta_max > delta_min:
+            raise ValueError(f"delta_max must exceed delta_min={delta_min:g}, got {delta_max:g}")
+    mesh = mesh or DEFAULT_MESH
+    tol = tolerance or Tolerance()
+    opts = options or ContinuationOptions()
+    t_start = time.perf_counter()
+    problem = loop_problem(mesh)
+    newton = NewtonCorrector(problem, opts.newton)
+
+    sol0 = solve_loop(delta_min, tau, mesh=mesh, tolerance=tol)  # cold: circle, then homotopy in tau
+    cap = max_overlap(tau)
+    folds: list[Fold] = []
+    fold_w = None
+    if delta_max is None:
+        ex = _explore(problem, newton, sol0, tau, opts, tol)
+        cap_end = cap - opts.end_margin
+        for d_f, w_f in ex.folds:
+            try:
+                sf = build_solution(problem, w_f, np.zeros(problem.n), d_f, tau, tol, "fold (pseudo-arclength)", 0, 0.0)
+                g_f = _gamma(sf, criterion)
+            except SolveError:
+                g_f = math.nan
+            folds.append(Fold(d_f, g_f, d_f >= cap))
+        if ex.delta_end < cap_end:
+            delta_end, reason = ex.delta_end, ex.reason
+            if ex.folds and ex.delta_end == ex.folds[0][0]:
+                fold_w = ex.folds[0][1]
+        else:
+            delta_end = cap_end
+            if tau > 0 and ex.folds:
+                reason = (f"cap (1 - tau)/2 = {cap:.6g} less {opts.end_margin:g}: region B, of length 1 - 2 delta, "
+                          f"becomes shorter than the thickness; the family goes on to a fold at "
+                          f"delta={ex.folds[0][0]:.8g} {'beyond the cap' if ex.folds[0][0] >= cap else 'within the margin'}")
+            elif tau > 0:
+                reason = (f"cap (1 - tau)/2 = {cap:.6g} less {opts.end_margin:g}: region B, of length 1 - 2 delta, "
+                          f"becomes shorter than the thickness; beyond it: {ex.reason}")
+            else:
+                reason = f"region B's length 1 - 2 delta tends to zero (delta -> 1/2); stopped {opts.end_margin:g} short"
+    else:
+        delta_end, reason = delta_max, "requested delta_max"
+    targets = np.linspace(delta_min, delta_end, points)
+    targets[0], targets[-1] = delta_min, delta_end
+
+    nat = _Natural(problem, tau, opts, tol, newton)
+    sols: list[LoopSolution] = []
+    iters: list[int] = []
+    corrs: list[str] = []
+    is_fold: list[bool] = []
+    sol, dw = sol0, nat.tangent(sol0, "ipopt")
+    for i, target in enumerate(targets):
+        if i == 0:
+            s, it, corr = sol0, sol0.iterations, "ipopt"
+        elif i == points - 1 and fold_w is not None:
+            s = build_solution(problem, fold_w, np.zeros(problem.n), float(target), tau, tol,
+                               "fold (pseudo-arclength)", 0, 0.0)
+            it, corr = 0, "newton"
+        else:
+            s, dw, it, corr = nat.reach(sol, dw, float(target))
+        sol = s
+        sols.append(s)
+        iters.append(it)
+        corrs.append(corr)
+        is_fold.append(i == points - 1 and fold_w is not None)
+        if callback is not None:
+            callback(i, s)
+
+    arr = lambda f: np.array([f(s) for s in sols], dtype=float)  # noqa: E731
+    return LimitCurve(
+        tau=tau,
+        criterion=criterion,
+        delta=arr(lambda s: s.delta),
+        gamma=arr(lambda s: _gamma(s, criterion)),
+        s1=arr(lambda s: s.s1),
+        s2=arr(lambda s: s.s2),
+        H_C=arr(lambda s: s.H_C),
+        residual=arr(lambda s: s.residual),
+        iterations=np.array(iters, dtype=int),
+        corrector=tuple(corrs),
+        fold=np.array(is_fold, dtype=bool),
+        delta_end=float(delta_end),
+        delta_end_reason=reason,
+        folds=tuple(folds),
+        mesh=mesh,
+        tolerance=tol,
+        elapsed=time.perf_counter() - t_start,
+        failed_steps=nat.failed,
+    )
+
+
+def _trace_one(args: tuple) -> LimitCurve:
+    tau, kwargs = args
+    return trace_limit_curve(tau, **kwargs)
+
+
+def trace_limit_curves(
+    taus: Sequence[float],
+    *,
+    jobs: int = 1,
+    on_done: Callable[[LimitCurve], None] | None = None,
+    **kwargs,
+) -> tuple[LimitCurve, ...]:
+    """Trace several curves, in parallel processes if ``jobs > 1``.
+
+    Parameters
+    ----------
+    taus : sequence of float
+        Thicknesses, one curve each (in this order in the result).
+    jobs : int, optional
+        Worker processes (one tau per task). The results are the same as
+        serial ones: each curve is computed by the same deterministic code.
+    on_done : callable, optional
+        Called with each curve as it completes (in completion order).
+    **kwargs
+        Passed to :func:`trace_limit_curve` (not ``callback`` when ``jobs > 1``).
+
+    Returns
+    -------
+    tuple of LimitCurve
+    """
+    if isinstance(jobs, bool) or not isinstance(jobs, (int, np.integer)) or jobs < 1:
+        raise ValueError(f"jobs must be an integer >= 1, got {jobs!r}")
+    taus = [check_inputs(kwargs.get("delta_min", 0.001), t)[1] for t in taus]  # fail early, in this process
+    if jobs == 1 or len(taus) == 1:
+        out = []
+        for t in taus:
+            c = trace_limit_curve(t, **kwargs)
+            if on_done:
+                on_done(c)
+            out.append(c)
+        return tuple(out)
+    if kwargs.get("callback") is not None:
+        raise ValueError("callback cannot be used with jobs > 1 (it would run in another process); use on_done")
+    import multiprocessing as mp
+    from concurrent.futures import ProcessPoolExecutor, as_completed
+
+    results: dict[int, LimitCurve] = {}
+    ctx = mp.get_context("spawn")  # a fresh interpreter: no state inherited from the caller
+    with ProcessPoolExecutor(max_workers=min(jobs, len(taus)), mp_context=ctx) as pool:
+        futures = {pool.submit(_trace_one, (t, kwargs)): i for i, t in enumerate(taus)}
+        for fut in as_completed(futures):
+            c = fut.result()
+            results[futures[fut]] = c
+            if on_done:
+                on_done(c)
+    return tuple(results[i] for i in range(len(taus)))

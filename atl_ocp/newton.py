@@ -1,0 +1,300 @@
+"""Newton corrector on the collocation residual of the loop problem.
+
+The loop problem is square: as many conditions ``g(w, p) = 0`` as unknowns
+``w`` (:mod:`atl_ocp.problem`). Along a continuation path, where every guess
+is already close, IPOPT's per-call work (its KKT system is twice the size,
+its barrier and filter bookkeeping) costs more than the Newton steps
+themselves. :class:`NewtonCorrector` runs plain Newton on the same residual
+``loop_problem(mesh).g`` with its sparse Jacobian ``jac_w``:
+
+* the sparsity pattern of ``jac_w`` (CasADi's column-compressed storage, the
+  same layout as SciPy's CSC) and all evaluation buffers are set up once, so
+  an evaluation writes straight into NumPy arrays with no conversion;
+* every step factorises the Jacobian with SciPy's sparse LU (SuperLU); the
+  natural column order of the collocation Jacobian is nearly banded and was
+  the fastest of SuperLU's orderings at this size (measured, see the README);
+* the LU of the converged point gives the tangent ``dw/d delta`` (and
+  ``dw/d tau``) for the next predictor at the cost of one back-substitution.
+
+A converged vector is certified by :func:`atl_ocp.solve.build_solution`
+(fine-grid ODE residual and constraint check) before it becomes a
+:class:`~atl_ocp.solve.LoopSolution`; IPOPT (:func:`atl_ocp.solve.solve_loop`)
+stays for cold solves and as the fallback when Newton fails.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sps
+import scipy.sparse.linalg as spla
+
+from .problem import LoopProblem
+
+__all__ = ["NewtonOptions", "NewtonResult", "NewtonCorrector", "newton_corrector"]
+
+
+@dataclass(frozen=True)
+class NewtonOptions:
+    """Stopping rules of the Newton corrector.
+
+    Parameters
+    ----------
+    tol : float
+        Converged when the largest absolute condition violation ``max |g|`` is
+        at most ``tol``. The round-off floor of ``g`` is about 1e-11 (forces
+        reach O(10^3)); the default equals IPOPT's tolerance in
+        :class:`~atl_ocp.solve.Tolerance`.
+    max_iter : int
+        Largest number of Newton steps.
+    max_growth : float
+        The iteration is abandoned as diverging when ``max |g|`` grows by more
+        than this factor in one step (after the first step).
+    """
+
+    tol: float = 1e-10
+    max_iter: int = 12
+    max_growth: float = 2.0
+
+
+@dataclass(frozen=True)
+class NewtonResult:
+    """Outcome of one Newton solve.
+
+    Attributes
+    ----------
+    w : ndarray
+        Last iterate.
+    converged : bool
+        Whether ``max |g| <= tol`` was reached.
+    iterations : int
+        Newton steps taken.
+    violation : float
+        ``max |g|`` at ``w``.
+    reason : str
+        Why the iteration stopped.
+    elapsed : float
+        Wall time in seconds.
+    """
+
+    w: np.ndarray
+    converged: bool
+    iterations: int
+    violation: float
+    reason: str
+    elapsed: float
+
+
+class NewtonCorrector:
+    """Sparse Newton solver for ``g(w, [delta, tau]) = 0`` of one :class:`LoopProblem`.
+
+    Parameters
+    ----------
+    problem : LoopProblem
+        The transcribed loop problem (one mesh).
+    options : NewtonOptions, optional
+        Stopping rules.
+
+    Notes
+    -----
+    The object keeps evaluation buffers and the last LU factorisation; it is
+    not thread-safe (one per process, see :func:`newton_corrector`).
+    """
+
+    def __init__(self, problem: LoopProblem, options: NewtonOptions | None = None) -> None:
+        self.problem = problem
+        self.options = options or NewtonOptions()
+        n = problem.n
+        self.n = n
+        self._w = np.zeros(n)
+        self._p = np.zeros(2)
+        # residual g(w, p)
+        self._g = np.zeros(n)
+        self._gbuf, self._geval = problem.g.buffer()
+        self._gbuf.set_arg(0, memoryview(self._w))
+        self._gbuf.set_arg(1, memoryview(self._p))
+        self._gbuf.set_res(0, memoryview(self._g))
+        # Jacobian in w: CasADi's CCS pattern is SciPy's CSC layout
+        sp = problem.jac_w.sparsity_out(0)
+        self._J_row = np.asarray(sp.row(), dtype=np.int32)
+        self._J_colind = np.asarray(sp.colind(), dtype=np.int32)
+        self._J = np.zeros(sp.nnz())
+        self._Jbuf, self._Jeval = problem.jac_w.buffer()
+        self._Jbuf.set_arg(0, memoryview(self._w))
+        self._Jbuf.set_arg(1, memoryview(self._p))
+        self._Jbuf.set_res(0, memoryview(self._J))
+        # Jacobian in p = [delta, tau], dense (n x 2)
+        spp = problem.jac_p.sparsity_out(0)
+        self._Jp_row = np.asarray(spp.row(), dtype=np.int64)
+        self._Jp_colind = np.asarray(spp.colind(), dtype=np.int64)
+        self._Jp = np.zeros(spp.nnz())
+        self._Jpbuf, self._Jpeval = problem.jac_p.buffer()
+        self._Jpbuf.set_arg(0, memoryview(self._w))
+        self._Jpbuf.set_arg(1, memoryview(self._p))
+        self._Jpbuf.set_res(0, memoryview(self._Jp))
+        self._lu = None
+        # bordered matrix [[J, dg/d delta], [c^T, c_n]] of pseudo-arclength:
+        # J's pattern with one more row (index n) in every column, and a last
+        # dense column; positions of J's values and of the border fixed once
+        extra = np.arange(n + 1, dtype=np.int64)
+        colind = self._J_colind.astype(np.int64)
+        self._B_indptr = np.r_[colind + extra, colind[-1] + n + (n + 1)].astype(np.int32)
+        nnzB = int(self._B_indptr[-1])
+        self._B_indices = np.empty(nnzB, dtype=np.int32)
+        self._B_Jpos = np.empty(len(self._J), dtype=np.int64)
+        self._B_rowpos = np.empty(n, dtype=np.int64)
+        for j in range(n):
+            lo, hi = colind[j], colind[j + 1]
+            start = self._B_indptr[j]
+            self._B_indices[start:start + hi - lo] = self._J_row[lo:hi]
+            self._B_Jpos[lo:hi] = np.arange(start, start + hi - lo)
+            self._B_indices[start + hi - lo] = n
+            self._B_rowpos[j] = start + hi - lo
+        last = self._B_indptr[n]
+        self._B_indices[last:last + n + 1] = np.arange(n + 1)
+        self._B_lastcol = slice(int(last), int(last) + n + 1)
+        #: cumulative wall time (s) per kind of work, for benchmarks
+        self.timings: dict[str, float] = {"residual": 0.0, "jacobian": 0.0, "factorisation": 0.0, "solve": 0.0}
+        self.counts: dict[str, int] = {"residual": 0, "jacobian": 0, "factorisation": 0, "solve": 0}
+
+    # --- evaluations -------------------------------------------------------
+    def _load(self, w: np.ndarray, delta: float, tau: float) -> None:
+        self._w[:] = w
+        self._p[0] = delta
+        self._p[1] = tau
+
+    def residual(self, w: np.ndarray, delta: float, tau: float) -> np.ndarray:
+        """``g(w, [delta, tau])`` as a new array."""
+        t = time.perf_counter()
+        self._load(w, delta, tau)
+        self._geval()
+        self.timings["residual"] += time.perf_counter() - t
+        self.counts["residual"] += 1
+        return self._g.copy()
+
+    def jacobian(self, w: np.ndarray, delta: float, tau: float) -> sps.csc_matrix:
+        """Sparse ``dg/dw`` at ``(w, delta, tau)`` (CSC)."""
+        t = time.perf_counter()
+        self._load(w, delta, tau)
+        self._Jeval()
+        J = sps.csc_matrix((self._J.copy(), self._J_row, self._J_colind), shape=(self.n, self.n))
+        self.timings["jacobian"] += time.perf_counter() - t
+        self.counts["jacobian"] += 1
+        return J
+
+    def jacobian_p(self, w: np.ndarray, delta: float, tau: float) -> np.ndarray:
+        """Dense ``dg/dp``, shape (n, 2): columns ``dg/d delta`` and ``dg/d tau``."""
+        self._load(w, delta, tau)
+        self._Jpeval()
+        out = np.zeros((self.n, 2))
+        for c in range(2):
+            lo, hi = self._Jp_colind[c], self._Jp_colind[c + 1]
+            out[self._Jp_row[lo:hi], c] = self._Jp[lo:hi]
+        return out
+
+    def bordered(self, w: np.ndarray, delta: float, tau: float, row: np.ndarray) -> sps.csc_matrix:
+        """The pseudo-arclength matrix ``[[dg/dw, dg/d delta], [row]]``, shape (n + 1, n + 1)."""
+        t = time.perf_counter()
+        n = self.n
+        self._load(w, delta, tau)
+        self._Jeval()
+        data = np.empty(len(self._B_indices))
+        data[self._B_Jpos] = self._J
+        data[self._B_rowpos] = row[:n]
+        col = np.zeros(n + 1)
+        self._Jpeval()
+        lo, hi = self._Jp_colind[0], self._Jp_colind[1]
+        col[self._Jp_row[lo:hi]] = self._Jp[lo:hi]
+        col[n] = row[n]
+        data[self._B_lastcol] = col
+        B = sps.csc_matrix((data, self._B_indices, self._B_indptr), shape=(n + 1, n + 1))
+        self.timings["jacobian"] += time.perf_counter() - t
+        self.counts["jacobian"] += 1
+        return B
+
+    def factorise(self, J: sps.csc_matrix):
+        """Sparse LU of ``J`` (SuperLU, natural column order); raises on singular ``J``."""
+        t = time.perf_counter()
+        try:
+            lu = spla.splu(J, permc_spec="NATURAL", options={"Equil": False})
+        finally:
+            self.timings["factorisation"] += time.perf_counter() - t
+            self.counts["factorisation"] += 1
+        return lu
+
+    def _solve(self, lu, b: np.ndarray) -> np.ndarray:
+        t = time.perf_counter()
+        x = lu.solve(b)
+        self.timings["solve"] += time.perf_counter() - t
+        self.counts["solve"] += 1
+        return x
+
+    # --- Newton ------------------------------------------------------------
+    def solve(self, w0: np.ndarray, delta: float, tau: float) -> NewtonResult:
+        """Newton's method on ``g(w, [delta, tau]) = 0`` from ``w0``.
+
+        The LU of the last Jacobian evaluated is kept for :meth:`tangent`.
+
+        Returns
+        -------
+        NewtonResult
+            ``converged`` is False (never an exception) when the iteration
+            diverges, meets a singular Jacobian or runs out of steps.
+        """
+        t0 = time.perf_counter()
+        opts = self.options
+        w = np.array(w0, dtype=float, copy=True)
+        g = self.residual(w, delta, tau)
+        viol = float(np.max(np.abs(g))) if np.all(np.isfinite(g)) else math.inf
+        self._lu = None
+        it = 0
+        reason = "max_iter"
+        while True:
+            if not math.isfinite(viol):
+                reason = "non-finite residual"
+                break
+            if viol <= opts.tol and it > 0:
+                reason = "converged"
+                break
+            if it >= opts.max_iter:
+                break
+            try:
+                lu = self.factorise(self.jacobian(w, delta, tau))
+            except RuntimeError as exc:  # SuperLU: "Factor is exactly singular"
+                reason = f"singular Jacobian ({exc})"
+                self._lu = None
+                break
+            self._lu = lu
+            step = self._solve(lu, g)
+            w -= step
+            it += 1
+            g = self.residual(w, delta, tau)
+            new = float(np.max(np.abs(g))) if np.all(np.isfinite(g)) else math.inf
+            if it > 1 and new > opts.max_growth * viol and new > opts.tol:
+                viol = new
+                reason = "diverging"
+                break
+            viol = new
+        converged = reason == "converged"
+        return NewtonResult(w, converged, it, viol, reason, time.perf_counter() - t0)
+
+    def tangent(self, w: np.ndarray, delta: float, tau: float, *, refactor: bool = False) -> np.ndarray:
+        """Tangent ``dw/d(delta, tau)`` of the solution family at ``w``, shape (n, 2).
+
+        ``J dw = -dg/dp``. Uses the LU of the last Newton step (one step away
+        from ``w``, which is enough for a predictor) unless ``refactor``.
+        """
+        lu = self._lu
+        if lu is None or refactor:
+            lu = self.factorise(self.jacobian(w, delta, tau))
+            self._lu = lu
+        Jp = self.jacobian_p(w, delta, tau)
+        return -self._solve(lu, Jp)
+
+
+def newton_corrector(problem: LoopProblem, options: NewtonOptions | None = None) -> NewtonCorrector:
+    """A :class:`NewtonCorrector` for ``problem`` (a new one each call: it holds buffers)."""
+    return NewtonCorrector(problem, options)

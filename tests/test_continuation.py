@@ -1,0 +1,194 @@
+"""Curves of limiting equilibria: agreement with cold solves, limits, step control, folds, CSV, jobs."""
+
+import math
+
+import numpy as np
+import pytest
+
+from atl_ocp import Mesh, solve_loop
+from atl_ocp.continuation import (
+    ContinuationError,
+    ContinuationOptions,
+    LimitCurve,
+    read_curves_csv,
+    trace_limit_curve,
+    trace_limit_curves,
+    write_curves_csv,
+)
+from atl_ocp.newton import NewtonCorrector, NewtonOptions
+from atl_ocp.problem import loop_problem
+from atl_ocp.solve import DEFAULT_MESH, max_overlap
+
+
+def _assert_matches_cold(curve: LimitCurve, indices=None):
+    for i in indices if indices is not None else range(len(curve)):
+        cold = solve_loop(float(curve.delta[i]), curve.tau)
+        assert curve.gamma[i] == pytest.approx(cold.gamma(curve.criterion), rel=1e-9, abs=0), i
+        assert abs(curve.s1[i] - cold.s1) < 1e-9, i
+        assert abs(curve.s2[i] - cold.s2) < 1e-9, i
+        assert curve.H_C[i] == pytest.approx(cold.H_C, rel=1e-9), i
+        assert curve.residual[i] <= curve.tolerance.residual
+
+
+def test_every_point_matches_cold_solve():
+    seen = []
+    c = trace_limit_curve(0.03, delta_min=0.001, delta_max=0.45, points=30, callback=lambda i, s: seen.append((i, s.delta)))
+    assert len(c) == 30 and c.tau == 0.03 and c.criterion == "paper"
+    # every requested overlap is in the result, exactly, in order
+    np.testing.assert_array_equal(c.delta, np.linspace(0.001, 0.45, 30))
+    assert [i for i, _ in seen] == list(range(30))
+    assert c.delta_end == 0.45 and c.delta_end_reason == "requested delta_max"
+    assert set(c.corrector[1:]) == {"newton"}
+    _assert_matches_cold(c)
+
+
+def test_curve_to_the_end_of_the_family_matches_cold_solves():
+    # tau = 0.03: the family reaches the cap (1 - tau)/2 and folds beyond it
+    c = trace_limit_curve(0.03, points=12)
+    cap = max_overlap(0.03)
+    assert c.delta_end == pytest.approx(cap - 1e-4, abs=1e-15)
+    assert "cap" in c.delta_end_reason
+    assert len(c.folds) == 1 and c.folds[0].beyond_cap and cap < c.folds[0].delta < 0.5
+    assert not c.fold.any()
+    _assert_matches_cold(c)
+
+
+def test_tau0_curve_ends():
+    c = trace_limit_curve(0.0)
+    assert len(c) == 200 and c.delta[0] == 0.001 and c.delta_end == pytest.approx(0.5 - 1e-4)
+    assert "1/2" in c.delta_end_reason and c.folds == ()
+    # cubic through the five points at each end, extrapolated to delta = 0 and delta = 1/2
+    g0 = np.polyval(np.polyfit(c.delta[:5], c.gamma[:5], 3), 0.0)
+    g_half = np.polyval(np.polyfit(0.5 - c.delta[-5:], c.gamma[-5:], 3), 0.0)
+    assert abs(g0 / (1.5 * math.pi**2) - 1) < 1e-5
+    assert abs(g_half / (24 * math.pi**2) - 1) < 1e-5
+    # gamma_paper(delta) is not monotonic at zero thickness: a local maximum near
+    # delta = 0.34 and a minimum near 0.37 (confirmed by cold solves on a finer mesh)
+    i_max = int(np.argmax(c.gamma[(c.delta > 0.3) & (c.delta < 0.36)])) + int(np.sum(c.delta <= 0.3))
+    assert 0.33 < c.delta[i_max] < 0.35
+    assert c.gamma[i_max] > c.gamma[int(np.argmin(np.abs(c.delta - 0.37)))]
+    # tau = 0 identities hold along the traced curve
+    np.testing.assert_allclose(c.s1, c.delta, atol=1e-9)
+    np.testing.assert_allclose(c.s2, 1 - c.delta, atol=1e-9)
+
+
+def test_too_large_step_halves_and_completes():
+    # a single step from 0.001 to 0.45 with a Newton corrector allowed 3 steps and no IPOPT
+    # fallback cannot converge: the step must halve until it does, and the curve complete
+    opts = ContinuationOptions(initial_step=0.45, max_step=0.45, ipopt_fallback=False,
+                               newton=NewtonOptions(max_iter=3))
+    c = trace_limit_curve(0.03, delta_max=0.45, points=3, options=opts)
+    assert c.failed_steps >= 1
+    np.testing.assert_array_equal(c.delta, np.linspace(0.001, 0.45, 3))
+    _assert_matches_cold(c)
+
+
+def test_unreachable_point_raises_naming_where():
+    # past the fold at tau = 0.05 (delta ~ 0.4734) natural continuation cannot go on
+    with pytest.raises(ContinuationError, match=r"could not reach delta=0\.474"):
+        trace_limit_curve(0.05, delta_min=0.47, delta_max=0.474, points=2,
+                          options=ContinuationOptions(min_step=1e-5))
+
+
+def test_fold_before_the_cap_ends_the_curve():
+    c = trace_limit_curve(0.05, delta_min=0.3, points=6)
+    cap = max_overlap(0.05)
+    assert "fold" in c.delta_end_reason
+    assert len(c.folds) == 1 and not c.folds[0].beyond_cap
+    d_f = c.folds[0].delta
+    assert c.delta_end == d_f < cap and c.fold[-1] and not c.fold[:-1].any()
+    # the fold is genuine: dg/dw turns singular there, so the tangent dw/d delta blows up
+    # (like (d_f - delta)^-1/2) next to it, and no solution exists a little beyond it
+    nc = NewtonCorrector(loop_problem(DEFAULT_MESH))
+    before = solve_loop(float(c.delta[-2]), 0.05)
+    near = solve_loop(d_f - 1e-6, 0.05, guess=before)
+    slope = lambda s: abs(nc.tangent(s.w, s.delta, 0.05, refactor=True)[nc.problem.index.H_C, 0])  # noqa: E731
+    assert slope(near) > 100 * slope(before)
+    r = nc.solve(near.w, d_f + 1e-4, 0.05)
+    assert not r.converged
+    # gamma steepens towards the fold
+    slopes = np.diff(c.gamma) / np.diff(c.delta)
+    assert slopes[-1] > 5 * slopes[0]
+
+
+def test_no_fold_at_small_thickness():
+    c = trace_limit_curve(0.01, delta_min=0.3, points=4)
+    assert c.folds == () and "cap" in c.delta_end_reason
+
+
+@pytest.mark.slow
+def test_folds_over_tau_range():
+    """Whole range tau in [0, 0.05]: where the family folds (README table)."""
+    found = {}
+    for tau in np.round(np.arange(0, 0.0501, 0.005), 4):
+        c = trace_limit_curve(float(tau), delta_min=0.3, points=3)
+        found[float(tau)] = c.folds
+        for f in c.folds:
+            assert 0.45 < f.delta < 0.5 and f.gamma > c.gamma[0]
+    assert all(found[t] == () for t in (0.0, 0.005, 0.01, 0.015, 0.02))
+    assert all(len(found[t]) == 1 for t in (0.025, 0.03, 0.035, 0.04, 0.045, 0.05))
+    # the fold moves to smaller overlaps as the strip gets thicker
+    d = [found[t][0].delta for t in (0.025, 0.03, 0.035, 0.04, 0.045, 0.05)]
+    assert np.all(np.diff(d) < 0)
+
+
+def test_energy_criterion_at_zero_thickness():
+    c = trace_limit_curve(0.0, delta_max=0.4, points=5, criterion="energy")
+    p = trace_limit_curve(0.0, delta_max=0.4, points=5, criterion="paper")
+    assert c.criterion == "energy"
+    # at tau = 0, gamma_energy = u_A(s1)^2 = (2/3) gamma_paper
+    np.testing.assert_allclose(c.gamma, 2.0 / 3.0 * p.gamma, rtol=1e-8)
+    _assert_matches_cold(c, indices=[2, 4])
+
+
+def test_csv_round_trip_is_exact(tmp_path):
+    a = trace_limit_curve(0.0, delta_max=0.3, points=5)
+    b = trace_limit_curve(0.05, delta_min=0.4, points=4)  # ends at a fold
+    path = tmp_path / "c.csv"
+    a.to_csv(path)
+    r = LimitCurve.from_csv(path)
+    for name in ("delta", "gamma", "s1", "s2", "H_C", "residual", "iterations", "fold"):
+        np.testing.assert_array_equal(getattr(r, name), getattr(a, name))
+    assert r.metadata() == a.metadata() and r.corrector == a.corrector
+    text = path.read_text()
+    assert "criterion: paper" in text and "G_c L^2/K" in text and "Delta/L" in text
+    write_curves_csv([a, b], path)
+    ra, rb = read_curves_csv(path)
+    assert rb.metadata() == b.metadata() and rb.fold[-1]
+    np.testing.assert_array_equal(rb.gamma, b.gamma)
+    assert LimitCurve.from_csv(path, tau=0.05).delta_end == b.delta_end
+    with pytest.raises(ValueError, match="2 curves"):
+        LimitCurve.from_csv(path)
+    bad = tmp_path / "bad.csv"
+    lines = text.splitlines()
+    lines[-2] = lines[-2].replace(",", ",x", 1)
+    bad.write_text("\n".join(lines) + "\n")
+    with pytest.raises(ValueError, match=rf"line {len(lines) - 1}"):
+        read_curves_csv(bad)
+
+
+def test_parallel_jobs_identical_to_serial():
+    kw = dict(delta_max=0.2, points=4)
+    serial = trace_limit_curves([0.0, 0.03], jobs=1, **kw)
+    parallel = trace_limit_curves([0.0, 0.03], jobs=2, **kw)
+    for s, p in zip(serial, parallel):
+        assert s.tau == p.tau
+        for name in ("delta", "gamma", "s1", "s2", "H_C", "residual", "iterations", "fold"):
+            np.testing.assert_array_equal(getattr(s, name), getattr(p, name))
+
+
+def test_other_mesh_and_inputs():
+    c = trace_limit_curve(0.02, delta_max=0.2, points=3, mesh=Mesh(10, 5))
+    assert c.mesh == Mesh(10, 5)
+    for kwargs, msg in [
+        (dict(tau=-0.1), "tau"),
+        (dict(tau=0.0, points=1), "points"),
+        (dict(tau=0.0, delta_min=0.3, delta_max=0.2), "delta_max"),
+        (dict(tau=0.03, delta_max=0.49), "delta must be below"),
+        (dict(tau=0.0, criterion="bogus"), "criterion"),
+        (dict(tau=float("nan")), "tau"),
+    ]:
+        with pytest.raises(ValueError, match=msg):
+            trace_limit_curve(**kwargs)
+    with pytest.raises(ValueError, match="jobs"):
+        trace_limit_curves([0.0], jobs=0)
