@@ -116,7 +116,6 @@ def test_no_fold_at_small_thickness():
     assert c.folds == () and "cap" in c.delta_end_reason
 
 
-@pytest.mark.slow
 def test_folds_over_tau_range():
     """Whole range tau in [0, 0.05]: where the family folds (README table)."""
     found = {}
@@ -192,3 +191,24 @@ def test_other_mesh_and_inputs():
             trace_limit_curve(**kwargs)
     with pytest.raises(ValueError, match="jobs"):
         trace_limit_curves([0.0], jobs=0)
+
+
+def test_cli_curve(tmp_path, capsys):
+    from atl_ocp.cli import main
+
+    out, png, data = tmp_path / "c.csv", tmp_path / "s.png", tmp_path / "e.csv"
+    data.write_text("delta,gamma,outcome\n0.1,40,equilibrium\n0.2,20,unravel\n0.3,80,overhang\n")
+    rc = main(["curve", "--tau", "0", "0.03", "--points", "4", "--delta-max", "0.3", "--out", str(out),
+               "--plot", str(png), "--data", str(data), "--no-progress"])
+    assert rc == 0
+    text = capsys.readouterr().out
+    assert "tau=0.03 (paper): end: requested delta_max" in text and "folds: none" in text
+    curves = read_curves_csv(out)
+    assert [c.tau for c in curves] == [0.0, 0.03] and png.stat().st_size > 1000
+    data.write_text("delta,gamma,outcome\n0.1,40,equilibrium\n0.2,20,exploded\n")
+    assert main(["curve", "--points", "4", "--data", str(data), "--out", str(out), "--plot", str(png)]) == 2
+    err = capsys.readouterr().err
+    assert "row 2 (line 3)" in err and "exploded" in err and "Traceback" not in err
+    assert main(["curve", "--tau", "0.3", "--out", str(out), "--plot", str(png)]) == 2
+    assert main(["curve", "--points", "1", "--out", str(out), "--plot", str(png)]) == 2
+    assert main(["curve", "--out", str(tmp_path / "no" / "c.csv")]) == 2
