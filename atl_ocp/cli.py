@@ -16,7 +16,7 @@ from typing import Sequence
 __all__ = ["main", "build_parser", "COMMANDS", "UsageError"]
 
 #: Command modules under atl_ocp.commands, in the order shown in --help.
-COMMANDS: tuple[str, ...] = ("solve", "demo", "curve")
+COMMANDS: tuple[str, ...] = ("solve", "demo", "classify", "gc", "paths", "check", "curve", "image")
 
 
 class UsageError(Exception):
