@@ -46,6 +46,15 @@ def draw_loop(ax, sol: LoopSolution, *, legend: bool = True, title: str | None =
                  fontsize=9)
     if legend:
         ax.legend(fontsize=7, loc="upper right")
+    _flag_contact(ax, sol)
+
+
+def _flag_contact(ax, sol: LoopSolution) -> None:
+    """Mark a shape whose single layer touches the overlap or itself as non-physical."""
+    contact = getattr(sol, "contact", None)
+    if contact is not None and not contact.physical:
+        ax.text(0.5, 0.02, "NON-PHYSICAL: " + contact.reason, transform=ax.transAxes, ha="center", va="bottom",
+                fontsize=7, color="red", wrap=True)
 
 
 def plot_loops(solutions: Sequence[LoopSolution], path: str, *, ncols: int = 3) -> None:

@@ -9,6 +9,7 @@ a fine grid that is not the collocation grid, and of the boundary conditions.
 
 from __future__ import annotations
 
+import functools
 import math
 import time
 from dataclasses import dataclass, field
@@ -186,6 +187,44 @@ class LoopSolution:
 
             return gamma_energy(self)
         raise ValueError(f"criterion must be 'paper' or 'energy', got {criterion!r}")
+
+    @functools.cached_property
+    def stability(self):
+        """Second-order test (:class:`atl_ocp.stability.Stability`), computed on demand."""
+        from .stability import loop_stability  # local: optional heavier module
+
+        return loop_stability(self)
+
+    @property
+    def stable(self) -> bool:
+        """Whether the equilibrium is a strict local minimum of the energy (reduced Hessian > 0)."""
+        return self.stability.stable
+
+    @property
+    def min_eigenvalue(self) -> float:
+        """Smallest eigenvalue of the reduced Hessian of the discretised energy."""
+        return self.stability.min_eigenvalue
+
+    @functools.cached_property
+    def contact(self):
+        """Self-contact test (:class:`atl_ocp.contact.Contact`), computed on demand."""
+        from .contact import self_contact  # local
+
+        return self_contact(self)
+
+    @property
+    def physical(self) -> bool:
+        """False if region B crosses or comes closer than tau to the overlap or to itself."""
+        return self.contact.physical
+
+    def json_extras(self) -> dict:
+        """Keys added to ``atl solve --json``: gamma_energy, stability and self-contact."""
+        return {
+            "gamma_energy": self.gamma("energy"),
+            "stable": self.stable,
+            "min_eigenvalue": self.min_eigenvalue,
+            "physical": self.physical,
+        }
 
     def summary(self) -> dict:
         """The key numbers as a plain dict (JSON-serialisable)."""

@@ -67,3 +67,60 @@ def test_sensitivity_energy_is_solution_energy():
     tp = solve_loop(0.2, 0.03 + h, guess=sol).energy
     tm = solve_loop(0.2, 0.03 - h, guess=sol).energy
     assert es.e_tau == pytest.approx((tp - tm) / (2 * h), rel=1e-6)
+
+
+# --- the independent energy minimiser -------------------------------------------------------
+
+from atl_ocp.energy import minimise_energy  # noqa: E402
+from atl_ocp.solve import SolveError  # noqa: E402
+
+
+def test_minimiser_tau0_kinematics_exact():
+    m = minimise_energy(0.2, 0.0, n=100)
+    assert m.s1 == pytest.approx(0.2, abs=1e-14)
+    assert m.s2 == pytest.approx(0.8, abs=1e-14)
+    assert m.criterion == "energy"
+    # the jump condition u_B = 2 u_A emerges (second order in 1/n)
+    assert m.u_B_s1 == pytest.approx(2 * m.u_A_s1, rel=1e-3)
+
+
+@pytest.mark.parametrize("tau", [0.0, 0.01, 0.03])
+@pytest.mark.parametrize("delta", [0.02, 0.1, 0.3])
+def test_minimiser_gamma_equals_peeling_fd_of_its_minimum_energy(delta, tau):
+    """The minimiser's multipliers give the energy release rate of its own family to 1e-6."""
+    n = 100
+    m = minimise_energy(delta, tau, n=n)
+    c = peeling_ratio(m.u_A_s1, tau)
+
+    def E(x: float) -> float:
+        return minimise_energy((delta - c * x) / (1 - x), tau / (1 - x), n=n, guess=m).energy / (1 - x)
+
+    h = 2e-4
+    dE = (8 * (E(h) - E(-h)) - (E(2 * h) - E(-2 * h))) / (12 * h)
+    assert m.gamma_energy == pytest.approx(-dE / c, rel=1e-6)
+
+
+def test_minimiser_gamma_converges_to_bvp_at_tau0():
+    sol = solve_loop(0.1, 0.0)
+    d1 = abs(minimise_energy(0.1, 0.0, n=100).gamma_energy - gamma_energy(sol))
+    d2 = abs(minimise_energy(0.1, 0.0, n=200).gamma_energy - gamma_energy(sol))
+    assert math.log2(d1 / d2) == pytest.approx(2.0, abs=0.1)
+
+
+@pytest.mark.parametrize("delta", [0.02, 0.1, 0.3])
+def test_gamma_energy_tau_003_bvp_vs_interface_minimiser(delta):
+    """For tau > 0 the two families' criteria differ by a model term, not by discretisation:
+    measured relative gaps are about 1.4 %, 1.7 % and 0.5 % at delta = 0.02, 0.1, 0.3."""
+    sol = solve_loop(delta, 0.03)
+    g1, g2 = (minimise_energy(delta, 0.03, n=k).gamma_energy for k in (200, 400))
+    g_limit = (4 * g2 - g1) / 3
+    gap = abs(g_limit - gamma_energy(sol)) / gamma_energy(sol)
+    assert 1e-3 < gap < 0.03
+
+
+def test_minimiser_bad_input():
+    with pytest.raises(ValueError, match="n .elements per region"):
+        minimise_energy(0.2, 0.0, n=2)
+    with pytest.raises(ValueError, match="delta"):
+        minimise_energy(0.6, 0.0)
+    assert issubclass(SolveError, RuntimeError)
