@@ -9,10 +9,11 @@ and :func:`load_table` keeps it in a JSON file in the user's cache directory,
 rebuilt whenever the mesh, tolerance, criterion, grid or package version
 stored in the file differ from the ones asked for.
 
-Interpolation: on each row a cubic spline of ``log gamma_c`` in delta (its
+Interpolation: on each row a cubic spline of ``log gamma_c`` in delta (of
+``gamma_c`` itself on a row where it is not positive throughout; its
 first node is delta = 0, the row's limit :func:`gamma_c_zero_overlap`
 extrapolated from solves at small overlaps); across rows Lagrange cubic
-interpolation in tau. The error bound is measured, not assumed: the table is
+interpolation of those values in tau. The error bound is measured, not assumed: the table is
 compared with direct solves at points midway between rows and between
 delta nodes, and :attr:`GammaTable.error_bound` is twice the largest
 discrepancy found. Beyond the last delta a row could solve (the family ends,
@@ -222,8 +223,16 @@ class GammaTable:
     _splines: tuple = field(default=(), repr=False, compare=False)
 
     def __post_init__(self) -> None:
-        splines = tuple(CubicSpline(d, np.log(g)) for d, g in zip(self.row_deltas, self.row_gammas))
-        object.__setattr__(self, "_splines", splines)
+        splines = []
+        for d, g in zip(self.row_deltas, self.row_gammas):
+            if not np.all(np.isfinite(g)):
+                raise ValueError(f"gamma_c table: non-finite values in a row ({self.criterion})")
+            if np.all(g > 0):  # log gamma is smoother where gamma_c climbs steeply
+                sp = CubicSpline(d, np.log(g))
+                splines.append(lambda x, sp=sp: np.exp(sp(x)))
+            else:  # a criterion that changes sign on this row: interpolate gamma itself
+                splines.append(CubicSpline(d, g))
+        object.__setattr__(self, "_splines", tuple(splines))
 
     # -- evaluation ---------------------------------------------------------
     def _rows_for(self, tau: float) -> tuple[np.ndarray, np.ndarray]:
@@ -254,8 +263,8 @@ class GammaTable:
             idx, w = self._rows_for(ti)
             if idx.size == 0 or di > np.min(self.delta_max[idx]) + 1e-12:
                 continue
-            logs = np.array([self._splines[j](di) for j in idx])
-            flat_o[i] = float(np.exp(np.dot(w, logs)))
+            vals = np.array([self._splines[j](di) for j in idx])
+            flat_o[i] = float(np.dot(w, vals))
         return float(out) if out.ndim == 0 else out
 
     def error_bound_at(self, delta: float | np.ndarray, tau: float | np.ndarray) -> np.ndarray | float:

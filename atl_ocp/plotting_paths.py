@@ -80,7 +80,7 @@ def plot_paths(experiments, outcomes, table: GammaTable, path: str) -> None:
     ax.set_xlim(0, 0.5)
     ax.set_xlabel("delta = Delta/L")
     ax.set_ylabel("gamma = G_c L^2 / K")
-    ax.legend(fontsize=7, loc="upper left")
+    ax.legend(fontsize=7, loc="lower right")
     ax.set_title("Opening paths (delta0 - x)/(1 - x), gamma0 (1 - x)^2", fontsize=9)
     fig.tight_layout()
     try:

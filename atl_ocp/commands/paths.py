@@ -20,7 +20,10 @@ imposed one is ``L0 = L + Delta_initial - Delta_final``.
 The imposed state is ``delta0 = Delta_initial/L0``, ``gamma0 = G_c L0^2/K``,
 ``tau0 = t/L0``; the observed final state, after an overhang ``X =
 Delta_initial - Delta_final``, is ``(Delta_final, G_c L^2/K, t/L)`` with
-``L = L0 - X``. Every bad row is reported by its line number (one line in all).
+``L = L0 - X``. Blank lines and lines starting with ``#`` are skipped. Every bad row is
+reported by its line number (one line in all). (:mod:`atl_ocp.experiments`
+reads the non-dimensional Figure-4 format ``delta, gamma, outcome``; this
+file is the dimensional one of Figure 5.)
 """
 
 from __future__ import annotations
@@ -148,26 +151,28 @@ def read_experiments(path: str, material: dict) -> list[Experiment]:
     """
     try:
         with open(path, newline="") as fh:
-            reader = csv.DictReader(fh)
-            header = [h.strip() for h in (reader.fieldnames or [])]
-            reader.fieldnames = header
-            missing = [c for c in REQUIRED_COLUMNS if c not in header]
-            if missing:
-                raise ValueError(f"{path}: missing column(s) {', '.join(missing)}; required: {', '.join(REQUIRED_COLUMNS)}")
-            rows, bad = [], []
-            for row in reader:
-                line = reader.line_num
-                if None in row:
-                    bad.append(f"line {line}: more fields than columns")
-                    continue
-                if not any((v or "").strip() for v in row.values()):
-                    continue  # blank line
-                try:
-                    rows.append(parse_row(row, line, material))
-                except ValueError as exc:
-                    bad.append(f"line {line}: {exc}")
+            text = fh.read()
     except UnicodeDecodeError:
         raise ValueError(f"{path}: not a text CSV file") from None
+    lines = [(i + 1, ln) for i, ln in enumerate(text.splitlines()) if ln.strip() and not ln.lstrip().startswith("#")]
+    if not lines:
+        raise ValueError(f"{path}: empty file (a header row {','.join(REQUIRED_COLUMNS)} is required)")
+    try:
+        header = [h.strip() for h in next(csv.reader([lines[0][1]]))]
+        missing = [c for c in REQUIRED_COLUMNS if c not in header]
+        if missing:
+            raise ValueError(f"{path}: missing column(s) {', '.join(missing)}; required: {', '.join(REQUIRED_COLUMNS)}")
+        rows, bad = [], []
+        for line, ln in lines[1:]:
+            fields = next(csv.reader([ln]))
+            if len(fields) > len(header):
+                bad.append(f"line {line}: {len(fields)} fields but {len(header)} columns")
+                continue
+            row = dict(zip(header, fields))
+            try:
+                rows.append(parse_row(row, line, material))
+            except ValueError as exc:
+                bad.append(f"line {line}: {exc}")
     except csv.Error as exc:
         raise ValueError(f"{path}: malformed CSV ({exc})") from None
     if bad:
