@@ -213,6 +213,12 @@ class LimitCurve:
         Wall time of the trace in seconds.
     failed_steps : int
         Corrector failures that made the step halve.
+    timings : dict
+        Wall time (s) by kind of work: ``cold_start``, ``explore``, and for the
+        requested points ``newton_residual``, ``newton_jacobian``,
+        ``newton_factorisation``, ``newton_solve`` (Newton corrector and tangent),
+        ``certification`` and ``ipopt`` (warm IPOPT corrector or fallback,
+        certification included).
     """
 
     tau: float
@@ -233,6 +239,7 @@ class LimitCurve:
     tolerance: Tolerance = Tolerance()
     elapsed: float = 0.0
     failed_steps: int = 0
+    timings: dict = field(default_factory=dict, compare=False)
 
     def __len__(self) -> int:
         return len(self.delta)
@@ -250,6 +257,7 @@ class LimitCurve:
                           "residual": self.tolerance.residual},
             "elapsed": self.elapsed,
             "failed_steps": self.failed_steps,
+            "timings": self.timings,
         }
 
     def to_csv(self, path: str | os.PathLike) -> None:
@@ -365,6 +373,7 @@ def read_curves_csv(path: str | os.PathLike) -> tuple[LimitCurve, ...]:
             tolerance=Tolerance(float(t["ipopt"]), float(t["constraints"]), float(t["residual"])),
             elapsed=float(meta["elapsed"]),
             failed_steps=int(meta.get("failed_steps", 0)),
+            timings={str(k): float(v) for k, v in meta.get("timings", {}).items()},
         ))
     if by_tau:
         raise ValueError(f"{path}: rows with tau = {', '.join(f'{t:g}' for t in by_tau)} have no '# curve' metadata line")
@@ -545,10 +554,16 @@ class _Natural:
         self.P, self.tau, self.opts, self.tol, self.nc = problem, tau, opts, tol, newton
         self.h = opts.initial_step
         self.failed = 0
+        self.time_certify = 0.0
+        self.time_ipopt = 0.0
 
     def _certify(self, w, delta, status, iters, elapsed):
+        t = time.perf_counter()
         lam = np.zeros(self.P.n)
-        return build_solution(self.P, w, lam, delta, self.tau, self.tol, status, iters, elapsed)
+        try:
+            return build_solution(self.P, w, lam, delta, self.tau, self.tol, status, iters, elapsed)
+        finally:
+            self.time_certify += time.perf_counter() - t
 
     def step(self, sol: LoopSolution, dw: np.ndarray, delta: float):
         """One corrector solve at ``delta`` from ``sol``; returns (solution, iterations, corrector) or None."""
@@ -565,10 +580,13 @@ class _Natural:
                     pass
             if not self.opts.ipopt_fallback:
                 return None, r.iterations, "newton"
+        t = time.perf_counter()
         try:
             s = solve_loop(delta, self.tau, guess=sol, mesh=self.P.mesh, tolerance=self.tol)
         except SolveError:
             return None, 0, "ipopt"
+        finally:
+            self.time_ipopt += time.perf_counter() - t
         return s, s.iterations, "ipopt"
 
     def tangent(self, sol: LoopSolution, corrector: str) -> np.ndarray:
@@ -666,11 +684,15 @@ def trace_limit_curve(
     newton = NewtonCorrector(problem, opts.newton)
 
     sol0 = solve_loop(delta_min, tau, mesh=mesh, tolerance=tol)  # cold: circle, then homotopy in tau
+    timings = {"cold_start": time.perf_counter() - t_start}
     cap = max_overlap(tau)
     folds: list[Fold] = []
     fold_w = None
     if delta_max is None:
+        t_ex = time.perf_counter()
         ex = _explore(problem, newton, sol0, tau, opts, tol)
+        timings["explore"] = time.perf_counter() - t_ex
+        newton.reset_timings()
         cap_end = cap - opts.end_margin
         for d_f, w_f in ex.folds:
             try:
@@ -722,6 +744,10 @@ def trace_limit_curve(
         if callback is not None:
             callback(i, s)
 
+    for k, v in newton.timings.items():
+        timings[f"newton_{k}"] = v
+    timings["certification"] = nat.time_certify
+    timings["ipopt"] = nat.time_ipopt
     arr = lambda f: np.array([f(s) for s in sols], dtype=float)  # noqa: E731
     return LimitCurve(
         tau=tau,
@@ -742,6 +768,7 @@ def trace_limit_curve(
         tolerance=tol,
         elapsed=time.perf_counter() - t_start,
         failed_steps=nat.failed,
+        timings=timings,
     )
 
 

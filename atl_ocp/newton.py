@@ -53,11 +53,15 @@ class NewtonOptions:
     max_growth : float
         The iteration is abandoned as diverging when ``max |g|`` grows by more
         than this factor in one step (after the first step).
+    chord_rate : float
+        A step with an LU that is not refreshed must cut ``max |g|`` by at
+        least this factor; otherwise the Jacobian is refactorised.
     """
 
     tol: float = 1e-10
     max_iter: int = 12
     max_growth: float = 2.0
+    chord_rate: float = 0.1
 
 
 @dataclass(frozen=True)
@@ -160,6 +164,12 @@ class NewtonCorrector:
         self.timings: dict[str, float] = {"residual": 0.0, "jacobian": 0.0, "factorisation": 0.0, "solve": 0.0}
         self.counts: dict[str, int] = {"residual": 0, "jacobian": 0, "factorisation": 0, "solve": 0}
 
+    def reset_timings(self) -> None:
+        """Zero :attr:`timings` and :attr:`counts`."""
+        for k in self.timings:
+            self.timings[k] = 0.0
+            self.counts[k] = 0
+
     # --- evaluations -------------------------------------------------------
     def _load(self, w: np.ndarray, delta: float, tau: float) -> None:
         self._w[:] = w
@@ -233,10 +243,23 @@ class NewtonCorrector:
         return x
 
     # --- Newton ------------------------------------------------------------
-    def solve(self, w0: np.ndarray, delta: float, tau: float) -> NewtonResult:
+    def solve(self, w0: np.ndarray, delta: float, tau: float, *, reuse_lu: bool = False) -> NewtonResult:
         """Newton's method on ``g(w, [delta, tau]) = 0`` from ``w0``.
 
-        The LU of the last Jacobian evaluated is kept for :meth:`tangent`.
+        Parameters
+        ----------
+        w0 : ndarray
+            Initial guess (a predictor).
+        delta, tau : float
+            Parameters.
+        reuse_lu : bool, optional
+            Start with the LU kept from the last factorisation (chord steps,
+            no new factorisation) and refactorise only when the residual
+            does not fall at least ``options.chord_rate`` per step. Along a
+            continuation path the kept LU is that of the previous point,
+            ``O(h)`` away, so the chord steps converge fast.
+
+        The LU of the last Jacobian factorised is kept for :meth:`tangent`.
 
         Returns
         -------
@@ -249,7 +272,8 @@ class NewtonCorrector:
         w = np.array(w0, dtype=float, copy=True)
         g = self.residual(w, delta, tau)
         viol = float(np.max(np.abs(g))) if np.all(np.isfinite(g)) else math.inf
-        self._lu = None
+        lu = self._lu if reuse_lu else None
+        fresh = False  # whether lu is the Jacobian at an iterate of this solve
         it = 0
         reason = "max_iter"
         while True:
@@ -261,23 +285,30 @@ class NewtonCorrector:
                 break
             if it >= opts.max_iter:
                 break
-            try:
-                lu = self.factorise(self.jacobian(w, delta, tau))
-            except RuntimeError as exc:  # SuperLU: "Factor is exactly singular"
-                reason = f"singular Jacobian ({exc})"
-                self._lu = None
-                break
-            self._lu = lu
+            if lu is None:
+                try:
+                    lu = self.factorise(self.jacobian(w, delta, tau))
+                except RuntimeError as exc:  # SuperLU: "Factor is exactly singular"
+                    reason = f"singular Jacobian ({exc})"
+                    lu = None
+                    break
+                fresh = True
             step = self._solve(lu, g)
-            w -= step
+            w_new = w - step
             it += 1
-            g = self.residual(w, delta, tau)
-            new = float(np.max(np.abs(g))) if np.all(np.isfinite(g)) else math.inf
+            g_new = self.residual(w_new, delta, tau)
+            new = float(np.max(np.abs(g_new))) if np.all(np.isfinite(g_new)) else math.inf
+            if not fresh and not new <= opts.chord_rate * viol and new > opts.tol:
+                lu = None  # the kept LU is too far off: discard the chord step, refactorise here
+                continue
             if it > 1 and new > opts.max_growth * viol and new > opts.tol:
-                viol = new
+                w, g, viol = w_new, g_new, new
                 reason = "diverging"
                 break
-            viol = new
+            if fresh and not new <= opts.chord_rate * viol:
+                lu = None  # quadratic convergence expected: refactorise at the next iterate
+            w, g, viol = w_new, g_new, new
+        self._lu = lu
         converged = reason == "converged"
         return NewtonResult(w, converged, it, viol, reason, time.perf_counter() - t0)
 
