@@ -333,6 +333,12 @@ def classify(
     below, and :func:`scipy.optimize.brentq` on direct solves refines it. The
     scan resolves crossings separated by more than its spacing; below its last
     point (delta = SCAN_STEP) it also checks the overlaps :data:`TAIL_DELTAS`.
+
+    Along a path ``delta < max_overlap(tau)`` holds for every x if it holds at
+    x = 0 (``2 (delta0 - x) < 1 - x - tau0`` follows from ``2 delta0 < 1 - tau0``),
+    so the only way out of the solvable range is ``tau`` reaching 0.2 (or the
+    family of solutions ending); both raise :class:`PathOutOfRange` unless the
+    crossing came first.
     """
     delta0, gamma0, tau0 = check_imposed_state(delta0, gamma0, tau0)
     if criterion not in ("paper", "energy"):

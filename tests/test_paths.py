@@ -289,3 +289,17 @@ def test_cli_paths_end_to_end(tmp_path, capsys):
     assert main(argv) == 0
     out = capsys.readouterr().out
     assert "3 experiments" in out and png.stat().st_size > 10000
+
+
+@pytest.mark.slow
+def test_energy_criterion_finite_thickness(tmp_path):
+    pytest.importorskip("atl_ocp.energy_release")
+    table = load_table("energy", spec=SMALL, cache_dir=tmp_path)
+    state = (0.3, 40.0, 0.02)
+    o = classify(*state, "energy", table=table)
+    assert o.kind == "overhang"
+    assert (o.delta, o.gamma, o.tau) == path_state(o.overhang, *state)
+    assert abs(o.gamma - _direct_gamma(o.delta, o.tau, "energy")) <= 1e-7 * o.gamma
+    gb = bounding_curve(0.2, 0.02, "energy", table=table)
+    assert classify(0.2, gb * 1.02, 0.02, "energy", table=table).kind == "overhang"
+    assert classify(0.2, gb * 0.98, 0.02, "energy", table=table).kind == "unravel"
