@@ -4,6 +4,9 @@ from .collocation import Mesh
 from .solve import LoopSolution, RegionFields, SolveError, Tolerance, check_inputs, max_overlap, solve_loop
 from .continuation import ContinuationError, LimitCurve, trace_limit_curve, trace_limit_curves
 from .experiments import read_experiments
+from .energy import EnergySolution, minimise_energy
+from .energy_release import gamma_energy
+from .crosscheck import CrossCheck, cross_check
 
 __version__ = "0.1.0"
 
@@ -21,5 +24,10 @@ __all__ = [
     "trace_limit_curve",
     "trace_limit_curves",
     "read_experiments",
+    "EnergySolution",
+    "minimise_energy",
+    "gamma_energy",
+    "CrossCheck",
+    "cross_check",
     "__version__",
 ]

@@ -52,6 +52,10 @@ def test_interface_minimiser_differs_from_bvp_by_a_model_term(delta, tau):
     uC = uA / (1 + tau * uA)
     jump = m2.u_B_s1 - (uA + uC - 0.5 * tau * uC**2)
     assert jump == pytest.approx(tau * (m2.length_multiplier + 0.5 * m2.overlap_multiplier), rel=5e-3)
+    # the Hamiltonian jump at s1 that the free s1 produces: H_A - H_B = mu + nu
+    W = uA**2 / 2 + uA**2 / (2 * (1 + tau * uA))
+    dW = uA + uC - 0.5 * tau * uC**2
+    assert uA * dW - W - m2.u_B_s1**2 / 2 == pytest.approx(m2.length_multiplier + m2.overlap_multiplier, rel=1e-3)
     # ...and the BVP's jump is tau H_C, with H_C the length multiplier of the fixed-s1 problem
     bvp_jump = sol.u_B_s1 - (sol.u_A_s1 + sol.u_A_s1 / (1 + tau * sol.u_A_s1)
                               - 0.5 * tau * (sol.u_A_s1 / (1 + tau * sol.u_A_s1)) ** 2)
