@@ -125,9 +125,15 @@ class ContinuationOptions:
         Step growth factor after an easy correction (at most ``easy_iterations``).
     easy_iterations, slow_iterations : int
         A correction with at most ``easy_iterations`` Newton steps grows the
-        step; one with more than ``slow_iterations`` halves the next step.
+        step; one with more than ``slow_iterations`` halves the next step
+        (two chord steps count as one Newton step).
     ipopt_fallback : bool
         Try IPOPT (warm) when Newton fails, before halving.
+    chord : bool
+        Let the Newton corrector start with the LU kept from the previous
+        point (chord steps) when that LU is recent: computed while solving
+        the previous point, or reused there in at most 3 steps. It
+        refactorises as soon as a step cuts the residual less than tenfold.
     corrector : {"newton", "ipopt"}
         Corrector of the natural steps. ``"ipopt"`` uses
         :func:`~atl_ocp.solve.solve_loop` warm-started (the benchmark compares both).
@@ -148,6 +154,7 @@ class ContinuationOptions:
     easy_iterations: int = 3
     slow_iterations: int = 6
     ipopt_fallback: bool = True
+    chord: bool = True
     corrector: Literal["newton", "ipopt"] = "newton"
     end_margin: float = 1e-4
     arclength_step: float = 0.05
@@ -556,6 +563,9 @@ class _Natural:
         self.failed = 0
         self.time_certify = 0.0
         self.time_ipopt = 0.0
+        self.last_failure = ""
+        self.reuse = False  # whether the corrector's kept LU is recent enough for chord steps
+        self.effort = 0  # Newton-step equivalent of the last correction (step control)
 
     def _certify(self, w, delta, status, iters, elapsed):
         t = time.perf_counter()
@@ -569,24 +579,34 @@ class _Natural:
         """One corrector solve at ``delta`` from ``sol``; returns (solution, iterations, corrector) or None."""
         t0 = time.perf_counter()
         h = delta - sol.delta
+        self.last_failure = ""
         if self.opts.corrector == "newton":
-            r = self.nc.solve(sol.w + h * dw, delta, self.tau)
+            r = self.nc.solve(sol.w + h * dw, delta, self.tau, reuse_lu=self.reuse and self.opts.chord)
+            self.reuse = r.converged and (r.factorisations > 0 or r.iterations <= 3)
             if r.converged:
                 try:
                     s = self._certify(r.w, delta, "newton: converged", r.iterations, time.perf_counter() - t0)
                     if 0.0 < s.s1 < s.s2 < 1.0:
+                        # two chord steps count as one Newton step for the step control
+                        self.effort = r.iterations if r.factorisations else (r.iterations + 1) // 2
                         return s, r.iterations, "newton"
-                except SolveError:
-                    pass
+                    self.last_failure = f"Newton: free boundaries out of order (s1={s.s1:.6g}, s2={s.s2:.6g})"
+                except SolveError as exc:
+                    self.last_failure = f"Newton converged but not certified: {exc}"
+            else:
+                self.last_failure = f"Newton: {r.reason} after {r.iterations} steps, max|g|={r.violation:.3g}"
             if not self.opts.ipopt_fallback:
                 return None, r.iterations, "newton"
         t = time.perf_counter()
         try:
             s = solve_loop(delta, self.tau, guess=sol, mesh=self.P.mesh, tolerance=self.tol)
-        except SolveError:
+        except SolveError as exc:
+            self.last_failure += ("; " if self.last_failure else "") + f"IPOPT: {exc}"
             return None, 0, "ipopt"
         finally:
             self.time_ipopt += time.perf_counter() - t
+        self.reuse = False
+        self.effort = s.iterations
         return s, s.iterations, "ipopt"
 
     def tangent(self, sol: LoopSolution, corrector: str) -> np.ndarray:
@@ -607,13 +627,14 @@ class _Natural:
                 if self.h < self.opts.min_step:
                     raise ContinuationError(sol.delta, self.tau, target,
                                             f"step fell below {self.opts.min_step:g} after repeated corrector "
-                                            f"failures (last tried delta={d_next:.10g}); the family may fold or end here")
+                                            f"failures (last tried delta={d_next:.10g}: {self.last_failure}); the "
+                                            f"family may fold or end here, or the mesh may be too coarse")
                 continue
             sol = new
             dw = self.tangent(sol, corr)
-            if it <= self.opts.easy_iterations:
+            if self.effort <= self.opts.easy_iterations:
                 self.h = min(max(self.h, h) * self.opts.grow, self.opts.max_step)
-            elif it > self.opts.slow_iterations:
+            elif self.effort > self.opts.slow_iterations:
                 self.h = h / 2
         return sol, dw, total, corr
 

@@ -82,6 +82,8 @@ class NewtonResult:
         Why the iteration stopped.
     elapsed : float
         Wall time in seconds.
+    factorisations : int
+        LU factorisations done (0: every step reused a kept LU).
     """
 
     w: np.ndarray
@@ -90,6 +92,7 @@ class NewtonResult:
     violation: float
     reason: str
     elapsed: float
+    factorisations: int = 0
 
 
 class NewtonCorrector:
@@ -275,6 +278,7 @@ class NewtonCorrector:
         lu = self._lu if reuse_lu else None
         fresh = False  # whether lu is the Jacobian at an iterate of this solve
         it = 0
+        nfact = 0
         reason = "max_iter"
         while True:
             if not math.isfinite(viol):
@@ -293,6 +297,7 @@ class NewtonCorrector:
                     lu = None
                     break
                 fresh = True
+                nfact += 1
             step = self._solve(lu, g)
             w_new = w - step
             it += 1
@@ -310,7 +315,7 @@ class NewtonCorrector:
             w, g, viol = w_new, g_new, new
         self._lu = lu
         converged = reason == "converged"
-        return NewtonResult(w, converged, it, viol, reason, time.perf_counter() - t0)
+        return NewtonResult(w, converged, it, viol, reason, time.perf_counter() - t0, nfact)
 
     def tangent(self, w: np.ndarray, delta: float, tau: float, *, refactor: bool = False) -> np.ndarray:
         """Tangent ``dw/d(delta, tau)`` of the solution family at ``w``, shape (n, 2).

@@ -1,0 +1,409 @@
+"""Benchmark: the tau = 0.03 curve of limiting equilibria, atl_ocp against scipy's solve_bvp.
+
+Usage: python scripts/bench_curve.py [--points 200] [--tau 0.03] [--delta-max 0.45]
+                                     [--bvp-tol TOL] [--atl-intervals N] [--quick]
+
+Both methods trace the same ``points`` overlaps in [0.001, delta_max] at one
+thickness by warm-started natural continuation from the same solved loop at
+delta = 0.001, on the same equations (the paper's 17-condition BVP, regions A
+and B stacked on xi in [0, 1] with the parameters s1, s2, H_C). Each is tuned
+to the loosest setting whose largest relative error in gamma over all points,
+against a high-resolution atl_ocp reference, is below 1e-7: the mesh for
+atl_ocp (degree 5, fewest intervals), ``tol`` for solve_bvp (analytic
+Jacobians given to it). Then it prints, for one process: both wall times, the
+ratio and both accuracies; where the time goes (function and derivative
+evaluation, the solver's own work, linear algebra); the Newton corrector
+against the IPOPT corrector; and time per point against the mesh size N.
+
+Not a test: it asserts nothing. Timings on a shared machine are noisy; the
+load average is printed first.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import re
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+import scipy.integrate
+import scipy.integrate._bvp as _bvp
+from scipy.integrate import solve_bvp
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from atl_ocp import Mesh, solve_loop  # noqa: E402
+from atl_ocp import model  # noqa: E402
+from atl_ocp.continuation import ContinuationOptions, trace_limit_curve  # noqa: E402
+from atl_ocp.problem import loop_problem  # noqa: E402
+from atl_ocp.solve import SolveError, Tolerance  # noqa: E402
+
+TARGET = 1e-7
+
+
+# ---------------------------------------------------------------------------
+# the same BVP for solve_bvp: y = [A: x y th n1 n3 u s_C s_I | B: x y th n1 n3 u], p = [s1, s2, H_C]
+
+
+class BVP:
+    """The paper's BVP in solve_bvp's form, with analytic Jacobians and timers."""
+
+    def __init__(self, delta: float, tau: float) -> None:
+        self.delta, self.tau = delta, tau
+        self.t_eval = 0.0
+        self.n_eval = 0
+
+    def fun(self, x, y, p):
+        t0 = time.perf_counter()
+        s1, s2 = p[0], p[1]
+        tau = self.tau
+        th, n1, n3, u = y[2], y[3], y[4], y[5]
+        dm = model.dmbar_du(u, tau)
+        fA = np.array([np.sin(th), np.cos(th), u, -u * n3, u * n1, -n1 / dm, 1 + tau * u, 1 + 0.5 * tau * u])
+        thB, n1B, n3B, uB = y[10], y[11], y[12], y[13]
+        fB = np.array([np.sin(thB), np.cos(thB), uB, -uB * n3B, uB * n1B, -n1B])
+        out = np.vstack([s1 * fA, (s2 - s1) * fB])
+        self.t_eval += time.perf_counter() - t0
+        self.n_eval += 1
+        return out
+
+    def fun_jac(self, x, y, p):
+        t0 = time.perf_counter()
+        s1, s2 = p[0], p[1]
+        tau = self.tau
+        m = y.shape[1]
+        J = np.zeros((14, 14, m))
+        Jp = np.zeros((14, 3, m))
+        th, n1, n3, u = y[2], y[3], y[4], y[5]
+        w = 1 + tau * u
+        dm = 1 + w**-3
+        ddm = -3 * tau * w**-4
+        LA = s1
+        J[0, 2] = LA * np.cos(th)
+        J[1, 2] = -LA * np.sin(th)
+        J[2, 5] = LA
+        J[3, 5], J[3, 4] = -LA * n3, -LA * u
+        J[4, 5], J[4, 3] = LA * n1, LA * u
+        J[5, 3] = -LA / dm
+        J[5, 5] = LA * n1 * ddm / dm**2
+        J[6, 5] = LA * tau
+        J[7, 5] = LA * 0.5 * tau
+        fA = np.array([np.sin(th), np.cos(th), u, -u * n3, u * n1, -n1 / dm, 1 + tau * u, 1 + 0.5 * tau * u])
+        Jp[:8, 0] = fA
+        thB, n1B, n3B, uB = y[10], y[11], y[12], y[13]
+        LB = s2 - s1
+        o = 8
+        J[o + 0, o + 2] = LB * np.cos(thB)
+        J[o + 1, o + 2] = -LB * np.sin(thB)
+        J[o + 2, o + 5] = LB
+        J[o + 3, o + 5], J[o + 3, o + 4] = -LB * n3B, -LB * uB
+        J[o + 4, o + 5], J[o + 4, o + 3] = LB * n1B, LB * uB
+        J[o + 5, o + 3] = -LB
+        fB = np.array([np.sin(thB), np.cos(thB), uB, -uB * n3B, uB * n1B, -n1B])
+        Jp[8:, 0] = -fB
+        Jp[8:, 1] = fB
+        self.t_eval += time.perf_counter() - t0
+        self.n_eval += 1
+        return J, Jp
+
+    def bc(self, ya, yb, p):
+        t0 = time.perf_counter()
+        s2, H_C = p[1], p[2]
+        tau, delta = self.tau, self.delta
+        a0, a1, b0, b1 = ya[:8], yb[:8], ya[8:], yb[8:]
+        r = np.array([
+            a0[0], a0[1], a0[2],
+            a1[0] - b0[0], a1[1] - b0[1], a1[2] - b0[2], a1[3] - b0[3], a1[4] - b0[4],
+            model.mbar(a1[5], tau, H_C) - b0[5],
+            b1[0] + tau, b1[1], b1[2] - 2 * math.pi,
+            a0[6] - s2, a1[6] - 1.0, a0[7], a1[7] - delta,
+            H_C - model.hamiltonian_B(b1[4], b1[5]),
+        ])
+        self.t_eval += time.perf_counter() - t0
+        return r
+
+    def bc_jac(self, ya, yb, p):
+        t0 = time.perf_counter()
+        tau = self.tau
+        Ja, Jb, Jp = np.zeros((17, 14)), np.zeros((17, 14)), np.zeros((17, 3))
+        Ja[0, 0] = Ja[1, 1] = Ja[2, 2] = 1
+        for k, (i, j) in enumerate([(0, 8), (1, 9), (2, 10), (3, 11), (4, 12)]):
+            Jb[3 + k, i] = 1
+            Ja[3 + k, j] = -1
+        Jb[8, 5] = model.dmbar_du(yb[5], tau)
+        Ja[8, 13] = -1
+        Jp[8, 2] = tau
+        Jb[9, 8] = Jb[10, 9] = Jb[11, 10] = 1
+        Ja[12, 6] = 1
+        Jp[12, 1] = -1
+        Jb[13, 6] = 1
+        Ja[14, 7] = 1
+        Jb[15, 7] = 1
+        Jp[16, 2] = 1
+        Jb[16, 12] = -1
+        Jb[16, 13] = -yb[13]
+        self.t_eval += time.perf_counter() - t0
+        return Ja, Jb, Jp
+
+
+def gamma_of(sol) -> float:
+    uA, uB = sol.y[5, -1], sol.y[13, 0]
+    return 0.5 * (uB * uB - uA * uA)
+
+
+class _LUTimer:
+    """Times the sparse LU inside solve_bvp (scipy.integrate._bvp uses splu)."""
+
+    def __init__(self) -> None:
+        self.t = 0.0
+        self.orig = _bvp.splu
+
+    def __enter__(self):
+        def timed(*a, **k):
+            t0 = time.perf_counter()
+            lu = self.orig(*a, **k)
+            self.t += time.perf_counter() - t0
+            solve = lu.solve
+
+            class _Wrap:
+                def solve(_s, b, *aa, **kk):
+                    t1 = time.perf_counter()
+                    r = solve(b, *aa, **kk)
+                    self.t += time.perf_counter() - t1
+                    return r
+
+            return _Wrap()
+
+        _bvp.splu = timed
+        return self
+
+    def __exit__(self, *exc):
+        _bvp.splu = self.orig
+
+
+def bvp_curve(deltas: np.ndarray, tau: float, start, tol: float, max_nodes: int = 100000, analytic: bool = True):
+    """solve_bvp continued over ``deltas`` with secant predictors and step halving.
+
+    ``analytic=False`` leaves the Jacobians to solve_bvp's finite differences (its default use).
+    """
+    P0 = loop_problem(start.mesh)
+    x = np.linspace(0.0, 1.0, 41)
+    zA, _ = P0.A.interpolate(start.w, x)
+    zB, _ = P0.B.interpolate(start.w, x)
+    y = np.vstack([zA.T, zB.T])
+    p = np.array([start.s1, start.s2, start.H_C])
+    t_eval, n_calls, n_nodes = 0.0, 0, []
+    gammas = np.empty(len(deltas))
+    prev = None  # (delta, sol) before the current one
+    cur_d = float(deltas[0])
+    timer = _LUTimer()
+    t0 = time.perf_counter()
+    with timer:
+        prob = BVP(cur_d, tau)
+        sol = solve_bvp(prob.fun, prob.bc, x, y, p, fun_jac=prob.fun_jac if analytic else None,
+                        bc_jac=prob.bc_jac if analytic else None, tol=tol,
+                        bc_tol=tol, max_nodes=max_nodes)
+        t_eval += prob.t_eval
+        n_calls += 1
+        if sol.status != 0:
+            raise RuntimeError(f"solve_bvp failed at the start delta={cur_d}: {sol.message}")
+        gammas[0] = gamma_of(sol)
+        n_nodes.append(sol.x.size)
+        for i in range(1, len(deltas)):
+            target = float(deltas[i])
+            h = target - cur_d
+            while cur_d < target:
+                d_next = min(cur_d + h, target)
+                xk, yk, pk = sol.x, sol.y, sol.p
+                if prev is not None:  # secant predictor on the current mesh
+                    pd, ps = prev
+                    r = (d_next - cur_d) / (cur_d - pd)
+                    yk = yk + r * (yk - ps.sol(xk))
+                    pk = pk + r * (pk - ps.p)
+                prob = BVP(d_next, tau)
+                new = solve_bvp(prob.fun, prob.bc, xk, yk, pk, fun_jac=prob.fun_jac if analytic else None,
+                        bc_jac=prob.bc_jac if analytic else None, tol=tol,
+                                bc_tol=tol, max_nodes=max_nodes)
+                t_eval += prob.t_eval
+                n_calls += 1
+                if new.status != 0:
+                    h /= 2
+                    if h < 1e-8:
+                        raise RuntimeError(f"solve_bvp continuation stuck at delta={cur_d}: {new.message}")
+                    continue
+                prev = (cur_d, sol)
+                sol, cur_d = new, d_next
+            gammas[i] = gamma_of(sol)
+            n_nodes.append(sol.x.size)
+    wall = time.perf_counter() - t0
+    return gammas, wall, {"eval": t_eval, "lu": timer.t, "calls": n_calls, "nodes": (min(n_nodes), max(n_nodes))}
+
+
+# ---------------------------------------------------------------------------
+
+
+def atl_curve(tau, delta_max, points, mesh, corrector="newton"):
+    opts = ContinuationOptions(corrector=corrector)
+    solve_loop(0.001, tau, mesh=mesh)  # build the NLP and IPOPT instances outside the timing
+    return trace_limit_curve(tau, delta_max=delta_max, points=points, mesh=mesh, options=opts)
+
+
+def ipopt_breakdown(tau, deltas, mesh):
+    """IPOPT as the corrector, called directly with timing statistics: evaluations, linear system, rest."""
+    P = loop_problem(mesh)
+    tol = Tolerance()
+    fd, out = tempfile.mkstemp(prefix="atl_ipopt_", suffix=".out")
+    os.close(fd)
+    S = P.solver({"tol": tol.ipopt, "accept_every_trial_step": "yes", "max_iter": 30,
+                  "print_timing_statistics": "yes", "output_file": out, "file_print_level": 3})
+    s = solve_loop(float(deltas[0]), tau, mesh=mesh)
+    w, lam = s.w, s.lam_g
+    tot = {"wall": 0.0, "eval": 0.0, "linear": 0.0, "iters": 0}
+    pat = re.compile(r"PDSystemSolverTotal\.*:\s*[\d.]+ \(sys:\s*[\d.]+ wall:\s*([\d.]+)\)")
+    for d in deltas[1:]:
+        t0 = time.perf_counter()
+        r = S(x0=w, p=[float(d), tau], lbg=0.0, ubg=0.0, lam_g0=lam)
+        tot["wall"] += time.perf_counter() - t0
+        st = S.stats()
+        tot["eval"] += sum(v for k, v in st.items() if k.startswith("t_wall_nlp"))
+        tot["iters"] += int(st.get("iter_count", 0))
+        m = pat.search(Path(out).read_text())
+        tot["linear"] += float(m.group(1)) if m else math.nan
+        w, lam = np.asarray(r["x"]).ravel(), np.asarray(r["lam_g"]).ravel()
+    os.unlink(out)
+    return tot
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--tau", type=float, default=0.03)
+    ap.add_argument("--points", type=int, default=200)
+    ap.add_argument("--delta-max", type=float, default=0.45)
+    ap.add_argument("--bvp-tol", type=float, default=None, help="skip the solve_bvp tuning and use this tol")
+    ap.add_argument("--atl-intervals", type=int, default=None, help="skip the atl_ocp tuning and use this N")
+    ap.add_argument("--quick", action="store_true", help="tune on every 10th point only")
+    args = ap.parse_args()
+    tau, points = args.tau, args.points
+    deltas = np.linspace(0.001, args.delta_max, points)
+    print(f"load average {os.getloadavg()[0]:.2f} {os.getloadavg()[1]:.2f} {os.getloadavg()[2]:.2f} "
+          f"on {os.cpu_count()} cores; scipy {scipy.__version__}")
+    print(f"curve: tau={tau}, {points} points, delta in [0.001, {args.delta_max}]; target max rel error in gamma < {TARGET:g}")
+
+    ref_mesh, chk_mesh = Mesh(36, 6), Mesh(48, 6)
+    t = time.perf_counter()
+    ref = atl_curve(tau, args.delta_max, points, ref_mesh)
+    chk = atl_curve(tau, args.delta_max, points, chk_mesh)
+    ref_err = float(np.max(np.abs(chk.gamma / ref.gamma - 1)))
+    print(f"reference: atl_ocp on Mesh(36, 6); its own error vs Mesh(48, 6): {ref_err:.1e} "
+          f"({time.perf_counter() - t:.1f} s)")
+    np.testing.assert_array_equal(ref.delta, deltas)
+
+    def err(g):
+        return float(np.max(np.abs(np.asarray(g) / ref.gamma - 1)))
+
+    # --- tune atl_ocp: fewest intervals (degree 5) meeting the target
+    print("\natl_ocp tuning (degree 5, Newton corrector):")
+    chosen = None
+    for N in ([args.atl_intervals] if args.atl_intervals else [3, 4, 5, 6, 8, 12]):
+        mesh = Mesh(N, 5)
+        try:
+            c = atl_curve(tau, args.delta_max, points, mesh)
+        except SolveError as exc:
+            print(f"  N={N:3d}: not certified ({str(exc)[:90]})")
+            continue
+        e = err(c.gamma)
+        print(f"  N={N:3d}: max rel error {e:.2e}, {c.elapsed:.3f} s")
+        if e < TARGET:
+            chosen = (mesh, c)
+            break
+    if chosen is None:
+        print("  no mesh met the target")
+        return
+    mesh, atl = chosen
+
+    # --- tune solve_bvp: loosest tol meeting the target
+    print("\nsolve_bvp tuning (analytic Jacobians, secant predictor, same start):")
+    start = solve_loop(0.001, tau, mesh=Mesh(36, 6))
+    sub = slice(None, None, 10) if args.quick else slice(None)
+    bvp_tol = args.bvp_tol
+    if bvp_tol is None:
+        for tol in (1e-4, 1e-5, 1e-6, 1e-7, 1e-8):
+            try:
+                g, wall, info = bvp_curve(deltas[sub], tau, start, tol)
+            except RuntimeError as exc:
+                print(f"  tol={tol:.0e}: failed ({exc})")
+                continue
+            e = float(np.max(np.abs(g / ref.gamma[sub] - 1)))
+            print(f"  tol={tol:.0e}: max rel error {e:.2e} on {len(g)} points, {wall:.2f} s, nodes {info['nodes']}")
+            if e < TARGET:
+                bvp_tol = tol
+                break
+    if bvp_tol is None:
+        print("  no tol met the target")
+        return
+    g_bvp, wall_bvp, info = bvp_curve(deltas, tau, start, bvp_tol)
+    e_bvp = err(g_bvp)
+    while e_bvp >= TARGET and bvp_tol > 1e-10:  # the subset may have been lucky
+        bvp_tol /= 10
+        g_bvp, wall_bvp, info = bvp_curve(deltas, tau, start, bvp_tol)
+        e_bvp = err(g_bvp)
+
+    # --- the comparison
+    atl = atl_curve(tau, args.delta_max, points, mesh)  # once more, now that everything is warm
+    e_atl = err(atl.gamma)
+    P = loop_problem(mesh)
+    print("\n=== whole curve, 1 process ===")
+    print(f"atl_ocp  (Mesh({mesh.intervals}, 5), {P.n} unknowns, Newton corrector): {atl.elapsed:8.3f} s   "
+          f"max rel error {e_atl:.2e}   ({1e3 * atl.elapsed / points:.2f} ms/point, cold start included)")
+    print(f"solve_bvp (tol={bvp_tol:.0e}, {info['nodes'][0]}-{info['nodes'][1]} nodes, {info['calls']} calls): "
+          f"{wall_bvp:8.3f} s   max rel error {e_bvp:.2e}")
+    print(f"ratio solve_bvp / atl_ocp: {wall_bvp / atl.elapsed:.1f}")
+    g_fd, wall_fd, info_fd = bvp_curve(deltas, tau, start, bvp_tol, analytic=False)
+    print(f"solve_bvp with its default finite-difference Jacobians (same tol): {wall_fd:8.3f} s   max rel error "
+          f"{err(g_fd):.2e}   ratio to atl_ocp {wall_fd / atl.elapsed:.1f}")
+
+    print("\n=== where the time goes ===")
+    tm = atl.timings
+    newton = sum(v for k, v in tm.items() if k.startswith("newton_"))
+    print(f"atl_ocp Newton ({atl.elapsed:.3f} s): cold start {tm['cold_start']:.3f}; function eval g "
+          f"{tm['newton_residual']:.3f}; Jacobian eval {tm['newton_jacobian']:.3f}; sparse LU factorisation "
+          f"{tm['newton_factorisation']:.3f}; LU solves {tm['newton_solve']:.3f}; certification "
+          f"(build_solution: fine-grid residual, fields) {tm['certification']:.3f}; other "
+          f"{atl.elapsed - tm['cold_start'] - newton - tm['certification'] - tm['ipopt']:.3f}")
+    print(f"solve_bvp ({wall_bvp:.3f} s): fun/bc and Jacobian evaluation {info['eval']:.3f}; sparse LU "
+          f"{info['lu']:.3f}; the rest (collocation residuals, Jacobian assembly, mesh refinement, Python) "
+          f"{wall_bvp - info['eval'] - info['lu']:.3f}")
+    ip = ipopt_breakdown(tau, deltas, mesh)
+    print(f"IPOPT corrector called directly ({ip['wall']:.3f} s, {ip['iters']} iterations over {points - 1} points): "
+          f"CasADi evaluations (g, Jacobian, Hessian, f) {ip['eval']:.3f}; IPOPT linear system (MUMPS, its "
+          f"timing statistics, ms resolution) {ip['linear']:.3f}; IPOPT's other work per call "
+          f"{ip['wall'] - ip['eval'] - ip['linear']:.3f}")
+
+    print("\n=== Newton vs IPOPT corrector (same mesh, same points, certification included) ===")
+    ipc = atl_curve(tau, args.delta_max, points, mesh, corrector="ipopt")
+    print(f"Newton: {atl.elapsed:.3f} s ({int(atl.iterations.sum())} Newton steps)   "
+          f"IPOPT: {ipc.elapsed:.3f} s ({int(ipc.iterations.sum())} IPOPT iterations)   "
+          f"ratio {ipc.elapsed / atl.elapsed:.1f}; max |gamma_newton / gamma_ipopt - 1| = "
+          f"{np.max(np.abs(atl.gamma / ipc.gamma - 1)):.1e}")
+
+    print("\n=== time per point against mesh size N (degree 5, Newton; cold start excluded) ===")
+    print(f"{'N':>4} {'unknowns':>8} {'ms/point':>9} {'ms/point/N':>11}   breakdown per point (ms): eval g+J, LU, certification")
+    for N in (8, 16, 32, 64):
+        m = Mesh(N, 5)
+        c = atl_curve(tau, args.delta_max, points, m)
+        per = (c.elapsed - c.timings["cold_start"]) / (points - 1)
+        tmN = c.timings
+        print(f"{N:4d} {loop_problem(m).n:8d} {1e3 * per:9.3f} {1e3 * per / N:11.4f}   "
+              f"{1e3 * (tmN['newton_residual'] + tmN['newton_jacobian']) / (points - 1):.3f}, "
+              f"{1e3 * (tmN['newton_factorisation'] + tmN['newton_solve']) / (points - 1):.3f}, "
+              f"{1e3 * tmN['certification'] / (points - 1):.3f}")
+    print(f"\nload average at the end {os.getloadavg()[0]:.2f}")
+
+
+if __name__ == "__main__":
+    main()
