@@ -122,8 +122,11 @@ def _energy_functions(mesh: Mesh) -> _EnergyFunctions:
 
 
 def _to_csc(J: ca.DM) -> sp.csc_matrix:
-    rows, cols = J.sparsity().get_triplet()
-    return sp.csc_matrix((np.asarray(J.nonzeros(), dtype=float), (rows, cols)), shape=J.shape)
+    sparsity = J.sparsity()  # CasADi stores column-compressed, like scipy's csc
+    return sp.csc_matrix(
+        (np.asarray(J.nonzeros(), dtype=float), np.asarray(sparsity.row()), np.asarray(sparsity.colind())),
+        shape=J.shape,
+    )
 
 
 def energy_sensitivity(sol: "LoopSolution") -> EnergySensitivity:
@@ -154,8 +157,7 @@ def energy_sensitivity(sol: "LoopSolution") -> EnergySensitivity:
     Jw = _to_csc(prob.jac_w(sol.w, p))
     Jp = np.asarray(ca.densify(prob.jac_p(sol.w, p)), dtype=float)
     try:
-        lu = spla.splu(Jw.T.tocsc())
-        lam = lu.solve(e_w)
+        lam = spla.splu(Jw).solve(e_w, trans="T")  # g_w^T lam = de/dw
     except RuntimeError as exc:  # singular factor
         raise ValueError(
             f"energy sensitivity undefined at delta={sol.delta:g}, tau={sol.tau:g}: singular Jacobian ({exc})"
