@@ -95,3 +95,11 @@ def test_plot_marks_non_physical(tmp_path):
     path = tmp_path / "bad.png"
     plot_loops([bad], str(path))
     assert path.stat().st_size > 0
+
+
+def test_interface_minimiser_is_a_strict_minimum_at_tau_003():
+    m = minimise_energy(0.2, 0.03, n=100)
+    st = energy_stability(m)
+    assert st.front == "interface" and st.stable and st.kkt_residual < 1e-7
+    # its eigenvalue is not the BVP's (a different constrained problem), but of the same size
+    assert 0.5 < st.min_eigenvalue / loop_stability(solve_loop(0.2, 0.03)).min_eigenvalue < 2.0
