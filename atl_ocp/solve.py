@@ -331,13 +331,17 @@ def circle_guess(problem: LoopProblem, delta: float, tau: float) -> np.ndarray:
 
 def transfer(sol: LoopSolution, problem: LoopProblem) -> np.ndarray:
     """Interpolate ``sol`` onto ``problem``'s mesh (for warm starts across meshes)."""
-    old = loop_problem(sol.mesh)
+    return transfer_vector(loop_problem(sol.mesh), sol.w, problem)
+
+
+def transfer_vector(old: LoopProblem, w_old: np.ndarray, problem: LoopProblem) -> np.ndarray:
+    """Interpolate a decision vector of ``old``'s mesh onto ``problem``'s mesh."""
     w = np.zeros(problem.n)
     for ph_old, ph_new in ((old.A, problem.A), (old.B, problem.B)):
-        z, _ = ph_old.interpolate(sol.w, ph_new.xi_points())
+        z, _ = ph_old.interpolate(w_old, ph_new.xi_points())
         w[ph_new.block] = z.ravel()
     for name in ("s1", "s2", "H_C"):
-        w[getattr(problem.index, name)] = sol.w[getattr(old.index, name)]
+        w[getattr(problem.index, name)] = w_old[getattr(old.index, name)]
     return w
 
 
@@ -355,19 +359,36 @@ def _fine_grid(mesh: Mesh) -> np.ndarray:
 
 def ode_residual(problem: LoopProblem, w: np.ndarray, tau: float) -> float:
     """Largest scaled ODE residual of the collocation polynomials on the fine grid."""
+    return ode_residual_detail(problem, w, tau)[0]
+
+
+def ode_residual_detail(problem: LoopProblem, w: np.ndarray, tau: float) -> tuple[float, str]:
+    """Largest scaled ODE residual on the fine grid and where it occurs.
+
+    Returns
+    -------
+    residual : float
+        ``max |dz/ds - f(z)| / max(1, max |f|)`` over the check points, per equation.
+    where : str
+        The region and the state whose equation attains it, e.g. ``"region B, n1"``.
+    """
     s1, s2 = w[problem.index.s1], w[problem.index.s2]
     xi = _fine_grid(problem.mesh)
-    worst = 0.0
-    for ph, length in ((problem.A, s1), (problem.B, s2 - s1)):
+    worst, where = 0.0, ""
+    for ph, length, names in ((problem.A, s1, model.STATES_A), (problem.B, s2 - s1, model.STATES_B)):
         z, dz = ph.interpolate(w, xi)
-        if ph.nx == 8:
+        if ph.nx == len(model.STATES_A):
             f = np.array(model.rhs_A(z.T, tau)).T
         else:
             f = np.array(model.rhs_B(z.T)).T
         scale = np.maximum(1.0, np.max(np.abs(f), axis=0))
-        res = np.abs(dz / length - f) / scale
-        worst = max(worst, float(np.max(res)))
-    return worst
+        res = np.max(np.abs(dz / length - f) / scale, axis=0)
+        i = int(np.argmax(res))
+        if not np.isfinite(res[i]) or res[i] > worst:
+            worst, where = float(res[i]), f"region {ph.name}, {names[i]}"
+            if not np.isfinite(res[i]):
+                break
+    return worst, where
 
 
 def _sample_fields(problem: LoopProblem, w: np.ndarray, tau: float, samples: int):
@@ -399,7 +420,7 @@ def _run_ipopt(problem: LoopProblem, w0, lam0, delta, tau, tol: Tolerance, newto
     if newton:
         solver = problem.solver({"tol": tol.ipopt, "accept_every_trial_step": "yes", "max_iter": 30})
     else:
-        solver = problem.solver({"tol": tol.ipopt})
+        solver = problem.solver({"tol": tol.ipopt, "max_iter": 100})
     args = {"x0": w0, "p": [delta, tau], "lbg": 0.0, "ubg": 0.0}
     if lam0 is not None:
         args["lam_g0"] = lam0
@@ -465,7 +486,7 @@ def _cold_path(problem, delta, tau, tol):
             step = min(2 * step, tau)
         else:
             step /= 2
-            if step < 1e-6:
+            if step < 1e-3 * tau:  # bounded effort: about ten halvings
                 return w1, lam1, st1, total, False, v1
     return w, lam, status, total, True, viol
 
@@ -488,7 +509,7 @@ def _delta_homotopy(problem, delta, tol):
             step *= 1.5
         else:
             step /= 2
-            if abs(step) < 1e-7:
+            if abs(step) < 1e-4:
                 return w1, lam1, st1, 0, False, v1, total
     return w, lam, status, 0, True, viol, total
 
@@ -501,6 +522,7 @@ def solve_loop(
     mesh: Mesh | None = None,
     tolerance: Tolerance | None = None,
     samples: int = 201,
+    refine: int | None = None,
 ) -> LoopSolution:
     """Solve the equilibrium of an adhesive tape loop.
 
@@ -516,6 +538,11 @@ def solve_loop(
         a circle at tau = 0 and reaches ``tau`` by homotopy in thickness.
     mesh : Mesh, optional
         Discretisation; :data:`DEFAULT_MESH` if omitted.
+    refine : int, optional
+        How many times the mesh may be doubled when the solve converges but
+        the fine-grid residual is above tolerance (sharply curved shapes of
+        thick loops). Default 2 when ``mesh`` is omitted and 0 when a mesh is
+        given, so an explicit mesh is always the mesh of the result.
     tolerance : Tolerance, optional
         Convergence and certification tolerances.
     samples : int, optional
@@ -533,6 +560,8 @@ def solve_loop(
         If IPOPT fails or the certified residual exceeds the tolerance.
     """
     delta, tau = check_inputs(delta, tau)
+    if refine is None:
+        refine = 2 if mesh is None else 0
     mesh = mesh or DEFAULT_MESH
     tol = tolerance or Tolerance()
     problem = loop_problem(mesh)
@@ -549,8 +578,21 @@ def solve_loop(
         w, lam, status, iters, ok, viol = _cold_path(problem, delta, tau, tol)
         if not ok:
             raise SolveError(delta, tau, status, viol, _plausible(problem, w) or "cold start did not converge")
-    elapsed = time.perf_counter() - t0
-    return build_solution(problem, w, lam, delta, tau, tol, status, iters, elapsed, samples)
+    for attempt in range(refine + 1):
+        try:
+            return build_solution(problem, w, lam, delta, tau, tol, status, iters, time.perf_counter() - t0, samples)
+        except SolveError:
+            if attempt == refine or _max_violation(problem, w, delta, tau) > tol.constraints:
+                raise
+        # the fine-grid residual is above tolerance: the mesh is too coarse for this shape
+        finer = loop_problem(problem.mesh.refined(2))
+        w0 = transfer_vector(problem, w, finer)
+        w, lam, status, it, ok, viol = _solve_on(finer, w0, None, delta, tau, tol)
+        iters += it
+        problem = finer
+        if not ok:
+            raise SolveError(delta, tau, status, viol, f"did not converge on the refined mesh {finer.mesh.intervals} x {finer.mesh.degree}")
+    raise AssertionError("unreachable")  # pragma: no cover
 
 
 def build_solution(
@@ -573,11 +615,16 @@ def build_solution(
         If the fine-grid residual or the constraint violation is above tolerance.
     """
     viol = _max_violation(problem, w, delta, tau)
-    res = max(ode_residual(problem, w, tau), viol)
+    ode, where = ode_residual_detail(problem, w, tau)
+    res = max(ode, viol)
     if not (res <= tol.residual) or viol > tol.constraints:
-        g = np.abs(np.asarray(problem.g(w, [delta, tau])).ravel())
-        worst_bc = BC_NAMES[int(np.argmax(g[-len(BC_NAMES):]))]
-        raise SolveError(delta, tau, status, res, f"residual above tolerance {tol.residual:g}; worst condition {worst_bc}")
+        if ode >= viol:
+            detail = f"ODE residual above tolerance {tol.residual:g} in {where} on a {problem.mesh.intervals} x {problem.mesh.degree} mesh"
+        else:
+            g = np.abs(np.asarray(problem.g(w, [delta, tau])).ravel())
+            worst_bc = BC_NAMES[int(np.argmax(g[-len(BC_NAMES):]))]
+            detail = f"conditions violated by {viol:.3g}; worst boundary condition {worst_bc}"
+        raise SolveError(delta, tau, status, res, detail)
     ix = problem.index
     s1, s2, H_C = float(w[ix.s1]), float(w[ix.s2]), float(w[ix.H_C])
     uA1 = float(w[problem.A.last][5])

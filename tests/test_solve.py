@@ -141,3 +141,14 @@ def test_fields_and_region_C():
     eA = np.trapezoid(0.5 * s.A.u**2 + 0.5 * s.A.u**2 / (1 + s.tau * s.A.u), s.A.s)
     eB = np.trapezoid(0.5 * s.B.u**2, s.B.s)
     assert s.energy == pytest.approx(eA + eB, rel=1e-4)
+
+
+def test_mesh_refined_when_residual_too_large():
+    # a thick loop with a sharply curved region B: the default mesh converges but its
+    # fine-grid residual is above tolerance; solve_loop doubles the mesh and says so
+    with pytest.raises(SolveError) as ei:
+        solve_loop(0.18, 0.2, mesh=Mesh())
+    assert "ODE residual" in str(ei.value)
+    s = solve_loop(0.18, 0.2)
+    assert s.mesh.intervals > Mesh().intervals
+    assert s.residual <= s.tolerance.residual
