@@ -268,11 +268,15 @@ def test_rendered_loop(solutions, key, px_per_L, photo, windows):
             print(f"centreline on {'B' if zone is sg else 'the overlap'}: max distance {d[sel].max() / t:.4f} t, "
                   f"bound {bound / t:.4f} t (t = {t:g} px)")
     # everywhere, including the steps: within half a thickness (the step) plus the same bound,
-    # except where the overhang hides B (there the image shows D lying on B as a double band)
+    # except where the overhang hides B (there the image shows D lying on B as a double band).
+    # Before the end of C the nearest outer point is C's end corner (or the wedge's tip) once it
+    # is nearer than C's outer face, i.e. from sqrt(3) t before it: the midpoint is then half
+    # that tangential offset off the curve, which bends away by (sqrt(3) t / 2)^2 k / 2.
     d_all, i_all, _ = _nearest_on_polyline(c.points_px, r.midline_px)
     vm = visible_midline(sol)
     hidden = (vm.region[i_all] == "B") & (vm.s_model[i_all] < sol.s1 + wedge + m0)
-    assert np.all(d_all[~hidden] <= 0.5 * t + bound + W**2 * kmax_px / 24)
+    corner = 0.375 * t**2 * kmax_px
+    assert np.all(d_all[~hidden] <= 0.5 * t + bound + corner + W**2 * kmax_px / 24)
 
     # comparison with the model: alignment and curvature of B
     cmp = compare(c, sol)
@@ -289,7 +293,7 @@ def test_rendered_loop(solutions, key, px_per_L, photo, windows):
     assert scale_err <= tilt_bound
     # the least-squares fit is at least as close as the true placement
     fitted = cmp.fitted
-    assert fitted.mean() > 0.5
+    assert fitted.mean() > 1 / 3  # compare() fits to all points otherwise
     truth_rms = np.sqrt(np.mean(d_all[fitted] ** 2)) / L
     assert np.sqrt(np.mean(cmp.point_distance[fitted] ** 2)) <= truth_rms * 1.001 + 1e-12
     assert cmp.distance == pytest.approx(np.sqrt(np.mean(cmp.point_distance**2)))
@@ -460,3 +464,28 @@ def test_file_formats_give_the_same_centreline(tmp_path):
     # length 2 pi R up to the moving average's shrinkage W^2 / (24 R^2) (W = 9 px: 1e-3) and
     # sub-pixel edge errors (< 0.1 px, i.e. < 2e-3 of R)
     assert lengths["ring.tif"] == pytest.approx(2 * np.pi * 60.0, rel=0.003)
+
+
+def _sweep_cases():
+    """Nine (delta, tau) at two resolutions with random pose, side, overhang and noise seed.
+
+    The domain of the claims: strips at least 10 px thick (so that sub-pixel edge errors are
+    below a tenth of a thickness) and overlaps of at least three thicknesses (shorter ones
+    cannot be told from the steps at their ends).
+    """
+    rng = np.random.default_rng(11)
+    cases = []
+    for delta in (0.1, 0.2, 0.3):
+        for tau in (0.01, 0.02, 0.03):
+            for px in (1000.0, 1400.0):
+                photo = {"rotation": float(rng.uniform(-180, 180)), "mirror": bool(rng.integers(2)), "noise": 0.03,
+                         "blur": 1.0, "overhang": float(rng.choice([0.0, 0.05])), "seed": int(rng.integers(1000))}
+                cases.append(pytest.param((delta, tau), px, photo, id=f"d{delta}-t{tau}-px{px:g}"))
+    return cases
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("key, px_per_L, photo", _sweep_cases())
+def test_rendered_loop_sweep(key, px_per_L, photo):
+    sol = solve_loop(*key)
+    test_rendered_loop({key: sol}, key, px_per_L, photo, NOISY)
