@@ -263,8 +263,9 @@ def ipopt_breakdown(tau, deltas, mesh):
                   "print_timing_statistics": "yes", "output_file": out, "file_print_level": 3})
     s = solve_loop(float(deltas[0]), tau, mesh=mesh)
     w, lam = s.w, s.lam_g
-    tot = {"wall": 0.0, "eval": 0.0, "linear": 0.0, "iters": 0}
-    pat = re.compile(r"PDSystemSolverTotal\.*:\s*[\d.]+ \(sys:\s*[\d.]+ wall:\s*([\d.]+)\)")
+    tot = {"wall": 0.0, "eval": 0.0, "iters": 0, "overall": 0.0, "linear": 0.0, "ipopt_eval": 0.0}
+    names = {"overall": "OverallAlgorithm", "linear": "PDSystemSolverTotal", "ipopt_eval": "Function Evaluations"}
+    pats = {k: re.compile(re.escape(v) + r"\.*:\s*[\d.]+ \(sys:\s*[\d.]+ wall:\s*([\d.]+)\)") for k, v in names.items()}
     for d in deltas[1:]:
         t0 = time.perf_counter()
         r = S(x0=w, p=[float(d), tau], lbg=0.0, ubg=0.0, lam_g0=lam)
@@ -272,8 +273,10 @@ def ipopt_breakdown(tau, deltas, mesh):
         st = S.stats()
         tot["eval"] += sum(v for k, v in st.items() if k.startswith("t_wall_nlp"))
         tot["iters"] += int(st.get("iter_count", 0))
-        m = pat.search(Path(out).read_text())
-        tot["linear"] += float(m.group(1)) if m else math.nan
+        text = Path(out).read_text()
+        for k, pat in pats.items():
+            m = pat.search(text)
+            tot[k] += float(m.group(1)) if m else math.nan
         w, lam = np.asarray(r["x"]).ravel(), np.asarray(r["lam_g"]).ravel()
     os.unlink(out)
     return tot
@@ -332,7 +335,7 @@ def main() -> None:
     sub = slice(None, None, 10) if args.quick else slice(None)
     bvp_tol = args.bvp_tol
     if bvp_tol is None:
-        for tol in (1e-4, 1e-5, 1e-6, 1e-7, 1e-8):
+        for tol in (1e-4, 5e-5, 2e-5, 1e-5, 5e-6, 2e-6, 1e-6, 1e-7, 1e-8):
             try:
                 g, wall, info = bvp_curve(deltas[sub], tau, start, tol)
             except RuntimeError as exc:
@@ -379,10 +382,15 @@ def main() -> None:
           f"{info['lu']:.3f}; the rest (collocation residuals, Jacobian assembly, mesh refinement, Python) "
           f"{wall_bvp - info['eval'] - info['lu']:.3f}")
     ip = ipopt_breakdown(tau, deltas, mesh)
-    print(f"IPOPT corrector called directly ({ip['wall']:.3f} s, {ip['iters']} iterations over {points - 1} points): "
-          f"CasADi evaluations (g, Jacobian, Hessian, f) {ip['eval']:.3f}; IPOPT linear system (MUMPS, its "
-          f"timing statistics, ms resolution) {ip['linear']:.3f}; IPOPT's other work per call "
-          f"{ip['wall'] - ip['eval'] - ip['linear']:.3f}")
+    print(f"IPOPT corrector called directly: {ip['wall']:.3f} s wall, {ip['iters']} iterations over {points - 1} points; "
+          f"CasADi's function and derivative evaluations (g, its Jacobian, the Hessian, f) {ip['eval']:.3f} s; "
+          f"IPOPT's own timing statistics (ms resolution per call; summed they give {ip['overall']:.3f} s for its "
+          f"algorithm): primal-dual linear system (MUMPS: symbolic analysis, factorisation, solves) "
+          f"{100 * ip['linear'] / ip['overall']:.0f}%, function evaluations {100 * ip['ipopt_eval'] / ip['overall']:.0f}%, "
+          f"the rest {100 * (1 - (ip['linear'] + ip['ipopt_eval']) / ip['overall']):.0f}%")
+    corr = tm["newton_residual"] + tm["newton_jacobian"] + tm["newton_factorisation"] + tm["newton_solve"]
+    print(f"corrector alone: Newton (evaluations + LU + solves) {corr:.3f} s vs IPOPT called directly {ip['wall']:.3f} s "
+          f"(ratio {ip['wall'] / corr:.1f}); solve_bvp / Newton corrector alone {wall_bvp / corr:.1f}")
 
     print("\n=== Newton vs IPOPT corrector (same mesh, same points, certification included) ===")
     ipc = atl_curve(tau, args.delta_max, points, mesh, corrector="ipopt")
