@@ -118,30 +118,22 @@ class NewtonCorrector:
         self.n = n
         self._w = np.zeros(n)
         self._p = np.zeros(2)
+        self._buffers: list = []
         # residual g(w, p)
         self._g = np.zeros(n)
-        self._gbuf, self._geval = problem.g.buffer()
-        self._gbuf.set_arg(0, memoryview(self._w))
-        self._gbuf.set_arg(1, memoryview(self._p))
-        self._gbuf.set_res(0, memoryview(self._g))
+        self._geval = self._bind(problem.g, self._g)
         # Jacobian in w: CasADi's CCS pattern is SciPy's CSC layout
         sp = problem.jac_w.sparsity_out(0)
         self._J_row = np.asarray(sp.row(), dtype=np.int32)
         self._J_colind = np.asarray(sp.colind(), dtype=np.int32)
         self._J = np.zeros(sp.nnz())
-        self._Jbuf, self._Jeval = problem.jac_w.buffer()
-        self._Jbuf.set_arg(0, memoryview(self._w))
-        self._Jbuf.set_arg(1, memoryview(self._p))
-        self._Jbuf.set_res(0, memoryview(self._J))
+        self._Jeval = self._bind(problem.jac_w, self._J)
         # Jacobian in p = [delta, tau], dense (n x 2)
         spp = problem.jac_p.sparsity_out(0)
         self._Jp_row = np.asarray(spp.row(), dtype=np.int64)
         self._Jp_colind = np.asarray(spp.colind(), dtype=np.int64)
         self._Jp = np.zeros(spp.nnz())
-        self._Jpbuf, self._Jpeval = problem.jac_p.buffer()
-        self._Jpbuf.set_arg(0, memoryview(self._w))
-        self._Jpbuf.set_arg(1, memoryview(self._p))
-        self._Jpbuf.set_res(0, memoryview(self._Jp))
+        self._Jpeval = self._bind(problem.jac_p, self._Jp)
         self._lu = None
         # bordered matrix [[J, dg/d delta], [c^T, c_n]] of pseudo-arclength:
         # J's pattern with one more row (index n) in every column, and a last
@@ -166,6 +158,15 @@ class NewtonCorrector:
         #: cumulative wall time (s) per kind of work, for benchmarks
         self.timings: dict[str, float] = {"residual": 0.0, "jacobian": 0.0, "factorisation": 0.0, "solve": 0.0}
         self.counts: dict[str, int] = {"residual": 0, "jacobian": 0, "factorisation": 0, "solve": 0}
+
+    def _bind(self, fn, out: np.ndarray):
+        """Evaluator of CasADi ``fn(w, p)`` writing its nonzeros into ``out`` (no copies)."""
+        buf, evaluate = fn.buffer()
+        buf.set_arg(0, memoryview(self._w))
+        buf.set_arg(1, memoryview(self._p))
+        buf.set_res(0, memoryview(out))
+        self._buffers.append(buf)  # the buffer must outlive its evaluator
+        return evaluate
 
     def reset_timings(self) -> None:
         """Zero :attr:`timings` and :attr:`counts`."""

@@ -198,18 +198,23 @@ def bvp_curve(deltas: np.ndarray, tau: float, start, tol: float, max_nodes: int 
     y = np.vstack([zA.T, zB.T])
     p = np.array([start.s1, start.s2, start.H_C])
     t_eval, n_calls, n_nodes = 0.0, 0, []
+
+    def run(d, x0, y0, p0):
+        nonlocal t_eval, n_calls
+        prob = BVP(d, tau)
+        out = solve_bvp(prob.fun, prob.bc, x0, y0, p0, fun_jac=prob.fun_jac if analytic else None,
+                        bc_jac=prob.bc_jac if analytic else None, tol=tol, bc_tol=tol, max_nodes=max_nodes)
+        t_eval += prob.t_eval
+        n_calls += 1
+        return out
+
     gammas = np.empty(len(deltas))
     prev = None  # (delta, sol) before the current one
     cur_d = float(deltas[0])
     timer = _LUTimer()
     t0 = time.perf_counter()
     with timer:
-        prob = BVP(cur_d, tau)
-        sol = solve_bvp(prob.fun, prob.bc, x, y, p, fun_jac=prob.fun_jac if analytic else None,
-                        bc_jac=prob.bc_jac if analytic else None, tol=tol,
-                        bc_tol=tol, max_nodes=max_nodes)
-        t_eval += prob.t_eval
-        n_calls += 1
+        sol = run(cur_d, x, y, p)
         if sol.status != 0:
             raise RuntimeError(f"solve_bvp failed at the start delta={cur_d}: {sol.message}")
         gammas[0] = gamma_of(sol)
@@ -225,12 +230,7 @@ def bvp_curve(deltas: np.ndarray, tau: float, start, tol: float, max_nodes: int 
                     r = (d_next - cur_d) / (cur_d - pd)
                     yk = yk + r * (yk - ps.sol(xk))
                     pk = pk + r * (pk - ps.p)
-                prob = BVP(d_next, tau)
-                new = solve_bvp(prob.fun, prob.bc, xk, yk, pk, fun_jac=prob.fun_jac if analytic else None,
-                        bc_jac=prob.bc_jac if analytic else None, tol=tol,
-                                bc_tol=tol, max_nodes=max_nodes)
-                t_eval += prob.t_eval
-                n_calls += 1
+                new = run(d_next, xk, yk, pk)
                 if new.status != 0:
                     h /= 2
                     if h < 1e-8:
