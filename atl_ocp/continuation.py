@@ -75,11 +75,12 @@ CRITERIA: tuple[str, ...] = ("paper", "energy")
 
 #: Columns of the curve CSV, in order.
 CSV_COLUMNS: tuple[str, ...] = (
-    "tau", "delta", "gamma", "s1", "s2", "H_C", "residual", "iterations", "corrector", "fold",
+    "tau", "criterion", "delta", "gamma", "s1", "s2", "H_C", "residual", "iterations", "corrector", "fold",
 )
 #: Units of the CSV columns (written in the header).
 CSV_UNITS: dict[str, str] = {
     "tau": "t/L",
+    "criterion": "paper|energy",
     "delta": "Delta/L",
     "gamma": "G_c L^2/K",
     "s1": "L",
@@ -272,18 +273,15 @@ class LimitCurve:
         write_curves_csv([self], path)
 
     @classmethod
-    def from_csv(cls, path: str | os.PathLike, tau: float | None = None) -> "LimitCurve":
-        """Read one curve from ``path``; ``tau`` selects one of several."""
-        curves = read_curves_csv(path)
-        if tau is None:
-            if len(curves) != 1:
-                raise ValueError(f"{path} holds {len(curves)} curves (tau = "
-                                 f"{', '.join(f'{c.tau:g}' for c in curves)}); pass tau to choose one")
-            return curves[0]
-        for c in curves:
-            if c.tau == tau:
-                return c
-        raise ValueError(f"{path} holds no curve with tau={tau:g}")
+    def from_csv(cls, path: str | os.PathLike, tau: float | None = None,
+                 criterion: str | None = None) -> "LimitCurve":
+        """Read one curve from ``path``; ``tau`` and ``criterion`` select one of several."""
+        curves = [c for c in read_curves_csv(path)
+                  if (tau is None or c.tau == tau) and (criterion is None or c.criterion == criterion)]
+        if len(curves) != 1:
+            raise ValueError(f"{path} holds {len(curves)} curves matching tau={tau}, criterion={criterion}; "
+                             f"pass tau and criterion to choose exactly one")
+        return curves[0]
 
 
 # ---------------------------------------------------------------------------
@@ -314,7 +312,7 @@ def write_curves_csv(curves: Sequence[LimitCurve], path: str | os.PathLike) -> N
     for c in curves:
         for i in range(len(c)):
             writer.writerow([
-                repr(float(c.tau)), repr(float(c.delta[i])), repr(float(c.gamma[i])), repr(float(c.s1[i])),
+                repr(float(c.tau)), c.criterion, repr(float(c.delta[i])), repr(float(c.gamma[i])), repr(float(c.s1[i])),
                 repr(float(c.s2[i])), repr(float(c.H_C[i])), repr(float(c.residual[i])), int(c.iterations[i]),
                 c.corrector[i], int(bool(c.fold[i])),
             ])
@@ -356,14 +354,16 @@ def read_curves_csv(path: str | os.PathLike) -> tuple[LimitCurve, ...]:
         if len(f) != len(CSV_COLUMNS):
             raise ValueError(f"{path}, line {lineno}: expected {len(CSV_COLUMNS)} fields, got {len(f)}")
         try:
-            vals = [float(x) for x in f[:7]] + [int(f[7]), f[8], bool(int(f[9]))]
+            vals = [float(f[0])] + [float(x) for x in f[2:8]] + [int(f[8]), f[9], bool(int(f[10]))]
         except ValueError:
             raise ValueError(f"{path}, line {lineno}: malformed number in {','.join(f)!r}") from None
-        by_tau.setdefault(vals[0], []).append(vals)
+        if f[1] not in CRITERIA:
+            raise ValueError(f"{path}, line {lineno}: criterion must be 'paper' or 'energy', got {f[1]!r}")
+        by_tau.setdefault((vals[0], f[1]), []).append(vals)
     curves = []
     for meta in metas:
         tau = float(meta["tau"])
-        pts = by_tau.pop(tau, [])
+        pts = by_tau.pop((tau, str(meta["criterion"])), [])
         arr = lambda k: np.array([p[k] for p in pts], dtype=float)  # noqa: E731
         m, t = meta["mesh"], meta["tolerance"]
         curves.append(LimitCurve(
@@ -383,7 +383,8 @@ def read_curves_csv(path: str | os.PathLike) -> tuple[LimitCurve, ...]:
             timings={str(k): float(v) for k, v in meta.get("timings", {}).items()},
         ))
     if by_tau:
-        raise ValueError(f"{path}: rows with tau = {', '.join(f'{t:g}' for t in by_tau)} have no '# curve' metadata line")
+        raise ValueError(f"{path}: rows with (tau, criterion) = {', '.join(f'({t:g}, {k})' for t, k in by_tau)} "
+                         f"have no '# curve' metadata line")
     return tuple(curves)
 
 

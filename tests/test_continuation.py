@@ -53,6 +53,13 @@ def test_curve_to_the_end_of_the_family_matches_cold_solves():
     _assert_matches_cold(c)
 
 
+def test_default_curve_every_point_matches_cold_solve():
+    # the whole default curve at tau = 0.03: 200 points up to the cap
+    c = trace_limit_curve(0.03)
+    assert len(c) == 200
+    _assert_matches_cold(c)
+
+
 def test_tau0_curve_ends():
     c = trace_limit_curve(0.0)
     assert len(c) == 200 and c.delta[0] == 0.001 and c.delta_end == pytest.approx(0.5 - 1e-4)
@@ -138,6 +145,9 @@ def test_energy_criterion_at_zero_thickness():
     # at tau = 0, gamma_energy = u_A(s1)^2 = (2/3) gamma_paper
     np.testing.assert_allclose(c.gamma, 2.0 / 3.0 * p.gamma, rtol=1e-8)
     _assert_matches_cold(c, indices=[2, 4])
+    t = trace_limit_curve(0.03, delta_max=0.4, points=4, criterion="energy")
+    assert t.criterion == "energy"
+    _assert_matches_cold(t)
 
 
 def test_csv_round_trip_is_exact(tmp_path):
@@ -156,7 +166,7 @@ def test_csv_round_trip_is_exact(tmp_path):
     assert rb.metadata() == b.metadata() and rb.fold[-1]
     np.testing.assert_array_equal(rb.gamma, b.gamma)
     assert LimitCurve.from_csv(path, tau=0.05).delta_end == b.delta_end
-    with pytest.raises(ValueError, match="2 curves"):
+    with pytest.raises(ValueError, match="2 curves matching"):
         LimitCurve.from_csv(path)
     bad = tmp_path / "bad.csv"
     lines = text.splitlines()
@@ -205,6 +215,13 @@ def test_cli_curve(tmp_path, capsys):
     assert "tau=0.03 (paper): end: requested delta_max" in text and "folds: none" in text
     curves = read_curves_csv(out)
     assert [c.tau for c in curves] == [0.0, 0.03] and png.stat().st_size > 1000
+    rc = main(["curve", "--tau", "0.01", "--points", "3", "--delta-max", "0.3", "--criterion", "paper", "energy",
+               "--out", str(out), "--plot", str(png), "--no-progress"])
+    two = read_curves_csv(out)
+    assert rc == 0 and [c.criterion for c in two] == ["paper", "energy"]
+    assert len(two[0]) == len(two[1]) == 3 and np.all(two[1].gamma < two[0].gamma)
+    assert LimitCurve.from_csv(out, tau=0.01, criterion="energy").criterion == "energy"
+    capsys.readouterr()
     data.write_text("delta,gamma,outcome\n0.1,40,equilibrium\n0.2,20,exploded\n")
     assert main(["curve", "--points", "4", "--data", str(data), "--out", str(out), "--plot", str(png)]) == 2
     err = capsys.readouterr().err
