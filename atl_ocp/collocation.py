@@ -129,6 +129,7 @@ class PhaseGrid:
         self.weights = self._quadrature_weights()
         self.n_points = mesh.intervals * (d + 1) + 1
         self.size = self.n_points * nx
+        self._interp_cache: dict[bytes, tuple[np.ndarray, np.ndarray]] = {}
 
     def _quadrature_weights(self) -> np.ndarray:
         # integrate the Lagrange basis on the roots exactly with a fine Gauss rule
@@ -214,16 +215,34 @@ class PhaseGrid:
         -------
         z, dz_dxi : ndarray, shape (len(xi), nx)
         """
-        N, d = self.mesh.intervals, self.mesh.degree
         xi = np.clip(np.atleast_1d(np.asarray(xi, dtype=float)), 0.0, 1.0)
+        M, dM = self._interpolation_matrices(xi)
         vals = self.values(w)
+        return M @ vals, dM @ vals
+
+    def _interpolation_matrices(self, xi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Dense maps from the stored point values to values and xi-derivatives at ``xi``.
+
+        Cached per grid (the check and sampling grids are reused for every solution).
+        """
+        key = xi.tobytes()
+        hit = self._interp_cache.get(key)
+        if hit is not None:
+            return hit
+        N, d = self.mesh.intervals, self.mesh.degree
         k = np.minimum((xi * N).astype(int), N - 1)
         t = xi * N - k
         L, dL = lagrange_basis(self.nodes, t)
-        V = vals[:-1].reshape(N, d + 1, self.nx)[k]  # (len(xi), d+1, nx)
-        z = np.einsum("ir,irx->ix", L, V)
-        dz = np.einsum("ir,irx->ix", dL, V) * N
-        return z, dz
+        M = np.zeros((len(xi), self.n_points))
+        dM = np.zeros((len(xi), self.n_points))
+        cols = k[:, None] * (d + 1) + np.arange(d + 1)[None, :]
+        rows = np.repeat(np.arange(len(xi))[:, None], d + 1, axis=1)
+        M[rows, cols] = L
+        dM[rows, cols] = dL * N
+        if len(self._interp_cache) >= 16:
+            self._interp_cache.pop(next(iter(self._interp_cache)))
+        self._interp_cache[key] = (M, dM)
+        return M, dM
 
     def quadrature(self, w: np.ndarray, integrand: Callable[[np.ndarray], np.ndarray]) -> float:
         """Integral over xi in [0, 1] of ``integrand(z)`` by the collocation quadrature.
@@ -231,10 +250,6 @@ class PhaseGrid:
         ``integrand`` takes an array of shape (n, nx) and returns shape (n,).
         """
         N, d = self.mesh.intervals, self.mesh.degree
-        vals = self.values(w)
-        total = 0.0
-        for k in range(N):
-            p0 = k * (d + 1)
-            Zc = vals[p0 + 1 : p0 + d + 1]
-            total += float(self.weights @ integrand(Zc)) / N
-        return total
+        vals = self.values(w)[:-1].reshape(N, d + 1, self.nx)[:, 1:, :]  # the roots of each interval
+        f = np.asarray(integrand(vals.reshape(N * d, self.nx)), dtype=float).reshape(N, d)
+        return float(np.sum(f @ self.weights)) / N
