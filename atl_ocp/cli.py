@@ -25,7 +25,8 @@ class UsageError(Exception):
 
 class _Parser(argparse.ArgumentParser):
     def error(self, message: str) -> None:  # one line, no usage block
-        raise UsageError(f"{self.prog}: {message}")
+        command = self.prog.removeprefix("atl").strip()
+        raise UsageError(f"{command}: {message}" if command else message)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -50,7 +51,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         args = parser.parse_args(argv)
         return int(args.func(args) or 0)
     except UsageError as exc:
-        print(f"error: {exc}", file=sys.stderr)
+        print(f"atl: error: {exc}", file=sys.stderr)
         return 2
     except (ValueError, FileNotFoundError, IsADirectoryError, PermissionError) as exc:
         print(f"atl: error: {exc}", file=sys.stderr)

@@ -8,7 +8,49 @@ import tempfile
 from pathlib import Path
 from typing import Callable, Iterator
 
-__all__ = ["atomic_path", "atomic_write_text"]
+__all__ = ["atomic_path", "atomic_write_text", "atomic_save", "check_output_path", "FIGURE_FORMATS"]
+
+#: File name extensions accepted for figures (formats matplotlib writes).
+FIGURE_FORMATS: tuple[str, ...] = ("png", "pdf", "svg", "svgz", "eps", "ps", "jpg", "jpeg", "tif", "tiff", "webp", "pgf")
+
+
+def check_output_path(path: str | os.PathLike, *, figure: bool = False) -> Path:
+    """Check that ``path`` names a file that can be written; return it as a Path.
+
+    Parameters
+    ----------
+    path : str or path-like
+        The output file.
+    figure : bool, optional
+        Also require a figure extension from :data:`FIGURE_FORMATS`.
+
+    Returns
+    -------
+    Path
+
+    Raises
+    ------
+    ValueError
+        If the name is empty, names a directory, its directory does not exist,
+        or (``figure=True``) its extension is not a figure format.
+    """
+    text = os.fspath(path)
+    if not text.strip():
+        raise ValueError("output file name is empty")
+    target = Path(text)
+    if text.endswith(os.sep) or target.is_dir():
+        raise ValueError(f"cannot write {text}: it is a directory, not a file name")
+    directory = target.parent if str(target.parent) else Path(".")
+    if not directory.is_dir():
+        raise ValueError(f"cannot write {text}: directory {directory} does not exist")
+    if figure:
+        ext = target.suffix.lower().lstrip(".")
+        if ext not in FIGURE_FORMATS:
+            raise ValueError(
+                f"cannot write the figure {text}: its name must end in one of "
+                + ", ".join("." + f for f in FIGURE_FORMATS[:4]) + " (or another matplotlib format)"
+            )
+    return target
 
 
 @contextlib.contextmanager
@@ -19,10 +61,8 @@ def atomic_path(path: str | os.PathLike) -> Iterator[Path]:
     format from the name (matplotlib) behave the same. On any exception the
     temporary file is removed and ``path`` is left untouched.
     """
-    target = Path(path)
+    target = check_output_path(path)
     directory = target.parent if str(target.parent) else Path(".")
-    if not directory.is_dir():
-        raise ValueError(f"cannot write {target}: directory {directory} does not exist")
     fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=target.suffix, dir=directory)
     os.close(fd)
     tmp_path = Path(tmp)
@@ -45,6 +85,12 @@ def atomic_write_text(path: str | os.PathLike, text: str) -> None:
 
 
 def atomic_save(path: str | os.PathLike, writer: Callable[[Path], None]) -> None:
-    """Call ``writer(tmp_path)`` and move the result to ``path`` atomically."""
+    """Write a figure: call ``writer(tmp_path)`` and move the result to ``path`` atomically.
+
+    The temporary file has ``path``'s extension, which must be a figure format
+    (:data:`FIGURE_FORMATS`), so a writer that picks the format from the name
+    (matplotlib's ``savefig``) writes the format asked for and no other file.
+    """
+    check_output_path(path, figure=True)
     with atomic_path(path) as tmp:
         writer(tmp)

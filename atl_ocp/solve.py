@@ -463,7 +463,11 @@ def _solve_on(problem, w0, lam0, delta, tau, tol):
 
 
 def _cold_path(problem, delta, tau, tol):
-    """Cold start: circle guess at tau = 0, then homotopy in tau if needed."""
+    """Cold start: circle guess at tau = 0, then homotopy in tau if needed.
+
+    Returns (w, lam, status, iterations, ok, violation, tau_reached); ``tau_reached``
+    is the last thickness solved when the homotopy in tau stopped short, else None.
+    """
     total = 0
     w, lam, status, iters, ok, viol = _solve_on(problem, circle_guess(problem, delta, 0.0), None, delta, 0.0, tol)
     total += iters
@@ -472,9 +476,9 @@ def _cold_path(problem, delta, tau, tol):
         w, lam, status, iters, ok, viol, n = _delta_homotopy(problem, delta, tol)
         total += n
     if not ok:
-        return w, lam, status, total, ok, viol
+        return w, lam, status, total, ok, viol, None
     if tau == 0.0:
-        return w, lam, status, total, ok, viol
+        return w, lam, status, total, ok, viol, None
     # homotopy in thickness, halving the step on failure
     t_done, step = 0.0, min(tau, 0.01)
     while t_done < tau:
@@ -487,8 +491,8 @@ def _cold_path(problem, delta, tau, tol):
         else:
             step /= 2
             if step < 1e-3 * tau:  # bounded effort: about ten halvings
-                return w1, lam1, st1, total, False, v1
-    return w, lam, status, total, True, viol
+                return w1, lam1, st1, total, False, v1, t_done
+    return w, lam, status, total, True, viol, None
 
 
 def _delta_homotopy(problem, delta, tol):
@@ -575,9 +579,17 @@ def solve_loop(
         if not ok:
             raise SolveError(delta, tau, status, viol, _plausible(problem, w) or "warm start did not converge")
     else:
-        w, lam, status, iters, ok, viol = _cold_path(problem, delta, tau, tol)
+        w, lam, status, iters, ok, viol, reached = _cold_path(problem, delta, tau, tol)
         if not ok:
-            raise SolveError(delta, tau, status, viol, _plausible(problem, w) or "cold start did not converge")
+            if reached is not None:
+                detail = (
+                    f"the homotopy in thickness from tau=0 stopped at tau={reached:.6g}: the family of "
+                    f"equilibria at this overlap may end or fold before tau={tau:g} "
+                    f"(`atl curve --tau {tau:g}` shows where the family at this thickness ends)"
+                )
+            else:
+                detail = _plausible(problem, w) or "cold start from a circle did not converge"
+            raise SolveError(delta, tau, status, viol, detail)
     for attempt in range(refine + 1):
         try:
             return build_solution(problem, w, lam, delta, tau, tol, status, iters, time.perf_counter() - t0, samples)
@@ -632,6 +644,12 @@ def build_solution(
     eA = problem.A.quadrature(w, lambda z: model.energy_density_A(z[:, 5], tau)) * s1
     eB = problem.B.quadrature(w, lambda z: model.energy_density_B(z[:, 5])) * (s2 - s1)
     A, B, C = _sample_fields(problem, w, tau, samples)
+    w_out, lam_out = np.array(w, dtype=float, copy=True), np.array(lam, dtype=float, copy=True)
+    for region in (A, B, C):
+        for arr in vars(region).values():
+            arr.flags.writeable = False  # results are frozen, their arrays too
+    w_out.flags.writeable = False
+    lam_out.flags.writeable = False
     return LoopSolution(
         delta=delta,
         tau=tau,
@@ -651,6 +669,6 @@ def build_solution(
         status=status,
         iterations=iters,
         solve_time=elapsed,
-        w=np.array(w, copy=True),
-        lam_g=np.array(lam, copy=True),
+        w=w_out,
+        lam_g=lam_out,
     )

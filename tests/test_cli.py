@@ -47,3 +47,37 @@ def test_console_module_no_traceback():
     r = subprocess.run([sys.executable, "-m", "atl_ocp.cli", "solve", "--delta", "-1"], capture_output=True, text=True)
     assert r.returncode == 2
     assert "Traceback" not in r.stderr and len(r.stderr.strip().splitlines()) == 1
+
+
+@pytest.mark.parametrize(
+    "argv,needle",
+    [(["demo", "--out", ""], "empty"),
+     (["solve", "--delta", "0.1", "--plot", "loopfig"], "must end in"),
+     (["solve", "--delta", "0.1", "--plot", "adir/"], "directory"),
+     (["curve", "--tau", "0", "--points", "3", "--no-progress", "--plot", "x.txt"], "must end in")],
+)
+def test_bad_output_names_refused_before_any_work(argv, needle, tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "adir").mkdir()
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip()
+    assert needle in err and "\n" not in err and err.startswith("atl: error:")
+    # nothing written: neither the figure, nor the CSV, nor a temporary file
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["adir"]
+
+
+def test_results_are_read_only():
+    from atl_ocp import solve_loop
+
+    s = solve_loop(0.1, 0.0)
+    with pytest.raises(ValueError):
+        s.A.x[0] = 1.0
+    with pytest.raises(ValueError):
+        s.w[0] = 1.0
+
+
+def test_no_solution_message_names_the_thickness_reached(capsys):
+    # beyond the end of the tau = 0.2 family: a clear one-line error, exit status 1
+    assert main(["solve", "--delta", "0.3", "--tau", "0.2"]) == 1
+    err = capsys.readouterr().err.strip()
+    assert "homotopy in thickness" in err and "\n" not in err

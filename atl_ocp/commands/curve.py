@@ -34,9 +34,9 @@ def register(sub) -> None:
 
 
 def _check_writable(path: str, what: str) -> None:
-    d = Path(path).parent
-    if not d.is_dir():
-        raise ValueError(f"cannot write the {what} {path}: directory {d} does not exist")
+    from ..io import check_output_path
+
+    check_output_path(path, figure=(what == "figure"))
 
 
 def _fmt_folds(c) -> str:

@@ -17,6 +17,9 @@ def run(args: argparse.Namespace) -> int:
     from ..plotting import plot_loops
     from ..solve import solve_loop
 
+    from ..io import check_output_path
+
+    check_output_path(args.out, figure=True)
     cases = [(0.05, 0.0), (0.2, 0.0), (0.4, 0.0), (0.05, 0.03), (0.2, 0.03), (0.4, 0.03)]
     sols = []
     print(f"{'delta':>6} {'tau':>5} {'s1':>14} {'s2':>14} {'H_C':>14} {'gamma_paper':>14} {'residual':>9} {'ms':>6}")

@@ -38,8 +38,12 @@ def centreline_csv(cl) -> str:
 
 def run(args: argparse.Namespace) -> int:
     from ..image import compare, extract_centreline, load_image
-    from ..io import atomic_write_text
+    from ..io import atomic_write_text, check_output_path
 
+    if args.out:
+        check_output_path(args.out)
+    if args.plot:
+        check_output_path(args.plot, figure=True)
     if args.tau is not None and args.delta is None:
         raise ValueError("--tau needs --delta (the model loop is given by both)")
     solution = None

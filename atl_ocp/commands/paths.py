@@ -219,6 +219,10 @@ def run(args: argparse.Namespace) -> int:
     from ..gamma_table import load_table
     from ..solve import Tolerance
 
+    if args.plot:
+        from ..io import check_output_path
+
+        check_output_path(args.plot, figure=True)
     material = {"width": args.width, "youngs": args.youngs, "poisson": args.poisson, "gc": args.gc}
     for key in ("width", "youngs", "gc"):
         if material[key] is not None and material[key] <= 0:

@@ -53,8 +53,11 @@ def format_summary(sol) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
+    from ..io import check_output_path
     from ..solve import solve_loop
 
+    if args.plot:
+        check_output_path(args.plot, figure=True)  # before the work, so a bad name costs nothing
     sol = solve_loop(args.delta, args.tau, mesh=mesh_from_args(args))
     if args.plot:
         from ..plotting import plot_loops
