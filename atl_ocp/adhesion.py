@@ -41,6 +41,12 @@ __all__ = [
     "RACQUET_FACTOR",
 ]
 
+#: Fewest Monte Carlo samples accepted (a standard deviation needs many).
+MC_MIN_SAMPLES = 100
+#: Largest fraction of Monte Carlo samples that may fall outside the model's range;
+#: beyond it the Monte Carlo estimate is truncated, hence biased, and is refused.
+MC_MAX_REJECTED = 0.01
+
 #: W = RACQUET_FACTOR * sqrt(K / G_c) (Glassmaker and Hui).
 RACQUET_FACTOR = 1.25
 #: Step in delta and tau of the central differences of gamma_c.
@@ -250,8 +256,8 @@ def adhesion_energy(
     D = _positive("min_overlap", min_overlap)
     sig = {n: _std(f"{n}_std", v) for n, v in zip(_INPUTS, (length_std, thickness_std, width_std,
                                                                youngs_modulus_std, poisson_ratio_std, min_overlap_std))}
-    if int(mc_samples) < 0:
-        raise ValueError(f"mc_samples must be >= 0, got {mc_samples!r}")
+    if int(mc_samples) < 0 or 0 < int(mc_samples) < MC_MIN_SAMPLES:
+        raise ValueError(f"mc_samples must be 0 (no Monte Carlo) or at least {MC_MIN_SAMPLES}, got {mc_samples!r}")
     delta, tau = _check_geometry(L, t, D)
     mesh = mesh or DEFAULT_MESH
     tol = tolerance or Tolerance()
@@ -288,6 +294,12 @@ def adhesion_energy(
         g_s[ok] = table.gamma(d_s[ok], t_s[ok])
         ok &= np.isfinite(g_s)
         rejected = int(n - np.count_nonzero(ok))
+        if rejected > MC_MAX_REJECTED * n:
+            raise ValueError(
+                f"Monte Carlo: {rejected} of {n} samples ({100.0 * rejected / n:.1f} %) fall outside the model's range "
+                f"(0 < delta < (1 - tau)/2, t/L <= {table.taus[-1]:g}, a solved gamma_c): the standard errors are too "
+                f"large to propagate (at most {100 * MC_MAX_REJECTED:g} % may be rejected); reduce them or use no Monte Carlo"
+            )
         K_s = bending_stiffness(s["youngs_modulus"][ok], s["width"][ok], s["thickness"][ok], s["poisson_ratio"][ok])
         G_s = g_s[ok] * K_s / s["length"][ok] ** 2
         if G_s.size >= 2:
@@ -351,9 +363,12 @@ def critical_overlap(
 ) -> float:
     """The critical overlap (m) for a given G_c: where the limiting curve gamma_c(delta) = G_c L^2/K is first met.
 
-    In the model's state space gamma_c grows with delta from gamma_c(0) (a
-    tighter loop pulls harder on its bond), so at fixed L every overlap below
-    this one holds and the first one above it does not. This is the overlap
+    In the model's state space gamma_c mostly grows with delta from
+    gamma_c(0) (a tighter loop pulls harder on its bond), so at fixed L every
+    overlap below this one holds and the first ones above it do not; the
+    curve is not monotonic (at tau = 0 a local maximum 71.138 near delta =
+    0.34 and a minimum 70.902 near 0.37), so for such G_c larger overlaps can
+    hold again. This is the overlap
     :func:`adhesion_energy` expects as ``min_overlap`` (the overlap on the
     limiting curve), so the two are inverse to each other. Found by a scan of
     warm-started direct solves at spacing ``step`` from delta = 1e-4 upward

@@ -504,6 +504,8 @@ def _check(table: GammaTable, mesh: Mesh, tol: Tolerance):
 def cache_file(criterion: str, cache_dir: str | os.PathLike | None = None) -> Path:
     """Path of the cache file of ``criterion`` (one file per criterion)."""
     base = Path(cache_dir) if cache_dir is not None else default_cache_dir()
+    if base.exists() and not base.is_dir():
+        raise ValueError(f"the gamma_c cache directory {base} exists and is not a directory")
     return base / f"gamma_c_{_check_criterion(criterion)}.json"
 
 
@@ -545,7 +547,8 @@ def load_table(
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
         atomic_write_text(path, table.to_json())
-    except OSError:
-        pass  # a read-only cache still gives a correct (uncached) table
+    except OSError as exc:  # a read-only cache still gives a correct (uncached) table; say so
+        if progress is not None:
+            progress(f"could not cache the gamma_c table in {path}: {exc.strerror or exc}")
     return table
 

@@ -81,3 +81,20 @@ def test_no_solution_message_names_the_thickness_reached(capsys):
     assert main(["solve", "--delta", "0.3", "--tau", "0.2"]) == 1
     err = capsys.readouterr().err.strip()
     assert "homotopy in thickness" in err and "\n" not in err
+
+
+def test_gc_monte_carlo_refuses_too_few_or_truncated_samples(capsys):
+    base = ["gc", "--length", "0.1", "--thickness", "0.0005", "--width", "0.01", "--youngs", "1e6",
+            "--poisson", "0.5", "--min-overlap", "0.004"]
+    assert main(base + ["--mc", "1", "--length-std", "0.001"]) == 2
+    assert "at least" in capsys.readouterr().err
+    # a standard error of the overlap larger than the overlap: most samples leave the model's range
+    assert main(base + ["--mc", "1000", "--min-overlap-std", "0.05"]) == 2
+    assert "outside the model's range" in capsys.readouterr().err
+
+
+def test_cache_dir_that_is_a_file(tmp_path, capsys):
+    f = tmp_path / "afile"
+    f.write_text("x")
+    assert main(["classify", "--delta0", "0.1", "--gamma0", "20", "--cache-dir", str(f)]) == 2
+    assert "not a directory" in capsys.readouterr().err

@@ -48,9 +48,11 @@ def format_outcome(o) -> str:
     ]
     if o.kind == "overhang":
         lines += [
-            f"  final state   : delta = {o.delta:.10g}   gamma = {o.gamma:.10g}   tau = {o.tau:.6g}",
-            f"  overhang x    : {o.overhang:.10g} L0",
-            f"  gamma_c there : {o.gamma_c:.10g} (direct solve; path - curve = {o.gamma - o.gamma_c:.1e})",
+            # 8 digits: the crossing is refined to ~1e-9 (the curve's own accuracy over the path's
+            # slope relative to it), so more would print digits that a re-run may not reproduce
+            f"  final state   : delta = {o.delta:.8g}   gamma = {o.gamma:.8g}   tau = {o.tau:.6g}",
+            f"  overhang x    : {o.overhang:.8g} L0",
+            f"  gamma_c there : {o.gamma_c:.8g} (direct solve; path - curve = {o.gamma - o.gamma_c:.1e})",
         ]
     elif o.kind == "unravel":
         lines.append("  the opening path reaches delta = 0 below the limiting curve")
