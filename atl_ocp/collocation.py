@@ -17,9 +17,12 @@ slice of a point, so no code strides through the vector by hand.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Callable, Literal, Sequence
+from typing import TYPE_CHECKING, Callable, Literal, Sequence
 
 import numpy as np
+
+if TYPE_CHECKING:
+    import casadi as ca
 
 __all__ = ["Mesh", "PhaseGrid", "lagrange_basis"]
 
@@ -37,6 +40,12 @@ class Mesh:
     scheme : {"legendre", "radau"}
         Collocation roots. Gauss-Legendre is superconvergent of order ``2 d``
         at the mesh points, Radau IIA of order ``2 d - 1``.
+
+    Raises
+    ------
+    ValueError
+        If ``intervals`` is not a positive integer, ``degree`` not an integer
+        in [1, 12] or ``scheme`` not one of the two names.
     """
 
     intervals: int = 12
@@ -57,12 +66,36 @@ class Mesh:
         return 2 * self.degree if self.scheme == "legendre" else 2 * self.degree - 1
 
     def refined(self, factor: int = 2) -> "Mesh":
-        """The same mesh with ``factor`` times as many intervals."""
+        """The same mesh with ``factor`` times as many intervals.
+
+        Parameters
+        ----------
+        factor : int
+            Multiplier of the number of intervals.
+
+        Returns
+        -------
+        Mesh
+            Mesh with ``intervals * factor`` intervals, same degree and scheme.
+        """
         return Mesh(self.intervals * factor, self.degree, self.scheme)
 
 
 def collocation_roots(degree: int, scheme: str) -> np.ndarray:
-    """Collocation roots on (0, 1]: Gauss-Legendre, or Radau IIA (right end included)."""
+    """Collocation roots on (0, 1]: Gauss-Legendre, or Radau IIA (right end included).
+
+    Parameters
+    ----------
+    degree : int
+        Number of roots ``d``.
+    scheme : {"legendre", "radau"}
+        Family of roots.
+
+    Returns
+    -------
+    ndarray, shape (degree,)
+        The roots in increasing order.
+    """
     import casadi as ca
 
     return np.array(ca.collocation_points(int(degree), scheme), dtype=float)
@@ -71,9 +104,17 @@ def collocation_roots(degree: int, scheme: str) -> np.ndarray:
 def lagrange_basis(nodes: np.ndarray, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Values and first derivatives of the Lagrange basis on ``nodes`` at ``t``.
 
+    Parameters
+    ----------
+    nodes : ndarray, shape (m,)
+        Distinct interpolation nodes.
+    t : ndarray or float
+        Evaluation points.
+
     Returns
     -------
     L, dL : ndarray, shape (len(t), len(nodes))
+        ``L[i, j]`` is basis ``j`` at ``t[i]``, ``dL[i, j]`` its derivative.
     """
     nodes = np.asarray(nodes, dtype=float)
     t = np.atleast_1d(np.asarray(t, dtype=float))
@@ -140,7 +181,20 @@ class PhaseGrid:
 
     # --- index maps -----------------------------------------------------
     def point(self, k: int, j: int) -> slice:
-        """Slice of point ``j`` (0 = start, 1..d = roots) of interval ``k``."""
+        """Slice of point ``j`` (0 = start, 1..d = roots) of interval ``k``.
+
+        Parameters
+        ----------
+        k : int
+            Interval, 0..N-1 (``k = N`` with ``j = 0`` is the final point).
+        j : int
+            Local point, 0 (interval start) to d.
+
+        Returns
+        -------
+        slice
+            The ``nx`` entries of that point in the decision vector.
+        """
         p = k * (self.mesh.degree + 1) + j
         start = self.offset + p * self.nx
         return slice(start, start + self.nx)
@@ -162,7 +216,13 @@ class PhaseGrid:
         return slice(self.offset, self.offset + self.size)
 
     def xi_points(self) -> np.ndarray:
-        """xi of every stored point, in storage order, shape (n_points,)."""
+        """xi of every stored point, in storage order.
+
+        Returns
+        -------
+        ndarray, shape (n_points,)
+            xi in [0, 1] of each stored point.
+        """
         N, h = self.mesh.intervals, 1.0 / self.mesh.intervals
         xs = [(k + t) * h for k in range(N) for t in self.nodes]
         xs.append(1.0)
@@ -170,7 +230,11 @@ class PhaseGrid:
 
     # --- transcription ----------------------------------------------------
     def constraints(
-        self, w, length, rhs: Callable[[Sequence], Sequence], vertcat: Callable
+        self,
+        w: ca.SX | ca.MX,
+        length: ca.SX | ca.MX | float,
+        rhs: Callable[[Sequence], Sequence],
+        vertcat: Callable,
     ) -> list:
         """Collocation defects and continuity conditions of the phase.
 
@@ -187,8 +251,9 @@ class PhaseGrid:
 
         Returns
         -------
-        list of expressions; defects are ``(dz/dxi)/N - length f(z) / N``
-        scaled to be O(length f) per unit xi.
+        list of expressions
+            Defects ``(dz/dxi)/N - length f(z) / N`` scaled to be O(length f)
+            per unit xi, and the continuity conditions between intervals.
         """
         N, d = self.mesh.intervals, self.mesh.degree
         h = 1.0 / N
@@ -205,15 +270,34 @@ class PhaseGrid:
 
     # --- evaluation of a solution ----------------------------------------
     def values(self, w: np.ndarray) -> np.ndarray:
-        """States at every stored point, shape (n_points, nx)."""
+        """States at every stored point.
+
+        Parameters
+        ----------
+        w : ndarray
+            The full decision vector.
+
+        Returns
+        -------
+        ndarray, shape (n_points, nx)
+            States of this phase, one row per stored point.
+        """
         return np.asarray(w[self.block], dtype=float).reshape(self.n_points, self.nx)
 
     def interpolate(self, w: np.ndarray, xi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Collocation polynomial and its xi-derivative at ``xi``.
 
+        Parameters
+        ----------
+        w : ndarray
+            The full decision vector.
+        xi : ndarray or float
+            Evaluation points (clipped to [0, 1]).
+
         Returns
         -------
         z, dz_dxi : ndarray, shape (len(xi), nx)
+            State and its derivative with respect to xi.
         """
         xi = np.clip(np.atleast_1d(np.asarray(xi, dtype=float)), 0.0, 1.0)
         M, dM = self._interpolation_matrices(xi)
@@ -247,7 +331,19 @@ class PhaseGrid:
     def quadrature(self, w: np.ndarray, integrand: Callable[[np.ndarray], np.ndarray]) -> float:
         """Integral over xi in [0, 1] of ``integrand(z)`` by the collocation quadrature.
 
-        ``integrand`` takes an array of shape (n, nx) and returns shape (n,).
+        Parameters
+        ----------
+        w : ndarray
+            The full decision vector.
+        integrand : callable
+            Takes the states at the roots, an array of shape (n, nx), and
+            returns shape (n,).
+
+        Returns
+        -------
+        float
+            The integral with respect to xi (multiply by the phase length
+            for the integral in arc length).
         """
         N, d = self.mesh.intervals, self.mesh.degree
         vals = self.values(w)[:-1].reshape(N, d + 1, self.nx)[:, 1:, :]  # the roots of each interval

@@ -34,7 +34,7 @@ __all__ = ["Contact", "self_contact"]
 class Contact:
     """Result of the self-contact test.
 
-    Attributes
+    Parameters
     ----------
     physical : bool
         No crossing and every clearance at least tau.
@@ -86,12 +86,14 @@ def self_contact(sol: "LoopSolution", *, exclusion: float | None = None) -> Cont
     Parameters
     ----------
     sol : LoopSolution
+        A solved loop (its sampled fields of A, B and C are used).
     exclusion : float, optional
         Arc length of B left out next to s1 and s2; default ``max(2 tau, 0.02)``.
 
     Returns
     -------
     Contact
+        Clearances, crossing flag and the verdict.
     """
     tau = sol.tau
     ex = float(exclusion) if exclusion is not None else max(2.0 * tau, 0.02)

@@ -41,7 +41,7 @@ import math
 import os
 import time
 from dataclasses import dataclass, field
-from typing import Callable, Literal, Sequence
+from typing import Any, Callable, Literal, Sequence
 
 import numpy as np
 from .collocation import Mesh
@@ -96,12 +96,27 @@ CSV_UNITS: dict[str, str] = {
 class ContinuationError(SolveError):
     """The continuation could not reach a requested point.
 
+    Parameters
+    ----------
+    delta, tau : float
+        Where it stopped (the last point reached and the thickness).
+    target : float
+        The requested overlap it could not reach.
+    detail : str
+        Why, appended to the message.
+    residual : float, optional
+        The residual reached (``nan`` if not evaluated).
+
     Attributes
     ----------
     delta, tau : float
         Where it stopped (the last point reached and the thickness).
     target : float
         The requested overlap it could not reach.
+    status : str
+        ``"continuation stopped"``.
+    residual : float
+        The residual reached.
     """
 
     def __init__(self, delta: float, tau: float, target: float, detail: str, residual: float = math.nan) -> None:
@@ -146,6 +161,12 @@ class ContinuationOptions:
         :func:`_scaled_weights`).
     newton : NewtonOptions
         Stopping rules of the Newton corrector.
+
+    Raises
+    ------
+    ValueError
+        If ``corrector`` is not ``"newton"`` or ``"ipopt"``, or the steps do
+        not satisfy ``0 < min_step <= initial_step <= max_step``.
     """
 
     initial_step: float = 0.01
@@ -173,7 +194,7 @@ class ContinuationOptions:
 class Fold:
     """A fold (turning point in ``delta``) of the family of equilibria.
 
-    Attributes
+    Parameters
     ----------
     delta, gamma : float
         Location of the fold (``gamma`` for the curve's criterion).
@@ -190,7 +211,7 @@ class Fold:
 class LimitCurve:
     """A curve of limiting equilibria ``gamma(delta)`` at one thickness.
 
-    Attributes
+    Parameters
     ----------
     tau : float
         Thickness t/L.
@@ -253,7 +274,14 @@ class LimitCurve:
         return len(self.delta)
 
     def metadata(self) -> dict:
-        """Everything but the per-point arrays, as a JSON-serialisable dict."""
+        """Everything but the per-point arrays, as a JSON-serialisable dict.
+
+        Returns
+        -------
+        dict
+            tau, criterion, delta_end and its reason, folds, mesh, tolerance,
+            elapsed, failed_steps and timings.
+        """
         return {
             "tau": self.tau,
             "criterion": self.criterion,
@@ -269,13 +297,40 @@ class LimitCurve:
         }
 
     def to_csv(self, path: str | os.PathLike) -> None:
-        """Write this curve to ``path`` (see :func:`write_curves_csv`)."""
+        """Write this curve to ``path`` (see :func:`write_curves_csv`).
+
+        Parameters
+        ----------
+        path : str or path-like
+            Output CSV file (replaced atomically).
+        """
         write_curves_csv([self], path)
 
     @classmethod
     def from_csv(cls, path: str | os.PathLike, tau: float | None = None,
                  criterion: str | None = None) -> "LimitCurve":
-        """Read one curve from ``path``; ``tau`` and ``criterion`` select one of several."""
+        """Read one curve from ``path``; ``tau`` and ``criterion`` select one of several.
+
+        Parameters
+        ----------
+        path : str or path-like
+            CSV file written by :func:`write_curves_csv`.
+        tau : float, optional
+            Thickness of the curve wanted (exact match).
+        criterion : {"paper", "energy"}, optional
+            Criterion of the curve wanted.
+
+        Returns
+        -------
+        LimitCurve
+            The only curve of the file that matches.
+
+        Raises
+        ------
+        ValueError
+            If the file is malformed (see :func:`read_curves_csv`), or not
+            exactly one curve matches ``tau`` and ``criterion``.
+        """
         curves = [c for c in read_curves_csv(path)
                   if (tau is None or c.tau == tau) and (criterion is None or c.criterion == criterion)]
         if len(curves) != 1:
@@ -297,6 +352,13 @@ def write_curves_csv(curves: Sequence[LimitCurve], path: str | os.PathLike) -> N
     The header comment names the criterion, units and, per curve, its
     metadata as JSON; floats are written with ``repr`` so that
     :func:`read_curves_csv` gives back exactly the same numbers.
+
+    Parameters
+    ----------
+    curves : sequence of LimitCurve
+        Curves to write, in this order.
+    path : str or path-like
+        Output CSV file (replaced atomically).
     """
     from .io import atomic_write_text
 
@@ -321,6 +383,16 @@ def write_curves_csv(curves: Sequence[LimitCurve], path: str | os.PathLike) -> N
 
 def read_curves_csv(path: str | os.PathLike) -> tuple[LimitCurve, ...]:
     """Read the curves written by :func:`write_curves_csv`.
+
+    Parameters
+    ----------
+    path : str or path-like
+        CSV file.
+
+    Returns
+    -------
+    tuple of LimitCurve
+        The curves, in the order of their metadata lines.
 
     Raises
     ------
@@ -680,6 +752,8 @@ def trace_limit_curve(
     Returns
     -------
     LimitCurve
+        One point per requested overlap, with the end of the family, folds
+        and timings.
 
     Raises
     ------
@@ -804,7 +878,7 @@ def trace_limit_curves(
     *,
     jobs: int = 1,
     on_done: Callable[[LimitCurve], None] | None = None,
-    **kwargs,
+    **kwargs: Any,
 ) -> tuple[LimitCurve, ...]:
     """Trace several curves, in parallel processes if ``jobs > 1``.
 
@@ -823,6 +897,15 @@ def trace_limit_curves(
     Returns
     -------
     tuple of LimitCurve
+        One curve per thickness, in the order of ``taus``.
+
+    Raises
+    ------
+    ValueError
+        If ``jobs`` is not an integer >= 1, an input is out of range, or
+        ``callback`` is passed with ``jobs > 1``.
+    SolveError
+        If a curve cannot be traced (see :func:`trace_limit_curve`).
     """
     if isinstance(jobs, bool) or not isinstance(jobs, (int, np.integer)) or jobs < 1:
         raise ValueError(f"jobs must be an integer >= 1, got {jobs!r}")

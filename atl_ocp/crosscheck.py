@@ -41,7 +41,17 @@ ROW_NAMES: tuple[str, ...] = (
 
 @dataclass(frozen=True)
 class CheckRow:
-    """One compared quantity: BVP value, minimiser value and their difference."""
+    """One compared quantity: BVP value, minimiser value and their difference.
+
+    Parameters
+    ----------
+    name : str
+        Quantity, one of :data:`ROW_NAMES`.
+    bvp : float
+        Value from the collocation BVP (0 for the distance row).
+    minimiser : float
+        Value from the energy minimiser (for the distance row, the distance).
+    """
 
     name: str
     bvp: float
@@ -59,9 +69,10 @@ class CheckRow:
 class CrossCheck:
     """BVP against energy minimiser for one (delta, tau).
 
-    Attributes
+    Parameters
     ----------
     delta, tau : float
+        Overlap and thickness.
     n : int
         Elements per region of the minimiser (order 2).
     mesh : Mesh
@@ -80,18 +91,47 @@ class CrossCheck:
     rows: tuple[CheckRow, ...]
 
     def row(self, name: str) -> CheckRow:
-        """The row called ``name``."""
+        """The row called ``name``.
+
+        Parameters
+        ----------
+        name : str
+            One of :data:`ROW_NAMES`.
+
+        Returns
+        -------
+        CheckRow
+            The first row of that name.
+
+        Raises
+        ------
+        KeyError
+            If no row is called ``name`` (``gamma_energy`` exists only with
+            ``front="interface"``).
+        """
         for r in self.rows:
             if r.name == name:
                 return r
         raise KeyError(name)
 
     def differences(self) -> dict[str, float]:
-        """``{name: minimiser - bvp}`` (absolute)."""
+        """``{name: minimiser - bvp}`` (absolute).
+
+        Returns
+        -------
+        dict of str to float
+            ``abs(row.difference)`` of every row, by row name.
+        """
         return {r.name: abs(r.difference) for r in self.rows}
 
     def table(self) -> str:
-        """The comparison as a plain-text table."""
+        """The comparison as a plain-text table.
+
+        Returns
+        -------
+        str
+            A header line, a column line and one line per row.
+        """
         head = (f"cross-check  delta = {self.delta:g}  tau = {self.tau:g}  "
                 f"(BVP: collocation {self.mesh.intervals}x{self.mesh.degree} {self.mesh.scheme}; "
                 f"minimiser: {self.n} elements per region, front held: {self.front})")
@@ -158,6 +198,7 @@ def cross_check(
     Returns
     -------
     CrossCheck
+        The compared quantities, in the order of :data:`ROW_NAMES`.
 
     Raises
     ------
@@ -203,6 +244,30 @@ def observed_orders(
 
     Quantities whose difference is below ``floor`` at some n (exact in both
     discretisations, e.g. s1 at tau = 0) are left out.
+
+    Parameters
+    ----------
+    delta, tau : float
+        Overlap and thickness.
+    ns : sequence of int, optional
+        Elements per region of the successive minimisers, increasing.
+    front : {"inner", "interface"}, optional
+        What the minimiser holds fixed (see the module docstring).
+    floor : float, optional
+        Differences at or below this are treated as exact.
+
+    Returns
+    -------
+    dict of str to list of float
+        For each quantity kept, the ``len(ns) - 1`` orders
+        ``log(diff_i/diff_{i+1}) / log(n_{i+1}/n_i)``.
+
+    Raises
+    ------
+    ValueError
+        Bad inputs.
+    SolveError
+        A BVP solve or a minimisation failed.
     """
     sol = solve_loop(delta, tau)
     diffs = [cross_check(delta, tau, n=k, front=front, bvp=sol).differences() for k in ns]

@@ -39,11 +39,16 @@ import math
 import time
 from dataclasses import dataclass, field
 from functools import lru_cache
+from typing import TYPE_CHECKING
 
 import casadi as ca
 import numpy as np
 
 from .solve import SolveError, check_inputs
+
+if TYPE_CHECKING:
+    from types import ModuleType
+    from typing import Callable
 
 __all__ = [
     "CONSTRAINT_NAMES",
@@ -90,6 +95,11 @@ class EnergyLayout:
     ``x = [theta_A(nodes 1..n_A) | theta_B(interior nodes 1..n_B-1) | s1 | s2]``;
     ``theta_A(0) = 0`` and ``theta_B(s2) = 2 pi`` are constants, and B's node 0
     is A's node ``n_A``.
+
+    Parameters
+    ----------
+    n_A, n_B : int
+        Number of elements on A and on B.
     """
 
     n_A: int
@@ -107,18 +117,37 @@ class EnergyLayout:
 
     @property
     def s1(self) -> int:
+        """Position of the free boundary s1."""
         return self.n_A + self.n_B - 1
 
     @property
     def s2(self) -> int:
+        """Position of the free boundary s2."""
         return self.n_A + self.n_B
 
     @property
     def size(self) -> int:
+        """Length of the decision vector."""
         return self.n_A + self.n_B + 1
 
-    def nodes(self, x, *, lib=np):
-        """Full nodal angle vectors of A (n_A + 1) and B (n_B + 1)."""
+    def nodes(
+        self, x: np.ndarray | ca.SX, *, lib: ModuleType = np
+    ) -> tuple[np.ndarray, np.ndarray] | tuple[ca.SX, ca.SX]:
+        """Full nodal angle vectors of A (n_A + 1) and B (n_B + 1).
+
+        Parameters
+        ----------
+        x : ndarray or casadi.SX, shape (size,)
+            Decision vector.
+        lib : module
+            ``numpy`` for numbers, ``casadi`` for a symbolic ``x``.
+
+        Returns
+        -------
+        theta_A, theta_B : ndarray or casadi.SX
+            Angle at every node of A (from s = 0 to s1) and of B (from s1 to
+            s2), the constant end values included.
+        """
         thA_in = x[self.theta_A]
         thB_in = x[self.theta_B]
         if lib is np:
@@ -153,9 +182,19 @@ def _energy_terms(thA, thB, s1, s2, tau, n_A, n_B):
 class EnergyProblem:
     """The discretised energy minimisation for ``n_A`` and ``n_B`` elements.
 
+    Parameters
+    ----------
+    n_A, n_B : int
+        Number of elements on A and on B.
+    front : {"interface", "inner"}
+        What the overlap constraint holds fixed (see :data:`FRONTS`).
+
     Attributes
     ----------
+    front : str
+        The ``front`` given.
     layout : EnergyLayout
+        Positions in the decision vector.
     solver : casadi.Function
         IPOPT instance, parameters ``p = [delta, tau]``.
     f, g : casadi.Function
@@ -166,6 +205,11 @@ class EnergyProblem:
         ``(x, lam, p) -> (F, dF/d(x, lam))`` with ``F = [grad_x L; g]``.
     hess_jac : casadi.Function
         ``(x, lam, p) -> (hess_x L, jac_x g)``.
+
+    Raises
+    ------
+    ValueError
+        If ``front`` is not one of :data:`FRONTS`.
     """
 
     def __init__(self, n_A: int, n_B: int, front: str = "interface") -> None:
@@ -204,7 +248,20 @@ class EnergyProblem:
         )
 
     def initial_guess(self, delta: float, tau: float) -> np.ndarray:
-        """A circle of circumference ``1 - delta`` cut at s1 and s2 (no other input)."""
+        """A circle of circumference ``1 - delta`` cut at s1 and s2 (no other input).
+
+        Parameters
+        ----------
+        delta : float
+            Overlap.
+        tau : float
+            Thickness.
+
+        Returns
+        -------
+        ndarray, shape (layout.size,)
+            Decision vector of the circle.
+        """
         lay = self.layout
         u0 = 2 * math.pi / (1 - delta)
         s1 = delta / (1 + 0.5 * tau * u0)
@@ -218,8 +275,24 @@ class EnergyProblem:
         x[lay.s2] = s2
         return x
 
-    def from_profile(self, s1: float, s2: float, theta_of_s) -> np.ndarray:
-        """Decision vector sampling ``theta_of_s(s)`` at this problem's nodes."""
+    def from_profile(
+        self, s1: float, s2: float, theta_of_s: Callable[[np.ndarray], np.ndarray]
+    ) -> np.ndarray:
+        """Decision vector sampling ``theta_of_s(s)`` at this problem's nodes.
+
+        Parameters
+        ----------
+        s1, s2 : float
+            Free boundaries.
+        theta_of_s : callable
+            Tangent angle as a function of arc length, vectorised over an
+            array of ``s`` in (0, s2).
+
+        Returns
+        -------
+        ndarray, shape (layout.size,)
+            Decision vector (e.g. a warm start from a BVP solution).
+        """
         lay = self.layout
         x = np.zeros(lay.size)
         x[lay.theta_A] = theta_of_s(s1 * np.arange(1, lay.n_A + 1) / lay.n_A)
@@ -231,7 +304,27 @@ class EnergyProblem:
 
 @lru_cache(maxsize=8)
 def energy_problem(n_A: int, n_B: int | None = None, front: str = "interface") -> EnergyProblem:
-    """The :class:`EnergyProblem` with ``n_A`` (and ``n_B``, default ``n_A``) elements, cached."""
+    """The :class:`EnergyProblem` with ``n_A`` (and ``n_B``, default ``n_A``) elements, cached.
+
+    Parameters
+    ----------
+    n_A : int
+        Elements on A.
+    n_B : int or None
+        Elements on B; ``None`` for ``n_A``.
+    front : {"interface", "inner"}
+        What the overlap constraint holds fixed.
+
+    Returns
+    -------
+    EnergyProblem
+        The problem, built once per argument set (up to 8 are cached).
+
+    Raises
+    ------
+    ValueError
+        If ``front`` is not one of :data:`FRONTS`.
+    """
     return EnergyProblem(int(n_A), int(n_B if n_B is not None else n_A), front)
 
 
@@ -239,7 +332,7 @@ def energy_problem(n_A: int, n_B: int | None = None, front: str = "interface") -
 class EnergySolution:
     """A minimiser of the discretised total bending energy.
 
-    Attributes
+    Parameters
     ----------
     delta, tau : float
         Overlap and thickness.
@@ -270,6 +363,7 @@ class EnergySolution:
     status : str
         IPOPT return status.
     iterations : int
+        IPOPT iterations.
     solve_time : float
         Seconds.
     x, lam_g : ndarray
@@ -328,7 +422,30 @@ def _end_curvature(theta: np.ndarray, h: float, at_start: bool) -> float:
 
 def solution_from(prob: EnergyProblem, x: np.ndarray, lam: np.ndarray, delta: float, tau: float,
                   status: str, iters: int, elapsed: float) -> EnergySolution:
-    """Wrap a KKT point of ``prob`` as an :class:`EnergySolution`."""
+    """Wrap a KKT point of ``prob`` as an :class:`EnergySolution`.
+
+    Parameters
+    ----------
+    prob : EnergyProblem
+        The problem solved.
+    x : ndarray
+        Primal solution.
+    lam : ndarray
+        Multipliers of the constraints (see :data:`CONSTRAINT_NAMES`).
+    delta, tau : float
+        Overlap and thickness.
+    status : str
+        Solver return status.
+    iters : int
+        Iterations taken.
+    elapsed : float
+        Wall time in seconds.
+
+    Returns
+    -------
+    EnergySolution
+        Fields, multipliers and sensitivities at the KKT point.
+    """
     from .energy_release import gamma_from_sensitivity
 
     lay = prob.layout
@@ -376,6 +493,7 @@ def minimise_energy(
     Returns
     -------
     EnergySolution
+        The minimiser.
 
     Raises
     ------

@@ -50,7 +50,7 @@ __all__ = ["EnergySensitivity", "energy_sensitivity", "gamma_energy", "peeling_r
 class EnergySensitivity:
     """Total bending energy of a loop and its derivatives in (delta, tau).
 
-    Attributes
+    Parameters
     ----------
     delta, tau : float
         The loop's overlap and thickness.
@@ -77,12 +77,42 @@ class EnergySensitivity:
 
 
 def peeling_ratio(u_A_s1: float, tau: float) -> float:
-    """Interface length lost per length of outer layer peeled: ``(1 + tau u/2)/(1 + tau u)``."""
+    """Interface length lost per length of outer layer peeled: ``(1 + tau u/2)/(1 + tau u)``.
+
+    Parameters
+    ----------
+    u_A_s1 : float
+        Curvature of A at s1.
+    tau : float
+        Thickness.
+
+    Returns
+    -------
+    float
+        The peeling ratio ``c``.
+    """
     return (1.0 + 0.5 * tau * u_A_s1) / (1.0 + tau * u_A_s1)
 
 
 def gamma_from_sensitivity(e: float, e_delta: float, e_tau: float, delta: float, tau: float, u_A_s1: float) -> float:
-    """``gamma = e_delta - (e + delta e_delta + tau e_tau)/c`` (see the module docstring)."""
+    """``gamma = e_delta - (e + delta e_delta + tau e_tau)/c`` (see the module docstring).
+
+    Parameters
+    ----------
+    e : float
+        Total bending energy (units K/L).
+    e_delta, e_tau : float
+        ``de/ddelta`` and ``de/dtau`` along the family of equilibria.
+    delta, tau : float
+        Overlap and thickness.
+    u_A_s1 : float
+        Curvature of A at s1 (gives the peeling ratio ``c``).
+
+    Returns
+    -------
+    float
+        The energy release rate gamma = ``G L^2/K``.
+    """
     c = peeling_ratio(u_A_s1, tau)
     return e_delta - (e + delta * e_delta + tau * e_tau) / c
 
@@ -140,6 +170,7 @@ def energy_sensitivity(sol: "LoopSolution") -> EnergySensitivity:
     Returns
     -------
     EnergySensitivity
+        Energy, its derivatives in delta and tau, and ``gamma_energy``.
 
     Raises
     ------
@@ -189,9 +220,16 @@ def gamma_energy(sol: "LoopSolution") -> float:
     Parameters
     ----------
     sol : LoopSolution
+        A certified collocation solution.
 
     Returns
     -------
     float
+        The energy release rate gamma = ``G L^2/K``.
+
+    Raises
+    ------
+    ValueError
+        If the Jacobian of the collocation system is singular at ``sol``.
     """
     return energy_sensitivity(sol).gamma_energy

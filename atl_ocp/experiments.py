@@ -28,7 +28,7 @@ REQUIRED: tuple[str, ...] = ("delta", "gamma", "outcome")
 class Experiments:
     """Experimental states ``(delta, gamma)`` and what each loop did.
 
-    Attributes
+    Parameters
     ----------
     delta, gamma : ndarray, shape (n,)
         Overlap Delta/L and adhesion strength G_c L^2/K.
@@ -50,7 +50,23 @@ class Experiments:
         return len(self.delta)
 
     def mask(self, outcome: str) -> np.ndarray:
-        """Boolean mask of the points with ``outcome``."""
+        """Boolean mask of the points with ``outcome``.
+
+        Parameters
+        ----------
+        outcome : str
+            One of :data:`OUTCOMES`.
+
+        Returns
+        -------
+        ndarray of bool, shape (n,)
+            True at the points whose loop had that outcome.
+
+        Raises
+        ------
+        ValueError
+            If ``outcome`` is not one of :data:`OUTCOMES`.
+        """
         if outcome not in OUTCOMES:
             raise ValueError(f"outcome must be one of {', '.join(OUTCOMES)}, got {outcome!r}")
         return np.array([o == outcome for o in self.outcome], dtype=bool)
@@ -79,6 +95,7 @@ def read_experiments(path: str | os.PathLike) -> Experiments:
     Returns
     -------
     Experiments
+        The points, in file order.
 
     Raises
     ------

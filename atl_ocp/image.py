@@ -59,11 +59,14 @@ from __future__ import annotations
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING
 
 import numpy as np
 from scipy import ndimage
 from scipy.spatial import cKDTree
+
+if TYPE_CHECKING:  # pragma: no cover
+    from .solve import LoopSolution
 
 __all__ = [
     "Centreline",
@@ -103,6 +106,12 @@ def moving_average(values: np.ndarray, window: int, *, closed: bool = True) -> n
     Returns
     -------
     ndarray, same shape as ``values``
+        The averaged samples.
+
+    Raises
+    ------
+    ValueError
+        If ``window < 1`` or ``window`` exceeds the number of samples.
     """
     window = int(window)
     if window < 1:
@@ -149,6 +158,13 @@ def discrete_curvature(
     curvature : ndarray, shape (n,)
         Signed curvature, in the inverse units of ``points``. For an open
         curve the end values are copied from their neighbours.
+
+    Raises
+    ------
+    ValueError
+        If ``points`` is not an (n, 2) array with n >= 3, has repeated
+        consecutive points, or ``window`` is invalid for it (see
+        :func:`moving_average`).
     """
     x = np.asarray(points, dtype=float)
     if x.ndim != 2 or x.shape[1] != 2 or x.shape[0] < 3:
@@ -185,7 +201,7 @@ def discrete_curvature(
 class Centreline:
     """Centreline of a loop measured on a photograph.
 
-    Attributes
+    Parameters
     ----------
     s : ndarray, shape (n,)
         Normalised arc length in [0, 1) (summed chords / length), from the
@@ -262,12 +278,31 @@ class Centreline:
         return np.column_stack([self.x, self.y])
 
     def to_pixels(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
-        """Map (x, y) in measured-length units to pixel (column, row)."""
+        """Map (x, y) in measured-length units to pixel (column, row).
+
+        Parameters
+        ----------
+        x, y : ndarray
+            Position in units of the measured length (frame of :attr:`x`,
+            :attr:`y`).
+
+        Returns
+        -------
+        ndarray, shape (n, 2)
+            Pixel coordinates (column, row).
+        """
         rows = self.image_shape[0]
         return np.column_stack([np.asarray(x) * self.length_px, (rows - 1) - np.asarray(y) * self.length_px])
 
     def summary(self) -> dict:
-        """Key numbers as a JSON-serialisable dict."""
+        """Key numbers as a JSON-serialisable dict.
+
+        Returns
+        -------
+        dict
+            Length, overlap fraction, mean curvature, delta estimate,
+            thickness, orientation, number of points and the settings.
+        """
         return {
             "length_px": self.length_px,
             "overlap_fraction": self.overlap_fraction,
@@ -283,6 +318,17 @@ class Centreline:
 
 def load_image(source: str | os.PathLike | np.ndarray) -> np.ndarray:
     """Grey levels in [0, 1] of an image file (PNG, JPEG, TIFF) or array.
+
+    Parameters
+    ----------
+    source : path or ndarray
+        Image file, or an array (grey, RGB or RGBA; integer, boolean or
+        float values).
+
+    Returns
+    -------
+    ndarray, shape (rows, cols)
+        Grey levels as floats (colour converted by luminance).
 
     Raises
     ------
@@ -471,6 +517,8 @@ def extract_centreline(
     Returns
     -------
     Centreline
+        Centreline, tangent, curvature, layers and thickness, with the
+        settings used.
 
     Raises
     ------
@@ -625,7 +673,7 @@ class VisibleMidline:
     inner free end (s = 0) through the overlap, then B; closed by the step
     of ``tau/2`` at s2 back to the start.
 
-    Attributes
+    Parameters
     ----------
     x, y : ndarray, shape (n,)
         Points in units of L.
@@ -651,10 +699,21 @@ class VisibleMidline:
     length: float
 
 
-def visible_midline(solution: Any) -> VisibleMidline:
+def visible_midline(solution: LoopSolution) -> VisibleMidline:
     """The midline of a :class:`~atl_ocp.solve.LoopSolution`'s outline.
 
     See :class:`VisibleMidline`.
+
+    Parameters
+    ----------
+    solution : LoopSolution
+        A solved loop (its sampled fields of A and B and ``tau`` are used).
+
+    Returns
+    -------
+    VisibleMidline
+        The midline from s = 0 through the overlap and B, with curvature,
+        region and arc lengths.
     """
     A, B, tau = solution.A, solution.B, float(solution.tau)
     xi = A.x - 0.5 * tau * np.cos(A.theta)
@@ -680,7 +739,7 @@ class Comparison:
     rotation with a reflection) chosen by least squares over point pairs,
     refined by matching each photograph point to its nearest model point.
 
-    Attributes
+    Parameters
     ----------
     delta, tau : float
         Parameters of the model loop.
@@ -690,6 +749,7 @@ class Comparison:
     rotation : ndarray, shape (2, 2)
         ``Q``.
     shift : ndarray, shape (2,)
+        Translation, in the photograph's (x, y) units.
     reflected : bool
         ``det Q < 0``: the photograph shows the model's mirror image.
     distance : float
@@ -738,7 +798,14 @@ class Comparison:
     fitted: np.ndarray = field(repr=False, default=None)
 
     def summary(self) -> dict:
-        """Key numbers as a JSON-serialisable dict."""
+        """Key numbers as a JSON-serialisable dict.
+
+        Returns
+        -------
+        dict
+            delta, tau, distance, distance_max, scale, reflected and
+            curvature_error_B.
+        """
         return {"delta": self.delta, "tau": self.tau, "distance": self.distance,
                 "distance_max": self.distance_max, "scale": self.scale, "reflected": self.reflected,
                 "curvature_error_B": self.curvature_error_B}
@@ -828,7 +895,7 @@ def _fit_mask(cl: Centreline) -> np.ndarray:
     return keep if keep.mean() > 1 / 3 else np.ones(cl.s.size, dtype=bool)
 
 
-def compare(centreline: Centreline, solution: Any, *, pairs: int = 400, iterations: int = 30) -> Comparison:
+def compare(centreline: Centreline, solution: LoopSolution, *, pairs: int = 400, iterations: int = 30) -> Comparison:
     """Align a model loop to a photograph's centreline and measure the difference.
 
     The model's visible midline (:func:`visible_midline`) and the
@@ -846,7 +913,9 @@ def compare(centreline: Centreline, solution: Any, *, pairs: int = 400, iteratio
     Parameters
     ----------
     centreline : Centreline
+        The photograph's centreline (:func:`extract_centreline`).
     solution : LoopSolution
+        The model loop.
     pairs : int
         Points per curve for the initial pairing.
     iterations : int
@@ -855,6 +924,7 @@ def compare(centreline: Centreline, solution: Any, *, pairs: int = 400, iteratio
     Returns
     -------
     Comparison
+        The alignment and the distances and curvatures it gives.
     """
     vm = visible_midline(solution)
     model = np.column_stack([vm.x, vm.y])

@@ -68,7 +68,7 @@ class NewtonOptions:
 class NewtonResult:
     """Outcome of one Newton solve.
 
-    Attributes
+    Parameters
     ----------
     w : ndarray
         Last iterate.
@@ -104,6 +104,20 @@ class NewtonCorrector:
         The transcribed loop problem (one mesh).
     options : NewtonOptions, optional
         Stopping rules.
+
+    Attributes
+    ----------
+    problem : LoopProblem
+        The problem given.
+    options : NewtonOptions
+        Stopping rules in use.
+    n : int
+        Number of unknowns (and of conditions).
+    timings : dict of str to float
+        Cumulative wall time (s) per kind of work (``residual``,
+        ``jacobian``, ``factorisation``, ``solve``), for benchmarks.
+    counts : dict of str to int
+        Number of calls per kind of work.
 
     Notes
     -----
@@ -181,7 +195,20 @@ class NewtonCorrector:
         self._p[1] = tau
 
     def residual(self, w: np.ndarray, delta: float, tau: float) -> np.ndarray:
-        """``g(w, [delta, tau])`` as a new array."""
+        """``g(w, [delta, tau])`` as a new array.
+
+        Parameters
+        ----------
+        w : ndarray, shape (n,)
+            Decision vector.
+        delta, tau : float
+            Overlap and thickness.
+
+        Returns
+        -------
+        ndarray, shape (n,)
+            The conditions (collocation, then :data:`~atl_ocp.problem.BC_NAMES`).
+        """
         t = time.perf_counter()
         self._load(w, delta, tau)
         self._geval()
@@ -190,7 +217,20 @@ class NewtonCorrector:
         return self._g.copy()
 
     def jacobian(self, w: np.ndarray, delta: float, tau: float) -> sps.csc_matrix:
-        """Sparse ``dg/dw`` at ``(w, delta, tau)`` (CSC)."""
+        """Sparse ``dg/dw`` at ``(w, delta, tau)`` (CSC).
+
+        Parameters
+        ----------
+        w : ndarray, shape (n,)
+            Decision vector.
+        delta, tau : float
+            Overlap and thickness.
+
+        Returns
+        -------
+        scipy.sparse.csc_matrix, shape (n, n)
+            The Jacobian (its values copied, the pattern shared).
+        """
         t = time.perf_counter()
         self._load(w, delta, tau)
         self._Jeval()
@@ -200,7 +240,20 @@ class NewtonCorrector:
         return J
 
     def jacobian_p(self, w: np.ndarray, delta: float, tau: float) -> np.ndarray:
-        """Dense ``dg/dp``, shape (n, 2): columns ``dg/d delta`` and ``dg/d tau``."""
+        """Dense ``dg/dp``, shape (n, 2): columns ``dg/d delta`` and ``dg/d tau``.
+
+        Parameters
+        ----------
+        w : ndarray, shape (n,)
+            Decision vector.
+        delta, tau : float
+            Overlap and thickness.
+
+        Returns
+        -------
+        ndarray, shape (n, 2)
+            ``dg/d delta`` and ``dg/d tau``.
+        """
         self._load(w, delta, tau)
         self._Jpeval()
         out = np.zeros((self.n, 2))
@@ -210,7 +263,22 @@ class NewtonCorrector:
         return out
 
     def bordered(self, w: np.ndarray, delta: float, tau: float, row: np.ndarray) -> sps.csc_matrix:
-        """The pseudo-arclength matrix ``[[dg/dw, dg/d delta], [row]]``, shape (n + 1, n + 1)."""
+        """The pseudo-arclength matrix ``[[dg/dw, dg/d delta], [row]]``, shape (n + 1, n + 1).
+
+        Parameters
+        ----------
+        w : ndarray, shape (n,)
+            Decision vector.
+        delta, tau : float
+            Overlap and thickness.
+        row : ndarray, shape (n + 1,)
+            Last row (the arclength condition's gradient in ``(w, delta)``).
+
+        Returns
+        -------
+        scipy.sparse.csc_matrix, shape (n + 1, n + 1)
+            The bordered matrix.
+        """
         t = time.perf_counter()
         n = self.n
         self._load(w, delta, tau)
@@ -229,8 +297,24 @@ class NewtonCorrector:
         self.counts["jacobian"] += 1
         return B
 
-    def factorise(self, J: sps.csc_matrix):
-        """Sparse LU of ``J`` (SuperLU, natural column order); raises on singular ``J``."""
+    def factorise(self, J: sps.csc_matrix) -> spla.SuperLU:
+        """Sparse LU of ``J`` (SuperLU, natural column order); raises on singular ``J``.
+
+        Parameters
+        ----------
+        J : scipy.sparse.csc_matrix
+            Square matrix (a Jacobian or a bordered matrix).
+
+        Returns
+        -------
+        scipy.sparse.linalg.SuperLU
+            The factorisation (``.solve(b)`` solves ``J x = b``).
+
+        Raises
+        ------
+        RuntimeError
+            If ``J`` is exactly singular (SuperLU).
+        """
         t = time.perf_counter()
         try:
             lu = spla.splu(J, permc_spec="NATURAL", options={"Equil": False})
@@ -250,6 +334,8 @@ class NewtonCorrector:
     def solve(self, w0: np.ndarray, delta: float, tau: float, *, reuse_lu: bool = False) -> NewtonResult:
         """Newton's method on ``g(w, [delta, tau]) = 0`` from ``w0``.
 
+        The LU of the last Jacobian factorised is kept for :meth:`tangent`.
+
         Parameters
         ----------
         w0 : ndarray
@@ -262,8 +348,6 @@ class NewtonCorrector:
             does not fall at least ``options.chord_rate`` per step. Along a
             continuation path the kept LU is that of the previous point,
             ``O(h)`` away, so the chord steps converge fast.
-
-        The LU of the last Jacobian factorised is kept for :meth:`tangent`.
 
         Returns
         -------
@@ -323,6 +407,26 @@ class NewtonCorrector:
 
         ``J dw = -dg/dp``. Uses the LU of the last Newton step (one step away
         from ``w``, which is enough for a predictor) unless ``refactor``.
+
+        Parameters
+        ----------
+        w : ndarray, shape (n,)
+            Point of the family (a converged Newton iterate).
+        delta, tau : float
+            Overlap and thickness at ``w``.
+        refactor : bool, optional
+            Factorise the Jacobian at ``w`` instead of reusing the kept LU
+            (done anyway when none is kept).
+
+        Returns
+        -------
+        ndarray, shape (n, 2)
+            ``dw/d delta`` and ``dw/d tau``.
+
+        Raises
+        ------
+        RuntimeError
+            If a new factorisation is needed and the Jacobian is singular.
         """
         lu = self._lu
         if lu is None or refactor:
@@ -333,5 +437,18 @@ class NewtonCorrector:
 
 
 def newton_corrector(problem: LoopProblem, options: NewtonOptions | None = None) -> NewtonCorrector:
-    """A :class:`NewtonCorrector` for ``problem`` (a new one each call: it holds buffers)."""
+    """A :class:`NewtonCorrector` for ``problem`` (a new one each call: it holds buffers).
+
+    Parameters
+    ----------
+    problem : LoopProblem
+        The transcribed loop problem (one mesh).
+    options : NewtonOptions, optional
+        Stopping rules.
+
+    Returns
+    -------
+    NewtonCorrector
+        A new corrector.
+    """
     return NewtonCorrector(problem, options)

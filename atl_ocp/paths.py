@@ -25,7 +25,7 @@ from __future__ import annotations
 import math
 import os
 from dataclasses import dataclass, field
-from typing import Callable
+from typing import TYPE_CHECKING, Callable
 
 import numpy as np
 from scipy.optimize import brentq
@@ -33,6 +33,9 @@ from scipy.optimize import brentq
 from .collocation import Mesh
 from .gamma_table import GammaTable, gamma_c_zero_overlap, load_table, solve_near
 from .solve import DEFAULT_MESH, TAU_MAX, LoopSolution, SolveError, Tolerance, max_overlap
+
+if TYPE_CHECKING:  # pragma: no cover
+    from numpy.typing import ArrayLike
 
 __all__ = [
     "Path",
@@ -65,6 +68,20 @@ class PathOutOfRange(ValueError):
 def check_imposed_state(delta0: float, gamma0: float, tau0: float) -> tuple[float, float, float]:
     """Validate an imposed state; return it as floats.
 
+    Parameters
+    ----------
+    delta0 : float
+        Imposed overlap Delta0/L0.
+    gamma0 : float
+        Imposed adhesion strength G_c L0^2/K.
+    tau0 : float
+        Thickness t/L0.
+
+    Returns
+    -------
+    delta0, gamma0, tau0 : float
+        The inputs converted to ``float``.
+
     Raises
     ------
     ValueError
@@ -90,8 +107,24 @@ def check_imposed_state(delta0: float, gamma0: float, tau0: float) -> tuple[floa
     return d, g, t
 
 
-def path_state(x, delta0: float, gamma0: float, tau0: float = 0.0):
-    """State ``(delta, gamma, tau)`` after an overhang ``x`` (exact formulas; arrays allowed)."""
+def path_state(
+    x: ArrayLike, delta0: float, gamma0: float, tau0: float = 0.0
+) -> tuple[float, float, float] | tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """State ``(delta, gamma, tau)`` after an overhang ``x`` (exact formulas; arrays allowed).
+
+    Parameters
+    ----------
+    x : float or array_like
+        Overhang in units of L0, in [0, delta0].
+    delta0, gamma0, tau0 : float
+        Imposed state (units of L0).
+
+    Returns
+    -------
+    delta, gamma, tau : float or ndarray
+        State in units of the current loop length ``1 - x``; floats for a
+        scalar ``x``, arrays of the shape of ``x`` otherwise.
+    """
     x = np.asarray(x, float)
     one = 1.0 - x
     d, g, t = (delta0 - x) / one, gamma0 * one**2, tau0 / one
@@ -109,7 +142,7 @@ def _x_of_delta(delta, delta0: float):
 class Path:
     """A sampled opening path.
 
-    Attributes
+    Parameters
     ----------
     delta0, gamma0, tau0 : float
         Imposed state.
@@ -138,7 +171,18 @@ class Path:
         return 1.0 - self.tau0 / TAU_MAX if self.tau0 > 0 else math.inf
 
     def at(self, x: float) -> tuple[float, float, float]:
-        """``(delta, gamma, tau)`` at overhang ``x``."""
+        """``(delta, gamma, tau)`` at overhang ``x``.
+
+        Parameters
+        ----------
+        x : float
+            Overhang in units of L0.
+
+        Returns
+        -------
+        delta, gamma, tau : float
+            State there (see :func:`path_state`).
+        """
         return path_state(x, self.delta0, self.gamma0, self.tau0)
 
 
@@ -159,6 +203,12 @@ def opening_path(delta0: float, gamma0: float, tau0: float = 0.0, *, samples: in
     Returns
     -------
     Path
+        The path from ``x = 0`` (delta = delta0) to ``x = delta0`` (delta = 0).
+
+    Raises
+    ------
+    ValueError
+        Bad imposed state (see :func:`check_imposed_state`) or ``samples < 2``.
     """
     delta0, gamma0, tau0 = check_imposed_state(delta0, gamma0, tau0)
     if int(samples) < 2:
@@ -171,13 +221,37 @@ def opening_path(delta0: float, gamma0: float, tau0: float = 0.0, *, samples: in
     return Path(delta0, gamma0, tau0, x, d, g, t)
 
 
-def path_family(y0: float, delta):
-    """The tau = 0 path through ``(0, y0)``: ``gamma = y0/(1 - delta)^2``."""
+def path_family(y0: float, delta: ArrayLike) -> float | np.ndarray:
+    """The tau = 0 path through ``(0, y0)``: ``gamma = y0/(1 - delta)^2``.
+
+    Parameters
+    ----------
+    y0 : float
+        Intercept at delta = 0, ``gamma (1 - delta)^2`` of the path.
+    delta : float or array_like
+        Overlaps.
+
+    Returns
+    -------
+    float or ndarray
+        gamma along the path at ``delta`` (shape of ``delta``).
+    """
     return y0 / (1.0 - np.asarray(delta, float)) ** 2
 
 
-def scaling_relation(delta):
-    """The scaling model ``2 pi^2/(1 - delta)^2``: the member ``y0 = 2 pi^2`` of :func:`path_family`."""
+def scaling_relation(delta: ArrayLike) -> float | np.ndarray:
+    """The scaling model ``2 pi^2/(1 - delta)^2``: the member ``y0 = 2 pi^2`` of :func:`path_family`.
+
+    Parameters
+    ----------
+    delta : float or array_like
+        Overlaps.
+
+    Returns
+    -------
+    float or ndarray
+        gamma of the scaling model at ``delta`` (shape of ``delta``).
+    """
     return path_family(SCALING_Y0, delta)
 
 
@@ -185,7 +259,7 @@ def scaling_relation(delta):
 class Outcome:
     """Where an imposed loop ends up.
 
-    Attributes
+    Parameters
     ----------
     kind : {"equilibrium", "overhang", "unravel"}
         Holds as imposed; peels and settles with an overhang; or opens completely.
@@ -204,7 +278,9 @@ class Outcome:
     criterion : str
         Adhesion criterion.
     mesh : Mesh
+        Mesh of the direct solves.
     tolerance : Tolerance
+        Tolerances of the direct solves.
     direct_solves : int
         Number of direct solves the decision took.
     """
@@ -225,7 +301,13 @@ class Outcome:
     direct_solves: int = 0
 
     def to_json(self) -> dict:
-        """Plain dict: ``kind, delta, gamma, tau, overhang, criterion`` and the rest."""
+        """Plain dict: ``kind, delta, gamma, tau, overhang, criterion`` and the rest.
+
+        Returns
+        -------
+        dict
+            JSON-serialisable fields; the mesh as a dict, the tolerance left out.
+        """
         return {
             "kind": self.kind,
             "delta": self.delta,
@@ -307,12 +389,16 @@ def classify(
         imposed state is not in equilibrium.
     mesh, tolerance : optional
         Of the direct solves; must match the table's.
+    cache_dir : str or path-like, optional
+        Directory of the on-disk table cache (used only when ``table`` is
+        not given).
     progress : callable, optional
         Passed to the table build if one is needed.
 
     Returns
     -------
     Outcome
+        The outcome and the final state.
 
     Raises
     ------
@@ -431,7 +517,7 @@ def _overhang(direct: _Direct, lo: float, hi: float, common: dict) -> Outcome:
 
 
 def bounding_curve(
-    delta,
+    delta: ArrayLike,
     tau0: float = 0.0,
     criterion: str = "paper",
     *,
@@ -439,7 +525,7 @@ def bounding_curve(
     mesh: Mesh | None = None,
     tolerance: Tolerance | None = None,
     cache_dir: str | os.PathLike | None = None,
-):
+) -> float | np.ndarray:
     """The imposed states whose path ends exactly on the limiting curve at delta = 0.
 
     ``gamma_b(delta0) = gamma_c(0, tau0/(1 - delta0)) / (1 - delta0)^2``: the path
@@ -451,7 +537,27 @@ def bounding_curve(
     ``gamma_c (1 - delta)^2`` exceeds its delta -> 0 value (check with
     :func:`classify`; at tau = 0 the paper's curve does so on all of (0, 1/2)).
 
-    Returns ``nan`` where ``tau0/(1 - delta)`` leaves the table.
+    Parameters
+    ----------
+    delta : float or array_like
+        Imposed overlaps delta0.
+    tau0 : float, optional
+        Imposed thickness (units of L0).
+    criterion : {"paper", "energy"}, optional
+        Adhesion criterion.
+    table : GammaTable, optional
+        Tabulated gamma_c(delta, tau); by default
+        :func:`~atl_ocp.gamma_table.load_table` (not needed at tau0 = 0).
+    mesh, tolerance : optional
+        Of the solves (and of the table loaded).
+    cache_dir : str or path-like, optional
+        Directory of the on-disk table cache.
+
+    Returns
+    -------
+    float or ndarray
+        gamma_b at ``delta`` (shape of ``delta``); ``nan`` where
+        ``tau0/(1 - delta)`` leaves the table.
     """
     d = np.asarray(delta, float)
     if tau0 == 0.0 and table is None:

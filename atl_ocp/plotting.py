@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Sequence
+from typing import TYPE_CHECKING, Sequence
 
 import matplotlib
 
@@ -12,6 +12,9 @@ import numpy as np  # noqa: E402
 
 from .io import atomic_save  # noqa: E402
 from .solve import LoopSolution, RegionFields  # noqa: E402
+
+if TYPE_CHECKING:  # pragma: no cover
+    from matplotlib.axes import Axes
 
 __all__ = ["draw_loop", "plot_loops", "REGION_COLOURS"]
 
@@ -32,8 +35,22 @@ def _band(ax, f: RegionFields, tau: float, colour: str, label: str) -> None:
     ax.plot(f.x, f.y, color="k", lw=0.6)
 
 
-def draw_loop(ax, sol: LoopSolution, *, legend: bool = True, title: str | None = None) -> None:
-    """Draw one loop: regions A, B and C in distinct colours, thickness to scale."""
+def draw_loop(ax: Axes, sol: LoopSolution, *, legend: bool = True, title: str | None = None) -> None:
+    """Draw one loop: regions A, B and C in distinct colours, thickness to scale.
+
+    A shape flagged non-physical by its ``contact`` test is marked in red.
+
+    Parameters
+    ----------
+    ax : matplotlib.axes.Axes
+        Axes to draw on.
+    sol : LoopSolution
+        The loop.
+    legend : bool, optional
+        Add a legend of the regions.
+    title : str, optional
+        Axes title; default delta, tau, s1, s2 and gamma of the loop.
+    """
     _band(ax, sol.A, sol.tau, REGION_COLOURS["A"], "A (inner layer)")
     _band(ax, sol.B, sol.tau, REGION_COLOURS["B"], "B (single layer)")
     _band(ax, sol.C, sol.tau, REGION_COLOURS["C"], "C (outer layer)")
@@ -58,7 +75,17 @@ def _flag_contact(ax, sol: LoopSolution) -> None:
 
 
 def plot_loops(solutions: Sequence[LoopSolution], path: str, *, ncols: int = 3) -> None:
-    """Write a grid of loop drawings to ``path`` (atomically)."""
+    """Write a grid of loop drawings to ``path`` (atomically).
+
+    Parameters
+    ----------
+    solutions : sequence of LoopSolution
+        Loops to draw, one panel each (legend on the first only).
+    path : str
+        Output file (PNG or any format matplotlib writes).
+    ncols : int, optional
+        Largest number of panels per row.
+    """
     n = len(solutions)
     ncols = min(ncols, n)
     nrows = int(np.ceil(n / ncols))

@@ -9,7 +9,7 @@ The computational core never imports this module.
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING
 
 import matplotlib
 
@@ -20,6 +20,11 @@ import numpy as np  # noqa: E402
 from .image import Centreline, Comparison  # noqa: E402
 from .io import atomic_save  # noqa: E402
 
+if TYPE_CHECKING:  # pragma: no cover
+    from matplotlib.axes import Axes
+
+    from .solve import LoopSolution
+
 __all__ = ["plot_image_comparison", "draw_photo", "draw_centrelines", "draw_curvatures"]
 
 
@@ -28,8 +33,20 @@ def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
     return list(zip(idx[::2], idx[1::2]))
 
 
-def draw_photo(ax, image: np.ndarray, cl: Centreline, comparison: Comparison | None = None) -> None:
-    """Panel (a): the photograph, both boundaries, both centrelines (pixels)."""
+def draw_photo(ax: Axes, image: np.ndarray, cl: Centreline, comparison: Comparison | None = None) -> None:
+    """Panel (a): the photograph, both boundaries, both centrelines (pixels).
+
+    Parameters
+    ----------
+    ax : matplotlib.axes.Axes
+        Axes to draw on.
+    image : ndarray
+        The photograph (grey levels in [0, 1], or RGB).
+    cl : Centreline
+        Its measured centreline and boundaries.
+    comparison : Comparison, optional
+        Adds the aligned model midline.
+    """
     ax.imshow(image, cmap="gray" if image.ndim == 2 else None, vmin=0, vmax=1)
     ax.plot(*np.vstack([cl.inner_px, cl.inner_px[:1]]).T, color="tab:red", lw=0.8, label="inner boundary")
     ax.plot(*np.vstack([cl.outer_px, cl.outer_px[:1]]).T, color="tab:blue", lw=0.8, label="outer boundary")
@@ -42,8 +59,18 @@ def draw_photo(ax, image: np.ndarray, cl: Centreline, comparison: Comparison | N
     ax.legend(fontsize=7, loc="lower right", framealpha=0.8)
 
 
-def draw_centrelines(ax, cl: Centreline, comparison: Comparison | None = None) -> None:
-    """Panel (b): centrelines in units of the measured length; double layer in bold."""
+def draw_centrelines(ax: Axes, cl: Centreline, comparison: Comparison | None = None) -> None:
+    """Panel (b): centrelines in units of the measured length; double layer in bold.
+
+    Parameters
+    ----------
+    ax : matplotlib.axes.Axes
+        Axes to draw on.
+    cl : Centreline
+        The photograph's centreline.
+    comparison : Comparison, optional
+        Adds the aligned model midline.
+    """
     ax.plot(np.r_[cl.x, cl.x[:1]], np.r_[cl.y, cl.y[:1]], color="k", lw=1.0, label="photograph")
     for n, (a, b) in enumerate(_runs(cl.layers == 2)):
         ax.plot(cl.x[a:b], cl.y[a:b], color="k", lw=3.0, alpha=0.5, label="double layer" if n == 0 else None)
@@ -58,8 +85,18 @@ def draw_centrelines(ax, cl: Centreline, comparison: Comparison | None = None) -
     ax.legend(fontsize=7)
 
 
-def draw_curvatures(ax, cl: Centreline, comparison: Comparison | None = None) -> None:
-    """Panel (c): curvature against the normalised arc length of the photograph's centreline."""
+def draw_curvatures(ax: Axes, cl: Centreline, comparison: Comparison | None = None) -> None:
+    """Panel (c): curvature against the normalised arc length of the photograph's centreline.
+
+    Parameters
+    ----------
+    ax : matplotlib.axes.Axes
+        Axes to draw on.
+    cl : Centreline
+        The photograph's centreline.
+    comparison : Comparison, optional
+        Adds the model curvature (then both are in 1/L).
+    """
     for a, b in _runs(cl.layers == 2):
         ax.axvspan(cl.s[a], cl.s[min(b, cl.s.size - 1)], color="0.85", lw=0)
     if comparison is None:
@@ -78,7 +115,12 @@ def draw_curvatures(ax, cl: Centreline, comparison: Comparison | None = None) ->
 
 
 def plot_image_comparison(
-    image: np.ndarray, cl: Centreline, path: str, *, comparison: Comparison | None = None, solution: Any = None
+    image: np.ndarray,
+    cl: Centreline,
+    path: str,
+    *,
+    comparison: Comparison | None = None,
+    solution: LoopSolution | None = None,
 ) -> None:
     """Write the three-panel figure to ``path`` (atomically).
 
@@ -87,6 +129,7 @@ def plot_image_comparison(
     image : ndarray
         The photograph (grey levels in [0, 1], or RGB).
     cl : Centreline
+        Its measured centreline.
     path : str
         PNG (or any format matplotlib writes) path.
     comparison : Comparison, optional

@@ -5,7 +5,7 @@ The computational core never imports this module.
 
 from __future__ import annotations
 
-from typing import Sequence
+from typing import TYPE_CHECKING, Sequence
 
 import matplotlib
 
@@ -17,11 +17,27 @@ from .gamma_table import GammaTable  # noqa: E402
 from .io import atomic_save  # noqa: E402
 from .paths import bounding_curve, opening_path, scaling_relation  # noqa: E402
 
+if TYPE_CHECKING:  # pragma: no cover
+    from matplotlib.axes import Axes
+
+    from .commands.paths import Experiment
+    from .paths import Outcome
+
 __all__ = ["plot_paths", "draw_state_space"]
 
 
-def draw_state_space(ax, table: GammaTable, taus: Sequence[float] = (0.0,)) -> None:
-    """Limiting curves gamma_c(delta, tau) for ``taus``, the tau = 0 bounding curve and the scaling relation."""
+def draw_state_space(ax: Axes, table: GammaTable, taus: Sequence[float] = (0.0,)) -> None:
+    """Limiting curves gamma_c(delta, tau) for ``taus``, the tau = 0 bounding curve and the scaling relation.
+
+    Parameters
+    ----------
+    ax : matplotlib.axes.Axes
+        Axes to draw on.
+    table : GammaTable
+        Tabulated gamma_c(delta, tau) (its criterion labels the curves).
+    taus : sequence of float, optional
+        Thicknesses of the limiting curves drawn.
+    """
     styles = ["--", "-", "-.", ":"]
     for i, tau in enumerate(taus):
         top = table.delta_limit(float(tau))
@@ -34,16 +50,21 @@ def draw_state_space(ax, table: GammaTable, taus: Sequence[float] = (0.0,)) -> N
     ax.plot(d, scaling_relation(d), color="m", ls="--", lw=1.0, label="scaling 2 pi^2/(1-delta)^2")
 
 
-def plot_paths(experiments, outcomes, table: GammaTable, path: str) -> None:
+def plot_paths(
+    experiments: Sequence[Experiment], outcomes: Sequence[Outcome | str], table: GammaTable, path: str
+) -> None:
     """Write the figure of ``atl paths`` to ``path`` (atomically).
 
     Parameters
     ----------
     experiments : sequence of :class:`~atl_ocp.commands.paths.Experiment`
+        Imposed states and observed outcomes.
     outcomes : sequence of :class:`~atl_ocp.paths.Outcome` or str
-        Predictions (a string: undecided, with the reason).
+        Predictions (a string: undecided, with the reason), one per experiment.
     table : GammaTable
+        Tabulated gamma_c(delta, tau) for the limiting curves.
     path : str
+        Output file (PNG or any format matplotlib writes).
     """
     fig, ax = plt.subplots(figsize=(7.5, 5.5))
     tau_max = max([e.tau0 for e in experiments] + [0.0])

@@ -10,7 +10,7 @@ with an overhang (purple squares).
 from __future__ import annotations
 
 import os
-from typing import Sequence
+from typing import TYPE_CHECKING, Sequence
 
 import matplotlib
 
@@ -23,6 +23,9 @@ from .experiments import Experiments  # noqa: E402
 from .io import atomic_save  # noqa: E402
 from .model import scaling_gamma  # noqa: E402
 
+if TYPE_CHECKING:  # pragma: no cover
+    from matplotlib.axes import Axes
+
 __all__ = ["draw_state_space", "plot_state_space", "OUTCOME_STYLE"]
 
 #: Marker style of each experimental outcome (as in the paper).
@@ -33,13 +36,14 @@ OUTCOME_STYLE: dict[str, dict] = {
 }
 
 
-def draw_state_space(ax, curves: Sequence[LimitCurve], *, experiments: Experiments | None = None,
+def draw_state_space(ax: Axes, curves: Sequence[LimitCurve], *, experiments: Experiments | None = None,
                      scaling: bool = True) -> None:
     """Draw the state space on ``ax``.
 
     Parameters
     ----------
-    ax : matplotlib Axes
+    ax : matplotlib.axes.Axes
+        Axes to draw on (its y axis is made logarithmic).
     curves : sequence of LimitCurve
         Curves of limiting equilibria (any thicknesses and criteria).
     experiments : Experiments, optional
@@ -79,7 +83,18 @@ def plot_state_space(curves: Sequence[LimitCurve], path: str | os.PathLike, *,
                      title: str | None = None) -> None:
     """Write the state-space figure to ``path`` (atomically).
 
-    Parameters are those of :func:`draw_state_space`; ``title`` is optional.
+    Parameters
+    ----------
+    curves : sequence of LimitCurve
+        Curves of limiting equilibria (any thicknesses and criteria).
+    path : str or path-like
+        Output file (PNG or any format matplotlib writes).
+    experiments : Experiments, optional
+        Experimental points.
+    scaling : bool, optional
+        Draw the scaling model ``2 pi^2/(1 - delta)^2``.
+    title : str, optional
+        Figure title; a default one otherwise.
     """
     fig, ax = plt.subplots(figsize=(6.4, 4.8))
     try:

@@ -70,7 +70,15 @@ IPOPT_DEFAULTS: dict = {
 
 @dataclass(frozen=True)
 class ParamIndex:
-    """Positions of the global unknowns in the decision vector."""
+    """Positions of the global unknowns in the decision vector.
+
+    Parameters
+    ----------
+    s1, s2 : int
+        Positions of the free boundaries s1 and s2.
+    H_C : int
+        Position of the Hamiltonian H_C of region C.
+    """
 
     s1: int
     s2: int
@@ -80,21 +88,32 @@ class ParamIndex:
 class LoopProblem:
     """Transcribed BVP of one loop for a given mesh.
 
+    Parameters
+    ----------
+    mesh : Mesh
+        Discretisation of both phases.
+
     Attributes
     ----------
     mesh : Mesh
+        The mesh given.
     A, B : PhaseGrid
         Index maps of the two phases.
     index : ParamIndex
         Positions of s1, s2 and H_C.
     n : int
         Length of the decision vector (equals the number of constraints).
+    n_collocation : int
+        Number of collocation and continuity constraints (the first entries
+        of ``g``; the 17 conditions of :data:`BC_NAMES` follow).
     g : casadi.Function
         ``g(w, p) -> residual`` (collocation and boundary conditions).
     jac_w, jac_p : casadi.Function
         Sparse Jacobians of ``g`` with respect to ``w`` and ``p``.
-    solver : casadi.Function
-        IPOPT instance for the square feasibility NLP.
+
+    See Also
+    --------
+    loop_problem : cached constructor.
     """
 
     def __init__(self, mesh: Mesh) -> None:
@@ -148,7 +167,19 @@ class LoopProblem:
         self._solvers: dict = {}
 
     def solver(self, options: dict | None = None) -> ca.Function:
-        """IPOPT instance for this mesh (cached per option set)."""
+        """IPOPT instance for this mesh (cached per option set).
+
+        Parameters
+        ----------
+        options : dict or None
+            IPOPT options that override :data:`IPOPT_DEFAULTS`.
+
+        Returns
+        -------
+        casadi.Function
+            IPOPT instance for the square feasibility NLP, called with
+            ``x0``, ``p`` and bounds ``lbg = ubg = 0``.
+        """
         opts = dict(IPOPT_DEFAULTS)
         if options:
             opts.update(options)
@@ -163,5 +194,16 @@ class LoopProblem:
 
 @lru_cache(maxsize=16)
 def loop_problem(mesh: Mesh) -> LoopProblem:
-    """The :class:`LoopProblem` of ``mesh``, built once and cached."""
+    """The :class:`LoopProblem` of ``mesh``, built once and cached.
+
+    Parameters
+    ----------
+    mesh : Mesh
+        Discretisation (hashable; up to 16 meshes are cached).
+
+    Returns
+    -------
+    LoopProblem
+        The transcribed problem, shared by all callers with an equal mesh.
+    """
     return LoopProblem(mesh)

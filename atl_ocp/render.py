@@ -17,12 +17,15 @@ pixel coordinates.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any, Sequence
+from typing import TYPE_CHECKING, Any, Sequence
 
 import numpy as np
 from scipy import ndimage
 
 from .image import visible_midline
+
+if TYPE_CHECKING:  # pragma: no cover
+    from .solve import LoopSolution
 
 __all__ = ["Rendered", "render_loop", "render_bands", "render_ring"]
 
@@ -31,7 +34,7 @@ __all__ = ["Rendered", "render_loop", "render_bands", "render_ring"]
 class Rendered:
     """A synthetic photograph and its true geometry.
 
-    Attributes
+    Parameters
     ----------
     image : ndarray, shape (rows, cols) or (rows, cols, 3)
         Grey levels (or RGB) in [0, 1].
@@ -67,7 +70,19 @@ class Rendered:
     offset: np.ndarray = field(repr=False, default_factory=lambda: np.full(2, np.nan))
 
     def to_pixels(self, points: np.ndarray) -> np.ndarray:
-        """Map model points (n, 2) in units of L to pixel (column, row)."""
+        """Map model points (n, 2) in units of L to pixel (column, row).
+
+        Parameters
+        ----------
+        points : ndarray, shape (n, 2)
+            Model (x, y) in units of L.
+
+        Returns
+        -------
+        ndarray, shape (n, 2)
+            Pixel coordinates (column, row). NaN for :func:`render_ring`,
+            which has no model placement.
+        """
         p = np.asarray(points, dtype=float) @ self.matrix.T + self.offset
         return np.column_stack([p[:, 0], (self.image.shape[0] - 1) - p[:, 1]])
 
@@ -102,9 +117,10 @@ def render_bands(
         Closed polygons in pixel coordinates; the picture is their union.
         Each is filled whole, at a cost proportional to its bounding box
         times its number of vertices: pass long bands as many small pieces.
+    shape : (rows, cols)
+        Size of the image in pixels.
     holes : sequence of ndarray (k, 2)
         Polygons cut out of that union afterwards.
-    shape : (rows, cols)
     supersample : int
         Sub-pixels per pixel along each axis (antialiasing).
     foreground, background : float
@@ -120,6 +136,11 @@ def render_bands(
         Return an RGB image (a tinted strip on a tinted table).
     seed : int or None
         Random seed of the noise and texture.
+
+    Returns
+    -------
+    ndarray, shape (rows, cols) or (rows, cols, 3)
+        Grey levels (or RGB with ``colour``) in [0, 1].
     """
     from skimage.draw import polygon as fill_polygon
 
@@ -198,7 +219,7 @@ class _Placement:
 
 
 def render_loop(
-    solution: Any,
+    solution: LoopSolution,
     *,
     px_per_L: float = 1500.0,
     thickness: float | None = None,
@@ -215,6 +236,7 @@ def render_loop(
     Parameters
     ----------
     solution : LoopSolution
+        The loop to draw (its sampled fields of A, B and C).
     px_per_L : float
         Pixels per L (strip length).
     thickness : float, optional
@@ -242,6 +264,13 @@ def render_loop(
     Returns
     -------
     Rendered
+        The picture with its true midline, strip centreline and placement.
+
+    Raises
+    ------
+    ValueError
+        If the drawn thickness is not positive, ``overhang`` is negative,
+        or the loop does not fit in ``shape``.
     """
     t = float(solution.tau if thickness is None else thickness)
     if not (np.isfinite(t) and t > 0):
@@ -288,8 +317,29 @@ def render_ring(
 ) -> Rendered:
     """A circular ring (centreline radius ``radius_px``) as a photograph.
 
-    ``shape`` defaults to the ring plus a 20-pixel margin; ``centre`` (column,
-    row) to the image centre. ``photo`` is passed to :func:`render_bands`.
+    Parameters
+    ----------
+    radius_px : float
+        Radius of the ring's centreline in pixels.
+    thickness_px : float
+        Thickness of the ring in pixels, in (0, radius_px).
+    shape : (rows, cols), optional
+        Image size; default the ring plus a 20-pixel margin.
+    centre : (float, float), optional
+        Centre in pixel (column, row); default the image centre.
+    **photo
+        Passed to :func:`render_bands`.
+
+    Returns
+    -------
+    Rendered
+        The picture; ``midline_px`` is the centreline circle, ``strip_px``
+        is empty and ``px_per_L`` is NaN.
+
+    Raises
+    ------
+    ValueError
+        Unless ``0 < thickness_px < radius_px``.
     """
     if not (thickness_px > 0 and radius_px > thickness_px):
         raise ValueError("need 0 < thickness_px < radius_px")

@@ -26,6 +26,8 @@ import scipy.linalg as sla
 from .energy import EnergyProblem, EnergySolution, energy_problem
 
 if TYPE_CHECKING:  # pragma: no cover
+    from typing import Sequence
+
     from .solve import LoopSolution
 
 #: Elements per region of the energy discretisation used for a LoopSolution.
@@ -38,7 +40,7 @@ __all__ = ["STABILITY_ELEMENTS", "Stability", "reduced_hessian_eigenvalues", "lo
 class Stability:
     """Second-order test of an equilibrium.
 
-    Attributes
+    Parameters
     ----------
     stable : bool
         Smallest reduced-Hessian eigenvalue > 0.
@@ -59,8 +61,32 @@ class Stability:
     kkt_residual: float
 
 
-def reduced_hessian_eigenvalues(prob: EnergyProblem, x: np.ndarray, lam: np.ndarray, p) -> np.ndarray:
-    """Eigenvalues (ascending) of the Lagrangian Hessian on the constraints' tangent space."""
+def reduced_hessian_eigenvalues(
+    prob: EnergyProblem, x: np.ndarray, lam: np.ndarray, p: Sequence[float] | np.ndarray
+) -> np.ndarray:
+    """Eigenvalues (ascending) of the Lagrangian Hessian on the constraints' tangent space.
+
+    The eigenvalues are those of the pencil ``(Z^T H Z, Z^T M Z)`` with ``Z``
+    a basis of the null space of the constraint Jacobian and ``M`` the node
+    weights h of the angle (the L2 metric).
+
+    Parameters
+    ----------
+    prob : EnergyProblem
+        The discretised problem.
+    x : ndarray, shape (prob.layout.size,)
+        Primal point.
+    lam : ndarray, shape (4,)
+        Multipliers of the constraints.
+    p : sequence of 2 floats
+        Problem parameters ``[delta, tau]`` (``[s1, tau]`` for
+        ``front="inner"``).
+
+    Returns
+    -------
+    ndarray
+        Eigenvalues in ascending order.
+    """
     H, Jg = prob.hess_jac(x, lam, p)
     H = np.asarray(H, dtype=float)
     Jg = np.asarray(Jg, dtype=float)
@@ -75,8 +101,42 @@ def reduced_hessian_eigenvalues(prob: EnergyProblem, x: np.ndarray, lam: np.ndar
     return sla.eigh(0.5 * (a + a.T), 0.5 * (b + b.T), eigvals_only=True)
 
 
-def polish_kkt(prob: EnergyProblem, x0: np.ndarray, p, *, tol: float = 1e-10, max_iter: int = 30):
-    """Newton's method on ``grad L = 0, g = 0`` from ``x0``; returns (x, lam, residual)."""
+def polish_kkt(
+    prob: EnergyProblem,
+    x0: np.ndarray,
+    p: Sequence[float] | np.ndarray,
+    *,
+    tol: float = 1e-10,
+    max_iter: int = 30,
+) -> tuple[np.ndarray, np.ndarray, float]:
+    """Newton's method on ``grad L = 0, g = 0`` from ``x0``; returns (x, lam, residual).
+
+    The multipliers start from their least-squares values at ``x0``. No
+    exception is raised when Newton's method fails: check the residual.
+
+    Parameters
+    ----------
+    prob : EnergyProblem
+        The discretised problem.
+    x0 : ndarray, shape (prob.layout.size,)
+        Starting primal point.
+    p : sequence of 2 floats
+        Problem parameters ``[delta, tau]`` (``[s1, tau]`` for
+        ``front="inner"``).
+    tol : float, optional
+        Stop when the largest absolute KKT residual is below this.
+    max_iter : int, optional
+        Largest number of Newton steps.
+
+    Returns
+    -------
+    x : ndarray
+        Primal point reached.
+    lam : ndarray
+        Multipliers reached.
+    residual : float
+        Largest absolute KKT residual at the last evaluation.
+    """
     nx = prob.layout.size
     x = np.array(x0, dtype=float)
     # least-squares multipliers at the starting point
@@ -103,12 +163,14 @@ def loop_stability(sol: "LoopSolution", *, n: int = STABILITY_ELEMENTS) -> Stabi
     Parameters
     ----------
     sol : LoopSolution
+        A certified collocation solution.
     n : int, optional
         Elements per region of the energy discretisation.
 
     Returns
     -------
     Stability
+        The second-order test, with ``front="inner"``.
 
     Raises
     ------
@@ -135,7 +197,20 @@ def loop_stability(sol: "LoopSolution", *, n: int = STABILITY_ELEMENTS) -> Stabi
 
 
 def energy_stability(es: EnergySolution, *, front: str = "interface") -> Stability:
-    """Stability of a minimiser found by :func:`atl_ocp.energy.minimise_energy`."""
+    """Stability of a minimiser found by :func:`atl_ocp.energy.minimise_energy`.
+
+    Parameters
+    ----------
+    es : EnergySolution
+        The minimiser (its ``x`` and ``lam_g`` are used as they are).
+    front : {"interface", "inner"}, optional
+        What the overlap constraint holds fixed.
+
+    Returns
+    -------
+    Stability
+        The second-order test at ``es``.
+    """
     prob = energy_problem(es.n, es.n, front)
     p = [es.delta, es.tau]
     F, _ = prob.kkt(es.x, es.lam_g, p)
