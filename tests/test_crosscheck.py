@@ -68,6 +68,34 @@ def test_cli_check_prints_table(capsys):
     for name in ("s1", "s2", "energy", "max centreline distance", "u_A(s1)", "u_B(s1)", "H_C vs length multiplier",
                  "gamma_energy", "front held: interface", "front held: inner", "stability", "self-contact"):
         assert name in out
+    # the numbers: each table's rows against cross_check() run directly (its own cold BVP solve and
+    # minimisation, deterministic), and the BVP column against solve_loop()
+    sections = out.split("front held: ")
+    assert len(sections) == 3
+    sol = solve_loop(0.2, 0.03)
+    for text in sections[1:]:
+        front = text.split(")")[0].strip()
+        cc = cross_check(0.2, 0.03, n=100, front=front)
+        printed = {}
+        for line in text.splitlines():
+            for name in ("s1", "s2", "energy", "u_A(s1)", "u_B(s1)", "gamma_energy"):
+                fields = line.split()
+                if fields and fields[0] == name:
+                    printed[name] = [float(v) for v in fields[1:]]
+        assert {"s1", "energy", "u_A(s1)"} <= printed.keys(), (front, text)
+        for name, (bvp, mini, diff) in printed.items():
+            row = cc.row(name)
+            # values printed to 12 significant digits, the difference to 4
+            assert bvp == pytest.approx(row.bvp, rel=1e-11) and mini == pytest.approx(row.minimiser, rel=1e-11)
+            assert diff == pytest.approx(row.difference, rel=1e-3, abs=1e-15)
+            assert diff == pytest.approx(mini - bvp, rel=1e-3, abs=1e-11)
+        assert printed["s1"][0] == pytest.approx(sol.s1, rel=1e-11)
+        assert printed["energy"][0] == pytest.approx(sol.energy, rel=1e-11)
+        assert printed["u_A(s1)"][0] == pytest.approx(sol.u_A_s1, rel=1e-11)
+        if front == "inner":  # the minimiser holds the BVP's s1
+            assert printed["s1"][1] == pytest.approx(sol.s1, rel=1e-11)
+        else:  # the interface overlap is held instead; the BVP's gamma_energy is the solution's
+            assert printed["gamma_energy"][0] == pytest.approx(sol.gamma("energy"), rel=1e-11)
 
 
 @pytest.mark.parametrize("argv", [["check", "--delta", "0.7"], ["check", "--delta", "0.2", "--n", "2"],

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 import pytest
 
 from atl_ocp.energy_release import energy_sensitivity, gamma_energy, peeling_ratio
@@ -37,15 +38,22 @@ def test_tau0_gamma_energy_is_uA_squared(delta):
 
 
 def test_tau0_limits():
-    small = solve_loop(1e-3, 0.0)
-    assert gamma_energy(small) / math.pi**2 == pytest.approx(1.0, abs=0.01)
-    # the energy release rate rises monotonically towards 16 pi^2 as delta -> 1/2
-    deltas = (0.45, 0.49, 0.4995, 0.4999)
-    values = [gamma_energy(solve_loop(d, 0.0)) / math.pi**2 for d in deltas]
-    assert values[0] < values[1] < values[2] < values[3] < 16.0
-    # (16 - g) shrinks in proportion to (1/2 - delta): extrapolate linearly to delta = 1/2
-    slope = (values[3] - values[2]) / (deltas[3] - deltas[2])
-    assert values[3] + slope * (0.5 - deltas[3]) == pytest.approx(16.0, abs=0.01)
+    """gamma_energy(delta, 0) -> pi^2 as delta -> 0 and 16 pi^2 as delta -> 1/2 (MODEL.md), by a cubic
+    fit through five solves near each end, extrapolated (as test_solve does for the paper's criterion).
+
+    Measured extrapolation errors: 6.9e-8 (delta -> 0) and 1.8e-8 (delta -> 1/2), both the cubic's
+    truncation (a quartic through the same points gives 4e-10), not the solver's. Tolerance 1e-6:
+    over ten times the larger, and ten times tighter than the 1e-5 used for the paper's limits.
+    """
+    ds = np.array([0.002, 0.004, 0.006, 0.008, 0.010])
+    g = np.array([gamma_energy(solve_loop(d, 0.0)) for d in ds])
+    g0 = np.polyval(np.polyfit(ds, g, 3), 0.0)
+    assert abs(g0 / math.pi**2 - 1) < 1e-6
+    eps = np.array([2e-4, 4e-4, 6e-4, 8e-4, 10e-4])
+    g = np.array([gamma_energy(solve_loop(0.5 - e, 0.0)) for e in eps])
+    assert np.all(np.diff(g) < 0)  # rises monotonically towards the limit as eps -> 0
+    g_half = np.polyval(np.polyfit(eps, g, 3), 0.0)
+    assert abs(g_half / (16 * math.pi**2) - 1) < 1e-6
 
 
 @pytest.mark.parametrize("tau", [0.0, 0.01, 0.03])
@@ -107,15 +115,30 @@ def test_minimiser_gamma_converges_to_bvp_at_tau0():
     assert math.log2(d1 / d2) == pytest.approx(2.0, abs=0.1)
 
 
-@pytest.mark.parametrize("delta", [0.02, 0.1, 0.3])
-def test_gamma_energy_tau_003_bvp_vs_interface_minimiser(delta):
+@pytest.mark.parametrize("delta, gap_measured", [(0.02, -1.39683e-2), (0.1, -1.67880e-2), (0.3, -5.35554e-3)])
+def test_gamma_energy_tau_003_bvp_vs_interface_minimiser(delta, gap_measured):
     """For tau > 0 the two families' criteria differ by a model term, not by discretisation:
-    measured relative gaps are about 1.4 %, 1.7 % and 0.5 % at delta = 0.02, 0.1, 0.3."""
+    the interface minimiser's gamma_energy (Richardson limit of n = 200, 400) lies below the BVP's by
+    1.39683 %, 1.67880 % and 0.535554 % at delta = 0.02, 0.1, 0.3.
+
+    Error budget of the gap (relative to gamma_energy): the minimiser converges as n^-2 (observed
+    orders 2.000, 2.000, 2.002 from n = 100, 200, 400); its n = 400 value is off by
+    |g400 - g200| / 3 = 0.9e-6, 6.6e-6, 9.4e-6, and the Richardson limit of (200, 400) differs from that
+    of (100, 200) by 2e-10, 4e-9, 6e-8 and from that of (400, 800) by 1e-11, 2.5e-10, 6e-9. The BVP's
+    own gamma agrees with a 48x6 mesh to 1e-12, and the quoted gaps are rounded to within 2.5e-8.
+    Tolerance 1e-6 on the gap: over 10 times the sum of these, yet no more than the smallest uncorrected
+    n = 400 error (an extrapolation that stopped working would be caught, and so would a change of the
+    model term by 1 part in 5000 of the smallest gap).
+    """
     sol = solve_loop(delta, 0.03)
-    g1, g2 = (minimise_energy(delta, 0.03, n=k).gamma_energy for k in (200, 400))
+    ge = gamma_energy(sol)
+    g0, g1, g2 = (minimise_energy(delta, 0.03, n=k).gamma_energy for k in (100, 200, 400))
+    # the extrapolation is justified only if the minimiser is in its n^-2 regime
+    assert math.log2(abs(g0 - g1) / abs(g1 - g2)) == pytest.approx(2.0, abs=0.02)
     g_limit = (4 * g2 - g1) / 3
-    gap = abs(g_limit - gamma_energy(sol)) / gamma_energy(sol)
-    assert 1e-3 < gap < 0.03
+    assert abs(g_limit - (4 * g1 - g0) / 3) < 3e-7 * ge  # two Richardson limits agree (measured <= 6e-8)
+    gap = (g_limit - ge) / ge
+    assert gap == pytest.approx(gap_measured, abs=1e-6)
 
 
 def test_minimiser_bad_input():

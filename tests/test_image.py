@@ -405,9 +405,35 @@ def test_cli_image(tmp_path, solutions, capsys):
     assert lines[0] == "s,x,y,curvature"
     rows = np.array([[float(v) for v in line.split(",")] for line in lines[1:]])
     assert rows.shape[1] == 4 and np.all(np.diff(rows[:, 0]) > 0) and rows[0, 0] == 0 and rows[-1, 0] < 1
-    seg = np.hypot(*np.diff(rows[:, 1:3], axis=0).T)
-    assert seg.sum() == pytest.approx(1.0, rel=0.01)  # x, y in units of the measured length
+    # x, y in units of the measured length, which is the closed centreline's summed chords: the chords of
+    # the CSV points, closing one included, sum to 1 by construction. Measured 1 + 6e-10 over 653 points
+    # (the CSV's 8 decimals, 5e-9 per coordinate, partly cancelling); tolerance 1e-6.
+    closed = np.vstack([rows[:, 1:3], rows[:1, 1:3]])
+    seg = np.hypot(*np.diff(closed, axis=0).T)
+    assert seg.sum() == pytest.approx(1.0, rel=1e-6)
+    # s is the normalised summed-chord arc length of the same points: measured to 1.5e-8 (rounding of
+    # x, y accumulated along the sum); tolerance 2e-7
+    np.testing.assert_allclose(rows[1:, 0], np.cumsum(seg[:-1]), rtol=0, atol=2e-7)
     assert fig.stat().st_size > 10_000
+
+    # the printed numbers are finite and those of the CSV written
+    assert all(np.isfinite(out[k]) for k in ("length_px", "overlap_fraction", "curvature_mean", "distance"))
+    # curvature_mean is the mean of the curvature column, printed to 8 significant digits (rounding
+    # <= 5e-9 of each value): measured 4e-10; tolerance 5e-8
+    assert out["curvature_mean"] == pytest.approx(rows[:, 3].mean(), rel=5e-8)
+    # distance: rms distance (units of L) of the CSV's points from the aligned model midline, recomputed
+    # here point-to-segment from the model polyline compare() aligned (scale = measured lengths per L)
+    cmp = compare(extract_centreline(photo), sol)
+    assert cmp.distance == out["distance"] and cmp.scale == pytest.approx(out["comparison"]["scale"], rel=1e-15)
+    m = np.column_stack([cmp.model_x, cmp.model_y])
+    a, ab = m, np.roll(m, -1, axis=0) - m
+    p = rows[:, None, 1:3]
+    f = np.clip(np.sum((p - a) * ab, axis=2) / np.sum(ab * ab, axis=1), 0.0, 1.0)
+    d = np.min(np.linalg.norm(p - (a + f[..., None] * ab), axis=2), axis=1) / cmp.scale
+    # measured agreement 4.7e-8 (rms) and 2.3e-8 (max) relative: the CSV's rounding of x, y (5e-9)
+    # against distances of ~1.8e-3 L; tolerance 1e-6
+    assert np.sqrt(np.mean(d**2)) == pytest.approx(out["distance"], rel=1e-6)
+    assert d.max() == pytest.approx(out["comparison"]["distance_max"], rel=1e-6)
 
     # without the model: no distance; a readable summary without --json
     png = tmp_path / "loop.png"

@@ -289,6 +289,46 @@ def test_cli_paths_end_to_end(tmp_path, capsys):
     assert main(argv) == 0
     out = capsys.readouterr().out
     assert "3 experiments" in out and png.stat().st_size > 10000
+    assert "predicted outcome = observed in 3" in out
+
+    # the imposed states, computed here from the SI inputs: K = E w t^3 / (12 (1 - nu^2))
+    K = 1e6 * 0.01 * 0.0005**3 / (12 * (1 - 0.5**2))
+    rows = [(2, 0.06, 0.004, "equilibrium"), (3, 0.06, 0.02, "overhang"), (4, 0.04, 0.008, "unravel")]
+    states = {line: (Di / L, 0.002 * L**2 / K, 0.0005 / L) for line, L, Di, _ in rows}
+    # predicted outcome per row, by classify() run directly (same criterion, mesh, tolerance and cache)
+    direct = {line: classify(*states[line], "paper", cache_dir=tmp_path / "cache") for line in states}
+    assert [direct[line].kind for line, *_ in rows] == [obs for *_, obs in rows]  # all three agree
+    printed = {}
+    for text in out.splitlines():
+        f = text.split()
+        if len(f) == 10 and f[0] in ("2", "3", "4"):
+            printed[int(f[0])] = f
+    assert sorted(printed) == [2, 3, 4], out
+    for line, _L, _Di, observed in rows:
+        f, o = printed[line], direct[line]
+        # the table prints delta0 and tau0 to 4 decimals, gamma0 to 3: half a unit of the last digit
+        d0, g0, t0 = states[line]
+        assert abs(float(f[1]) - d0) <= 5e-5 and abs(float(f[2]) - g0) <= 5e-4 and abs(float(f[3]) - t0) <= 5e-5
+        assert f[4] == observed and f[5] == o.kind
+        if o.kind == "unravel":
+            assert f[7] == "-" and f[9] == "-"
+        else:
+            assert abs(float(f[7]) - o.delta) <= 5e-5 and abs(float(f[9]) - o.overhang) <= 5e-5
+    # the overhang row's observed final state: X = 0.012, L = 0.048, delta = 0.008 / 0.048, x = X / L0
+    assert abs(float(printed[3][6]) - 0.008 / 0.048) <= 5e-5 and abs(float(printed[3][8]) - 0.2) <= 5e-5
+    assert 0 < direct[3].overhang < 0.3 and direct[2].overhang == 0.0
+
+    # --json (the table is cached now): full precision, the same numbers as classify()
+    assert main([*argv[:-4], "--cache-dir", str(tmp_path / "cache"), "--json"]) == 0
+    recs = [json.loads(text) for text in capsys.readouterr().out.splitlines()]
+    assert [r["line"] for r in recs] == [2, 3, 4]
+    for r in recs:
+        o = direct[r["line"]]
+        assert (r["delta0"], r["gamma0"], r["tau0"]) == pytest.approx(states[r["line"]], rel=1e-12)
+        assert r["predicted"] == o.kind and r["prediction"]["kind"] == o.kind
+        for key in ("delta", "gamma", "tau", "overhang"):
+            want = getattr(o, key)
+            assert r["prediction"][key] == (None if want is None else pytest.approx(want, rel=1e-12, abs=1e-15))
 
 
 @pytest.mark.slow

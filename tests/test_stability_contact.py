@@ -87,14 +87,39 @@ def test_contact_detects_crossing():
     assert c.crosses and not c.physical and "crosses" in c.reason
 
 
+def _drawn_notes(sol):
+    """The texts (and the title) that draw_loop puts on a fresh Axes for ``sol``."""
+    import matplotlib.pyplot as plt
+
+    from atl_ocp.plotting import draw_loop
+
+    fig, ax = plt.subplots()
+    try:
+        draw_loop(ax, sol)
+        return [t.get_text() for t in ax.texts], ax.get_title()
+    finally:
+        plt.close(fig)
+
+
 def test_plot_marks_non_physical(tmp_path):
     from atl_ocp.plotting import plot_loops
 
     bad = _crossing_loop()
     assert not bad.physical
+    texts, title = _drawn_notes(bad)
+    notes = [t for t in texts + [title] if "NON-PHYSICAL" in t]
+    assert len(notes) == 1, (texts, title)
+    # the note says why: the reason self_contact gives ("... crosses ...")
+    assert bad.contact.reason and bad.contact.reason in notes[0] and "crosses" in notes[0]
+    # an ordinary loop carries no such note
+    good = solve_loop(0.2, 0.0)
+    assert good.physical
+    texts, title = _drawn_notes(good)
+    assert not any("NON-PHYSICAL" in t for t in texts + [title]), (texts, title)
+    # the figure file is still written
     path = tmp_path / "bad.png"
-    plot_loops([bad], str(path))
-    assert path.stat().st_size > 0
+    plot_loops([bad, good], str(path))
+    assert path.stat().st_size > 10_000
 
 
 def test_interface_minimiser_is_a_strict_minimum_at_tau_003():
