@@ -340,6 +340,8 @@ def load_image(source: str | os.PathLike | np.ndarray) -> np.ndarray:
 
     if isinstance(source, (str, os.PathLike)):
         path = Path(source)
+        if path.is_dir():
+            raise ImageError(f"cannot read image {path}: it is a directory, not an image file")
         if not path.is_file():
             raise ImageError(f"cannot read image {path}: no such file")
         try:
@@ -554,7 +556,12 @@ def extract_centreline(
     # resample midpoints (and thickness) along their own arc length
     closed = np.vstack([mid, mid[:1]])
     arc = np.r_[0.0, np.cumsum(np.hypot(*np.diff(closed, axis=0).T))]
-    n = max(16, int(round(arc[-1] / step)))
+    n = int(round(arc[-1] / step))
+    if n < 16:
+        raise ImageError(
+            f"step {step:g} px is too coarse for a centreline {arc[-1]:.0f} px long: it would give {n} points, "
+            f"at least 16 are needed (use step <= {arc[-1] / 16:.3g})"
+        )
     t = np.linspace(0.0, arc[-1], n, endpoint=False)
     pts = np.column_stack([np.interp(t, arc, closed[:, 0]), np.interp(t, arc, closed[:, 1])])
     thick = np.interp(t, arc, np.r_[dist, dist[:1]])
