@@ -86,7 +86,24 @@ def _poisson(value) -> float:
 
 
 def bending_stiffness(youngs_modulus: float, width: float, thickness: float, poisson_ratio: float) -> float:
-    """``K = E w t^3 / (12 (1 - nu^2))`` in N m^2."""
+    """``K = E w t^3 / (12 (1 - nu^2))`` in N m^2.
+
+    Parameters
+    ----------
+    youngs_modulus : float
+        E (Pa).
+    width : float
+        Strip width w (m).
+    thickness : float
+        Strip thickness t (m).
+    poisson_ratio : float
+        nu.
+
+    Returns
+    -------
+    float
+        Bending stiffness K (N m^2). NumPy arrays are accepted too and broadcast.
+    """
     return youngs_modulus * width * thickness**3 / (12.0 * (1.0 - poisson_ratio**2))
 
 
@@ -150,7 +167,13 @@ class AdhesionResult:
     tolerance: Tolerance = Tolerance()
 
     def to_json(self) -> dict:
-        """Plain dict with keys ``K, gamma_c, G_c, G_c_std, criterion`` and the rest."""
+        """Plain dict with keys ``K, gamma_c, G_c, G_c_std, criterion`` and the rest.
+
+        Returns
+        -------
+        dict
+            JSON-serialisable; Monte Carlo values are ``None`` when not run.
+        """
         return {
             "K": self.K, "gamma_c": self.gamma_c, "G_c": self.G_c, "G_c_std": self.G_c_std,
             "criterion": self.criterion, "K_std": self.K_std, "delta": self.delta, "tau": self.tau,
@@ -340,6 +363,16 @@ def racquet_adhesion(width_W: float, K: float, *, width_std: float = 0.0, K_std:
         Bending stiffness (N m^2), positive (see :func:`bending_stiffness`).
     width_std, K_std : float, optional
         Standard errors.
+
+    Returns
+    -------
+    RacquetResult
+
+    Raises
+    ------
+    ValueError
+        If ``width_W`` or ``K`` is not positive and finite, or a standard
+        error is negative or not finite.
     """
     W = _positive("width_W", width_W)
     Kf = _positive("K", K)
@@ -373,6 +406,30 @@ def critical_overlap(
     limiting curve), so the two are inverse to each other. Found by a scan of
     warm-started direct solves at spacing ``step`` from delta = 1e-4 upward
     and :func:`scipy.optimize.brentq` on the first bracket.
+
+    Parameters
+    ----------
+    G_c : float
+        Adhesion energy (J/m^2).
+    length : float
+        Strip length inside the loop L (m).
+    thickness, width : float
+        Strip thickness t and width w (m); ``t/L`` at most 0.2.
+    youngs_modulus : float
+        E (Pa).
+    poisson_ratio : float
+        nu in (-1, 0.5].
+    criterion : {"paper", "energy"}
+        Adhesion criterion.
+    step : float, optional
+        Spacing in delta of the scan for the first bracket.
+    mesh, tolerance : optional
+        Of the direct solves.
+
+    Returns
+    -------
+    float
+        The critical overlap Delta_min (m).
 
     Raises
     ------

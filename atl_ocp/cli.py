@@ -11,7 +11,10 @@ from __future__ import annotations
 import argparse
 import importlib
 import sys
-from typing import Sequence
+from typing import TYPE_CHECKING, Sequence
+
+if TYPE_CHECKING:  # pragma: no cover
+    from typing import NoReturn
 
 __all__ = ["main", "build_parser", "COMMANDS", "UsageError"]
 
@@ -24,13 +27,20 @@ class UsageError(Exception):
 
 
 class _Parser(argparse.ArgumentParser):
-    def error(self, message: str) -> None:  # one line, no usage block
+    def error(self, message: str) -> NoReturn:  # one line, no usage block
+        """Raise :class:`UsageError` with ``message`` instead of printing usage and exiting."""
         command = self.prog.removeprefix("atl").strip()
         raise UsageError(f"{command}: {message}" if command else message)
 
 
 def build_parser() -> argparse.ArgumentParser:
-    """The ``atl`` argument parser with every command registered."""
+    """The ``atl`` argument parser with every command registered.
+
+    Returns
+    -------
+    argparse.ArgumentParser
+        Its errors raise :class:`UsageError` instead of exiting.
+    """
     from . import __version__
 
     parser = _Parser(prog="atl", description="Mechanics of adhesive tape loops (atl_ocp).")
@@ -43,7 +53,19 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point of the ``atl`` console script; returns the exit status."""
+    """Entry point of the ``atl`` console script; returns the exit status.
+
+    Parameters
+    ----------
+    argv : sequence of str, optional
+        The arguments (default ``sys.argv[1:]``).
+
+    Returns
+    -------
+    int
+        0 on success, 1 if a solve fails, 2 for bad usage or inputs, 130 if
+        interrupted; the error is one line on stderr.
+    """
     from .solve import SolveError
 
     try:

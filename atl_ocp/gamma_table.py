@@ -90,12 +90,30 @@ class TableSpec:
             raise ValueError("TableSpec.small_deltas must lie in (0, delta_step)")
 
     def taus(self) -> np.ndarray:
-        """The thickness rows."""
+        """The thickness rows.
+
+        Returns
+        -------
+        ndarray
+            ``0, tau_step, ..., tau_max`` (rounded to 12 decimals).
+        """
         n = int(round(self.tau_max / self.tau_step))
         return np.round(np.arange(n + 1) * self.tau_step, 12)
 
     def deltas(self, tau: float) -> np.ndarray:
-        """The delta nodes of row ``tau`` (delta = 0 excluded)."""
+        """The delta nodes of row ``tau`` (delta = 0 excluded).
+
+        Parameters
+        ----------
+        tau : float
+            Thickness of the row.
+
+        Returns
+        -------
+        ndarray
+            The sorted :attr:`small_deltas`, then the regular nodes below
+            ``max_overlap(tau) - delta_step/10``.
+        """
         top = max_overlap(tau) - 0.1 * self.delta_step
         n = int(math.floor(top / self.delta_step + 1e-9))
         regular = np.round(np.arange(1, n + 1) * self.delta_step, 12)
@@ -103,7 +121,13 @@ class TableSpec:
 
 
 def default_cache_dir() -> Path:
-    """``$ATL_OCP_CACHE``, else ``$XDG_CACHE_HOME/atl_ocp``, else ``~/.cache/atl_ocp``."""
+    """``$ATL_OCP_CACHE``, else ``$XDG_CACHE_HOME/atl_ocp``, else ``~/.cache/atl_ocp``.
+
+    Returns
+    -------
+    Path
+        The cache directory (not created).
+    """
     env = os.environ.get(CACHE_ENV)
     if env:
         return Path(env)
@@ -114,6 +138,21 @@ def default_cache_dir() -> Path:
 
 def solve_near(delta: float, tau: float, guess: LoopSolution | None, mesh: Mesh, tolerance: Tolerance) -> LoopSolution:
     """Solve at ``(delta, tau)`` warm-started from ``guess``; cold start if that fails.
+
+    Parameters
+    ----------
+    delta, tau : float
+        Overlap and thickness.
+    guess : LoopSolution or None
+        Warm start; ``None`` for a cold start only.
+    mesh : Mesh
+        Discretisation.
+    tolerance : Tolerance
+        Convergence and certification tolerances.
+
+    Returns
+    -------
+    LoopSolution
 
     Raises
     ------
@@ -142,9 +181,29 @@ def gamma_c_zero_overlap(
     cubic through them. The error estimate is the difference from the
     quadratic through the first three.
 
+    Parameters
+    ----------
+    tau : float, optional
+        Thickness.
+    criterion : {"paper", "energy"}, optional
+        Adhesion criterion.
+    mesh, tolerance : optional
+        Of the solves (defaults :data:`~atl_ocp.solve.DEFAULT_MESH` and
+        :class:`~atl_ocp.solve.Tolerance` ``()``).
+    guess : LoopSolution, optional
+        Warm start of the first solve (at the largest of the overlaps).
+
     Returns
     -------
-    (gamma0, error) : tuple of float
+    gamma0 : float
+        The extrapolated gamma_c(0, tau).
+    error : float
+        Its error estimate.
+
+    Raises
+    ------
+    SolveError
+        If a solve fails.
     """
     mesh = mesh or DEFAULT_MESH
     tolerance = tolerance or Tolerance()
@@ -252,6 +311,19 @@ class GammaTable:
         """Interpolated gamma_c; ``nan`` outside the traced domain.
 
         ``delta`` in [0, delta_max], ``tau`` in [0, taus[-1]]; arrays broadcast.
+
+        Parameters
+        ----------
+        delta : float or ndarray
+            Overlap.
+        tau : float or ndarray
+            Thickness.
+
+        Returns
+        -------
+        float or ndarray
+            gamma_c(delta, tau): a float for scalar inputs, else an array of
+            the broadcast shape.
         """
         d, t = np.broadcast_arrays(np.asarray(delta, float), np.asarray(tau, float))
         out = np.full(d.shape, np.nan)
@@ -272,6 +344,19 @@ class GammaTable:
 
         "Near" is within one row spacing in tau and two node spacings in
         delta; where no check point is near, :attr:`error_bound` (global).
+
+        Parameters
+        ----------
+        delta : float or ndarray
+            Overlap.
+        tau : float or ndarray
+            Thickness.
+
+        Returns
+        -------
+        float or ndarray
+            The bound: a float for scalar inputs, else an array of the
+            broadcast shape.
         """
         d, t = np.broadcast_arrays(np.asarray(delta, float), np.asarray(tau, float))
         out = np.full(d.shape, self.error_bound)
@@ -284,21 +369,55 @@ class GammaTable:
         return float(out) if out.ndim == 0 else out
 
     def gamma_zero(self, tau: float) -> float:
-        """The delta -> 0 limit gamma_c(0, tau) (rows' extrapolated limits, interpolated in tau)."""
+        """The delta -> 0 limit gamma_c(0, tau) (rows' extrapolated limits, interpolated in tau).
+
+        Parameters
+        ----------
+        tau : float
+            Thickness.
+
+        Returns
+        -------
+        float
+            gamma_c(0, tau); ``nan`` if tau is outside the table.
+        """
         return float(self.gamma(0.0, tau))
 
     def delta_limit(self, tau: float) -> float:
-        """Largest delta at which :meth:`gamma` is defined for ``tau`` (``nan`` if tau is outside)."""
+        """Largest delta at which :meth:`gamma` is defined for ``tau`` (``nan`` if tau is outside).
+
+        Parameters
+        ----------
+        tau : float
+            Thickness.
+
+        Returns
+        -------
+        float
+            The smallest :attr:`delta_max` of the rows interpolated at ``tau``.
+        """
         idx, _ = self._rows_for(tau)
         return float(np.min(self.delta_max[idx])) if idx.size else math.nan
 
     # -- (de)serialisation --------------------------------------------------
     def metadata(self) -> dict:
-        """What identifies the table: compared with the request on load."""
+        """What identifies the table: compared with the request on load.
+
+        Returns
+        -------
+        dict
+            File format, criterion, mesh, tolerance, grid and package version.
+        """
         return _metadata(self.criterion, self.mesh, self.tolerance, self.spec, self.version)
 
     def to_json(self) -> str:
-        """The table as a JSON document (metadata and data)."""
+        """The table as a JSON document (metadata and data).
+
+        Returns
+        -------
+        str
+            Text that :meth:`from_json` reads back.
+        """
         data = {
             "metadata": self.metadata(),
             "taus": self.taus.tolist(),
@@ -316,7 +435,26 @@ class GammaTable:
 
     @classmethod
     def from_json(cls, text: str, source: str = "cache") -> "GammaTable":
-        """Read a table written by :meth:`to_json`."""
+        """Read a table written by :meth:`to_json`.
+
+        Parameters
+        ----------
+        text : str
+            The JSON document.
+        source : str, optional
+            Where it came from, stored as :attr:`source`.
+
+        Returns
+        -------
+        GammaTable
+
+        Raises
+        ------
+        ValueError
+            If ``text`` is not JSON or a row holds non-finite values.
+        KeyError
+            If a key is missing.
+        """
         data = json.loads(text)
         m = data["metadata"]
         spec = m["spec"]
@@ -425,6 +563,13 @@ def build_table(
     Returns
     -------
     GammaTable
+
+    Raises
+    ------
+    ValueError
+        If ``criterion`` is neither ``"paper"`` nor ``"energy"``.
+    SolveError
+        If a row cannot be solved down to its smallest overlap.
     """
     from . import __version__
 
@@ -502,7 +647,25 @@ def _check(table: GammaTable, mesh: Mesh, tol: Tolerance):
 
 
 def cache_file(criterion: str, cache_dir: str | os.PathLike | None = None) -> Path:
-    """Path of the cache file of ``criterion`` (one file per criterion)."""
+    """Path of the cache file of ``criterion`` (one file per criterion).
+
+    Parameters
+    ----------
+    criterion : {"paper", "energy"}
+        Adhesion criterion.
+    cache_dir : str or path-like, optional
+        Cache directory; :func:`default_cache_dir` if omitted.
+
+    Returns
+    -------
+    Path
+        ``<cache_dir>/gamma_c_<criterion>.json``.
+
+    Raises
+    ------
+    ValueError
+        If ``criterion`` is unknown or ``cache_dir`` exists and is not a directory.
+    """
     base = Path(cache_dir) if cache_dir is not None else default_cache_dir()
     if base.exists() and not base.is_dir():
         raise ValueError(f"the gamma_c cache directory {base} exists and is not a directory")
@@ -527,6 +690,35 @@ def load_table(
     package version; the table is rebuilt when any of them differs from the
     request, when the file is unreadable, or when ``rebuild`` is true. The
     file is written atomically.
+
+    Parameters
+    ----------
+    criterion : {"paper", "energy"}
+        Adhesion criterion.
+    mesh, tolerance : optional
+        Of every solve (defaults :data:`~atl_ocp.solve.DEFAULT_MESH` and
+        :class:`~atl_ocp.solve.Tolerance` ``()``).
+    spec : TableSpec, optional
+        Grid; the default covers tau in [0, 0.2].
+    cache_dir : str or path-like, optional
+        Cache directory (see above).
+    rebuild : bool, optional
+        Build the table even if the cache matches.
+    progress : callable, optional
+        Called with a short message after each row of a build, and if the
+        table cannot be cached.
+
+    Returns
+    -------
+    GammaTable
+        Its :attr:`~GammaTable.source` is the cache file, or ``"built"``.
+
+    Raises
+    ------
+    ValueError
+        If ``criterion`` is unknown or ``cache_dir`` is not a directory.
+    SolveError
+        If a build is needed and a row cannot be solved.
     """
     from . import __version__
 

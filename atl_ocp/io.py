@@ -60,6 +60,21 @@ def atomic_path(path: str | os.PathLike) -> Iterator[Path]:
     The temporary file keeps ``path``'s suffix so that writers that pick the
     format from the name (matplotlib) behave the same. On any exception the
     temporary file is removed and ``path`` is left untouched.
+
+    Parameters
+    ----------
+    path : str or path-like
+        The file to write (see :func:`check_output_path`).
+
+    Yields
+    ------
+    Path
+        The temporary file to write to, beside ``path`` and with its suffix.
+
+    Raises
+    ------
+    ValueError
+        If ``path`` cannot be written (:func:`check_output_path`).
     """
     target = check_output_path(path)
     directory = target.parent if str(target.parent) else Path(".")
@@ -79,7 +94,20 @@ def atomic_path(path: str | os.PathLike) -> Iterator[Path]:
 
 
 def atomic_write_text(path: str | os.PathLike, text: str) -> None:
-    """Write ``text`` to ``path`` atomically."""
+    """Write ``text`` to ``path`` atomically.
+
+    Parameters
+    ----------
+    path : str or path-like
+        The file to write.
+    text : str
+        Its whole content.
+
+    Raises
+    ------
+    ValueError
+        If ``path`` cannot be written (:func:`check_output_path`).
+    """
     with atomic_path(path) as tmp:
         tmp.write_text(text)
 
@@ -90,6 +118,18 @@ def atomic_save(path: str | os.PathLike, writer: Callable[[Path], None]) -> None
     The temporary file has ``path``'s extension, which must be a figure format
     (:data:`FIGURE_FORMATS`), so a writer that picks the format from the name
     (matplotlib's ``savefig``) writes the format asked for and no other file.
+
+    Parameters
+    ----------
+    path : str or path-like
+        The figure file; its extension must be in :data:`FIGURE_FORMATS`.
+    writer : callable
+        Called once with the temporary path; writes the figure there.
+
+    Raises
+    ------
+    ValueError
+        If ``path`` cannot be written or its extension is not a figure format.
     """
     check_output_path(path, figure=True)
     with atomic_path(path) as tmp:

@@ -13,13 +13,17 @@ import functools
 import math
 import time
 from dataclasses import dataclass, field
-from typing import Literal
+from typing import TYPE_CHECKING, Literal
 
 import numpy as np
 
 from . import model
 from .collocation import Mesh
 from .problem import BC_NAMES, LoopProblem, loop_problem
+
+if TYPE_CHECKING:  # pragma: no cover
+    from .contact import Contact
+    from .stability import Stability
 
 __all__ = [
     "LoopSolution",
@@ -55,6 +59,19 @@ class SolveError(RuntimeError):
     """
 
     def __init__(self, delta: float, tau: float, status: str, residual: float, detail: str = "") -> None:
+        """Record the failed request and build the one-line message.
+
+        Parameters
+        ----------
+        delta, tau : float
+            The requested overlap and thickness.
+        status : str
+            IPOPT's return status (or the name of the check that failed).
+        residual : float
+            The residual reached (``nan`` if not evaluated).
+        detail : str, optional
+            Why it failed; appended to the message in parentheses if not empty.
+        """
         self.delta, self.tau, self.status, self.residual = delta, tau, status, residual
         msg = f"loop not solved for delta={delta:.10g}, tau={tau:.10g}: status {status}, residual {residual:.3g}"
         if detail:
@@ -179,6 +196,21 @@ class LoopSolution:
 
         ``"paper"`` is the jump of the inner layer's energy density at s1;
         ``"energy"`` is the energy release rate along the peeling path.
+
+        Parameters
+        ----------
+        criterion : {"paper", "energy"}, optional
+            Adhesion criterion (default ``"paper"``).
+
+        Returns
+        -------
+        float
+            gamma_c = G_c L^2/K of this equilibrium under ``criterion``.
+
+        Raises
+        ------
+        ValueError
+            If ``criterion`` is neither ``"paper"`` nor ``"energy"``.
         """
         if criterion == "paper":
             return self.gamma_paper
@@ -189,7 +221,7 @@ class LoopSolution:
         raise ValueError(f"criterion must be 'paper' or 'energy', got {criterion!r}")
 
     @functools.cached_property
-    def stability(self):
+    def stability(self) -> Stability:
         """Second-order test (:class:`atl_ocp.stability.Stability`), computed on demand."""
         from .stability import loop_stability  # local: optional heavier module
 
@@ -206,7 +238,7 @@ class LoopSolution:
         return self.stability.min_eigenvalue
 
     @functools.cached_property
-    def contact(self):
+    def contact(self) -> Contact:
         """Self-contact test (:class:`atl_ocp.contact.Contact`), computed on demand."""
         from .contact import self_contact  # local
 
@@ -218,7 +250,13 @@ class LoopSolution:
         return self.contact.physical
 
     def json_extras(self) -> dict:
-        """Keys added to ``atl solve --json``: gamma_energy, stability and self-contact."""
+        """Keys added to ``atl solve --json``: gamma_energy, stability and self-contact.
+
+        Returns
+        -------
+        dict
+            ``gamma_energy``, ``stable``, ``min_eigenvalue`` and ``physical``.
+        """
         return {
             "gamma_energy": self.gamma("energy"),
             "stable": self.stable,
@@ -227,7 +265,15 @@ class LoopSolution:
         }
 
     def summary(self) -> dict:
-        """The key numbers as a plain dict (JSON-serialisable)."""
+        """The key numbers as a plain dict (JSON-serialisable).
+
+        Returns
+        -------
+        dict
+            delta, tau, s1, s2, H_C, the curvatures at s1, gamma_paper, energy,
+            the certificate (residual, iterations, status, solve time), the
+            mesh and the tolerance.
+        """
         return {
             "delta": self.delta,
             "tau": self.tau,
@@ -266,12 +312,34 @@ def max_overlap(tau: float) -> float:
     step cannot make it, hence ``1 - 2 delta > tau``. Whether a solution
     exists right up to this bound depends on tau (the family can end or
     fold earlier); :func:`solve_loop` then raises :class:`SolveError`.
+
+    Parameters
+    ----------
+    tau : float
+        Thickness t/L.
+
+    Returns
+    -------
+    float
+        ``(1 - tau)/2``; overlaps ``delta`` must lie strictly below it.
     """
     return 0.5 * (1.0 - tau)
 
 
 def check_inputs(delta: float, tau: float) -> tuple[float, float]:
     """Validate ``delta`` and ``tau``; return them as floats.
+
+    Parameters
+    ----------
+    delta : float
+        Overlap Delta/L, in (0, 1/2) and below :func:`max_overlap` ``(tau)``.
+    tau : float
+        Thickness t/L, in [0, :data:`TAU_MAX`].
+
+    Returns
+    -------
+    delta, tau : float
+        The validated inputs as floats.
 
     Raises
     ------
@@ -304,7 +372,22 @@ def check_inputs(delta: float, tau: float) -> tuple[float, float]:
 
 
 def circle_guess(problem: LoopProblem, delta: float, tau: float) -> np.ndarray:
-    """A circle-like initial guess: one circle of circumference ``1 - delta``."""
+    """A circle-like initial guess: one circle of circumference ``1 - delta``.
+
+    Parameters
+    ----------
+    problem : LoopProblem
+        The discretised BVP the guess is for.
+    delta : float
+        Overlap.
+    tau : float
+        Thickness.
+
+    Returns
+    -------
+    ndarray, shape (problem.n,)
+        Decision vector: states of regions A and B at the mesh points, s1, s2 and H_C.
+    """
     u0 = 2 * math.pi / (1 - delta)
     s1 = delta / (1 + 0.5 * tau * u0)
     s2 = 1 - s1 * (1 + tau * u0)
@@ -330,12 +413,40 @@ def circle_guess(problem: LoopProblem, delta: float, tau: float) -> np.ndarray:
 
 
 def transfer(sol: LoopSolution, problem: LoopProblem) -> np.ndarray:
-    """Interpolate ``sol`` onto ``problem``'s mesh (for warm starts across meshes)."""
+    """Interpolate ``sol`` onto ``problem``'s mesh (for warm starts across meshes).
+
+    Parameters
+    ----------
+    sol : LoopSolution
+        The solution to transfer.
+    problem : LoopProblem
+        The discretised BVP on the target mesh.
+
+    Returns
+    -------
+    ndarray, shape (problem.n,)
+        Decision vector of ``problem``.
+    """
     return transfer_vector(loop_problem(sol.mesh), sol.w, problem)
 
 
 def transfer_vector(old: LoopProblem, w_old: np.ndarray, problem: LoopProblem) -> np.ndarray:
-    """Interpolate a decision vector of ``old``'s mesh onto ``problem``'s mesh."""
+    """Interpolate a decision vector of ``old``'s mesh onto ``problem``'s mesh.
+
+    Parameters
+    ----------
+    old : LoopProblem
+        The discretised BVP ``w_old`` belongs to.
+    w_old : ndarray, shape (old.n,)
+        Decision vector of ``old``.
+    problem : LoopProblem
+        The discretised BVP on the target mesh.
+
+    Returns
+    -------
+    ndarray, shape (problem.n,)
+        Decision vector of ``problem`` (s1, s2 and H_C copied).
+    """
     w = np.zeros(problem.n)
     for ph_old, ph_new in ((old.A, problem.A), (old.B, problem.B)):
         z, _ = ph_old.interpolate(w_old, ph_new.xi_points())
@@ -358,12 +469,36 @@ def _fine_grid(mesh: Mesh) -> np.ndarray:
 
 
 def ode_residual(problem: LoopProblem, w: np.ndarray, tau: float) -> float:
-    """Largest scaled ODE residual of the collocation polynomials on the fine grid."""
+    """Largest scaled ODE residual of the collocation polynomials on the fine grid.
+
+    Parameters
+    ----------
+    problem : LoopProblem
+        The discretised BVP.
+    w : ndarray, shape (problem.n,)
+        Decision vector.
+    tau : float
+        Thickness.
+
+    Returns
+    -------
+    float
+        ``max |dz/ds - f(z)| / max(1, max |f|)`` (see :func:`ode_residual_detail`).
+    """
     return ode_residual_detail(problem, w, tau)[0]
 
 
 def ode_residual_detail(problem: LoopProblem, w: np.ndarray, tau: float) -> tuple[float, str]:
     """Largest scaled ODE residual on the fine grid and where it occurs.
+
+    Parameters
+    ----------
+    problem : LoopProblem
+        The discretised BVP.
+    w : ndarray, shape (problem.n,)
+        Decision vector.
+    tau : float
+        Thickness.
 
     Returns
     -------
@@ -620,6 +755,30 @@ def build_solution(
     samples: int = 201,
 ) -> LoopSolution:
     """Certify a converged decision vector and wrap it as a :class:`LoopSolution`.
+
+    Parameters
+    ----------
+    problem : LoopProblem
+        The discretised BVP ``w`` solves.
+    w, lam : ndarray
+        Primal solution and constraint multipliers.
+    delta, tau : float
+        Overlap and thickness.
+    tol : Tolerance
+        Tolerances the solution must satisfy.
+    status : str
+        IPOPT's return status.
+    iters : int
+        IPOPT iterations.
+    elapsed : float
+        Wall time of the solve in seconds.
+    samples : int, optional
+        Number of arc-length samples of each region's fields.
+
+    Returns
+    -------
+    LoopSolution
+        The certified solution (its arrays read-only).
 
     Raises
     ------

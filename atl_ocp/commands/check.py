@@ -7,7 +7,14 @@ import argparse
 from .common import add_mesh_arguments, finite_float, mesh_from_args, positive_int
 
 
-def register(sub) -> None:
+def register(sub: argparse._SubParsersAction) -> None:
+    """Add ``atl check`` (cross-check against the energy minimiser) to the ``atl`` parser.
+
+    Parameters
+    ----------
+    sub : argparse._SubParsersAction
+        The sub-command parsers of ``atl``.
+    """
     p = sub.add_parser(
         "check",
         help="cross-check the BVP against the energy minimiser",
@@ -26,6 +33,25 @@ def register(sub) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    """Run ``atl check``: print the cross-check tables, the stability and self-contact tests and gamma.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed arguments.
+
+    Returns
+    -------
+    int
+        The exit status (0).
+
+    Raises
+    ------
+    ValueError
+        If ``--n`` is below 4 or ``--delta``, ``--tau`` are out of range.
+    SolveError
+        If a solve fails.
+    """
     from ..crosscheck import cross_check
     from ..solve import solve_loop
 

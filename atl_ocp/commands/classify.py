@@ -6,14 +6,25 @@ import argparse
 import json
 import sys
 
+from typing import TYPE_CHECKING
+
 from .common import add_mesh_arguments, finite_float, mesh_from_args
+
+if TYPE_CHECKING:  # pragma: no cover
+    from ..paths import Outcome
 
 #: Keys that ``atl classify --json`` always prints first.
 JSON_KEYS = ("kind", "delta", "gamma", "tau", "overhang", "criterion")
 
 
 def add_table_arguments(p: argparse.ArgumentParser) -> None:
-    """Add --criterion and --cache-dir (shared by classify, gc and paths)."""
+    """Add --criterion and --cache-dir (shared by classify, gc and paths).
+
+    Parameters
+    ----------
+    p : argparse.ArgumentParser
+        The command's parser.
+    """
     p.add_argument("--criterion", choices=("paper", "energy"), default="paper",
                    help="adhesion criterion (default paper)")
     p.add_argument("--cache-dir", metavar="DIR", default=None,
@@ -21,11 +32,24 @@ def add_table_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def progress_to_stderr(msg: str) -> None:
-    """Progress of a table build, on stderr."""
+    """Progress of a table build, on stderr.
+
+    Parameters
+    ----------
+    msg : str
+        The message of :func:`~atl_ocp.gamma_table.load_table`.
+    """
     print(f"  building gamma_c table: {msg}", file=sys.stderr, flush=True)
 
 
-def register(sub) -> None:
+def register(sub: argparse._SubParsersAction) -> None:
+    """Add ``atl classify`` (outcome of an imposed state) to the ``atl`` parser.
+
+    Parameters
+    ----------
+    sub : argparse._SubParsersAction
+        The sub-command parsers of ``atl``.
+    """
     p = sub.add_parser("classify", help="outcome of an imposed state",
                        description="Where an imposed loop (delta0, gamma0, tau0) ends up: it holds (equilibrium), "
                                    "peels and settles with an overhang, or unravels.")
@@ -38,8 +62,20 @@ def register(sub) -> None:
     p.set_defaults(func=run)
 
 
-def format_outcome(o) -> str:
-    """Readable summary of an :class:`~atl_ocp.paths.Outcome`."""
+def format_outcome(o: Outcome) -> str:
+    """Readable summary of an :class:`~atl_ocp.paths.Outcome`.
+
+    Parameters
+    ----------
+    o : Outcome
+        The classified imposed state.
+
+    Returns
+    -------
+    str
+        Several lines: the imposed state, gamma_c there, the outcome and,
+        for an overhang, the final state.
+    """
     lines = [
         f"imposed state  delta0 = {o.delta0:.6g}   gamma0 = {o.gamma0:.6g}   tau0 = {o.tau0:.6g}   "
         f"(criterion {o.criterion})",
@@ -61,6 +97,25 @@ def format_outcome(o) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
+    """Run ``atl classify``: print where the imposed state (delta0, gamma0, tau0) ends up, as text or JSON.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed arguments.
+
+    Returns
+    -------
+    int
+        The exit status (0).
+
+    Raises
+    ------
+    ValueError
+        If an input is out of range.
+    SolveError
+        If a solve fails.
+    """
     from ..paths import classify
 
     o = classify(args.delta0, args.gamma0, args.tau0, args.criterion, mesh=mesh_from_args(args),

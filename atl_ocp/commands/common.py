@@ -4,12 +4,31 @@ from __future__ import annotations
 
 import argparse
 import math
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:  # pragma: no cover
+    from ..collocation import Mesh
 
 __all__ = ["finite_float", "positive_int", "add_mesh_arguments", "mesh_from_args"]
 
 
 def finite_float(text: str) -> float:
-    """argparse type: a finite real number."""
+    """argparse type: a finite real number.
+
+    Parameters
+    ----------
+    text : str
+        The argument.
+
+    Returns
+    -------
+    float
+
+    Raises
+    ------
+    argparse.ArgumentTypeError
+        If ``text`` is not a number or not finite.
+    """
     try:
         value = float(text)
     except ValueError:
@@ -20,7 +39,22 @@ def finite_float(text: str) -> float:
 
 
 def positive_int(text: str) -> int:
-    """argparse type: an integer >= 1."""
+    """argparse type: an integer >= 1.
+
+    Parameters
+    ----------
+    text : str
+        The argument.
+
+    Returns
+    -------
+    int
+
+    Raises
+    ------
+    argparse.ArgumentTypeError
+        If ``text`` is not an integer or is below 1.
+    """
     try:
         value = int(text)
     except ValueError:
@@ -31,7 +65,13 @@ def positive_int(text: str) -> int:
 
 
 def add_mesh_arguments(p: argparse.ArgumentParser) -> None:
-    """Add --intervals, --degree and --scheme."""
+    """Add --intervals, --degree and --scheme.
+
+    Parameters
+    ----------
+    p : argparse.ArgumentParser
+        The command's parser.
+    """
     from ..solve import DEFAULT_MESH
 
     p.add_argument("--intervals", type=positive_int, default=DEFAULT_MESH.intervals,
@@ -42,8 +82,18 @@ def add_mesh_arguments(p: argparse.ArgumentParser) -> None:
                    help="collocation points (default legendre)")
 
 
-def mesh_from_args(args: argparse.Namespace):
-    """The :class:`~atl_ocp.collocation.Mesh` named by the mesh arguments."""
+def mesh_from_args(args: argparse.Namespace) -> Mesh:
+    """The :class:`~atl_ocp.collocation.Mesh` named by the mesh arguments.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        Parsed arguments with ``intervals``, ``degree`` and ``scheme``.
+
+    Returns
+    -------
+    Mesh
+    """
     from ..collocation import Mesh
 
     return Mesh(args.intervals, args.degree, args.scheme)

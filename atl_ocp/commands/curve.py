@@ -10,7 +10,14 @@ from pathlib import Path
 from .common import add_mesh_arguments, finite_float, mesh_from_args, positive_int
 
 
-def register(sub) -> None:
+def register(sub: argparse._SubParsersAction) -> None:
+    """Add ``atl curve`` (curves of limiting equilibria and the state-space figure) to the ``atl`` parser.
+
+    Parameters
+    ----------
+    sub : argparse._SubParsersAction
+        The sub-command parsers of ``atl``.
+    """
     p = sub.add_parser(
         "curve", help="trace curves of limiting equilibria and draw the state space",
         description="Trace the curve of limiting equilibria gamma(delta) for each thickness tau by warm-started "
@@ -47,6 +54,24 @@ def _fmt_folds(c) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
+    """Run ``atl curve``: trace the curves, write the CSV and the figure, print a table of the curves.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed arguments.
+
+    Returns
+    -------
+    int
+        The exit status (0).
+
+    Raises
+    ------
+    ValueError
+        If ``--points`` is below 2, an overlap or thickness is out of range, or an
+        output name or the experimental data is bad.
+    """
     from tqdm import tqdm
 
     from ..continuation import trace_limit_curve, trace_limit_curves, write_curves_csv

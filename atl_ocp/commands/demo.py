@@ -6,7 +6,14 @@ import argparse
 import time
 
 
-def register(sub) -> None:
+def register(sub: argparse._SubParsersAction) -> None:
+    """Add ``atl demo`` (a few loops solved and drawn) to the ``atl`` parser.
+
+    Parameters
+    ----------
+    sub : argparse._SubParsersAction
+        The sub-command parsers of ``atl``.
+    """
     p = sub.add_parser("demo", help="solve a few loops and draw them",
                        description="Solve loops at a few overlaps and thicknesses; print s1, s2, H_C, gamma; draw them.")
     p.add_argument("--out", default="demo_loops.png", help="figure file (default demo_loops.png)")
@@ -14,6 +21,23 @@ def register(sub) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    """Run ``atl demo``: solve six loops, print their key numbers and draw them.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed arguments.
+
+    Returns
+    -------
+    int
+        The exit status (0).
+
+    Raises
+    ------
+    ValueError
+        If ``--out`` is not a writable figure file name.
+    """
     from ..plotting import plot_loops
     from ..solve import solve_loop
 

@@ -21,7 +21,14 @@ _INPUTS = (
 )
 
 
-def register(sub) -> None:
+def register(sub: argparse._SubParsersAction) -> None:
+    """Add ``atl gc`` (G_c from measurements) to the ``atl`` parser.
+
+    Parameters
+    ----------
+    sub : argparse._SubParsersAction
+        The sub-command parsers of ``atl``.
+    """
     p = sub.add_parser("gc", help="adhesion energy G_c from measurements",
                        description="G_c = gamma_c(Delta_min/L, t/L) K / L^2 with K = E w t^3/(12(1-nu^2)), "
                                    "all in SI units, with first-order (and optionally Monte Carlo) errors.")
@@ -40,6 +47,25 @@ def register(sub) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    """Run ``atl gc``: print G_c with its errors (and that of a racquet), as text or JSON.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed arguments.
+
+    Returns
+    -------
+    int
+        The exit status (0).
+
+    Raises
+    ------
+    ValueError
+        If an input is out of range.
+    SolveError
+        If a solve fails.
+    """
     from ..adhesion import adhesion_energy, racquet_adhesion
 
     kw = {name: getattr(args, flag.replace("-", "_")) for flag, name, _ in _INPUTS}

@@ -5,13 +5,25 @@ from __future__ import annotations
 import argparse
 import json
 
+from typing import TYPE_CHECKING
+
 from .common import finite_float, positive_int
+
+if TYPE_CHECKING:  # pragma: no cover
+    from ..image import Centreline
 
 #: Keys that ``atl image --json`` always prints (``distance`` too when compared).
 JSON_KEYS = ("length_px", "overlap_fraction", "curvature_mean")
 
 
-def register(sub) -> None:
+def register(sub: argparse._SubParsersAction) -> None:
+    """Add ``atl image`` (a loop in a photograph) to the ``atl`` parser.
+
+    Parameters
+    ----------
+    sub : argparse._SubParsersAction
+        The sub-command parsers of ``atl``.
+    """
     p = sub.add_parser(
         "image", help="centreline and curvature of a loop in a photograph",
         description="Extract the centreline and curvature of a loop from a photograph (paper Appendix A); "
@@ -29,14 +41,45 @@ def register(sub) -> None:
     p.set_defaults(func=run)
 
 
-def centreline_csv(cl) -> str:
-    """The CSV text of a :class:`~atl_ocp.image.Centreline`: ``s,x,y,curvature``."""
+def centreline_csv(cl: Centreline) -> str:
+    """The CSV text of a :class:`~atl_ocp.image.Centreline`: ``s,x,y,curvature``.
+
+    Parameters
+    ----------
+    cl : Centreline
+        The extracted centreline.
+
+    Returns
+    -------
+    str
+        A header row and one row per point, newline-terminated.
+    """
     rows = ["s,x,y,curvature"]
     rows += [f"{s:.8f},{x:.8f},{y:.8f},{k:.8g}" for s, x, y, k in zip(cl.s, cl.x, cl.y, cl.curvature)]
     return "\n".join(rows) + "\n"
 
 
 def run(args: argparse.Namespace) -> int:
+    """Run ``atl image``: print the centreline's summary (and the comparison with the model), as text or JSON.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed arguments.
+
+    Returns
+    -------
+    int
+        The exit status (0).
+
+    Raises
+    ------
+    ValueError
+        If an output name is bad, ``--tau`` is given without ``--delta``, or the
+        photograph cannot be read.
+    SolveError
+        If a solve fails.
+    """
     from ..image import compare, extract_centreline, load_image
     from ..io import atomic_write_text, check_output_path
 

@@ -33,9 +33,16 @@ import csv
 import json
 import math
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 from .classify import add_table_arguments, progress_to_stderr
 from .common import add_mesh_arguments, finite_float, mesh_from_args
+
+if TYPE_CHECKING:  # pragma: no cover
+    from collections.abc import Sequence
+
+    from ..gamma_table import GammaTable
+    from ..paths import Outcome
 
 #: Required columns of the experiments CSV.
 REQUIRED_COLUMNS = ("L_m", "t_m", "Delta_initial_m", "Delta_final_m", "outcome")
@@ -100,7 +107,28 @@ def _num(row: dict, col: str, *, positive: bool = True, allow_empty: bool = Fals
 
 
 def parse_row(row: dict, line: int, material: dict) -> Experiment:
-    """One CSV row to an :class:`Experiment`; ``ValueError`` says what is wrong."""
+    """One CSV row to an :class:`Experiment`; ``ValueError`` says what is wrong.
+
+    Parameters
+    ----------
+    row : dict
+        Column name -> text of the row.
+    line : int
+        Its line number in the file.
+    material : dict
+        Default ``width``, ``youngs``, ``poisson`` and ``gc`` (``None`` when
+        not given), overridden by the row's optional columns.
+
+    Returns
+    -------
+    Experiment
+
+    Raises
+    ------
+    ValueError
+        If a value is missing, not a number or out of range, or the final
+        overlap does not fit the outcome.
+    """
     from ..adhesion import bending_stiffness
     from ..paths import check_imposed_state
 
@@ -144,6 +172,18 @@ def parse_row(row: dict, line: int, material: dict) -> Experiment:
 def read_experiments(path: str, material: dict) -> list[Experiment]:
     """Read and check an experiments CSV.
 
+    Parameters
+    ----------
+    path : str
+        The CSV file.
+    material : dict
+        Default material values (see :func:`parse_row`).
+
+    Returns
+    -------
+    list of Experiment
+        One per data row, in file order.
+
     Raises
     ------
     ValueError
@@ -182,7 +222,14 @@ def read_experiments(path: str, material: dict) -> list[Experiment]:
     return rows
 
 
-def register(sub) -> None:
+def register(sub: argparse._SubParsersAction) -> None:
+    """Add ``atl paths`` (opening paths of experiments) to the ``atl`` parser.
+
+    Parameters
+    ----------
+    sub : argparse._SubParsersAction
+        The sub-command parsers of ``atl``.
+    """
     p = sub.add_parser("paths", help="opening paths of experiments (paper Fig. 5)",
                        description="Predicted outcome, opening path and final state of each imposed state of an "
                                    "experiments CSV (columns L_m, t_m, Delta_initial_m, Delta_final_m, outcome; SI).")
@@ -198,8 +245,22 @@ def register(sub) -> None:
     p.set_defaults(func=run)
 
 
-def predict(experiments, table):
-    """Outcome (or the reason there is none) of each experiment."""
+def predict(experiments: Sequence[Experiment], table: GammaTable) -> list[Outcome | str]:
+    """Outcome (or the reason there is none) of each experiment.
+
+    Parameters
+    ----------
+    experiments : sequence of Experiment
+        The imposed states.
+    table : GammaTable
+        The gamma_c table (its criterion is used).
+
+    Returns
+    -------
+    list of Outcome or str
+        Per experiment, its :class:`~atl_ocp.paths.Outcome`, or the message
+        of :class:`~atl_ocp.paths.PathOutOfRange` when the path leaves the table.
+    """
     from ..paths import PathOutOfRange, classify
 
     out = []
@@ -216,6 +277,24 @@ def _fmt(v) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
+    """Run ``atl paths``: print observed and predicted outcomes of each experiment, optionally draw them.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed arguments.
+
+    Returns
+    -------
+    int
+        The exit status (0).
+
+    Raises
+    ------
+    ValueError
+        If the experiments file or a material value is bad, or ``--plot`` is not a
+        figure file name.
+    """
     from ..gamma_table import load_table
     from ..solve import Tolerance
 

@@ -5,14 +5,26 @@ from __future__ import annotations
 import argparse
 import json
 
+from typing import TYPE_CHECKING
+
 from .common import add_mesh_arguments, finite_float, mesh_from_args
+
+if TYPE_CHECKING:  # pragma: no cover
+    from ..solve import LoopSolution
 
 #: Keys that ``atl solve --json`` always prints.
 JSON_KEYS = ("delta", "tau", "s1", "s2", "H_C", "u_A_s1", "u_B_s1", "gamma_paper", "energy",
              "residual", "iterations", "status")
 
 
-def register(sub) -> None:
+def register(sub: argparse._SubParsersAction) -> None:
+    """Add ``atl solve`` (one loop) to the ``atl`` parser.
+
+    Parameters
+    ----------
+    sub : argparse._SubParsersAction
+        The sub-command parsers of ``atl``.
+    """
     p = sub.add_parser("solve", help="solve one loop", description="Solve the equilibrium of one adhesive tape loop.")
     p.add_argument("--delta", type=finite_float, required=True, help="overlap Delta/L in (0, 0.5)")
     p.add_argument("--tau", type=finite_float, default=0.0, help="thickness t/L in [0, 0.2] (default 0)")
@@ -22,8 +34,20 @@ def register(sub) -> None:
     p.set_defaults(func=run)
 
 
-def solution_json(sol) -> dict:
-    """The JSON object of ``atl solve --json``."""
+def solution_json(sol: LoopSolution) -> dict:
+    """The JSON object of ``atl solve --json``.
+
+    Parameters
+    ----------
+    sol : LoopSolution
+        The solved loop.
+
+    Returns
+    -------
+    dict
+        :data:`JSON_KEYS` first, then the rest of
+        :meth:`~atl_ocp.solve.LoopSolution.summary` and its ``json_extras``.
+    """
     d = sol.summary()
     out = {k: d[k] for k in JSON_KEYS}
     out.update({k: v for k, v in d.items() if k not in out})
@@ -33,8 +57,20 @@ def solution_json(sol) -> dict:
     return out
 
 
-def format_summary(sol) -> str:
-    """A readable multi-line summary of a :class:`~atl_ocp.solve.LoopSolution`."""
+def format_summary(sol: LoopSolution) -> str:
+    """A readable multi-line summary of a :class:`~atl_ocp.solve.LoopSolution`.
+
+    Parameters
+    ----------
+    sol : LoopSolution
+        The solved loop.
+
+    Returns
+    -------
+    str
+        s1, s2, H_C, the curvatures at s1, gamma_paper, energy, residual,
+        solver and mesh, one per line.
+    """
     m = sol.mesh
     lines = [
         f"adhesive tape loop  delta = {sol.delta:.6g}   tau = {sol.tau:.6g}",
@@ -53,6 +89,25 @@ def format_summary(sol) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
+    """Run ``atl solve``: print the summary or the JSON object of one loop, optionally draw it.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed arguments.
+
+    Returns
+    -------
+    int
+        The exit status (0).
+
+    Raises
+    ------
+    ValueError
+        If ``--delta``, ``--tau`` or ``--plot`` is bad.
+    SolveError
+        If a solve fails.
+    """
     from ..io import check_output_path
     from ..solve import solve_loop
 
