@@ -1,6 +1,8 @@
 """``atl paths experiments.csv``: imposed states, predicted opening paths and final states.
 
-The experiments file is CSV with a header row. Columns (SI units; names exact):
+The experiments file is CSV with a header row. Columns (SI units; the names
+below, matched case-insensitively and with or without the unit, so ``L``,
+``L (m)`` and ``L_m`` are the same column; see :func:`canonical_column`):
 
 ==================  ========================================================
 ``L_m``             strip length inside the loop of the imposed state, L0 (m)
@@ -169,6 +171,48 @@ def parse_row(row: dict, line: int, material: dict) -> Experiment:
                       delta0, gamma0, tau0, d_obs, g_obs, t_obs, x_obs)
 
 
+_ALIASES = {
+    "l": "L_m", "l0": "L_m", "length": "L_m",
+    "t": "t_m", "thickness": "t_m",
+    "delta_initial": "Delta_initial_m", "deltainitial": "Delta_initial_m", "delta_0": "Delta_initial_m",
+    "delta_final": "Delta_final_m", "deltafinal": "Delta_final_m",
+    "outcome": "outcome", "label": "label",
+    "w": "w_m", "width": "w_m", "e": "E_Pa", "e_pa": "E_Pa", "youngs": "E_Pa", "nu": "nu", "poisson": "nu",
+    "g_c": "G_c_J_m2", "gc": "G_c_J_m2", "g_c_j_m2": "G_c_J_m2",
+}
+
+
+def canonical_column(name: str) -> str:
+    """The canonical column name of a header cell.
+
+    Names are matched case-insensitively, with or without a unit: ``L``,
+    ``L_m``, ``L (m)`` and ``L [m]`` all name ``L_m``; ``Delta_initial`` and
+    ``Delta_initial_m`` name ``Delta_initial_m``; ``E``, ``E_Pa``, ``E (Pa)`` name
+    ``E_Pa``; ``G_c``, ``G_c (J/m^2)`` name ``G_c_J_m2``.
+
+    Parameters
+    ----------
+    name : str
+        A header cell.
+
+    Returns
+    -------
+    str
+        The canonical name, or the stripped cell when it is not recognised.
+    """
+    import re
+
+    text = name.strip().lstrip("\ufeff")
+    base = re.sub(r"\s*[\(\[][^\)\]]*[\)\]]\s*$", "", text)  # drop a unit in brackets
+    key = base.strip().lower().replace(" ", "_").replace("-", "_")
+    if key in _ALIASES:
+        return _ALIASES[key]
+    for suffix in ("_m", "_pa", "_j_m2"):
+        if key.endswith(suffix) and key[: -len(suffix)] in _ALIASES:
+            return _ALIASES[key[: -len(suffix)]]
+    return text
+
+
 def read_experiments(path: str, material: dict) -> list[Experiment]:
     """Read and check an experiments CSV.
 
@@ -198,7 +242,7 @@ def read_experiments(path: str, material: dict) -> list[Experiment]:
     if not lines:
         raise ValueError(f"{path}: empty file (a header row {','.join(REQUIRED_COLUMNS)} is required)")
     try:
-        header = [h.strip() for h in next(csv.reader([lines[0][1]]))]
+        header = [canonical_column(h) for h in next(csv.reader([lines[0][1]]))]
         missing = [c for c in REQUIRED_COLUMNS if c not in header]
         if missing:
             raise ValueError(f"{path}: missing column(s) {', '.join(missing)}; required: {', '.join(REQUIRED_COLUMNS)}")
