@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import math
 import os
+from typing import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -228,6 +229,7 @@ def adhesion_energy(
     mesh: Mesh | None = None,
     tolerance: Tolerance | None = None,
     cache_dir: str | os.PathLike | None = None,
+    progress: Callable[[str], None] | None = None,
 ) -> AdhesionResult:
     """G_c (J/m^2) from the critical overlap of a loop (on the limiting curve).
 
@@ -258,6 +260,8 @@ def adhesion_energy(
         Of the direct solves.
     cache_dir : path, optional
         Cache of the table.
+    progress : callable, optional
+        Receives one line per table row when the table has to be built.
 
     Returns
     -------
@@ -306,13 +310,22 @@ def adhesion_energy(
     rejected = 0
     n = int(mc_samples)
     if n > 0:
-        table = table or load_table(criterion, mesh=mesh, tolerance=tol, cache_dir=cache_dir)
         rng = np.random.default_rng(seed)
         nominal = dict(zip(_INPUTS, (L, t, w, E, nu, D)))
         s = {k: nominal[k] + sig[k] * rng.standard_normal(n) for k in _INPUTS}
         d_s, t_s = s["min_overlap"] / s["length"], s["thickness"] / s["length"]
         ok = ((s["length"] > 0) & (s["thickness"] > 0) & (s["width"] > 0) & (s["youngs_modulus"] > 0)
-              & (np.abs(s["poisson_ratio"]) < 1) & (d_s > 0) & (t_s <= table.taus[-1]))
+              & (np.abs(s["poisson_ratio"]) < 1) & (d_s > 0) & (t_s >= 0) & (t_s <= TAU_MAX)
+              & (d_s < 0.5 * (1.0 - t_s)))
+        if n - np.count_nonzero(ok) > MC_MAX_REJECTED * n:  # decided before building any table
+            rejected = int(n - np.count_nonzero(ok))
+            raise ValueError(
+                f"Monte Carlo: {rejected} of {n} samples ({100.0 * rejected / n:.1f} %) fall outside the model's range "
+                f"(0 < delta < (1 - tau)/2, t/L <= {TAU_MAX:g}): the standard errors are too large to propagate "
+                f"(at most {100 * MC_MAX_REJECTED:g} % may be rejected); reduce them or use no Monte Carlo"
+            )
+        table = table or load_table(criterion, mesh=mesh, tolerance=tol, cache_dir=cache_dir, progress=progress)
+        ok &= t_s <= table.taus[-1]
         g_s = np.full(n, np.nan)
         g_s[ok] = table.gamma(d_s[ok], t_s[ok])
         ok &= np.isfinite(g_s)

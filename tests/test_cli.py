@@ -100,14 +100,16 @@ def test_cache_dir_that_is_a_file(tmp_path, capsys):
     assert "not a directory" in capsys.readouterr().err
 
 
-def test_paths_csv_column_names_with_units_or_without(tmp_path, capsys):
-    rows = "0.1,0.0005,0.004,,equilibrium\n"
-    outs = []
+def test_paths_csv_column_names_with_units_or_without(tmp_path):
+    from atl_ocp.commands.paths import read_experiments
+
+    rows = "0.1,0.0005,0.004,,equilibrium\n0.1,0.0005,0.01,0.006,overhang\n"
+    material = {"width": 0.01, "youngs": 1e6, "poisson": 0.5, "gc": 0.002}
+    got = []
     for header in ("L_m,t_m,Delta_initial_m,Delta_final_m,outcome", "L,t,Delta_initial,Delta_final,outcome",
                    "L (m),t [m],Delta_initial (m),Delta_final (m),Outcome"):
         f = tmp_path / "e.csv"
         f.write_text(header + "\n" + rows)
-        assert main(["paths", str(f), "--width", "0.01", "--youngs", "1e6", "--poisson", "0.5", "--gc", "0.002",
-                     "--json"]) == 0
-        outs.append(capsys.readouterr().out)
-    assert outs[0] == outs[1] == outs[2]
+        got.append(read_experiments(str(f), material))
+    assert got[0] == got[1] == got[2]
+    assert got[0][1].delta0 == pytest.approx(0.1) and got[0][1].outcome == "overhang"

@@ -70,15 +70,10 @@ def run(args: argparse.Namespace) -> int:
 
     kw = {name: getattr(args, flag.replace("-", "_")) for flag, name, _ in _INPUTS}
     std = {f"{name}_std": getattr(args, flag.replace("-", "_") + "_std") for flag, name, _ in _INPUTS}
-    table = None
-    if args.mc > 0:
-        from ..gamma_table import load_table
-        from ..solve import Tolerance
-
-        table = load_table(args.criterion, mesh=mesh_from_args(args), tolerance=Tolerance(),
-                           cache_dir=args.cache_dir, progress=progress_to_stderr)
-    r = adhesion_energy(criterion=args.criterion, mc_samples=args.mc, seed=args.seed, table=table,
-                        mesh=mesh_from_args(args), **kw, **std)
+    # the Monte Carlo's gamma_c table is loaded (or built, with progress on stderr) by
+    # adhesion_energy only after the inputs and the samples have been checked
+    r = adhesion_energy(criterion=args.criterion, mc_samples=args.mc, seed=args.seed, cache_dir=args.cache_dir,
+                        mesh=mesh_from_args(args), progress=progress_to_stderr, **kw, **std)
     rq = racquet_adhesion(args.racquet_width, r.K, K_std=r.K_std) if args.racquet_width is not None else None
     if args.json:
         out = r.to_json()
