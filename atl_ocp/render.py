@@ -108,6 +108,14 @@ def render_bands(
     texture: float = 0.0,
     colour: bool = False,
     seed: int | None = 0,
+    edge: float = 0.0,
+    edge_width: float = 1.0,
+    gradient: float = 0.0,
+    gradient_angle: float = 0.0,
+    vignetting: float = 0.0,
+    shadow: tuple[float, float] = (0.0, 0.0),
+    shadow_depth: float = 0.0,
+    shadow_blur: float = 2.0,
 ) -> np.ndarray:
     """Rasterise filled polygons (pixel (column, row) coordinates) into a photograph.
 
@@ -136,6 +144,29 @@ def render_bands(
         Return an RGB image (a tinted strip on a tinted table).
     seed : int or None
         Random seed of the noise and texture.
+    edge : float
+        Grey-level offset of a line drawn along the outline of the union
+        (negative: dark, positive: bright), a Gaussian profile of standard
+        deviation ``edge_width`` pixels centred on the outline. With
+        ``foreground`` near ``background`` this is a translucent strip, seen
+        mainly by its edges.
+    edge_width : float
+        Standard deviation of that line's profile, in pixels.
+    gradient : float
+        Illumination gradient: the light is multiplied by ``1 + gradient * p``
+        with ``p`` from -1/2 to 1/2 across the frame along ``gradient_angle``
+        (degrees, counter-clockwise from the +x axis, y up on the display).
+    vignetting : float
+        The light is multiplied by ``1 - vignetting * rho^2``, ``rho`` the
+        distance from the frame's centre over half its diagonal.
+    shadow : (float, float)
+        Offset (columns, rows) in pixels of the strip's cast shadow.
+    shadow_depth : float
+        Fraction of light the shadow removes from the table (0: no shadow).
+    shadow_blur : float
+        Gaussian softening of the shadow's edge, in pixels.
+
+    Defaults draw none of these (the picture is unchanged).
 
     Returns
     -------
@@ -164,7 +195,27 @@ def render_bands(
     if texture > 0:
         field_ = ndimage.gaussian_filter(rng.standard_normal((rows, cols)), 6.0)
         table += texture * field_ / field_.std()
+    if shadow_depth > 0:
+        cast = ndimage.shift(cover, (float(shadow[1]), float(shadow[0])), order=1, mode="constant")
+        if shadow_blur > 0:
+            cast = ndimage.gaussian_filter(cast, shadow_blur)
+        table = table * (1.0 - float(shadow_depth) * cast)
     img = cover * foreground + (1.0 - cover) * table
+    if edge != 0:
+        # signed distance to the outline on the fine grid (in pixels), line profile averaged down
+        d_in = ndimage.distance_transform_edt(fine_mask)
+        d_out = ndimage.distance_transform_edt(~fine_mask)
+        sd = (np.where(fine_mask, d_in - 0.5, 0.5 - d_out)) / k
+        line = np.exp(-0.5 * (sd / float(edge_width)) ** 2)
+        img = img + float(edge) * line.reshape(rows, k, cols, k).mean(axis=(1, 3))
+    if gradient != 0 or vignetting != 0:
+        yy, xx = np.mgrid[0:rows, 0:cols].astype(float)
+        xc, yc = xx - (cols - 1) / 2, (rows - 1) / 2 - yy  # y up
+        a = np.deg2rad(gradient_angle)
+        proj = xc * np.cos(a) + yc * np.sin(a)
+        span = np.ptp(proj) if np.ptp(proj) > 0 else 1.0
+        light = (1.0 + float(gradient) * proj / span) * (1.0 - float(vignetting) * (xc**2 + yc**2) / (xc**2 + yc**2).max())
+        img = img * light
     if blur > 0:
         img = ndimage.gaussian_filter(img, blur)
     if noise > 0:
@@ -259,7 +310,10 @@ def render_loop(
         Margin in pixels when ``shape`` is not given.
     **photo
         Passed to :func:`render_bands`: ``supersample, foreground,
-        background, blur, noise, texture, colour, seed``.
+        background, blur, noise, texture, colour, seed`` and the photographic
+        conditions ``edge, edge_width`` (translucent strip), ``gradient,
+        gradient_angle, vignetting`` (uneven light), ``shadow, shadow_depth,
+        shadow_blur`` (cast shadow).
 
     Returns
     -------

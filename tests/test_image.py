@@ -220,6 +220,19 @@ def test_rendered_loop(solutions, key, px_per_L, photo, windows):
     sol = solutions[key]
     r = render_loop(sol, px_per_L=px_per_L, **photo)
     c = extract_centreline(r.image, **windows)
+    _check_loop(sol, r, c, px_per_L, photo)
+
+
+def _check_loop(sol, r, c, px_per_L, photo, common_offset=False):
+    """The checks of :func:`test_rendered_loop` on an extracted centreline ``c`` of rendering ``r``.
+
+    ``common_offset``: the traced faces may both be offset outwards by one common
+    distance ``d`` (the edge route traces the outer flanks of the edge lines). A
+    midpoint moves by half the difference of its two faces' signed errors, so ``d``
+    cancels in it: ``d`` is measured (``-(median e_in + median e_out) / 2`` on B),
+    removed from both errors before they enter the bounds, and the thickness is
+    expected to be ``t + 2 d``. Without it (``d = 0``) every check is the original.
+    """
     t = r.thickness_px
     W, Wk = c.smooth_window * c.step, c.curvature_window * c.step
     L = px_per_L
@@ -240,12 +253,16 @@ def test_rendered_loop(solutions, key, px_per_L, photo, windows):
     e_out, d_out, j_out = _signed(c.outer_px, sg["outer"], sg["mid"])
     near_in = keepB(sg["s"][j_in]) & (d_in < t / 2)
     near_out = keepB(sg["s"][j_out]) & (d_out < t / 2)
-    e_out_all = e_out
     e_in, e_out = e_in[near_in], e_out[near_out]
     assert e_in.size > 100 and e_out.size > 100
+    d_off = -0.5 * (np.median(e_in) + np.median(e_out)) if common_offset else 0.0
+    if common_offset:
+        print(f"common outward offset of the traced faces: {d_off:.3f} px = {d_off / t:.4f} t")
+    e_in, e_out = e_in + d_off, e_out + d_off
+    e_out_all = _signed(c.outer_px, sg["outer"], sg["mid"])[0] + d_off
 
     # thickness, layers, orientation, start
-    assert c.thickness_px == pytest.approx(t, abs=np.abs(e_in).max() + np.abs(e_out).max())
+    assert c.thickness_px == pytest.approx(t + 2 * d_off, abs=np.abs(e_in).max() + np.abs(e_out).max())
     assert c.orientation == ("counterclockwise" if photo.get("mirror") else "clockwise")
     start_true = r.midline_px[0]  # interface at the inner free end, s = 0
     assert np.hypot(*(c.points_px[0] - start_true)) <= t  # the step there is one thickness wide
@@ -515,3 +532,70 @@ def _sweep_cases():
 def test_rendered_loop_sweep(key, px_per_L, photo):
     sol = solve_loop(*key)
     test_rendered_loop({key: sol}, key, px_per_L, photo, NOISY)
+
+
+# ---------------------------------------------------------------------------
+# photographic conditions: uneven light, a translucent strip, JPEG of a textured table
+#
+# Each case goes through the same derived checks as the rendered loops above
+# (:func:`_check_loop`): centreline within the bound derived from the traced faces' measured
+# errors, which must be <= 0.1 t; curvature of B within the Parseval + smoothing bound, which
+# must be <= 5 % of max u_B. The conditions are made strong enough that the plain global
+# Otsu threshold on the raw picture fails (asserted), so each case exercises the new route.
+
+
+def _raw_threshold_fails(image) -> bool:
+    from atl_ocp.image import _segment_threshold, load_image
+
+    g = load_image(image)
+    try:
+        _segment_threshold(g, "raw")
+    except ImageError:
+        return True
+    return False
+
+
+def test_strong_illumination_gradient(solutions):
+    # the light varies 4:1 across the frame (1 +- 0.6) times a vignetting of 40 % in the corners:
+    # the table on the dark side is darker than the strip on the bright side
+    sol = solutions[(0.2, 0.03)]
+    photo = {"gradient": 1.2, "gradient_angle": 30.0, "vignetting": 0.4, "noise": 0.03, "blur": 1.0,
+             "rotation": 20.0}
+    r = render_loop(sol, px_per_L=1000.0, **photo)
+    assert _raw_threshold_fails(r.image)
+    c = extract_centreline(r.image, **NOISY)
+    _check_loop(sol, r, c, 1000.0, photo)
+
+
+def test_translucent_strip_read_by_its_edges(solutions):
+    # interior only 0.04 darker than the table (noise 0.02), dark edge lines (-0.35, sigma 1.2 px)
+    # along the outline, under a gradient and vignetting: Otsu picks out the edge lines (several
+    # objects), the edge route reads the loop. Its traced faces are the outer flanks of the
+    # lines, offset outwards on both faces alike; that common offset cancels in the midpoint.
+    sol = solutions[(0.2, 0.03)]
+    photo = {"foreground": 0.76, "background": 0.8, "edge": -0.35, "edge_width": 1.2, "noise": 0.02,
+             "blur": 1.0, "gradient": 0.5, "vignetting": 0.3, "rotation": 20.0}
+    r = render_loop(sol, px_per_L=1000.0, **photo)
+    assert _raw_threshold_fails(r.image)
+    c = extract_centreline(r.image, **NOISY)
+    _check_loop(sol, r, c, 1000.0, photo, common_offset=True)
+
+
+@pytest.mark.parametrize("key", [(0.2, 0.03), (0.1, 0.02)])
+def test_jpeg_of_a_textured_table(solutions, tmp_path, key):
+    # colour photograph of a textured table (texture 0.03 of a contrast of 0.6, as in the noisy
+    # rendered loop above) under a gradient, saved as JPEG at quality 75 (8x8 block artefacts,
+    # harsher than a camera's usual 85-95) and read back from the file. Measured: JPEG at 75 adds
+    # < 0.01 px to the edges' scatter; the texture sets it (0.16 px at 0.03, 0.27 px at 0.05, where
+    # the derived curvature bound would exceed 5 % of u_B although the error measured is 1.4 %).
+    from PIL import Image
+
+    sol = solutions[key]
+    photo = {"texture": 0.03, "noise": 0.03, "blur": 1.0, "colour": True, "gradient": 0.8,
+             "vignetting": 0.3, "rotation": -40.0, "overhang": 0.05, "mirror": True}
+    r = render_loop(sol, px_per_L=1000.0, **photo)
+    path = tmp_path / "loop.jpg"
+    Image.fromarray((np.clip(r.image, 0, 1) * 255).round().astype(np.uint8)).save(path, quality=75)
+    assert _raw_threshold_fails(path)
+    c = extract_centreline(path, **NOISY)
+    _check_loop(sol, r, c, 1000.0, photo)
