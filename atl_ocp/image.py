@@ -9,7 +9,21 @@ Pipeline of :func:`extract_centreline`
 1. The image (PNG, JPEG, TIFF; colour or grey) is turned into grey levels,
    lightly blurred (``sigma``) and split by Otsu's threshold. The class that
    holds most of the frame's border is the background, so a dark strip on a
-   light table and a light strip on a dark table both work.
+   light table and a light strip on a dark table both work. Uneven light
+   (a gradient, vignetting) is flattened first when that separates the
+   classes better: a smooth surface (polynomial of degree 4) is fitted to the
+   table's pixels and the image divided by it, or minus it; each version is
+   tried, best separated first (:func:`_flatten`). If no threshold gives one
+   ring with one hole, e.g. a translucent strip whose interior looks like
+   the table and which is seen by its edge lines, the *edge route* does what
+   the paper's ``EdgeDetect`` does: Canny's edges, small gaps closed, the
+   regions between them labelled (table: those reaching the frame; hole: the
+   largest simply connected one inside), and both faces traced where the
+   contrast from the table is half the edge lines' peak, on their flanks
+   towards table and hole (:func:`_segment_edges`). These faces lie outside
+   the lines' centres by about the lines' half width on both sides alike,
+   which cancels in the centreline and adds to the thickness. If both routes
+   fail, the threshold route's error is raised.
 2. Topology: the photograph must hold exactly one object, not touching the
    frame, and that object must have one hole. A loop lying on its side is a
    ring-like blob: its hole is bounded by the *inner boundary*, the rest by
@@ -539,6 +553,9 @@ def _segment_threshold(g: np.ndarray, name: str):
     main = int(np.argmax(hole_areas))
     if np.sum(hole_areas >= 0.1 * hole_areas[main]) > 1:
         raise ImageError(f"image {name}: the object has several holes; expected one loop (one ring)")
+    # small holes are inside the strip (a highlight, or a translucent strip's interior boxed in by
+    # its edge lines and end faces): strip, so that no boundary is traced around them
+    f = np.where(filled & ~obj & (holes != main), 1.0, f)
     return f, obj, filled, holes == main
 
 

@@ -599,3 +599,29 @@ def test_jpeg_of_a_textured_table(solutions, tmp_path, key):
     assert _raw_threshold_fails(path)
     c = extract_centreline(path, **NOISY)
     _check_loop(sol, r, c, 1000.0, photo)
+
+
+def test_edge_route_keeps_the_refusals():
+    # two translucent rings: two objects for the edge route too; the threshold route's message
+    # (it sees the four edge lines) is kept. (A translucent disc's outline alone is a dark line
+    # round a hole: a thin ring, read as such by the threshold route, as before.)
+    glass = {"foreground": 0.78, "background": 0.8, "edge": -0.35, "edge_width": 1.2, "noise": 0.02, "blur": 1.0}
+    two = _ring_image((80, 100), t=12.0) + _ring_image((220, 100), t=12.0)
+    with pytest.raises(ImageError, match="separate objects"):
+        extract_centreline(render_bands(two, (200, 300), **glass))
+    # one translucent ring is read, by its edges, with the centreline on the circle: the faces'
+    # common offset cancels; the bound is the measured scatter of the two faces about their own
+    # mean radii (half their sum) plus the moving average's shrinkage W^2 / (24 R)
+    centre = np.array([110.3, 108.7])
+    r = render_ring(80.0, 12.0, shape=(220, 220), centre=tuple(centre), **glass)
+    c = extract_centreline(r.image)
+    e_in = _radial_errors(c.inner_px, centre, 80.0 - 6.0)
+    e_out = _radial_errors(c.outer_px, centre, 80.0 + 6.0)
+    W = c.smooth_window * c.step
+    scatter = 0.5 * (np.abs(e_in - np.median(e_in)).max() + np.abs(e_out - np.median(e_out)).max())
+    bound = abs(0.5 * (np.median(e_in) + np.median(e_out))) + scatter + W**2 / (24 * 80.0)
+    e_mid = _radial_errors(c.points_px, centre, 80.0)
+    print(f"translucent ring: faces offset {np.median(e_in):.2f} / {np.median(e_out):.2f} px, centreline max "
+          f"{np.abs(e_mid).max():.3f} px, bound {bound:.3f} px")
+    assert np.abs(e_mid).max() <= bound
+    assert bound <= 0.1 * 12.0
