@@ -608,7 +608,7 @@ def _cold_path(problem, delta, tau, tol):
     total += iters
     if not ok:
         # homotopy in delta from a moderate overlap where the circle guess is good
-        w, lam, status, iters, ok, viol, n = _delta_homotopy(problem, delta, tol)
+        w, lam, status, n, ok, viol = _delta_homotopy(problem, delta, tol)
         total += n
     if not ok:
         return w, lam, status, total, ok, viol, None
@@ -631,13 +631,16 @@ def _cold_path(problem, delta, tau, tol):
 
 
 def _delta_homotopy(problem, delta, tol):
+    """Fallback cold start at tau = 0: from the circle at delta = 0.2, continue in delta.
+
+    Returns (w, lam, status, iterations, ok, violation).
+    """
     start = 0.2
-    w, lam, status, iters, ok, viol = _solve_on(problem, circle_guess(problem, start, 0.0), None, start, 0.0, tol)
-    total = iters
+    w, lam, status, total, ok, viol = _solve_on(problem, circle_guess(problem, start, 0.0), None, start, 0.0, tol)
     if not ok:
-        return w, lam, status, iters, ok, viol, total
+        return w, lam, status, total, ok, viol
     d_done, step = start, 0.05 * (1 if delta > start else -1)
-    while abs(delta - d_done) > 0:
+    while d_done != delta:
         d_next = d_done + step
         if (step > 0 and d_next > delta) or (step < 0 and d_next < delta):
             d_next = delta
@@ -649,8 +652,8 @@ def _delta_homotopy(problem, delta, tol):
         else:
             step /= 2
             if abs(step) < 1e-4:
-                return w1, lam1, st1, 0, False, v1, total
-    return w, lam, status, 0, True, viol, total
+                return w1, lam1, st1, total, False, v1
+    return w, lam, status, total, True, viol
 
 
 def solve_loop(

@@ -152,3 +152,15 @@ def test_mesh_refined_when_residual_too_large():
     s = solve_loop(0.18, 0.2)
     assert s.mesh.intervals > Mesh().intervals
     assert s.residual <= s.tolerance.residual
+
+
+def test_cold_start_fallback_delta_homotopy_reaches_the_same_loop():
+    # the fallback used when the circle guess fails: continuation in delta from delta = 0.2
+    from atl_ocp.solve import _delta_homotopy
+
+    P = loop_problem(Mesh())
+    for delta in (0.001, 0.49):
+        w, _lam, _status, _iters, ok, _viol = _delta_homotopy(P, delta, Tolerance())
+        assert ok
+        direct = solve_loop(delta)
+        assert np.max(np.abs(w - direct.w)) < 1e-8
