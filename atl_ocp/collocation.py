@@ -45,7 +45,7 @@ class Mesh:
     ------
     ValueError
         If ``intervals`` is not a positive integer, ``degree`` not an integer
-        in [1, 12] or ``scheme`` not one of the two names.
+        in [1, 9] or ``scheme`` not one of the two names.
     """
 
     intervals: int = 12
@@ -55,8 +55,8 @@ class Mesh:
     def __post_init__(self) -> None:
         if not isinstance(self.intervals, (int, np.integer)) or self.intervals < 1:
             raise ValueError(f"Mesh.intervals must be a positive integer, got {self.intervals!r}")
-        if not isinstance(self.degree, (int, np.integer)) or not 1 <= self.degree <= 12:
-            raise ValueError(f"Mesh.degree must be an integer in [1, 12], got {self.degree!r}")
+        if not isinstance(self.degree, (int, np.integer)) or not 1 <= self.degree <= 9:
+            raise ValueError(f"Mesh.degree must be an integer in [1, 9] (CasADi's collocation points), got {self.degree!r}")
         if self.scheme not in ("legendre", "radau"):
             raise ValueError(f"Mesh.scheme must be 'legendre' or 'radau', got {self.scheme!r}")
 
