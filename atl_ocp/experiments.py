@@ -101,7 +101,7 @@ def read_experiments(path: str | os.PathLike) -> Experiments:
     ------
     ValueError
         Missing columns, a malformed row (wrong number of fields, a value that
-        is not a finite number, delta outside [0, 1), gamma not positive, tau
+        is not a finite number, delta outside [0, 0.5), gamma not positive, tau
         outside [0, 1)) or an unknown outcome; the message names the data row
         (counted from 1 after the header) and its line in the file.
     FileNotFoundError
@@ -131,8 +131,8 @@ def read_experiments(path: str | os.PathLike) -> Experiments:
         if len(fields) != len(header):
             raise ValueError(f"{where}: expected {len(header)} fields ({','.join(header)}), got {len(fields)}: {line!r}")
         d = _number(fields[cols["delta"]], "delta", where)
-        if not 0.0 <= d < 1.0:
-            raise ValueError(f"{where}: delta must be in [0, 1), got {fields[cols['delta']]!r}")
+        if not 0.0 <= d < 0.5:  # region B has length 1 - 2 delta: the state space ends at 1/2
+            raise ValueError(f"{where}: delta must be in [0, 0.5), got {fields[cols['delta']]!r}")
         g = _number(fields[cols["gamma"]], "gamma", where, positive=True)
         o = fields[cols["outcome"]].lower()
         if o not in OUTCOMES:

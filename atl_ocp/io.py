@@ -43,6 +43,12 @@ def check_output_path(path: str | os.PathLike, *, figure: bool = False) -> Path:
     directory = target.parent if str(target.parent) else Path(".")
     if not directory.is_dir():
         raise ValueError(f"cannot write {text}: directory {directory} does not exist")
+    try:  # can a file be created there? (a read-only or virtual directory says no)
+        fd, probe = tempfile.mkstemp(prefix=".atl-write-check-", dir=directory)
+        os.close(fd)
+        os.unlink(probe)
+    except OSError as exc:
+        raise ValueError(f"cannot write {text}: {exc.strerror or exc} in directory {directory}") from None
     if figure:
         ext = target.suffix.lower().lstrip(".")
         if ext not in FIGURE_FORMATS:
@@ -78,7 +84,10 @@ def atomic_path(path: str | os.PathLike) -> Iterator[Path]:
     """
     target = check_output_path(path)
     directory = target.parent if str(target.parent) else Path(".")
-    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=target.suffix, dir=directory)
+    try:
+        fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=target.suffix, dir=directory)
+    except OSError as exc:
+        raise ValueError(f"cannot write {target}: {exc.strerror or exc}") from None
     os.close(fd)
     tmp_path = Path(tmp)
     try:
@@ -86,7 +95,10 @@ def atomic_path(path: str | os.PathLike) -> Iterator[Path]:
         umask = os.umask(0)
         os.umask(umask)
         os.chmod(tmp_path, 0o666 & ~umask)  # mkstemp makes 0600; give the file the usual mode
-        os.replace(tmp_path, target)
+        try:
+            os.replace(tmp_path, target)
+        except OSError as exc:
+            raise ValueError(f"cannot write {target}: {exc.strerror or exc}") from None
     except BaseException:
         with contextlib.suppress(FileNotFoundError):
             tmp_path.unlink()

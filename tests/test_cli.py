@@ -113,3 +113,19 @@ def test_paths_csv_column_names_with_units_or_without(tmp_path):
         got.append(read_experiments(str(f), material))
     assert got[0] == got[1] == got[2]
     assert got[0][1].delta0 == pytest.approx(0.1) and got[0][1].outcome == "overhang"
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [["curve", "--no-progress", "--points", "3", "--out", "c.csv", "--plot", "/proc/x.png"],
+     ["solve", "--delta", "0.1", "--plot", ""],
+     ["curve", "--no-progress", "--delta-min", "0.3", "--delta-max", "0.2", "--points", "3"]],
+)
+def test_unwritable_or_empty_outputs_and_bad_ranges_fail_first(argv, tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    assert main(argv) == 2
+    captured = capsys.readouterr()
+    assert captured.out == ""  # nothing was computed and printed before the error
+    err = captured.err.strip()
+    assert err.startswith("atl: error:") and "\n" not in err and ".atl" not in err  # names the user's path
+    assert list(tmp_path.iterdir()) == []

@@ -35,7 +35,8 @@ def test_column_order_free_and_tau_optional(tmp_path):
     ("0.05,120", r"row 2 \(line 4\): expected 3 fields"),
     ("0.05,120,equilibrium,7", r"row 2 \(line 4\): expected 3 fields"),
     ("nan,120,equilibrium", r"row 2 \(line 4\): delta must be finite"),
-    ("1.5,120,equilibrium", r"row 2 \(line 4\): delta must be in \[0, 1\)"),
+    ("1.5,120,equilibrium", r"row 2 \(line 4\): delta must be in \[0, 0.5\)"),
+    ("0.7,120,equilibrium", r"row 2 \(line 4\): delta must be in \[0, 0.5\)"),
     ("0.05,-3,equilibrium", r"row 2 \(line 4\): gamma must be positive"),
     (",120,equilibrium", r"row 2 \(line 4\): delta must be a number"),
 ])

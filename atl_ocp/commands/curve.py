@@ -83,6 +83,8 @@ def run(args: argparse.Namespace) -> int:
         check_inputs(args.delta_min, tau)
         if args.delta_max is not None:
             check_inputs(args.delta_max, tau)
+    if args.delta_max is not None and not args.delta_max > args.delta_min:
+        raise ValueError(f"--delta-max must be above --delta-min, got {args.delta_max:g} <= {args.delta_min:g}")
     _check_writable(args.out, "curve CSV")
     _check_writable(args.plot, "figure")
     experiments = None
@@ -94,7 +96,7 @@ def run(args: argparse.Namespace) -> int:
     kw = dict(delta_min=args.delta_min, delta_max=args.delta_max, points=args.points, mesh=mesh)
 
     total = len(args.tau) * len(args.criterion) * args.points
-    bar = tqdm(total=total, file=sys.stderr, unit="pt", desc="atl curve", disable=args.no_progress)
+    bar = tqdm(total=total, file=sys.stderr, unit="pt", desc="atl curve", disable=args.no_progress or not sys.stderr.isatty())
     t0 = time.perf_counter()
     curves = []
     try:

@@ -83,9 +83,9 @@ def run(args: argparse.Namespace) -> int:
     from ..image import compare, extract_centreline, load_image
     from ..io import atomic_write_text, check_output_path
 
-    if args.out:
+    if args.out is not None:
         check_output_path(args.out)
-    if args.plot:
+    if args.plot is not None:
         check_output_path(args.plot, figure=True)
     if args.tau is not None and args.delta is None:
         raise ValueError("--tau needs --delta (the model loop is given by both)")

@@ -342,7 +342,7 @@ def run(args: argparse.Namespace) -> int:
     from ..gamma_table import load_table
     from ..solve import Tolerance
 
-    if args.plot:
+    if args.plot is not None:
         from ..io import check_output_path
 
         check_output_path(args.plot, figure=True)

@@ -111,7 +111,7 @@ def run(args: argparse.Namespace) -> int:
     from ..io import check_output_path
     from ..solve import solve_loop
 
-    if args.plot:
+    if args.plot is not None:
         check_output_path(args.plot, figure=True)  # before the work, so a bad name costs nothing
     sol = solve_loop(args.delta, args.tau, mesh=mesh_from_args(args))
     if args.plot:
