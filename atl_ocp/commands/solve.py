@@ -68,23 +68,27 @@ def format_summary(sol: LoopSolution) -> str:
     Returns
     -------
     str
-        s1, s2, H_C, the curvatures at s1, gamma_paper, energy, residual,
-        solver and mesh, one per line.
+        s1, s2, H_C, the curvatures at s1, both criteria, energy, stability,
+        self-contact, residual, solver and mesh, one per line.
     """
     m = sol.mesh
-    lines = [
-        f"adhesive tape loop  delta = {sol.delta:.6g}   tau = {sol.tau:.6g}",
-        f"  s1          = {sol.s1:.12f}",
-        f"  s2          = {sol.s2:.12f}",
-        f"  H_C         = {sol.H_C:.12g}",
-        f"  u_A(s1)     = {sol.u_A_s1:.12g}",
-        f"  u_B(s1)     = {sol.u_B_s1:.12g}",
-        f"  gamma_paper = {sol.gamma_paper:.12g}   (G_c L^2/K, jump of inner-layer energy density)",
-        f"  energy      = {sol.energy:.12g}   (K/L)",
-        f"  residual    = {sol.residual:.2e}   (tolerance {sol.tolerance.residual:.0e}, fine grid)",
-        f"  solver      : IPOPT {sol.status}, {sol.iterations} iterations, {1e3 * sol.solve_time:.1f} ms",
-        f"  mesh        : {m.intervals} intervals x degree {m.degree} ({m.scheme}) per phase",
+    rows = [
+        ("s1", "=", f"{sol.s1:.12f}"),
+        ("s2", "=", f"{sol.s2:.12f}"),
+        ("H_C", "=", f"{sol.H_C:.12g}"),
+        ("u_A(s1)", "=", f"{sol.u_A_s1:.12g}"),
+        ("u_B(s1)", "=", f"{sol.u_B_s1:.12g}"),
+        ("gamma_paper", "=", f"{sol.gamma_paper:.12g}   (G_c L^2/K, jump of inner-layer energy density)"),
+        ("gamma_energy", "=", f"{sol.gamma('energy'):.12g}   (G_c L^2/K, energy release rate along the peeling path)"),
+        ("energy", "=", f"{sol.energy:.12g}   (K/L)"),
+        ("stable", ":", f"{'yes' if sol.stable else 'NO'}   (smallest reduced-Hessian eigenvalue {sol.min_eigenvalue:.6g})"),
+        ("physical", ":", "yes" if sol.physical else "NO (self-contact)"),
+        ("residual", "=", f"{sol.residual:.2e}   (tolerance {sol.tolerance.residual:.0e}, fine grid)"),
+        ("solver", ":", f"IPOPT {sol.status}, {sol.iterations} iterations, {1e3 * sol.solve_time:.1f} ms"),
+        ("mesh", ":", f"{m.intervals} intervals x degree {m.degree} ({m.scheme}) per phase"),
     ]
+    lines = [f"adhesive tape loop  delta = {sol.delta:.6g}   tau = {sol.tau:.6g}"]
+    lines += [f"  {name:<12} {sep} {value}" for name, sep, value in rows]
     return "\n".join(lines)
 
 
