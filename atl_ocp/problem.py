@@ -165,6 +165,35 @@ class LoopProblem:
         self.jac_w = ca.Function("jac_w", [w, p], [ca.jacobian(gv, w)], ["w", "p"], ["J"])
         self.jac_p = ca.Function("jac_p", [w, p], [ca.jacobian(gv, p)], ["w", "p"], ["Jp"])
         self._solvers: dict = {}
+        self._g_eval = None  # buffer-bound evaluator of g, made on first use (see residual)
+
+    def residual(self, w: np.ndarray, delta: float, tau: float) -> np.ndarray:
+        """``g(w, [delta, tau])`` as a NumPy array, evaluated without CasADi's DM conversions.
+
+        Parameters
+        ----------
+        w : ndarray, shape (n,)
+            Decision vector.
+        delta, tau : float
+            Overlap and thickness.
+
+        Returns
+        -------
+        ndarray, shape (n,)
+            The collocation conditions followed by :data:`BC_NAMES`.
+        """
+        if self._g_eval is None:
+            w_in, p_in, out = np.zeros(self.n), np.zeros(2), np.zeros(self.n)
+            buf, evaluate = self.g.buffer()
+            buf.set_arg(0, memoryview(w_in))
+            buf.set_arg(1, memoryview(p_in))
+            buf.set_res(0, memoryview(out))
+            self._g_eval = (buf, evaluate, w_in, p_in, out)  # the buffer must outlive its evaluator
+        _buf, evaluate, w_in, p_in, out = self._g_eval
+        w_in[:] = w
+        p_in[0], p_in[1] = delta, tau
+        evaluate()
+        return out.copy()
 
     def solver(self, options: dict | None = None) -> ca.Function:
         """IPOPT instance for this mesh (cached per option set).

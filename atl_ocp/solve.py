@@ -571,7 +571,7 @@ def _run_ipopt(problem: LoopProblem, w0, lam0, delta, tau, tol: Tolerance, newto
 
 
 def _max_violation(problem: LoopProblem, w: np.ndarray, delta: float, tau: float) -> float:
-    return float(np.max(np.abs(np.asarray(problem.g(w, [delta, tau])).ravel())))
+    return float(np.max(np.abs(problem.residual(w, delta, tau))))
 
 
 def _plausible(problem: LoopProblem, w: np.ndarray) -> str:
@@ -795,7 +795,7 @@ def build_solution(
         if ode >= viol:
             detail = f"ODE residual above tolerance {tol.residual:g} in {where} on a {problem.mesh.intervals} x {problem.mesh.degree} mesh"
         else:
-            g = np.abs(np.asarray(problem.g(w, [delta, tau])).ravel())
+            g = np.abs(problem.residual(w, delta, tau))
             worst_bc = BC_NAMES[int(np.argmax(g[-len(BC_NAMES):]))]
             detail = f"conditions violated by {viol:.3g}; worst boundary condition {worst_bc}"
         raise SolveError(delta, tau, status, res, detail)
