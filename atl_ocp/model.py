@@ -131,7 +131,7 @@ def rhs_A(z: Any, tau: Num, *, lib: ModuleType = np) -> list[Num]:
     list of 8 expressions
         Derivatives in the order of :data:`STATES_A`.
     """
-    _x, _y, th, n1, n3, u = z[0], z[1], z[2], z[3], z[4], z[5]
+    th, n1, n3, u = z[2], z[3], z[4], z[5]
     return [
         lib.sin(th),
         lib.cos(th),
@@ -159,7 +159,7 @@ def rhs_B(z: Any, *, lib: ModuleType = np) -> list[Num]:
     list of 6 expressions
         ``x', y', theta', n1', n3', u'`` in the order of :data:`STATES_B`.
     """
-    _x, _y, th, n1, n3, u = z[0], z[1], z[2], z[3], z[4], z[5]
+    th, n1, n3, u = z[2], z[3], z[4], z[5]
     return [lib.sin(th), lib.cos(th), u, -u * n3, u * n1, -n1]
 
 

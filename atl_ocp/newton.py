@@ -32,7 +32,7 @@ import numpy as np
 import scipy.sparse as sps
 import scipy.sparse.linalg as spla
 
-from .problem import LoopProblem
+from .problem import LoopProblem, bound_evaluator
 
 __all__ = ["NewtonOptions", "NewtonResult", "NewtonCorrector", "newton_corrector"]
 
@@ -175,10 +175,7 @@ class NewtonCorrector:
 
     def _bind(self, fn, out: np.ndarray):
         """Evaluator of CasADi ``fn(w, p)`` writing its nonzeros into ``out`` (no copies)."""
-        buf, evaluate = fn.buffer()
-        buf.set_arg(0, memoryview(self._w))
-        buf.set_arg(1, memoryview(self._p))
-        buf.set_res(0, memoryview(out))
+        buf, evaluate = bound_evaluator(fn, self._w, self._p, out)
         self._buffers.append(buf)  # the buffer must outlive its evaluator
         return evaluate
 

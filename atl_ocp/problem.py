@@ -184,10 +184,7 @@ class LoopProblem:
         """
         if self._g_eval is None:
             w_in, p_in, out = np.zeros(self.n), np.zeros(2), np.zeros(self.n)
-            buf, evaluate = self.g.buffer()
-            buf.set_arg(0, memoryview(w_in))
-            buf.set_arg(1, memoryview(p_in))
-            buf.set_res(0, memoryview(out))
+            buf, evaluate = bound_evaluator(self.g, w_in, p_in, out)
             self._g_eval = (buf, evaluate, w_in, p_in, out)  # the buffer must outlive its evaluator
         _buf, evaluate, w_in, p_in, out = self._g_eval
         w_in[:] = w
@@ -219,6 +216,30 @@ class LoopProblem:
                 "atl_loop", "ipopt", nlp, {"ipopt": opts, "print_time": False, "error_on_fail": False}
             )
         return self._solvers[key]
+
+
+def bound_evaluator(fn: ca.Function, w: np.ndarray, p: np.ndarray, out: np.ndarray) -> tuple:
+    """Bind ``fn(w, p)`` to NumPy arrays: a call of the evaluator writes ``fn``'s nonzeros into ``out``.
+
+    Parameters
+    ----------
+    fn : casadi.Function
+        A function of ``(w, p)`` with one output.
+    w, p : ndarray
+        Input arrays, read at every call (update them in place).
+    out : ndarray
+        Output array of ``fn``'s number of nonzeros, written at every call.
+
+    Returns
+    -------
+    (buffer, evaluate)
+        Keep ``buffer`` alive as long as ``evaluate`` is used.
+    """
+    buf, evaluate = fn.buffer()
+    buf.set_arg(0, memoryview(w))
+    buf.set_arg(1, memoryview(p))
+    buf.set_res(0, memoryview(out))
+    return buf, evaluate
 
 
 @lru_cache(maxsize=16)

@@ -21,18 +21,8 @@ def paper_table(tmp_path_factory):
     return load_table("paper", spec=SMALL, cache_dir=tmp_path_factory.mktemp("cache"))
 
 
-def _energy_available():
-    try:
-        import atl_ocp.energy_release  # noqa: F401
-    except ImportError:
-        return False
-    return True
-
-
 @pytest.fixture(scope="module")
 def energy_table(tmp_path_factory):
-    if not _energy_available():
-        pytest.skip("energy criterion not available")
     return load_table("energy", spec=TableSpec(tau_max=0.0), cache_dir=tmp_path_factory.mktemp("cache_e"))
 
 

@@ -5,8 +5,8 @@ from __future__ import annotations
 import argparse
 import sys
 import time
-from pathlib import Path
 
+from ..io import check_output_path
 from .common import add_mesh_arguments, finite_float, mesh_from_args, positive_int
 
 
@@ -38,12 +38,6 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     add_mesh_arguments(p)
     p.set_defaults(func=run)
-
-
-def _check_writable(path: str, what: str) -> None:
-    from ..io import check_output_path
-
-    check_output_path(path, figure=(what == "figure"))
 
 
 def _fmt_folds(c) -> str:
@@ -85,8 +79,8 @@ def run(args: argparse.Namespace) -> int:
             check_inputs(args.delta_max, tau)
     if args.delta_max is not None and not args.delta_max > args.delta_min:
         raise ValueError(f"--delta-max must be above --delta-min, got {args.delta_max:g} <= {args.delta_min:g}")
-    _check_writable(args.out, "curve CSV")
-    _check_writable(args.plot, "figure")
+    check_output_path(args.out)
+    check_output_path(args.plot, figure=True)
     experiments = None
     if args.data:
         from ..experiments import read_experiments
