@@ -24,7 +24,7 @@ import numpy as np
 if TYPE_CHECKING:
     import casadi as ca
 
-__all__ = ["Mesh", "PhaseGrid", "lagrange_basis"]
+__all__ = ["Mesh", "PhaseGrid", "lagrange_basis", "check_grid"]
 
 
 @dataclass(frozen=True)
@@ -79,6 +79,25 @@ class Mesh:
             Mesh with ``intervals * factor`` intervals, same degree and scheme.
         """
         return Mesh(self.intervals * factor, self.degree, self.scheme)
+
+
+def check_grid(mesh: Mesh) -> np.ndarray:
+    """Points of the fine-grid certificate: ``2 d + 2`` per interval, offset from every collocation node.
+
+    Parameters
+    ----------
+    mesh : Mesh
+        Discretisation.
+
+    Returns
+    -------
+    ndarray, shape (N (2 d + 2),)
+        xi in (0, 1), increasing; none is a mesh or collocation point.
+    """
+    m = 2 * mesh.degree + 2
+    t = (np.arange(m) + 0.5) / m
+    N = mesh.intervals
+    return ((np.arange(N)[:, None] + t[None, :]) / N).ravel()
 
 
 def collocation_roots(degree: int, scheme: str) -> np.ndarray:

@@ -16,9 +16,10 @@ from functools import lru_cache
 
 import casadi as ca
 import numpy as np
+import scipy.sparse as sps
 
 from . import model
-from .collocation import Mesh, PhaseGrid
+from .collocation import Mesh, PhaseGrid, check_grid
 
 __all__ = ["LoopProblem", "loop_problem", "BC_NAMES", "IPOPT_DEFAULTS"]
 
@@ -110,6 +111,14 @@ class LoopProblem:
         ``g(w, p) -> residual`` (collocation and boundary conditions).
     jac_w, jac_p : casadi.Function
         Sparse Jacobians of ``g`` with respect to ``w`` and ``p``.
+    certificate : casadi.Function
+        ``certificate(w, p) -> (ode, violation, probe)``: for every ODE (A's
+        :data:`~atl_ocp.model.STATES_A`, then B's) the largest scaled residual
+        ``max |dz/ds - f(z)| / max(1, max |f|)`` on the check grid
+        (:func:`~atl_ocp.collocation.check_grid`), ``max |g|``, and a sum of
+        every evaluated quantity (not finite if any of them is not). The same
+        quantity as :func:`atl_ocp.solve.ode_residual_detail` (NumPy), in one
+        compiled call (see :meth:`certify`).
 
     See Also
     --------
@@ -164,8 +173,57 @@ class LoopProblem:
         self.g = ca.Function("g", [w, p], [gv], ["w", "p"], ["g"])
         self.jac_w = ca.Function("jac_w", [w, p], [ca.jacobian(gv, w)], ["w", "p"], ["J"])
         self.jac_p = ca.Function("jac_p", [w, p], [ca.jacobian(gv, p)], ["w", "p"], ["Jp"])
+        self.certificate = self._certificate_function(w, p, gv)
         self._solvers: dict = {}
         self._g_eval = None  # buffer-bound evaluator of g, made on first use (see residual)
+        self._cert_eval = None  # buffer-bound evaluator of the certificate (see certify)
+        self._newton: dict = {}  # Newton correctors by options (see newton)
+
+    def _certificate_function(self, w: ca.SX, p: ca.SX, gv: ca.SX) -> ca.Function:
+        """The fine-grid check of a solution as one CasADi function (see the class docstring)."""
+        tau = p[1]
+        s1, s2 = w[self.index.s1], w[self.index.s2]
+        xi = check_grid(self.mesh)
+        ode = []
+        probe = ca.sum1(gv)
+        phases = ((self.A, s1, lambda z: model.rhs_A(z, tau, lib=ca)), (self.B, s2 - s1, lambda z: model.rhs_B(z, lib=ca)))
+        for ph, length, rhs in phases:
+            M, dM = ph._interpolation_matrices(xi)
+            V = ca.reshape(w[ph.block], ph.nx, ph.n_points)  # column j: the states at stored point j
+            Z = ca.mtimes(V, ca.DM(sps.csc_matrix(M.T)))
+            dZ = ca.mtimes(V, ca.DM(sps.csc_matrix(dM.T))) / length
+            F = ca.vertcat(*[ca.repmat(f, 1, len(xi)) if f.numel() == 1 else f
+                             for f in (ca.SX(e) for e in rhs([Z[i, :] for i in range(ph.nx)]))])
+            for i in range(ph.nx):
+                ode.append(ca.mmax(ca.fabs(dZ[i, :] - F[i, :])) / ca.fmax(1.0, ca.mmax(ca.fabs(F[i, :]))))
+            probe += ca.sum2(ca.sum1(F)) + ca.sum2(ca.sum1(dZ))
+        return ca.Function("certificate", [w, p], [ca.vertcat(*ode), ca.mmax(ca.fabs(gv)), probe],
+                           ["w", "p"], ["ode", "violation", "probe"])
+
+    def certify(self, w: np.ndarray, delta: float, tau: float) -> tuple[np.ndarray, float]:
+        """Fine-grid ODE residuals and condition violation of ``w`` (one compiled call).
+
+        Parameters
+        ----------
+        w : ndarray, shape (n,)
+            Decision vector.
+        delta, tau : float
+            Overlap and thickness.
+
+        Returns
+        -------
+        ode : ndarray, shape (len(STATES_A) + len(STATES_B),)
+            Largest scaled residual of each ODE on the check grid (A's
+            equations first); all ``inf`` if anything evaluated is not finite.
+        violation : float
+            ``max |g(w, [delta, tau])|`` (``inf`` if not finite).
+        """
+        if self._cert_eval is None:
+            self._cert_eval = _Evaluator(self.certificate, self.n)
+        ode, viol, probe = self._cert_eval(w, delta, tau)
+        if not np.isfinite(probe[0]):
+            return np.full(ode.shape, math.inf), math.inf
+        return ode.copy(), float(viol[0])
 
     def residual(self, w: np.ndarray, delta: float, tau: float) -> np.ndarray:
         """``g(w, [delta, tau])`` as a NumPy array, evaluated without CasADi's DM conversions.
@@ -183,14 +241,30 @@ class LoopProblem:
             The collocation conditions followed by :data:`BC_NAMES`.
         """
         if self._g_eval is None:
-            w_in, p_in, out = np.zeros(self.n), np.zeros(2), np.zeros(self.n)
-            buf, evaluate = bound_evaluator(self.g, w_in, p_in, out)
-            self._g_eval = (buf, evaluate, w_in, p_in, out)  # the buffer must outlive its evaluator
-        _buf, evaluate, w_in, p_in, out = self._g_eval
-        w_in[:] = w
-        p_in[0], p_in[1] = delta, tau
-        evaluate()
+            self._g_eval = _Evaluator(self.g, self.n)
+        (out,) = self._g_eval(w, delta, tau)
         return out.copy()
+
+    def newton(self, options=None):
+        """The :class:`~atl_ocp.newton.NewtonCorrector` of this problem for ``options`` (one per option set).
+
+        Parameters
+        ----------
+        options : NewtonOptions, optional
+            Stopping rules (the defaults if None).
+
+        Returns
+        -------
+        NewtonCorrector
+            Shared by the callers in this process; it keeps evaluation buffers
+            and its last LU, so it is not thread-safe.
+        """
+        from .newton import NewtonCorrector, NewtonOptions  # local: newton imports this module
+
+        options = options or NewtonOptions()
+        if options not in self._newton:
+            self._newton[options] = NewtonCorrector(self, options)
+        return self._newton[options]
 
     def solver(self, options: dict | None = None) -> ca.Function:
         """IPOPT instance for this mesh (cached per option set).
@@ -218,8 +292,8 @@ class LoopProblem:
         return self._solvers[key]
 
 
-def bound_evaluator(fn: ca.Function, w: np.ndarray, p: np.ndarray, out: np.ndarray) -> tuple:
-    """Bind ``fn(w, p)`` to NumPy arrays: a call of the evaluator writes ``fn``'s nonzeros into ``out``.
+def bound_evaluator(fn: ca.Function, w: np.ndarray, p: np.ndarray, *outs: np.ndarray) -> tuple:
+    """Bind ``fn(w, p)`` to NumPy arrays: a call of the evaluator writes ``fn``'s outputs into ``outs``.
 
     Parameters
     ----------
@@ -227,8 +301,9 @@ def bound_evaluator(fn: ca.Function, w: np.ndarray, p: np.ndarray, out: np.ndarr
         A function of ``(w, p)`` with one output.
     w, p : ndarray
         Input arrays, read at every call (update them in place).
-    out : ndarray
-        Output array of ``fn``'s number of nonzeros, written at every call.
+    *outs : ndarray
+        One array per output of ``fn``, of that output's number of nonzeros,
+        written at every call.
 
     Returns
     -------
@@ -238,8 +313,24 @@ def bound_evaluator(fn: ca.Function, w: np.ndarray, p: np.ndarray, out: np.ndarr
     buf, evaluate = fn.buffer()
     buf.set_arg(0, memoryview(w))
     buf.set_arg(1, memoryview(p))
-    buf.set_res(0, memoryview(out))
+    for i, out in enumerate(outs):
+        buf.set_res(i, memoryview(out))
     return buf, evaluate
+
+
+class _Evaluator:
+    """``fn(w, [delta, tau])`` evaluated into NumPy buffers (see :func:`bound_evaluator`); returns the buffers."""
+
+    def __init__(self, fn: ca.Function, n: int) -> None:
+        self.w, self.p = np.zeros(n), np.zeros(2)
+        self.outs = tuple(np.zeros(fn.nnz_out(i)) for i in range(fn.n_out()))
+        self._buf, self._evaluate = bound_evaluator(fn, self.w, self.p, *self.outs)  # the buffer must outlive it
+
+    def __call__(self, w: np.ndarray, delta: float, tau: float) -> tuple[np.ndarray, ...]:
+        self.w[:] = w
+        self.p[0], self.p[1] = delta, tau
+        self._evaluate()
+        return self.outs
 
 
 @lru_cache(maxsize=16)

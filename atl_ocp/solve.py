@@ -18,7 +18,7 @@ from typing import TYPE_CHECKING, Literal
 import numpy as np
 
 from . import model
-from .collocation import Mesh
+from .collocation import Mesh, check_grid
 from .problem import BC_NAMES, LoopProblem, loop_problem
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -53,7 +53,7 @@ class SolveError(RuntimeError):
     delta, tau : float
         The requested overlap and thickness.
     status : str
-        IPOPT's return status (or the name of the check that failed).
+        The solver status (or the name of the check that failed).
     residual : float
         The residual reached (``nan`` if not evaluated).
     """
@@ -66,7 +66,7 @@ class SolveError(RuntimeError):
         delta, tau : float
             The requested overlap and thickness.
         status : str
-            IPOPT's return status (or the name of the check that failed).
+            The solver status (or the name of the check that failed).
         residual : float
             The residual reached (``nan`` if not evaluated).
         detail : str, optional
@@ -148,9 +148,11 @@ class LoopSolution:
     gamma_paper : float
         ``(u_B(s1)^2 - u_A(s1)^2)/2``, the paper's critical adhesion strength.
     energy : float
-        Total bending energy ``int_A [u^2/2 + u^2/(2(1+tau u))] ds + int_B u^2/2 ds``.
+        Total bending energy ``int_A [u^2/2 + u^2/(2(1+tau u))] ds + int_B u^2/2 ds``
+        (computed on first use).
     A, B, C : RegionFields
-        Sampled fields of the three regions.
+        Sampled fields of the three regions (``samples`` points each, computed
+        on first use from ``w``).
     mesh : Mesh
         Discretisation that produced the solution.
     tolerance : Tolerance
@@ -161,13 +163,18 @@ class LoopSolution:
         ``max(1, max |f|)`` of that equation, together with the largest
         absolute violation of the boundary and continuity conditions.
     status : str
-        IPOPT's return status.
+        How it was solved: ``"Newton: converged"`` (plain Newton on the
+        collocation system, the first try of every solve) or IPOPT's return
+        status (the fallbacks), or the corrector of a continuation step.
     iterations : int
-        IPOPT iterations (summed over an internal homotopy).
+        Newton steps or IPOPT iterations (summed over an internal homotopy
+        and over failed tries).
     solve_time : float
         Wall time of the solve in seconds, excluding the NLP build.
     w, lam_g : ndarray
         Primal solution and constraint multipliers (for warm starts).
+    samples : int
+        Number of arc-length samples of each region's fields.
     """
 
     delta: float
@@ -178,10 +185,6 @@ class LoopSolution:
     u_A_s1: float
     u_B_s1: float
     gamma_paper: float
-    energy: float
-    A: RegionFields = field(repr=False)
-    B: RegionFields = field(repr=False)
-    C: RegionFields = field(repr=False)
     mesh: Mesh
     tolerance: Tolerance
     residual: float
@@ -190,6 +193,39 @@ class LoopSolution:
     solve_time: float
     w: np.ndarray = field(repr=False)
     lam_g: np.ndarray = field(repr=False)
+    samples: int = field(default=201, repr=False)
+
+    @functools.cached_property
+    def energy(self) -> float:
+        """Total bending energy ``int_A [u^2/2 + u^2/(2(1+tau u))] ds + int_B u^2/2 ds`` (collocation quadrature)."""
+        P = loop_problem(self.mesh)
+        tau = self.tau
+        eA = P.A.quadrature(self.w, lambda z: model.energy_density_A(z[:, 5], tau)) * self.s1
+        eB = P.B.quadrature(self.w, lambda z: model.energy_density_B(z[:, 5])) * (self.s2 - self.s1)
+        return float(eA + eB)
+
+    @functools.cached_property
+    def _fields(self) -> tuple[RegionFields, RegionFields, RegionFields]:
+        fields = _sample_fields(loop_problem(self.mesh), self.w, self.tau, self.samples)
+        for region in fields:
+            for arr in vars(region).values():
+                arr.flags.writeable = False  # results are frozen, their arrays too
+        return fields
+
+    @property
+    def A(self) -> RegionFields:
+        """Fields of region A (``samples`` points by arc length), sampled on first use."""
+        return self._fields[0]
+
+    @property
+    def B(self) -> RegionFields:
+        """Fields of region B, sampled on first use."""
+        return self._fields[1]
+
+    @property
+    def C(self) -> RegionFields:
+        """Fields of region C (the outer layer of the overlap), sampled on first use."""
+        return self._fields[2]
 
     def gamma(self, criterion: Criterion = "paper") -> float:
         """Critical adhesion strength under ``criterion``.
@@ -460,14 +496,6 @@ def transfer_vector(old: LoopProblem, w_old: np.ndarray, problem: LoopProblem) -
 # the certificate
 
 
-def _fine_grid(mesh: Mesh) -> np.ndarray:
-    """Check points: 2 d + 2 per interval, offset from every collocation node."""
-    m = 2 * mesh.degree + 2
-    t = (np.arange(m) + 0.5) / m
-    N = mesh.intervals
-    return ((np.arange(N)[:, None] + t[None, :]) / N).ravel()
-
-
 def ode_residual(problem: LoopProblem, w: np.ndarray, tau: float) -> float:
     """Largest scaled ODE residual of the collocation polynomials on the fine grid.
 
@@ -508,7 +536,7 @@ def ode_residual_detail(problem: LoopProblem, w: np.ndarray, tau: float) -> tupl
         The region and the state whose equation attains it, e.g. ``"region B, n1"``.
     """
     s1, s2 = w[problem.index.s1], w[problem.index.s2]
-    xi = _fine_grid(problem.mesh)
+    xi = check_grid(problem.mesh)
     worst, where = 0.0, ""
     for ph, length, names in ((problem.A, s1, model.STATES_A), (problem.B, s2 - s1, model.STATES_B)):
         z, dz = ph.interpolate(w, xi)
@@ -582,11 +610,21 @@ def _plausible(problem: LoopProblem, w: np.ndarray) -> str:
 
 
 def _solve_on(problem, w0, lam0, delta, tau, tol):
-    """One IPOPT solve (Newton first, globalised IPOPT as fallback).
+    """One solve of the collocation system from ``w0``.
+
+    Plain Newton first (:class:`~atl_ocp.newton.NewtonCorrector`, sparse LU;
+    IPOPT with every trial step accepted takes the same steps at several
+    times the cost per step), then IPOPT in that Newton mode, then the
+    globalised IPOPT as the fallbacks.
 
     Returns (w, lam, status, iters, ok, violation).
     """
     total = 0
+    if np.all(np.isfinite(w0)):
+        r = problem.newton(_cold_newton_options(tol)).solve(w0, delta, tau)
+        total += r.iterations
+        if r.converged and not _plausible(problem, r.w):
+            return r.w, np.zeros(problem.n), "Newton: converged", total, True, r.violation
     for newton in (True, False):
         w, lam, status, iters, ok = _run_ipopt(problem, w0, lam0, delta, tau, tol, newton=newton)
         total += iters
@@ -595,6 +633,16 @@ def _solve_on(problem, w0, lam0, delta, tau, tol):
         if ok:
             break
     return w, lam, status, total, ok, viol
+
+
+@functools.lru_cache(maxsize=8)
+def _cold_newton_options(tol: Tolerance):
+    """Newton's stopping rules for a solve from a rough guess: IPOPT's tolerance, its Newton-mode step limit."""
+    from .newton import NewtonOptions  # local: newton imports problem, which solve imports
+
+    # The residual may grow in the first steps from a circle (as in IPOPT's Newton mode, which does not
+    # stop for that); a step that makes it non-finite or a singular Jacobian ends the try.
+    return NewtonOptions(tol=tol.ipopt, max_iter=30, max_growth=math.inf)
 
 
 def _cold_path(problem, delta, tau, tol):
@@ -770,9 +818,9 @@ def build_solution(
     tol : Tolerance
         Tolerances the solution must satisfy.
     status : str
-        IPOPT's return status.
+        Solver status.
     iters : int
-        IPOPT iterations.
+        Solver iterations.
     elapsed : float
         Wall time of the solve in seconds.
     samples : int, optional
@@ -788,12 +836,19 @@ def build_solution(
     SolveError
         If the fine-grid residual or the constraint violation is above tolerance.
     """
-    viol = _max_violation(problem, w, delta, tau)
-    ode, where = ode_residual_detail(problem, w, tau)
+    w = np.asarray(w, dtype=float)
+    if np.all(np.isfinite(w)):
+        odes, viol = problem.certify(w, delta, tau)
+    else:
+        odes, viol = np.full(problem.A.nx + problem.B.nx, math.inf), math.inf
+    i_worst = int(np.argmax(odes))
+    ode = float(odes[i_worst])
     res = max(ode, viol)
-    if not (res <= tol.residual) or viol > tol.constraints:
+    if not (res <= tol.residual) or not (viol <= tol.constraints):
         if ode >= viol:
-            detail = f"ODE residual above tolerance {tol.residual:g} in {where} on a {problem.mesh.intervals} x {problem.mesh.degree} mesh"
+            names = [f"region A, {n}" for n in model.STATES_A] + [f"region B, {n}" for n in model.STATES_B]
+            detail = (f"ODE residual above tolerance {tol.residual:g} in {names[i_worst]} on a "
+                      f"{problem.mesh.intervals} x {problem.mesh.degree} mesh")
         else:
             g = np.abs(problem.residual(w, delta, tau))
             worst_bc = BC_NAMES[int(np.argmax(g[-len(BC_NAMES):]))]
@@ -803,13 +858,7 @@ def build_solution(
     s1, s2, H_C = float(w[ix.s1]), float(w[ix.s2]), float(w[ix.H_C])
     uA1 = float(w[problem.A.last][5])
     uB1 = float(w[problem.B.first][5])
-    eA = problem.A.quadrature(w, lambda z: model.energy_density_A(z[:, 5], tau)) * s1
-    eB = problem.B.quadrature(w, lambda z: model.energy_density_B(z[:, 5])) * (s2 - s1)
-    A, B, C = _sample_fields(problem, w, tau, samples)
     w_out, lam_out = np.array(w, dtype=float, copy=True), np.array(lam, dtype=float, copy=True)
-    for region in (A, B, C):
-        for arr in vars(region).values():
-            arr.flags.writeable = False  # results are frozen, their arrays too
     w_out.flags.writeable = False
     lam_out.flags.writeable = False
     return LoopSolution(
@@ -821,10 +870,6 @@ def build_solution(
         u_A_s1=uA1,
         u_B_s1=uB1,
         gamma_paper=float(model.gamma_paper(uA1, uB1)),
-        energy=float(eA + eB),
-        A=A,
-        B=B,
-        C=C,
         mesh=problem.mesh,
         tolerance=tol,
         residual=res,
@@ -833,4 +878,5 @@ def build_solution(
         solve_time=elapsed,
         w=w_out,
         lam_g=lam_out,
+        samples=samples,
     )

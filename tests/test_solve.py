@@ -7,7 +7,8 @@ import pytest
 
 from atl_ocp import Mesh, SolveError, Tolerance, max_overlap, solve_loop
 from atl_ocp.problem import loop_problem
-from atl_ocp.solve import ode_residual
+from atl_ocp.model import STATES_A, STATES_B
+from atl_ocp.solve import ode_residual, ode_residual_detail
 
 
 @pytest.mark.parametrize("delta", [0.001, 0.01, 0.1, 0.25, 0.4, 0.49])
@@ -87,11 +88,30 @@ def test_warm_start_across_meshes():
 def test_residual_is_independent_check():
     s = solve_loop(0.2, 0.03)
     P = loop_problem(s.mesh)
-    assert ode_residual(P, s.w, s.tau) <= s.residual <= s.tolerance.residual
+    # the certificate is compiled (LoopProblem.certify); the NumPy evaluation agrees to round-off
+    assert ode_residual(P, s.w, s.tau) <= s.residual * (1 + 1e-9) and s.residual <= s.tolerance.residual
     # perturbing the solution is seen by the fine-grid residual
     w = s.w.copy()
     w[P.A.point(3, 2)][5] += 1e-3
     assert ode_residual(P, w, s.tau) > 10 * s.residual
+
+
+@pytest.mark.parametrize("delta, tau", [(0.2, 0.0), (0.45, 0.03)])
+def test_compiled_certificate_matches_numpy(delta, tau):
+    s = solve_loop(delta, tau, mesh=Mesh(8, 5))
+    P = loop_problem(s.mesh)
+    rng = np.random.default_rng(1)
+    for scale in (0.0, 1e-6, 1e-2):
+        w = s.w + scale * rng.standard_normal(P.n)
+        ode, viol = P.certify(w, delta, tau)
+        ref, where = ode_residual_detail(P, w, tau)
+        names = [f"region A, {n}" for n in STATES_A] + [f"region B, {n}" for n in STATES_B]
+        assert ode.max() == pytest.approx(ref, rel=1e-9) and names[int(np.argmax(ode))] == where
+        assert viol == pytest.approx(np.max(np.abs(P.residual(w, delta, tau))), rel=1e-12)
+    w = s.w.copy()
+    w[P.B.point(2, 1)][3] = np.nan
+    ode, viol = P.certify(w, delta, tau)
+    assert np.all(np.isinf(ode)) and np.isinf(viol)
 
 
 def test_impossible_requests_raise():
@@ -164,3 +184,19 @@ def test_cold_start_fallback_delta_homotopy_reaches_the_same_loop():
         assert ok
         direct = solve_loop(delta)
         assert np.max(np.abs(w - direct.w)) < 1e-8
+
+
+def test_newton_first_then_ipopt_fallback(monkeypatch):
+    """Cold solves run plain Newton first; IPOPT (same equations) agrees, and takes over when Newton fails."""
+    from atl_ocp import solve as solve_mod
+    from atl_ocp.newton import NewtonOptions
+
+    mesh = Mesh(8, 5)
+    P = loop_problem(mesh)
+    s = solve_loop(0.2, 0.0, mesh=mesh)
+    assert s.status.startswith("Newton")
+    w, _lam, status, _it, ok = solve_mod._run_ipopt(P, solve_mod.circle_guess(P, 0.2, 0.0), None, 0.2, 0.0, Tolerance())
+    assert ok and np.max(np.abs(w - s.w)) < 1e-9
+    monkeypatch.setattr(solve_mod, "_cold_newton_options", lambda tol: NewtonOptions(max_iter=1))
+    f = solve_loop(0.2, 0.0, mesh=mesh)
+    assert not f.status.startswith("Newton") and f.gamma_paper == pytest.approx(s.gamma_paper, rel=1e-10)

@@ -78,7 +78,9 @@ def _crossing_loop():
     pts = np.vstack([a + (b - a) * seg[:-1, None] for a, b in zip(corners[:-1], corners[1:])] + [corners[-1:]])
     s = sol.s1 + np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(pts, axis=0).T))])
     z = np.zeros(len(s))
-    return dataclasses.replace(sol, s2=float(s[-1]), B=RegionFields(s, pts[:, 0], pts[:, 1], z, z, z, z, z))
+    bad = dataclasses.replace(sol, s2=float(s[-1]))
+    bad.__dict__["_fields"] = (sol.A, RegionFields(s, pts[:, 0], pts[:, 1], z, z, z, z, z), sol.C)  # the sampled fields, cached
+    return bad
 
 
 def test_contact_detects_crossing():

@@ -84,7 +84,7 @@ def format_summary(sol: LoopSolution) -> str:
         ("stable", ":", f"{'yes' if sol.stable else 'NO'}   (smallest reduced-Hessian eigenvalue {sol.min_eigenvalue:.6g})"),
         ("physical", ":", "yes" if sol.physical else "NO (self-contact)"),
         ("residual", "=", f"{sol.residual:.2e}   (tolerance {sol.tolerance.residual:.0e}, fine grid)"),
-        ("solver", ":", f"IPOPT {sol.status}, {sol.iterations} iterations, {1e3 * sol.solve_time:.1f} ms"),
+        ("solver", ":", f"{sol.status}, {sol.iterations} iterations, {1e3 * sol.solve_time:.1f} ms"),
         ("mesh", ":", f"{m.intervals} intervals x degree {m.degree} ({m.scheme}) per phase"),
     ]
     lines = [f"adhesive tape loop  delta = {sol.delta:.6g}   tau = {sol.tau:.6g}"]
