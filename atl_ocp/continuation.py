@@ -21,9 +21,12 @@ How it works
    ``LimitCurve.delta_end_reason`` says which, and every fold found is
    listed in ``LimitCurve.folds`` even when it lies beyond the cap.
 3. The requested points ``linspace(delta_min, delta_end, points)`` are
-   solved by natural continuation in ``delta`` with a tangent predictor
-   ``w + h dw/d delta`` and a Newton corrector
-   (:class:`~atl_ocp.newton.NewtonCorrector`; IPOPT is the fallback). Steps
+   solved by natural continuation in ``delta``: a cubic Hermite predictor
+   through the last two points and their tangents ``dw/d delta`` (the
+   tangent ``w + h dw/d delta`` at the first step), and a Newton corrector
+   whose compiled steps also return the tangent and the fine-grid
+   certificate (:meth:`~atl_ocp.newton.NewtonCorrector.solve_certified`;
+   IPOPT is the fallback). Steps
    grow after easy corrections and halve after a failed or slow one, and
    every requested ``delta`` is hit exactly. Each point is certified by
    :func:`~atl_ocp.solve.build_solution`.
@@ -141,17 +144,14 @@ class ContinuationOptions:
         Step growth factor after an easy correction (at most ``easy_iterations``).
     easy_iterations, slow_iterations : int
         A correction with at most ``easy_iterations`` Newton steps grows the
-        step; one with more than ``slow_iterations`` halves the next step
-        (two chord steps count as one Newton step).
+        step; one with more than ``slow_iterations`` halves the next step.
     ipopt_fallback : bool
         Try IPOPT (warm) when Newton fails, before halving.
-    chord : bool
-        Let the Newton corrector start with the LU kept from the previous
-        point (chord steps) when that LU is recent: computed while solving
-        the previous point, or reused there in at most 3 steps. It
-        refactorises as soon as a step cuts the residual less than tenfold.
     corrector : {"newton", "ipopt"}
-        Corrector of the natural steps. ``"ipopt"`` uses
+        Corrector of the natural steps. ``"newton"``:
+        :meth:`~atl_ocp.newton.NewtonCorrector.solve_certified` (compiled
+        Newton steps that also return the tangent and the certificate) from
+        a cubic Hermite predictor. ``"ipopt"`` uses
         :func:`~atl_ocp.solve.solve_loop` warm-started (the benchmark compares both).
     end_margin : float
         Distance kept from the cap ``(1 - tau)/2`` (and from ``1/2``) when
@@ -176,7 +176,6 @@ class ContinuationOptions:
     easy_iterations: int = 3
     slow_iterations: int = 6
     ipopt_fallback: bool = True
-    chord: bool = True
     corrector: Literal["newton", "ipopt"] = "newton"
     end_margin: float = 1e-4
     arclength_step: float = 0.05
@@ -626,8 +625,18 @@ def _gamma(sol: LoopSolution, criterion: str) -> float:
     return float(sol.gamma(criterion))
 
 
+def _hermite(d0: float, w0: np.ndarray, t0: np.ndarray, d1: float, w1: np.ndarray, t1: np.ndarray,
+             d: float) -> np.ndarray:
+    """Cubic Hermite extrapolation to ``d`` of the family through ``(d0, w0, t0)`` and ``(d1, w1, t1)``."""
+    h0 = d1 - d0
+    x = (d - d0) / h0
+    x2, x3 = x * x, x * x * x
+    return ((2 * x3 - 3 * x2 + 1) * w0 + (x3 - 2 * x2 + x) * h0 * t0
+            + (3 * x2 - 2 * x3) * w1 + (x3 - x2) * h0 * t1)
+
+
 class _Natural:
-    """Natural continuation in delta with tangent predictor and step control."""
+    """Natural continuation in delta with a Hermite predictor and step control."""
 
     def __init__(self, problem: LoopProblem, tau: float, opts: ContinuationOptions, tol: Tolerance,
                  newton: NewtonCorrector) -> None:
@@ -637,53 +646,61 @@ class _Natural:
         self.time_certify = 0.0
         self.time_ipopt = 0.0
         self.last_failure = ""
-        self.reuse = False  # whether the corrector's kept LU is recent enough for chord steps
-        self.effort = 0  # Newton-step equivalent of the last correction (step control)
+        self.effort = 0  # Newton steps of the last correction (step control)
+        self.prev: tuple | None = None  # (delta, w, dw/d delta) of the point before the current one
 
-    def _certify(self, w, delta, status, iters, elapsed):
+    def predict(self, sol: LoopSolution, dw: np.ndarray, delta: float) -> np.ndarray:
+        """Predictor at ``delta``: cubic Hermite through the last two points and their tangents, else the tangent."""
+        if self.prev is not None:
+            d0, w0, t0 = self.prev
+            return _hermite(d0, w0, t0, sol.delta, sol.w, dw, delta)
+        return sol.w + (delta - sol.delta) * dw
+
+    def _certify(self, w, delta, status, iters, elapsed, certificate=None):
         t = time.perf_counter()
-        lam = np.zeros(self.P.n)
         try:
-            return build_solution(self.P, w, lam, delta, self.tau, self.tol, status, iters, elapsed)
+            return build_solution(self.P, w, np.zeros(self.P.n), delta, self.tau, self.tol, status, iters, elapsed,
+                                  certificate=certificate)
         finally:
             self.time_certify += time.perf_counter() - t
 
     def step(self, sol: LoopSolution, dw: np.ndarray, delta: float):
-        """One corrector solve at ``delta`` from ``sol``; returns (solution, iterations, corrector) or None."""
+        """One corrector solve at ``delta`` from ``sol``.
+
+        Returns (solution, tangent at the solution or None, iterations, corrector); solution None on failure.
+        """
         t0 = time.perf_counter()
-        h = delta - sol.delta
         self.last_failure = ""
         if self.opts.corrector == "newton":
-            r = self.nc.solve(sol.w + h * dw, delta, self.tau, reuse_lu=self.reuse and self.opts.chord)
-            self.reuse = r.converged and (r.factorisations > 0 or r.iterations <= 3)
+            r = self.nc.solve_certified(self.predict(sol, dw, delta), delta, self.tau)
             if r.converged:
                 try:
-                    s = self._certify(r.w, delta, "newton: converged", r.iterations, time.perf_counter() - t0)
+                    s = self._certify(r.w, delta, "newton: converged", r.iterations, time.perf_counter() - t0,
+                                      certificate=(r.ode, r.violation))
                     if 0.0 < s.s1 < s.s2 < 1.0:
-                        # two chord steps count as one Newton step for the step control
-                        self.effort = r.iterations if r.factorisations else (r.iterations + 1) // 2
-                        return s, r.iterations, "newton"
+                        self.effort = r.iterations
+                        return s, r.tangent, r.iterations, "newton"
                     self.last_failure = f"Newton: free boundaries out of order (s1={s.s1:.6g}, s2={s.s2:.6g})"
                 except SolveError as exc:
                     self.last_failure = f"Newton converged but not certified: {exc}"
             else:
                 self.last_failure = f"Newton: {r.reason} after {r.iterations} steps, max|g|={r.violation:.3g}"
             if not self.opts.ipopt_fallback:
-                return None, r.iterations, "newton"
+                return None, None, r.iterations, "newton"
         t = time.perf_counter()
         try:
             s = solve_loop(delta, self.tau, guess=sol, mesh=self.P.mesh, tolerance=self.tol)
         except SolveError as exc:
             self.last_failure += ("; " if self.last_failure else "") + f"IPOPT: {exc}"
-            return None, 0, "ipopt"
+            return None, None, 0, "ipopt"
         finally:
             self.time_ipopt += time.perf_counter() - t
-        self.reuse = False
         self.effort = s.iterations
-        return s, s.iterations, "ipopt"
+        return s, None, s.iterations, "ipopt"
 
-    def tangent(self, sol: LoopSolution, corrector: str) -> np.ndarray:
-        return self.nc.tangent(sol.w, sol.delta, self.tau, refactor=(corrector != "newton"))[:, 0]
+    def tangent(self, sol: LoopSolution) -> np.ndarray:
+        """``dw/d delta`` at ``sol`` from a fresh factorisation (SuperLU)."""
+        return self.nc.tangent(sol.w, sol.delta, self.tau, refactor=True)[:, 0]
 
     def reach(self, sol: LoopSolution, dw: np.ndarray, target: float):
         """Continue from ``sol`` to exactly ``target``; returns (solution, tangent, iterations, corrector)."""
@@ -692,7 +709,7 @@ class _Natural:
         while sol.delta != target:
             h = min(self.h, target - sol.delta)
             d_next = target if h >= target - sol.delta else sol.delta + h
-            new, it, corr = self.step(sol, dw, d_next)
+            new, dw_new, it, corr = self.step(sol, dw, d_next)
             total += it
             if new is None:
                 self.failed += 1
@@ -703,8 +720,10 @@ class _Natural:
                                             f"failures (last tried delta={d_next:.10g}: {self.last_failure}); the "
                                             f"family may fold or end here, or the mesh may be too coarse")
                 continue
+            self.prev = (sol.delta, sol.w, dw)
             sol = new
-            dw = self.tangent(sol, corr)
+            # the corrector's tangent is that of its last factorisation, one Newton step from the solution
+            dw = dw_new if dw_new is not None else self.tangent(sol)
             if self.effort <= self.opts.easy_iterations:
                 self.h = min(max(self.h, h) * self.opts.grow, self.opts.max_step)
             elif self.effort > self.opts.slow_iterations:
@@ -822,7 +841,7 @@ def trace_limit_curve(
     iters: list[int] = []
     corrs: list[str] = []
     is_fold: list[bool] = []
-    sol, dw = sol0, nat.tangent(sol0, "ipopt")
+    sol, dw = sol0, nat.tangent(sol0)
     for i, target in enumerate(targets):
         if i == 0:
             s, it, corr = sol0, sol0.iterations, "ipopt"

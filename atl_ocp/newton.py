@@ -5,21 +5,28 @@ The loop problem is square: as many conditions ``g(w, p) = 0`` as unknowns
 is already close, IPOPT's per-call work (its KKT system is twice the size,
 its barrier and filter bookkeeping) costs more than the Newton steps
 themselves. :class:`NewtonCorrector` runs plain Newton on the same residual
-``loop_problem(mesh).g`` with its sparse Jacobian ``jac_w``:
+``loop_problem(mesh).g`` with its sparse Jacobian ``jac_w``, in two ways:
 
-* the sparsity pattern of ``jac_w`` (CasADi's column-compressed storage, the
-  same layout as SciPy's CSC) and all evaluation buffers are set up once, so
-  an evaluation writes straight into NumPy arrays with no conversion;
-* every step factorises the Jacobian with SciPy's sparse LU (SuperLU); the
-  natural column order of the collocation Jacobian is nearly banded and was
-  the fastest of SuperLU's orderings at this size (measured, see the README);
-* the LU of the converged point gives the tangent ``dw/d delta`` (and
-  ``dw/d tau``) for the next predictor at the cost of one back-substitution.
+* :meth:`NewtonCorrector.solve_certified` (the continuation's corrector):
+  every step is one call of the compiled
+  :attr:`~atl_ocp.problem.LoopProblem.newton_step`, which evaluates the
+  Jacobian, factorises it by CasADi's sparse QR (structure analysed once),
+  takes the step, returns the tangent ``dw/d delta`` from the same
+  factorisation and certifies the new iterate on the fine grid. From the
+  cubic Hermite predictor of the continuation nearly every point converges
+  in one step, so a point costs about one call.
+* :meth:`NewtonCorrector.solve` (cold solves, pseudo-arclength, tangents):
+  SciPy's sparse LU (SuperLU, natural column order, the fastest of its
+  orderings here) on the CSC pattern of ``jac_w`` (CasADi's column-compressed
+  storage is SciPy's layout), with evaluation buffers set up once so an
+  evaluation writes straight into NumPy arrays; a factorisation is kept for
+  the next step while the residual falls fast, and the kept LU gives the
+  tangent ``dw/d delta`` (and ``dw/d tau``) at one back-substitution.
 
 A converged vector is certified by :func:`atl_ocp.solve.build_solution`
 (fine-grid ODE residual and constraint check) before it becomes a
 :class:`~atl_ocp.solve.LoopSolution`; IPOPT (:func:`atl_ocp.solve.solve_loop`)
-stays for cold solves and as the fallback when Newton fails.
+is the fallback when Newton fails.
 """
 
 from __future__ import annotations
@@ -34,7 +41,7 @@ import scipy.sparse.linalg as spla
 
 from .problem import LoopProblem, bound_evaluator
 
-__all__ = ["NewtonOptions", "NewtonResult", "NewtonCorrector", "newton_corrector"]
+__all__ = ["NewtonOptions", "NewtonResult", "CertifiedResult", "NewtonCorrector", "newton_corrector"]
 
 
 @dataclass(frozen=True)
@@ -54,8 +61,9 @@ class NewtonOptions:
         The iteration is abandoned as diverging when ``max |g|`` grows by more
         than this factor in one step (after the first step).
     chord_rate : float
-        A step with an LU that is not refreshed must cut ``max |g|`` by at
-        least this factor; otherwise the Jacobian is refactorised.
+        In :meth:`NewtonCorrector.solve`, a factorisation is kept for the
+        next step only while each step cuts ``max |g|`` by at least this
+        factor.
     """
 
     tol: float = 1e-10
@@ -95,6 +103,41 @@ class NewtonResult:
     factorisations: int = 0
 
 
+@dataclass(frozen=True)
+class CertifiedResult:
+    """Outcome of :meth:`NewtonCorrector.solve_certified`.
+
+    Parameters
+    ----------
+    w : ndarray
+        Last iterate.
+    tangent : ndarray
+        ``dw/d delta`` at the iterate before the last one (from the
+        factorisation of the last step; a predictor for the next point).
+    ode : ndarray
+        Fine-grid ODE residuals of ``w`` (:meth:`~atl_ocp.problem.LoopProblem.certify`).
+    violation : float
+        ``max |g|`` at ``w``.
+    converged : bool
+        Whether ``violation <= tol`` was reached.
+    iterations : int
+        Newton steps taken.
+    reason : str
+        Why the iteration stopped.
+    elapsed : float
+        Wall time in seconds.
+    """
+
+    w: np.ndarray
+    tangent: np.ndarray
+    ode: np.ndarray
+    violation: float
+    converged: bool
+    iterations: int
+    reason: str
+    elapsed: float
+
+
 class NewtonCorrector:
     """Sparse Newton solver for ``g(w, [delta, tau]) = 0`` of one :class:`LoopProblem`.
 
@@ -115,7 +158,8 @@ class NewtonCorrector:
         Number of unknowns (and of conditions).
     timings : dict of str to float
         Cumulative wall time (s) per kind of work (``residual``,
-        ``jacobian``, ``factorisation``, ``solve``), for benchmarks.
+        ``jacobian``, ``factorisation``, ``solve`` of the SuperLU path;
+        ``certified_step`` of :meth:`solve_certified`), for benchmarks.
     counts : dict of str to int
         Number of calls per kind of work.
 
@@ -170,8 +214,10 @@ class NewtonCorrector:
         self._B_indices[last:last + n + 1] = np.arange(n + 1)
         self._B_lastcol = slice(int(last), int(last) + n + 1)
         #: cumulative wall time (s) per kind of work, for benchmarks
-        self.timings: dict[str, float] = {"residual": 0.0, "jacobian": 0.0, "factorisation": 0.0, "solve": 0.0}
-        self.counts: dict[str, int] = {"residual": 0, "jacobian": 0, "factorisation": 0, "solve": 0}
+        self.timings: dict[str, float] = {"residual": 0.0, "jacobian": 0.0, "factorisation": 0.0, "solve": 0.0,
+                                          "certified_step": 0.0}
+        self.counts: dict[str, int] = {"residual": 0, "jacobian": 0, "factorisation": 0, "solve": 0,
+                                       "certified_step": 0}
 
     def _bind(self, fn, out: np.ndarray):
         """Evaluator of CasADi ``fn(w, p)`` writing its nonzeros into ``out`` (no copies)."""
@@ -333,10 +379,13 @@ class NewtonCorrector:
         return x
 
     # --- Newton ------------------------------------------------------------
-    def solve(self, w0: np.ndarray, delta: float, tau: float, *, reuse_lu: bool = False) -> NewtonResult:
-        """Newton's method on ``g(w, [delta, tau]) = 0`` from ``w0``.
+    def solve(self, w0: np.ndarray, delta: float, tau: float) -> NewtonResult:
+        """Newton's method on ``g(w, [delta, tau]) = 0`` from ``w0`` (SuperLU).
 
-        The LU of the last Jacobian factorised is kept for :meth:`tangent`.
+        A factorisation is kept for the next step while each step cuts
+        ``max |g|`` at least ``options.chord_rate``-fold, and refreshed
+        otherwise. The LU of the last Jacobian factorised is kept for
+        :meth:`tangent`.
 
         Parameters
         ----------
@@ -344,12 +393,6 @@ class NewtonCorrector:
             Initial guess (a predictor).
         delta, tau : float
             Parameters.
-        reuse_lu : bool, optional
-            Start with the LU kept from the last factorisation (chord steps,
-            no new factorisation) and refactorise only when the residual
-            does not fall at least ``options.chord_rate`` per step. Along a
-            continuation path the kept LU is that of the previous point,
-            ``O(h)`` away, so the chord steps converge fast.
 
         Returns
         -------
@@ -362,8 +405,7 @@ class NewtonCorrector:
         w = np.array(w0, dtype=float, copy=True)
         g = self.residual(w, delta, tau)
         viol = float(np.max(np.abs(g))) if np.all(np.isfinite(g)) else math.inf
-        lu = self._lu if reuse_lu else None
-        fresh = False  # whether lu is the Jacobian at an iterate of this solve
+        lu = None
         it = 0
         nfact = 0
         reason = "max_iter"
@@ -383,26 +425,70 @@ class NewtonCorrector:
                     reason = f"singular Jacobian ({exc})"
                     lu = None
                     break
-                fresh = True
                 nfact += 1
             step = self._solve(lu, g)
             w_new = w - step
             it += 1
             g_new = self.residual(w_new, delta, tau)
             new = float(np.max(np.abs(g_new))) if np.all(np.isfinite(g_new)) else math.inf
-            if not fresh and not new <= opts.chord_rate * viol and new > opts.tol:
-                lu = None  # the kept LU is too far off: discard the chord step, refactorise here
-                continue
             if it > 1 and new > opts.max_growth * viol and new > opts.tol:
                 w, g, viol = w_new, g_new, new
                 reason = "diverging"
                 break
-            if fresh and not new <= opts.chord_rate * viol:
-                lu = None  # quadratic convergence expected: refactorise at the next iterate
+            if not new <= opts.chord_rate * viol:
+                lu = None  # too slow for a kept LU: refactorise at the next iterate
             w, g, viol = w_new, g_new, new
         self._lu = lu
         converged = reason == "converged"
         return NewtonResult(w, converged, it, viol, reason, time.perf_counter() - t0, nfact)
+
+    def solve_certified(self, w0: np.ndarray, delta: float, tau: float) -> CertifiedResult:
+        """Newton's method by compiled steps, each certifying its new iterate.
+
+        Every step is one call of :attr:`~atl_ocp.problem.LoopProblem.newton_step`
+        (Jacobian, sparse QR, the step, the tangent ``dw/d delta`` and the
+        fine-grid certificate of the new iterate, all inside CasADi), so a
+        point that converges in one step costs one call. The Jacobian is
+        refactorised at every step (no chord steps): from a predictor that is
+        accurate to the square root of the tolerance, one step converges.
+
+        Parameters
+        ----------
+        w0 : ndarray
+            Initial guess (a predictor).
+        delta, tau : float
+            Parameters.
+
+        Returns
+        -------
+        CertifiedResult
+            ``converged`` is False (never an exception) when the iteration
+            diverges, meets non-finite values or runs out of steps.
+        """
+        t0 = time.perf_counter()
+        opts = self.options
+        w = np.array(w0, dtype=float, copy=True)
+        tangent = np.zeros(self.n)
+        ode = np.full(self.problem.A.nx + self.problem.B.nx, math.inf)
+        viol, prev = math.inf, math.inf
+        it, reason = 0, "max_iter"
+        while it < opts.max_iter:
+            t = time.perf_counter()
+            w_new, tan, ode_new, v = self.problem.certified_step(w, delta, tau)
+            self.timings["certified_step"] += time.perf_counter() - t
+            self.counts["certified_step"] += 1
+            it += 1
+            if not math.isfinite(v):
+                reason = "non-finite residual"
+                break
+            w, tangent, ode, prev, viol = w_new, tan, ode_new, viol, v
+            if viol <= opts.tol:
+                reason = "converged"
+                break
+            if it > 1 and viol > opts.max_growth * prev:
+                reason = "diverging"
+                break
+        return CertifiedResult(w, tangent, ode, viol, reason == "converged", it, reason, time.perf_counter() - t0)
 
     def tangent(self, w: np.ndarray, delta: float, tau: float, *, refactor: bool = False) -> np.ndarray:
         """Tangent ``dw/d(delta, tau)`` of the solution family at ``w``, shape (n, 2).

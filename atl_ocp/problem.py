@@ -173,18 +173,27 @@ class LoopProblem:
         self.g = ca.Function("g", [w, p], [gv], ["w", "p"], ["g"])
         self.jac_w = ca.Function("jac_w", [w, p], [ca.jacobian(gv, w)], ["w", "p"], ["J"])
         self.jac_p = ca.Function("jac_p", [w, p], [ca.jacobian(gv, p)], ["w", "p"], ["Jp"])
-        self.certificate = self._certificate_function(w, p, gv)
+        self.certificate = self._certificate_function()
         self._solvers: dict = {}
         self._g_eval = None  # buffer-bound evaluator of g, made on first use (see residual)
         self._cert_eval = None  # buffer-bound evaluator of the certificate (see certify)
         self._newton: dict = {}  # Newton correctors by options (see newton)
+        self._step = None  # compiled Newton step, built on first use (see newton_step)
+        self._step_eval = None
 
-    def _certificate_function(self, w: ca.SX, p: ca.SX, gv: ca.SX) -> ca.Function:
-        """The fine-grid check of a solution as one CasADi function (see the class docstring)."""
+    def _certificate_function(self) -> ca.Function:
+        """The fine-grid check of a solution as one CasADi function (see the class docstring).
+
+        Built on MX: the interpolation to the check grid is a sparse matrix
+        product and every operation acts on whole vectors, which evaluates
+        about three times faster than the same expressions expanded to SX.
+        """
+        w, p = ca.MX.sym("w", self.n), ca.MX.sym("p", 2)
         tau = p[1]
         s1, s2 = w[self.index.s1], w[self.index.s2]
         xi = check_grid(self.mesh)
         ode = []
+        gv = self.g(w, p)
         probe = ca.sum1(gv)
         phases = ((self.A, s1, lambda z: model.rhs_A(z, tau, lib=ca)), (self.B, s2 - s1, lambda z: model.rhs_B(z, lib=ca)))
         for ph, length, rhs in phases:
@@ -192,13 +201,64 @@ class LoopProblem:
             V = ca.reshape(w[ph.block], ph.nx, ph.n_points)  # column j: the states at stored point j
             Z = ca.mtimes(V, ca.DM(sps.csc_matrix(M.T)))
             dZ = ca.mtimes(V, ca.DM(sps.csc_matrix(dM.T))) / length
-            F = ca.vertcat(*[ca.repmat(f, 1, len(xi)) if f.numel() == 1 else f
-                             for f in (ca.SX(e) for e in rhs([Z[i, :] for i in range(ph.nx)]))])
+            F = ca.vertcat(*[f if f.numel() > 1 else ca.repmat(f, 1, len(xi))
+                             for f in (ca.MX(e) for e in rhs([Z[i, :] for i in range(ph.nx)]))])
+            R = ca.fabs(dZ - F)
             for i in range(ph.nx):
-                ode.append(ca.mmax(ca.fabs(dZ[i, :] - F[i, :])) / ca.fmax(1.0, ca.mmax(ca.fabs(F[i, :]))))
+                ode.append(ca.mmax(R[i, :]) / ca.fmax(1.0, ca.mmax(ca.fabs(F[i, :]))))
             probe += ca.sum2(ca.sum1(F)) + ca.sum2(ca.sum1(dZ))
         return ca.Function("certificate", [w, p], [ca.vertcat(*ode), ca.mmax(ca.fabs(gv)), probe],
                            ["w", "p"], ["ode", "violation", "probe"])
+
+    @property
+    def newton_step(self) -> ca.Function:
+        """One certified Newton step as a single CasADi function (built on first use).
+
+        ``newton_step(w, p) -> (w_new, dw_ddelta, ode, violation, probe)``:
+        ``w_new = w - J(w)^-1 g(w)``, the tangent ``dw/d delta = -J(w)^-1
+        dg/d delta`` from the same factorisation, and the :attr:`certificate`
+        of ``w_new``. ``J`` is factorised by CasADi's sparse QR (its
+        structure analysed once, when the function is built), which at this
+        size is faster than SciPy's SuperLU and saves every conversion
+        between CasADi and NumPy inside a step.
+        """
+        if self._step is None:
+            w, p = ca.MX.sym("w", self.n), ca.MX.sym("p", 2)
+            rhs = ca.horzcat(self.g(w, p), self.jac_p(w, p)[:, 0])
+            X = ca.solve(self.jac_w(w, p), rhs, "qr")
+            w_new = w - X[:, 0]
+            ode, viol, probe = self.certificate(w_new, p)
+            self._step = ca.Function("newton_step", [w, p], [w_new, -X[:, 1], ode, viol, probe],
+                                     ["w", "p"], ["w_new", "dw_ddelta", "ode", "violation", "probe"])
+        return self._step
+
+    def certified_step(self, w: np.ndarray, delta: float, tau: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
+        """One Newton step from ``w`` with the tangent there and the certificate of the new iterate.
+
+        Parameters
+        ----------
+        w : ndarray, shape (n,)
+            Current iterate.
+        delta, tau : float
+            Overlap and thickness.
+
+        Returns
+        -------
+        w_new : ndarray, shape (n,)
+            The Newton iterate ``w - J(w)^-1 g(w)``.
+        dw_ddelta : ndarray, shape (n,)
+            Tangent ``-J(w)^-1 dg/d delta`` of the family at ``w``.
+        ode : ndarray
+            Fine-grid ODE residuals of ``w_new`` (as in :meth:`certify`).
+        violation : float
+            ``max |g(w_new)|`` (``inf`` if anything is not finite).
+        """
+        if self._step_eval is None:
+            self._step_eval = _Evaluator(self.newton_step, self.n)
+        w_new, t, ode, viol, probe = self._step_eval(w, delta, tau)
+        if not np.isfinite(probe[0]) or not np.all(np.isfinite(w_new)):
+            return w_new.copy(), t.copy(), np.full(ode.shape, math.inf), math.inf
+        return w_new.copy(), t.copy(), ode.copy(), float(viol[0])
 
     def certify(self, w: np.ndarray, delta: float, tau: float) -> tuple[np.ndarray, float]:
         """Fine-grid ODE residuals and condition violation of ``w`` (one compiled call).

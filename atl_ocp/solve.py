@@ -804,6 +804,7 @@ def build_solution(
     iters: int,
     elapsed: float,
     samples: int = 201,
+    certificate: tuple[np.ndarray, float] | None = None,
 ) -> LoopSolution:
     """Certify a converged decision vector and wrap it as a :class:`LoopSolution`.
 
@@ -825,6 +826,11 @@ def build_solution(
         Wall time of the solve in seconds.
     samples : int, optional
         Number of arc-length samples of each region's fields.
+    certificate : (ndarray, float), optional
+        The ``(ode, violation)`` of exactly this ``w``, ``delta`` and ``tau``
+        when already evaluated by :meth:`LoopProblem.certify` or
+        :meth:`LoopProblem.certified_step` (the same compiled check); it is
+        evaluated here otherwise.
 
     Returns
     -------
@@ -837,7 +843,9 @@ def build_solution(
         If the fine-grid residual or the constraint violation is above tolerance.
     """
     w = np.asarray(w, dtype=float)
-    if np.all(np.isfinite(w)):
+    if certificate is not None:
+        odes, viol = certificate
+    elif np.all(np.isfinite(w)):
         odes, viol = problem.certify(w, delta, tau)
     else:
         odes, viol = np.full(problem.A.nx + problem.B.nx, math.inf), math.inf

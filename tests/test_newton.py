@@ -1,0 +1,59 @@
+"""Newton correctors: the compiled certified step against the SuperLU path, and the Hermite predictor."""
+
+import numpy as np
+import pytest
+
+from atl_ocp import Mesh, solve_loop
+from atl_ocp.continuation import _hermite
+from atl_ocp.newton import NewtonCorrector, NewtonOptions
+from atl_ocp.problem import loop_problem
+
+
+@pytest.mark.parametrize("delta, tau", [(0.1, 0.0), (0.3, 0.03), (0.44, 0.03)])
+def test_certified_step_agrees_with_superlu_newton(delta, tau):
+    mesh = Mesh(8, 5)
+    P = loop_problem(mesh)
+    base = solve_loop(delta - 0.01, tau, mesh=mesh)
+    nc = NewtonCorrector(P)
+    guess = base.w  # a point 0.01 away in delta: several Newton steps
+    a = nc.solve(guess, delta, tau)
+    b = nc.solve_certified(guess, delta, tau)
+    assert a.converged and b.converged and b.iterations >= 2
+    assert np.max(np.abs(a.w - b.w) / np.maximum(1.0, np.abs(a.w))) < 1e-9
+    # its certificate is that of the returned iterate
+    ode, viol = P.certify(b.w, delta, tau)
+    np.testing.assert_allclose(b.ode, ode, rtol=1e-12, atol=0)
+    assert b.violation == pytest.approx(viol, rel=1e-9, abs=1e-14) and b.violation <= 1e-10
+    # the tangent is dw/d delta of the family at the iterate before the last, one Newton step from the
+    # solution: as good as a predictor needs; from the solution itself it is the tangent there
+    t = nc.tangent(b.w, delta, tau, refactor=True)[:, 0]
+    assert np.max(np.abs(b.tangent - t)) <= 1e-4 * np.max(np.abs(t))
+    again = nc.solve_certified(b.w, delta, tau)
+    assert again.iterations == 1 and np.max(np.abs(again.tangent - t)) <= 1e-9 * np.max(np.abs(t))
+    # and matches a central difference of solved loops
+    e = 1e-5
+    wp = nc.solve(b.w + e * t, delta + e, tau).w
+    wm = nc.solve(b.w - e * t, delta - e, tau).w
+    assert np.max(np.abs((wp - wm) / (2 * e) - b.tangent)) <= 1e-5 * np.max(np.abs(t))
+
+
+def test_certified_newton_reports_failure_without_raising():
+    P = loop_problem(Mesh(8, 5))
+    s = solve_loop(0.2, 0.0, mesh=P.mesh)
+    nc = NewtonCorrector(P, NewtonOptions(max_iter=1))
+    r = nc.solve_certified(s.w, 0.45, 0.03)  # far away: one step does not converge
+    assert not r.converged and r.reason == "max_iter" and r.iterations == 1
+    w = s.w.copy()
+    w[3] = np.nan
+    r = nc.solve_certified(w, 0.2, 0.0)
+    assert not r.converged and r.reason == "non-finite residual"
+
+
+def test_hermite_predictor_is_exact_for_cubics():
+    rng = np.random.default_rng(0)
+    c = rng.standard_normal((4, 5))
+    f = lambda d: c[0] + c[1] * d + c[2] * d**2 + c[3] * d**3  # noqa: E731
+    df = lambda d: c[1] + 2 * c[2] * d + 3 * c[3] * d**2  # noqa: E731
+    d0, d1 = 0.2, 0.23
+    for d in (0.24, 0.26, 0.3):
+        np.testing.assert_allclose(_hermite(d0, f(d0), df(d0), d1, f(d1), df(d1), d), f(d), rtol=1e-12, atol=1e-13)
