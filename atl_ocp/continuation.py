@@ -689,7 +689,7 @@ class _Natural:
                 return None, None, r.iterations, "newton"
         t = time.perf_counter()
         try:
-            s = solve_loop(delta, self.tau, guess=sol, mesh=self.P.mesh, tolerance=self.tol)
+            s = solve_loop(delta, self.tau, guess=sol, mesh=self.P.mesh, tolerance=self.tol, solver="ipopt")
         except SolveError as exc:
             self.last_failure += ("; " if self.last_failure else "") + f"IPOPT: {exc}"
             return None, None, 0, "ipopt"
@@ -796,7 +796,8 @@ def trace_limit_curve(
     opts = options or ContinuationOptions()
     t_start = time.perf_counter()
     problem = loop_problem(mesh)
-    newton = NewtonCorrector(problem, opts.newton)
+    newton = problem.newton(opts.newton)  # cached per problem and options (it holds buffers)
+    newton.reset_timings()
 
     sol0 = solve_loop(delta_min, tau, mesh=mesh, tolerance=tol)  # cold: circle, then homotopy in tau
     timings = {"cold_start": time.perf_counter() - t_start}

@@ -609,19 +609,19 @@ def _plausible(problem: LoopProblem, w: np.ndarray) -> str:
     return ""
 
 
-def _solve_on(problem, w0, lam0, delta, tau, tol):
+def _solve_on(problem, w0, lam0, delta, tau, tol, newton_first=True):
     """One solve of the collocation system from ``w0``.
 
-    Plain Newton first (:class:`~atl_ocp.newton.NewtonCorrector`, sparse LU;
-    IPOPT with every trial step accepted takes the same steps at several
-    times the cost per step), then IPOPT in that Newton mode, then the
-    globalised IPOPT as the fallbacks.
+    Plain Newton first (:meth:`~atl_ocp.newton.NewtonCorrector.solve_certified`:
+    compiled steps with sparse QR; IPOPT with every trial step accepted
+    takes the same steps at several times the cost per step), then IPOPT in
+    that Newton mode, then the globalised IPOPT as the fallbacks.
 
     Returns (w, lam, status, iters, ok, violation).
     """
     total = 0
-    if np.all(np.isfinite(w0)):
-        r = problem.newton(_cold_newton_options(tol)).solve(w0, delta, tau)
+    if newton_first and np.all(np.isfinite(w0)):
+        r = problem.newton(_cold_newton_options(tol)).solve_certified(w0, delta, tau)
         total += r.iterations
         if r.converged and not _plausible(problem, r.w):
             return r.w, np.zeros(problem.n), "Newton: converged", total, True, r.violation
@@ -645,18 +645,19 @@ def _cold_newton_options(tol: Tolerance):
     return NewtonOptions(tol=tol.ipopt, max_iter=30, max_growth=math.inf)
 
 
-def _cold_path(problem, delta, tau, tol):
+def _cold_path(problem, delta, tau, tol, newton_first=True):
     """Cold start: circle guess at tau = 0, then homotopy in tau if needed.
 
     Returns (w, lam, status, iterations, ok, violation, tau_reached); ``tau_reached``
     is the last thickness solved when the homotopy in tau stopped short, else None.
     """
     total = 0
-    w, lam, status, iters, ok, viol = _solve_on(problem, circle_guess(problem, delta, 0.0), None, delta, 0.0, tol)
+    w0 = circle_guess(problem, delta, 0.0)
+    w, lam, status, iters, ok, viol = _solve_on(problem, w0, None, delta, 0.0, tol, newton_first)
     total += iters
     if not ok:
         # homotopy in delta from a moderate overlap where the circle guess is good
-        w, lam, status, n, ok, viol = _delta_homotopy(problem, delta, tol)
+        w, lam, status, n, ok, viol = _delta_homotopy(problem, delta, tol, newton_first)
         total += n
     if not ok:
         return w, lam, status, total, ok, viol, None
@@ -666,7 +667,7 @@ def _cold_path(problem, delta, tau, tol):
     t_done, step = 0.0, min(tau, 0.01)
     while t_done < tau:
         t_next = min(tau, t_done + step)
-        w1, lam1, st1, it1, ok1, v1 = _solve_on(problem, w, lam, delta, t_next, tol)
+        w1, lam1, st1, it1, ok1, v1 = _solve_on(problem, w, lam, delta, t_next, tol, newton_first)
         total += it1
         if ok1:
             w, lam, status, viol, t_done = w1, lam1, st1, v1, t_next
@@ -678,13 +679,14 @@ def _cold_path(problem, delta, tau, tol):
     return w, lam, status, total, True, viol, None
 
 
-def _delta_homotopy(problem, delta, tol):
+def _delta_homotopy(problem, delta, tol, newton_first=True):
     """Fallback cold start at tau = 0: from the circle at delta = 0.2, continue in delta.
 
     Returns (w, lam, status, iterations, ok, violation).
     """
     start = 0.2
-    w, lam, status, total, ok, viol = _solve_on(problem, circle_guess(problem, start, 0.0), None, start, 0.0, tol)
+    w0 = circle_guess(problem, start, 0.0)
+    w, lam, status, total, ok, viol = _solve_on(problem, w0, None, start, 0.0, tol, newton_first)
     if not ok:
         return w, lam, status, total, ok, viol
     d_done, step = start, 0.05 * (1 if delta > start else -1)
@@ -692,7 +694,7 @@ def _delta_homotopy(problem, delta, tol):
         d_next = d_done + step
         if (step > 0 and d_next > delta) or (step < 0 and d_next < delta):
             d_next = delta
-        w1, lam1, st1, it1, ok1, v1 = _solve_on(problem, w, lam, d_next, 0.0, tol)
+        w1, lam1, st1, it1, ok1, v1 = _solve_on(problem, w, lam, d_next, 0.0, tol, newton_first)
         total += it1
         if ok1:
             w, lam, status, viol, d_done = w1, lam1, st1, v1, d_next
@@ -713,6 +715,7 @@ def solve_loop(
     tolerance: Tolerance | None = None,
     samples: int = 201,
     refine: int | None = None,
+    solver: Literal["auto", "ipopt"] = "auto",
 ) -> LoopSolution:
     """Solve the equilibrium of an adhesive tape loop.
 
@@ -737,6 +740,11 @@ def solve_loop(
         Convergence and certification tolerances.
     samples : int, optional
         Number of arc-length samples of each region's fields.
+    solver : {"auto", "ipopt"}, optional
+        ``"auto"``: plain Newton on the collocation system first (compiled
+        steps, sparse QR), IPOPT as the fallback. ``"ipopt"``: IPOPT only
+        (every trial step accepted, then globalised), for cross-checks. The
+        result's ``status`` says which solver produced it.
 
     Returns
     -------
@@ -750,6 +758,9 @@ def solve_loop(
         If IPOPT fails or the certified residual exceeds the tolerance.
     """
     delta, tau = check_inputs(delta, tau)
+    if solver not in ("auto", "ipopt"):
+        raise ValueError(f"solver must be 'auto' or 'ipopt', got {solver!r}")
+    newton_first = solver == "auto"
     if refine is None:
         refine = 2 if mesh is None else 0
     mesh = mesh or DEFAULT_MESH
@@ -761,11 +772,11 @@ def solve_loop(
             w0, lam0 = guess.w, guess.lam_g
         else:
             w0, lam0 = transfer(guess, problem), None
-        w, lam, status, iters, ok, viol = _solve_on(problem, w0, lam0, delta, tau, tol)
+        w, lam, status, iters, ok, viol = _solve_on(problem, w0, lam0, delta, tau, tol, newton_first)
         if not ok:
             raise SolveError(delta, tau, status, viol, _plausible(problem, w) or "warm start did not converge")
     else:
-        w, lam, status, iters, ok, viol, reached = _cold_path(problem, delta, tau, tol)
+        w, lam, status, iters, ok, viol, reached = _cold_path(problem, delta, tau, tol, newton_first)
         if not ok:
             if reached is not None:
                 detail = (
@@ -785,7 +796,7 @@ def solve_loop(
         # the fine-grid residual is above tolerance: the mesh is too coarse for this shape
         finer = loop_problem(problem.mesh.refined(2))
         w0 = transfer_vector(problem, w, finer)
-        w, lam, status, it, ok, viol = _solve_on(finer, w0, None, delta, tau, tol)
+        w, lam, status, it, ok, viol = _solve_on(finer, w0, None, delta, tau, tol, newton_first)
         iters += it
         problem = finer
         if not ok:

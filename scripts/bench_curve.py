@@ -1,19 +1,21 @@
 """Benchmark: the tau = 0.03 curve of limiting equilibria, atl_ocp against scipy's solve_bvp.
 
 Usage: python scripts/bench_curve.py [--points 200] [--tau 0.03] [--delta-max 0.45]
-                                     [--bvp-tol TOL] [--atl-intervals N] [--quick]
+                                     [--bvp-tol TOL] [--atl-intervals N [--atl-degree D]] [--quick]
 
 Both methods trace the same ``points`` overlaps in [0.001, delta_max] at one
 thickness by warm-started natural continuation from the same solved loop at
 delta = 0.001, on the same equations (the paper's 17-condition BVP, regions A
 and B stacked on xi in [0, 1] with the parameters s1, s2, H_C). Each is tuned
 to the loosest setting whose largest relative error in gamma over all points,
-against a high-resolution atl_ocp reference, is below 1e-7: the mesh for
-atl_ocp (degree 5, fewest intervals), ``tol`` for solve_bvp (analytic
-Jacobians given to it). Then it prints, for one process: both wall times, the
-ratio and both accuracies; where the time goes (function and derivative
-evaluation, the solver's own work, linear algebra); the Newton corrector
-against the IPOPT corrector; and time per point against the mesh size N.
+against a high-resolution atl_ocp reference, is below 1e-7: for atl_ocp the
+fastest of a list of small meshes that meets it (every point certified as
+always: fine-grid residual below 1e-4, Newton to max |g| <= 1e-10), ``tol``
+for solve_bvp (analytic Jacobians given to it). Then it prints, for one
+process: both wall times (medians of repeated runs), the ratio and both
+accuracies; where the time goes (function and derivative evaluation, the
+solver's own work, linear algebra); the Newton corrector against the IPOPT
+corrector; and time per point against the mesh size N.
 
 Not a test: it asserts nothing. Timings on a shared machine are noisy; the
 load average is printed first.
@@ -253,6 +255,34 @@ def atl_curve(tau, delta_max, points, mesh, corrector="newton"):
     return trace_limit_curve(tau, delta_max=delta_max, points=points, mesh=mesh, options=opts)
 
 
+def step_breakdown(P, curve, tau):
+    """Cost of one compiled Newton step and of its parts, each timed alone at a point of the curve (us)."""
+    import casadi as ca
+
+    from atl_ocp.problem import _Evaluator
+
+    i = len(curve.delta) // 2
+    s = solve_loop(float(curve.delta[i]), tau, mesh=P.mesh)
+    w, d = np.array(s.w), float(s.delta)
+
+    def per_call(f, n=400):
+        f()
+        t0 = time.perf_counter()
+        for _ in range(n):
+            f()
+        return 1e6 * (time.perf_counter() - t0) / n
+
+    wm, pm = ca.MX.sym("w", P.n), ca.MX.sym("p", 2)
+    qr = ca.Function("qr", [wm, pm], [ca.solve(P.jac_w(wm, pm), ca.horzcat(P.g(wm, pm), P.jac_p(wm, pm)[:, 0]), "qr")])
+    ev = {k: _Evaluator(f, P.n) for k, f in (("jac", P.jac_w), ("g", P.g), ("jqr", qr))}
+    out = {k: per_call(lambda e=e: e(w, d, tau)) for k, e in ev.items()}
+    out["cert"] = per_call(lambda: P.certify(w, d, tau))
+    out["step"] = per_call(lambda: P.certified_step(w, d, tau))
+    out["qr"] = out["jqr"] - out["jac"] - out["g"]
+    out["steps"] = int(curve.iterations[1:].sum())
+    return out
+
+
 def ipopt_breakdown(tau, deltas, mesh):
     """IPOPT as the corrector, called directly with timing statistics: evaluations, linear system, rest."""
     P = loop_problem(mesh)
@@ -288,7 +318,8 @@ def main() -> None:
     ap.add_argument("--points", type=int, default=200)
     ap.add_argument("--delta-max", type=float, default=0.45)
     ap.add_argument("--bvp-tol", type=float, default=None, help="skip the solve_bvp tuning and use this tol")
-    ap.add_argument("--atl-intervals", type=int, default=None, help="skip the atl_ocp tuning and use this N")
+    ap.add_argument("--atl-intervals", type=int, default=None, help="skip the atl_ocp tuning and use this N ...")
+    ap.add_argument("--atl-degree", type=int, default=5, help="... and this degree d")
     ap.add_argument("--quick", action="store_true", help="tune on every 10th point only")
     args = ap.parse_args()
     tau, points = args.tau, args.points
@@ -309,25 +340,29 @@ def main() -> None:
     def err(g):
         return float(np.max(np.abs(np.asarray(g) / ref.gamma - 1)))
 
-    # --- tune atl_ocp: fewest intervals (degree 5) meeting the target
-    print("\natl_ocp tuning (degree 5, Newton corrector):")
+    # --- tune atl_ocp: of the meshes meeting the target, the fastest (median of 3 runs)
+    print("\natl_ocp tuning (meshes N x d with at most ~700 unknowns, Newton corrector; median of 3 runs):")
     chosen = None
-    for N in ([args.atl_intervals] if args.atl_intervals else [3, 4, 5, 6, 8, 12]):
-        mesh = Mesh(N, 5)
+    candidates = [(args.atl_intervals, args.atl_degree)] if args.atl_intervals else \
+        [(6, 5), (8, 5), (3, 8), (3, 9), (4, 6), (4, 7), (4, 8), (5, 6), (6, 6)]
+    for N, d in candidates:
+        mesh = Mesh(N, d)
         try:
-            c = atl_curve(tau, args.delta_max, points, mesh)
+            runs = [atl_curve(tau, args.delta_max, points, mesh) for _ in range(3)]
         except SolveError as exc:
-            print(f"  N={N:3d}: not certified ({str(exc)[:90]})")
+            print(f"  {N} x {d}: not certified ({str(exc)[:90]})")
             continue
+        c = runs[0]
         e = err(c.gamma)
-        print(f"  N={N:3d}: max rel error {e:.2e}, {c.elapsed:.3f} s")
-        if e < TARGET:
-            chosen = (mesh, c)
-            break
+        t_med = float(np.median([r.elapsed for r in runs]))
+        print(f"  {N} x {d} ({loop_problem(mesh).n} unknowns): max rel error {e:.2e}, {t_med:.3f} s")
+        if e < TARGET and (chosen is None or t_med < chosen[2]):
+            chosen = (mesh, c, t_med)
     if chosen is None:
         print("  no mesh met the target")
         return
-    mesh, atl = chosen
+    mesh, atl, _ = chosen
+    print(f"  chosen: {mesh.intervals} x {mesh.degree}")
 
     # --- tune solve_bvp: loosest tol meeting the target
     print("\nsolve_bvp tuning (analytic Jacobians, secant predictor, same start):")
@@ -355,15 +390,19 @@ def main() -> None:
         bvp_tol /= 10
         g_bvp, wall_bvp, info = bvp_curve(deltas, tau, start, bvp_tol)
         e_bvp = err(g_bvp)
+    walls = [wall_bvp] + [bvp_curve(deltas, tau, start, bvp_tol)[1] for _ in range(2)]
+    wall_bvp = float(np.median(walls))  # the median of 3 runs
 
     # --- the comparison
-    atl = atl_curve(tau, args.delta_max, points, mesh)  # once more, now that everything is warm
+    runs = [atl_curve(tau, args.delta_max, points, mesh) for _ in range(5)]  # now that everything is warm
+    atl = sorted(runs, key=lambda c: c.elapsed)[2]  # the median of 5 runs
     e_atl = err(atl.gamma)
     P = loop_problem(mesh)
     print("\n=== whole curve, 1 process ===")
-    print(f"atl_ocp  (Mesh({mesh.intervals}, 5), {P.n} unknowns, Newton corrector): {atl.elapsed:8.3f} s   "
+    print(f"atl_ocp  (Mesh({mesh.intervals}, {mesh.degree}), {P.n} unknowns, Newton corrector; median of 5 runs, "
+          f"fastest {min(c.elapsed for c in runs):.3f} s): {atl.elapsed:8.3f} s   "
           f"max rel error {e_atl:.2e}   ({1e3 * atl.elapsed / points:.2f} ms/point, cold start included)")
-    print(f"solve_bvp (tol={bvp_tol:.0e}, {info['nodes'][0]}-{info['nodes'][1]} nodes, {info['calls']} calls): "
+    print(f"solve_bvp (tol={bvp_tol:.0e}, {info['nodes'][0]}-{info['nodes'][1]} nodes, {info['calls']} calls; median of 3 runs): "
           f"{wall_bvp:8.3f} s   max rel error {e_bvp:.2e}")
     print(f"ratio solve_bvp / atl_ocp: {wall_bvp / atl.elapsed:.1f}")
     g_fd, wall_fd, info_fd = bvp_curve(deltas, tau, start, bvp_tol, analytic=False)
@@ -372,12 +411,18 @@ def main() -> None:
 
     print("\n=== where the time goes ===")
     tm = atl.timings
-    newton = sum(v for k, v in tm.items() if k.startswith("newton_"))
-    print(f"atl_ocp Newton ({atl.elapsed:.3f} s): cold start {tm['cold_start']:.3f}; function eval g "
-          f"{tm['newton_residual']:.3f}; Jacobian eval {tm['newton_jacobian']:.3f}; sparse LU factorisation "
-          f"{tm['newton_factorisation']:.3f}; LU solves {tm['newton_solve']:.3f}; certification "
-          f"(build_solution: fine-grid residual, fields) {tm['certification']:.3f}; other "
-          f"{atl.elapsed - tm['cold_start'] - newton - tm['certification'] - tm['ipopt']:.3f}")
+    parts = step_breakdown(P, atl, tau)
+    n_steps = parts["steps"]
+    steps_t = tm["newton_certified_step"]
+    print(f"atl_ocp ({atl.elapsed:.3f} s): cold start {tm['cold_start']:.3f}; {n_steps} compiled Newton steps "
+          f"{steps_t:.3f} ({1e6 * steps_t / n_steps:.0f} us each); wrapping the certified points as LoopSolution "
+          f"{tm['certification']:.3f}; first tangent (SuperLU) "
+          f"{tm.get('newton_jacobian', 0) + tm.get('newton_factorisation', 0) + tm.get('newton_solve', 0):.3f}; "
+          f"predictor, step control and the rest {atl.elapsed - tm['cold_start'] - steps_t - tm['certification'] - tm['ipopt'] - tm.get('newton_jacobian', 0) - tm.get('newton_factorisation', 0) - tm.get('newton_solve', 0):.3f}")
+    print(f"  one compiled step ({parts['step']:.0f} us, timed alone) = Jacobian evaluation {parts['jac']:.0f} us + "
+          f"residual evaluation {parts['g']:.0f} us + sparse QR factorisation and solves (2 right-hand sides: the "
+          f"step and the tangent) {parts['qr']:.0f} us + fine-grid certificate of the new iterate (its residual "
+          f"included) {parts['cert']:.0f} us")
     print(f"solve_bvp ({wall_bvp:.3f} s): fun/bc and Jacobian evaluation {info['eval']:.3f}; sparse LU "
           f"{info['lu']:.3f}; the rest (collocation residuals, Jacobian assembly, mesh refinement, Python) "
           f"{wall_bvp - info['eval'] - info['lu']:.3f}")
@@ -388,8 +433,8 @@ def main() -> None:
           f"algorithm): primal-dual linear system (MUMPS: symbolic analysis, factorisation, solves) "
           f"{100 * ip['linear'] / ip['overall']:.0f}%, function evaluations {100 * ip['ipopt_eval'] / ip['overall']:.0f}%, "
           f"the rest {100 * (1 - (ip['linear'] + ip['ipopt_eval']) / ip['overall']):.0f}%")
-    corr = tm["newton_residual"] + tm["newton_jacobian"] + tm["newton_factorisation"] + tm["newton_solve"]
-    print(f"corrector alone: Newton (evaluations + LU + solves) {corr:.3f} s vs IPOPT called directly {ip['wall']:.3f} s "
+    corr = steps_t
+    print(f"corrector alone: compiled Newton steps {corr:.3f} s vs IPOPT called directly {ip['wall']:.3f} s "
           f"(ratio {ip['wall'] / corr:.1f}); solve_bvp / Newton corrector alone {wall_bvp / corr:.1f}")
 
     print("\n=== Newton vs IPOPT corrector (same mesh, same points, certification included) ===")
@@ -400,16 +445,14 @@ def main() -> None:
           f"{np.max(np.abs(atl.gamma / ipc.gamma - 1)):.1e}")
 
     print("\n=== time per point against mesh size N (degree 5, Newton; cold start excluded) ===")
-    print(f"{'N':>4} {'unknowns':>8} {'ms/point':>9} {'ms/point/N':>11}   breakdown per point (ms): eval g+J, LU, certification")
+    print(f"{'N':>4} {'unknowns':>8} {'ms/point':>9} {'ms/point/N':>11}   per point (ms): compiled Newton steps, wrapping")
     for N in (8, 16, 32, 64):
         m = Mesh(N, 5)
         c = atl_curve(tau, args.delta_max, points, m)
         per = (c.elapsed - c.timings["cold_start"]) / (points - 1)
         tmN = c.timings
         print(f"{N:4d} {loop_problem(m).n:8d} {1e3 * per:9.3f} {1e3 * per / N:11.4f}   "
-              f"{1e3 * (tmN['newton_residual'] + tmN['newton_jacobian']) / (points - 1):.3f}, "
-              f"{1e3 * (tmN['newton_factorisation'] + tmN['newton_solve']) / (points - 1):.3f}, "
-              f"{1e3 * tmN['certification'] / (points - 1):.3f}")
+              f"{1e3 * tmN['newton_certified_step'] / (points - 1):.3f}, {1e3 * tmN['certification'] / (points - 1):.3f}")
     print(f"\nload average at the end {os.getloadavg()[0]:.2f}")
 
 

@@ -197,6 +197,10 @@ def test_newton_first_then_ipopt_fallback(monkeypatch):
     assert s.status.startswith("Newton")
     w, _lam, status, _it, ok = solve_mod._run_ipopt(P, solve_mod.circle_guess(P, 0.2, 0.0), None, 0.2, 0.0, Tolerance())
     assert ok and np.max(np.abs(w - s.w)) < 1e-9
+    i = solve_loop(0.2, 0.0, mesh=mesh, solver="ipopt")
+    assert i.status == "Solve_Succeeded" and i.gamma_paper == pytest.approx(s.gamma_paper, rel=1e-10)
+    with pytest.raises(ValueError, match="solver must be"):
+        solve_loop(0.2, 0.0, solver="newton")
     monkeypatch.setattr(solve_mod, "_cold_newton_options", lambda tol: NewtonOptions(max_iter=1))
     f = solve_loop(0.2, 0.0, mesh=mesh)
     assert not f.status.startswith("Newton") and f.gamma_paper == pytest.approx(s.gamma_paper, rel=1e-10)
