@@ -1,6 +1,6 @@
-"""Benchmark of one loop solve: cold (NLP build excluded / included) and warm.
+"""Benchmark of one loop solve: cold (NLP build excluded / included) and warm, Newton first and IPOPT only.
 
-Usage: python scripts/bench_solve.py [--repeat 20]
+Usage: python scripts/bench_solve.py [--repeat 20] [--delta 0.2] [--tau 0.0]
 Prints median wall times in milliseconds. Not a test: nothing is asserted.
 """
 
@@ -29,29 +29,29 @@ def main() -> None:
         solve_loop(args.delta, args.tau, mesh=mesh)
         built.append(time.perf_counter() - t)
 
-    cold = []
-    for i in range(args.repeat):
-        t = time.perf_counter()
-        s = solve_loop(args.delta, args.tau, mesh=mesh)
-        cold.append(time.perf_counter() - t)
+    def timed(solver, guess=None):
+        times = []
+        for i in range(args.repeat):
+            t = time.perf_counter()
+            sol = solve_loop(args.delta, args.tau, mesh=mesh, guess=guess, solver=solver)
+            times.append(time.perf_counter() - t)
+        return times, sol
 
     neighbour = solve_loop(args.delta - 0.001, args.tau, mesh=mesh)
-    warm, iters = [], []
-    for i in range(args.repeat):
-        t = time.perf_counter()
-        w = solve_loop(args.delta, args.tau, mesh=mesh, guess=neighbour)
-        warm.append(time.perf_counter() - t)
-        iters.append(w.iterations)
+    rows = []
+    for solver in ("auto", "ipopt"):
+        cold, s = timed(solver)
+        warm, w = timed(solver, neighbour)
+        rows.append((solver, cold, s, warm, w))
 
     P = loop_problem(mesh)
     ms = lambda xs: 1e3 * statistics.median(xs)  # noqa: E731
     print(f"mesh: {mesh.intervals} intervals x degree {mesh.degree} ({mesh.scheme}), {P.n} unknowns")
     print(f"delta={args.delta} tau={args.tau}, median of {args.repeat}")
     print(f"cold solve, NLP build included : {ms(built):8.2f} ms")
-    print(f"cold solve, NLP build excluded : {ms(cold):8.2f} ms  ({s.iterations} IPOPT iterations)")
-    print(f"warm solve from delta-0.001    : {ms(warm):8.2f} ms  ({statistics.median(iters):.0f} IPOPT iterations)")
-    print(f"ratio cold/warm                : {statistics.median(cold) / statistics.median(warm):8.2f}")
-
+    for solver, cold, s, warm, w in rows:
+        print(f"solver={solver!r}: cold solve, NLP build excluded : {ms(cold):8.2f} ms  ({s.iterations} iterations, {s.status})")
+        print(f"solver={solver!r}: warm solve from delta-0.001    : {ms(warm):8.2f} ms  ({w.iterations} iterations, {w.status})")
 
 if __name__ == "__main__":
     main()
