@@ -612,10 +612,11 @@ def _plausible(problem: LoopProblem, w: np.ndarray) -> str:
 def _solve_on(problem, w0, lam0, delta, tau, tol, newton_first=True):
     """One solve of the collocation system from ``w0``.
 
-    Plain Newton first (:meth:`~atl_ocp.newton.NewtonCorrector.solve_certified`:
-    compiled steps with sparse QR; IPOPT with every trial step accepted
-    takes the same steps at several times the cost per step), then IPOPT in
-    that Newton mode, then the globalised IPOPT as the fallbacks.
+    With ``newton_first`` (continuation steps): plain Newton first
+    (:meth:`~atl_ocp.newton.NewtonCorrector.solve_certified`: compiled steps
+    with sparse QR; IPOPT with every trial step accepted takes the same steps
+    at several times the cost per step). Then, or without it (cold solves),
+    IPOPT in that Newton mode, then the globalised IPOPT.
 
     Returns (w, lam, status, iters, ok, violation).
     """
@@ -653,7 +654,8 @@ def _cold_path(problem, delta, tau, tol, newton_first=True):
     """
     total = 0
     w0 = circle_guess(problem, delta, 0.0)
-    w, lam, status, iters, ok, viol = _solve_on(problem, w0, None, delta, 0.0, tol, newton_first)
+    # the solve from the circle is IPOPT's in every mode; the continuation steps after it are Newton's first
+    w, lam, status, iters, ok, viol = _solve_on(problem, w0, None, delta, 0.0, tol, newton_first=False)
     total += iters
     if not ok:
         # homotopy in delta from a moderate overlap where the circle guess is good
@@ -686,7 +688,7 @@ def _delta_homotopy(problem, delta, tol, newton_first=True):
     """
     start = 0.2
     w0 = circle_guess(problem, start, 0.0)
-    w, lam, status, total, ok, viol = _solve_on(problem, w0, None, start, 0.0, tol, newton_first)
+    w, lam, status, total, ok, viol = _solve_on(problem, w0, None, start, 0.0, tol, newton_first=False)
     if not ok:
         return w, lam, status, total, ok, viol
     d_done, step = start, 0.05 * (1 if delta > start else -1)
@@ -741,10 +743,14 @@ def solve_loop(
     samples : int, optional
         Number of arc-length samples of each region's fields.
     solver : {"auto", "ipopt"}, optional
-        ``"auto"``: plain Newton on the collocation system first (compiled
-        steps, sparse QR), IPOPT as the fallback. ``"ipopt"``: IPOPT only
-        (every trial step accepted, then globalised), for cross-checks. The
-        result's ``status`` says which solver produced it.
+        ``"auto"``: IPOPT solves the loop from the circle (the cold solve);
+        the continuation steps after it (the homotopy in thickness, a warm
+        start from ``guess``, the re-solve on a refined mesh) run plain
+        Newton on the collocation system first (compiled steps, sparse QR;
+        :meth:`~atl_ocp.newton.NewtonCorrector.solve_certified`) with IPOPT
+        as the fallback. ``"ipopt"``: IPOPT for every step (every trial step
+        accepted, then globalised), for cross-checks. The result's
+        ``status`` names the solver of its last step.
 
     Returns
     -------

@@ -186,21 +186,22 @@ def test_cold_start_fallback_delta_homotopy_reaches_the_same_loop():
         assert np.max(np.abs(w - direct.w)) < 1e-8
 
 
-def test_newton_first_then_ipopt_fallback(monkeypatch):
-    """Cold solves run plain Newton first; IPOPT (same equations) agrees, and takes over when Newton fails."""
+def test_ipopt_cold_newton_continuation_ipopt_fallback(monkeypatch):
+    """IPOPT solves from the circle; continuation steps run Newton first, IPOPT when Newton fails; both agree."""
     from atl_ocp import solve as solve_mod
     from atl_ocp.newton import NewtonOptions
 
     mesh = Mesh(8, 5)
-    P = loop_problem(mesh)
-    s = solve_loop(0.2, 0.0, mesh=mesh)
-    assert s.status.startswith("Newton")
-    w, _lam, status, _it, ok = solve_mod._run_ipopt(P, solve_mod.circle_guess(P, 0.2, 0.0), None, 0.2, 0.0, Tolerance())
-    assert ok and np.max(np.abs(w - s.w)) < 1e-9
-    i = solve_loop(0.2, 0.0, mesh=mesh, solver="ipopt")
-    assert i.status == "Solve_Succeeded" and i.gamma_paper == pytest.approx(s.gamma_paper, rel=1e-10)
+    cold = solve_loop(0.2, 0.0, mesh=mesh)
+    assert cold.status == "Solve_Succeeded"  # IPOPT's
+    thick = solve_loop(0.2, 0.03, mesh=mesh)  # circle by IPOPT, then the homotopy in tau by Newton
+    warm = solve_loop(0.21, 0.03, mesh=mesh, guess=thick)
+    assert thick.status.startswith("Newton") and warm.status.startswith("Newton")
+    only = solve_loop(0.2, 0.03, mesh=mesh, solver="ipopt")
+    assert only.status == "Solve_Succeeded"
+    assert np.max(np.abs(only.w - thick.w) / np.maximum(1.0, np.abs(thick.w))) < 1e-9
     with pytest.raises(ValueError, match="solver must be"):
         solve_loop(0.2, 0.0, solver="newton")
     monkeypatch.setattr(solve_mod, "_cold_newton_options", lambda tol: NewtonOptions(max_iter=1))
-    f = solve_loop(0.2, 0.0, mesh=mesh)
-    assert not f.status.startswith("Newton") and f.gamma_paper == pytest.approx(s.gamma_paper, rel=1e-10)
+    fallback = solve_loop(0.21, 0.03, mesh=mesh, guess=thick)
+    assert fallback.status == "Solve_Succeeded" and fallback.gamma_paper == pytest.approx(warm.gamma_paper, rel=1e-10)
