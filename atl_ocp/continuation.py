@@ -196,7 +196,9 @@ class Fold:
     Parameters
     ----------
     delta, gamma : float
-        Location of the fold (``gamma`` for the curve's criterion).
+        Location of the fold (``gamma`` for the curve's criterion; NaN for
+        the energy criterion, which diverges at a fold like
+        ``(delta_fold - delta)^(-1/2)``).
     beyond_cap : bool
         Whether it lies at or beyond the public cap ``(1 - tau)/2``.
     """
@@ -219,7 +221,8 @@ class LimitCurve:
     delta, gamma, s1, s2, H_C, residual : ndarray, shape (n,)
         Per point: overlap Delta/L, critical adhesion strength G_c L^2/K,
         free boundaries (units of L), Hamiltonian of C (K/L^2) and certified
-        fine-grid residual.
+        fine-grid residual. Under the energy criterion ``gamma`` is NaN at a
+        fold point, where the energy release rate diverges (see :class:`Fold`).
     iterations : ndarray of int, shape (n,)
         Corrector iterations spent on the point (intermediate steps included).
     corrector : tuple of str
@@ -621,7 +624,16 @@ def _refine_fold(arc: _Arclength, X0: np.ndarray, t0: np.ndarray, h: float) -> n
 # natural continuation through the requested points
 
 
-def _gamma(sol: LoopSolution, criterion: str) -> float:
+def _gamma(sol: LoopSolution, criterion: str, at_fold: bool = False) -> float:
+    """gamma of ``sol`` under ``criterion``; NaN for the energy criterion at a fold, where it diverges.
+
+    The energy release rate uses ``dE/d delta`` along the family, which is
+    infinite at a fold (measured at tau = 0.05: it grows like
+    ``(delta_fold - delta)^(-1/2)`` towards the fold), and the implicit
+    differentiation behind it is singular there.
+    """
+    if at_fold and criterion == "energy":
+        return math.nan
     return float(sol.gamma(criterion))
 
 
@@ -813,7 +825,7 @@ def trace_limit_curve(
         for d_f, w_f in ex.folds:
             try:
                 sf = build_solution(problem, w_f, np.zeros(problem.n), d_f, tau, tol, "fold (pseudo-arclength)", 0, 0.0)
-                g_f = _gamma(sf, criterion)
+                g_f = _gamma(sf, criterion, at_fold=True)
             except SolveError:
                 g_f = math.nan
             folds.append(Fold(d_f, g_f, d_f >= cap))
@@ -869,7 +881,7 @@ def trace_limit_curve(
         tau=tau,
         criterion=criterion,
         delta=arr(lambda s: s.delta),
-        gamma=arr(lambda s: _gamma(s, criterion)),
+        gamma=np.array([_gamma(s, criterion, f) for s, f in zip(sols, is_fold)], dtype=float),
         s1=arr(lambda s: s.s1),
         s2=arr(lambda s: s.s2),
         H_C=arr(lambda s: s.H_C),

@@ -665,6 +665,7 @@ def _cold_path(problem, delta, tau, tol, newton_first=True):
         return w, lam, status, total, ok, viol, None
     if tau == 0.0:
         return w, lam, status, total, ok, viol, None
+    cold_status = status
     # homotopy in thickness, halving the step on failure
     t_done, step = 0.0, min(tau, 0.01)
     while t_done < tau:
@@ -678,7 +679,7 @@ def _cold_path(problem, delta, tau, tol, newton_first=True):
             step /= 2
             if step < 1e-3 * tau:  # bounded effort: about ten halvings
                 return w1, lam1, st1, total, False, v1, t_done
-    return w, lam, status, total, True, viol, None
+    return w, lam, f"{status} (homotopy in tau from IPOPT's {cold_status} at tau=0)", total, True, viol, None
 
 
 def _delta_homotopy(problem, delta, tol, newton_first=True):

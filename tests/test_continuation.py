@@ -229,3 +229,16 @@ def test_cli_curve(tmp_path, capsys):
     assert main(["curve", "--tau", "0.3", "--out", str(out), "--plot", str(png)]) == 2
     assert main(["curve", "--points", "1", "--out", str(out), "--plot", str(png)]) == 2
     assert main(["curve", "--out", str(tmp_path / "no" / "c.csv")]) == 2
+
+
+def test_energy_criterion_is_nan_at_a_fold_and_grows_towards_it():
+    # at tau = 0.05 the curve ends at the fold; the energy release rate diverges there
+    c = trace_limit_curve(0.05, delta_min=0.44, points=3, criterion="energy")
+    assert c.fold[-1] and math.isnan(c.gamma[-1]) and math.isnan(c.folds[0].gamma)
+    assert np.all(np.isfinite(c.gamma[:-1])) and np.all(c.gamma[:-1] > 0)
+    d_f = c.delta[-1]
+    near = [trace_limit_curve(0.05, delta_min=0.44, delta_max=d_f - e, points=2, criterion="energy").gamma[-1]
+            for e in (1e-3, 1e-5)]
+    assert near[1] > 10 * near[0] > 0  # like (delta_fold - delta)^(-1/2): a factor 10 over 1e-3 -> 1e-5
+    p = trace_limit_curve(0.05, delta_min=0.44, points=3, criterion="paper")
+    assert np.all(np.isfinite(p.gamma)) and p.fold[-1]

@@ -198,7 +198,7 @@ def test_ipopt_cold_newton_continuation_ipopt_fallback(monkeypatch):
     warm = solve_loop(0.21, 0.03, mesh=mesh, guess=thick)
     assert thick.status.startswith("Newton") and warm.status.startswith("Newton")
     only = solve_loop(0.2, 0.03, mesh=mesh, solver="ipopt")
-    assert only.status == "Solve_Succeeded"
+    assert only.status.startswith("Solve_Succeeded")
     assert np.max(np.abs(only.w - thick.w) / np.maximum(1.0, np.abs(thick.w))) < 1e-9
     with pytest.raises(ValueError, match="solver must be"):
         solve_loop(0.2, 0.0, solver="newton")

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 import time
 
@@ -43,7 +44,12 @@ def register(sub: argparse._SubParsersAction) -> None:
 def _fmt_folds(c) -> str:
     if not c.folds:
         return "none"
-    return "; ".join(f"delta={f.delta:.8g} gamma={f.gamma:.6g}{' (beyond the cap)' if f.beyond_cap else ''}"
+    def gamma(f) -> str:
+        if math.isnan(f.gamma) and c.criterion == "energy":
+            return "nan (the energy release rate diverges at a fold)"
+        return f"{f.gamma:.6g}"
+
+    return "; ".join(f"delta={f.delta:.8g} gamma={gamma(f)}{' (beyond the cap)' if f.beyond_cap else ''}"
                      for f in c.folds)
 
 
