@@ -58,7 +58,6 @@ from .solve import (
     build_solution,
     check_inputs,
     max_overlap,
-    ode_residual,
     solve_loop,
 )
 
@@ -504,8 +503,10 @@ class _Arclength:
     def norm(self, v: np.ndarray) -> float:
         return float(np.sqrt(np.sum(self.theta * v * v)))
 
-    def tangent(self, X: np.ndarray, t_prev: np.ndarray) -> np.ndarray:
-        lu = self._bordered(X, t_prev)
+    def tangent(self, X: np.ndarray, t_prev: np.ndarray, lu=None) -> np.ndarray:
+        """Unit tangent at ``X`` oriented along ``t_prev`` (``lu``: a bordered factorisation to reuse)."""
+        if lu is None:
+            lu = self._bordered(X, t_prev)
         t = lu.solve(np.r_[np.zeros(self.n), 1.0])
         t /= self.norm(t)
         if np.sum(self.theta * t * t_prev) < 0:
@@ -513,24 +514,35 @@ class _Arclength:
         return t
 
     def correct(self, X0: np.ndarray, t: np.ndarray, h: float, max_iter: int = 8):
-        """Newton on ``g = 0`` and ``theta t . (X - X0) = h`` from ``X0 + h t``."""
+        """Newton on ``g = 0`` and ``theta t . (X - X0) = h`` from ``X0 + h t``.
+
+        A factorisation is kept for the next step while each step cuts the
+        residual at least tenfold (chord steps). Returns ``(X, iterations,
+        lu)`` with the last factorisation (of an iterate one step or less
+        from ``X``), or ``(None, iterations, None)``.
+        """
         n = self.n
         X = X0 + h * t
+        lu, prev = None, math.inf
         for it in range(max_iter + 1):
             r = np.r_[self.nc.residual(X[:n], X[n], self.tau), np.sum(self.theta * t * (X - X0)) - h]
             viol = float(np.max(np.abs(r))) if np.all(np.isfinite(r)) else math.inf
             if not math.isfinite(viol):
-                return None, it
+                return None, it, None
             if viol <= self.tol.ipopt and it > 0:
-                return X, it
+                return X, it, lu
             if it == max_iter:
-                return None, it
-            try:
-                lu = self._bordered(X, t)
-            except RuntimeError:
-                return None, it
+                return None, it, None
+            if lu is not None and not viol <= 0.1 * prev:
+                lu = None  # too slow for a kept factorisation: refactorise here
+            if lu is None:
+                try:
+                    lu = self._bordered(X, t)
+                except RuntimeError:
+                    return None, it, None
+            prev = viol
             X = X - lu.solve(r)
-        return None, max_iter
+        return None, max_iter, None
 
     def admissible(self, X: np.ndarray) -> str:
         P, w = self.P, X[:self.n]
@@ -539,7 +551,7 @@ class _Arclength:
             return f"free boundaries out of order (s1={s1:.6g}, s2={s2:.6g})"
         if not (0.0 < X[self.n] < 0.5):
             return f"delta={X[self.n]:.6g} left (0, 1/2)"
-        if ode_residual(P, w, self.tau) > self.tol.residual:
+        if not float(np.max(P.certify(w, X[self.n], self.tau)[0])) <= self.tol.residual:
             return "fine-grid residual above tolerance"
         return ""
 
@@ -560,7 +572,7 @@ def _explore(problem: LoopProblem, newton: NewtonCorrector, sol0: LoopSolution, 
     folds: list = []
     h_min = 1e-9
     while True:
-        Y, it = arc.correct(X, t, h)
+        Y, it, lu = arc.correct(X, t, h)
         bad = "corrector did not converge" if Y is None else arc.admissible(Y)
         if bad:
             h /= 2
@@ -571,7 +583,9 @@ def _explore(problem: LoopProblem, newton: NewtonCorrector, sol0: LoopSolution, 
         if Y[n] >= limit:
             # land exactly on the limit by a secant on the step size
             return _Explored(limit, "region B's length 1 - 2 delta tends to zero (delta -> 1/2)", folds, None)
-        tn = arc.tangent(Y, t)
+        tn = arc.tangent(Y, t, lu)  # from the corrector's last factorisation: enough for a predictor
+        if tn[n] * t[n] < 0:
+            tn = arc.tangent(Y, t)  # a turn in delta is decided on the tangent factorised at Y itself
         if tn[n] * t[n] < 0:
             Xf = _refine_fold(arc, X, t, h)
             folds.append((float(Xf[n]), Xf[:n].copy()))
@@ -590,14 +604,14 @@ def _refine_fold(arc: _Arclength, X0: np.ndarray, t0: np.ndarray, h: float) -> n
     # regula falsi (Illinois) on f(s) = t_delta at arclength s from X0; f(0) > 0 > f(h)
     lo, hi = 0.0, h
     f_lo = sign * t0[n]
-    Y, _ = arc.correct(X0, t0, h)
+    Y, _, _ = arc.correct(X0, t0, h)
     f_hi = sign * arc.tangent(Y, t0)[n] if Y is not None else -f_lo
     best, side = (Y if Y is not None else X0), 0
     for _ in range(40):
         mid = (lo * f_hi - hi * f_lo) / (f_hi - f_lo)
         if not lo < mid < hi:
             mid = 0.5 * (lo + hi)
-        Y, _ = arc.correct(X0, t0, mid)
+        Y, _, _ = arc.correct(X0, t0, mid)
         if Y is None:
             hi, f_hi = mid, -abs(f_lo)
             continue
