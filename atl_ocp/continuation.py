@@ -676,10 +676,17 @@ class _Natural:
         self.prev: tuple | None = None  # (delta, w, dw/d delta) of the point before the current one
 
     def predict(self, sol: LoopSolution, dw: np.ndarray, delta: float) -> np.ndarray:
-        """Predictor at ``delta``: cubic Hermite through the last two points and their tangents, else the tangent."""
+        """Predictor at ``delta``: cubic Hermite through the last two points and their tangents, else the tangent.
+
+        The Hermite cubic is used only for an extrapolation at most three
+        times the length of the interval it is built on (beyond that its
+        cubic term amplifies the error of the interval's ends).
+        """
         if self.prev is not None:
             d0, w0, t0 = self.prev
-            return _hermite(d0, w0, t0, sol.delta, sol.w, dw, delta)
+            h0 = sol.delta - d0
+            if h0 > 0 and delta - sol.delta <= 3.0 * h0:
+                return _hermite(d0, w0, t0, sol.delta, sol.w, dw, delta)
         return sol.w + (delta - sol.delta) * dw
 
     def _certify(self, w, delta, status, iters, elapsed, certificate=None):
@@ -701,7 +708,7 @@ class _Natural:
             r = self.nc.solve_certified(self.predict(sol, dw, delta), delta, self.tau)
             if r.converged:
                 try:
-                    s = self._certify(r.w, delta, "newton: converged", r.iterations, time.perf_counter() - t0,
+                    s = self._certify(r.w, delta, "Newton: converged", r.iterations, time.perf_counter() - t0,
                                       certificate=(r.ode, r.violation))
                     if 0.0 < s.s1 < s.s2 < 1.0:
                         self.effort = r.iterations
@@ -733,8 +740,10 @@ class _Natural:
         total = 0
         corr = "newton"
         while sol.delta != target:
-            h = min(self.h, target - sol.delta)
-            d_next = target if h >= target - sol.delta else sol.delta + h
+            rest = target - sol.delta
+            h = min(self.h, rest)
+            # land on the target rather than leave a sliver of a step (round-off in the sums of steps)
+            d_next = target if h >= rest - 1e-9 * max(1.0, abs(target)) else sol.delta + h
             new, dw_new, it, corr = self.step(sol, dw, d_next)
             total += it
             if new is None:

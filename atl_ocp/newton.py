@@ -193,6 +193,7 @@ class NewtonCorrector:
         self._Jp = np.zeros(spp.nnz())
         self._Jpeval = self._bind(problem.jac_p, self._Jp)
         self._lu = None
+        self._lu_at: tuple | None = None  # (w, delta, tau) where the kept LU was factorised
         # bordered matrix [[J, dg/d delta], [c^T, c_n]] of pseudo-arclength:
         # J's pattern with one more row (index n) in every column, and a last
         # dense column; positions of J's values and of the border fixed once
@@ -405,7 +406,7 @@ class NewtonCorrector:
         w = np.array(w0, dtype=float, copy=True)
         g = self.residual(w, delta, tau)
         viol = float(np.max(np.abs(g))) if np.all(np.isfinite(g)) else math.inf
-        lu = None
+        lu, lu_at = None, None
         it = 0
         nfact = 0
         reason = "max_iter"
@@ -421,6 +422,7 @@ class NewtonCorrector:
             if lu is None:
                 try:
                     lu = self.factorise(self.jacobian(w, delta, tau))
+                    lu_at = (w.copy(), delta, tau)
                 except RuntimeError as exc:  # SuperLU: "Factor is exactly singular"
                     reason = f"singular Jacobian ({exc})"
                     lu = None
@@ -438,7 +440,8 @@ class NewtonCorrector:
             if not new <= opts.chord_rate * viol:
                 lu = None  # too slow for a kept LU: refactorise at the next iterate
             w, g, viol = w_new, g_new, new
-        self._lu = lu
+        if lu is not None:
+            self._lu, self._lu_at = lu, lu_at
         converged = reason == "converged"
         return NewtonResult(w, converged, it, viol, reason, time.perf_counter() - t0, nfact)
 
@@ -493,8 +496,12 @@ class NewtonCorrector:
     def tangent(self, w: np.ndarray, delta: float, tau: float, *, refactor: bool = False) -> np.ndarray:
         """Tangent ``dw/d(delta, tau)`` of the solution family at ``w``, shape (n, 2).
 
-        ``J dw = -dg/dp``. Uses the LU of the last Newton step (one step away
-        from ``w``, which is enough for a predictor) unless ``refactor``.
+        ``J dw = -dg/dp``. Uses the LU kept from the last factorisation of
+        :meth:`solve` when it was taken at the same ``delta`` and ``tau`` and
+        within ``1e-6 max(1, max |w|)`` of ``w`` (one Newton step away, which
+        is enough for a predictor), and factorises at ``w`` otherwise or when
+        ``refactor``; the corrector may be shared, so an LU of another point
+        is never used.
 
         Parameters
         ----------
@@ -517,9 +524,14 @@ class NewtonCorrector:
             If a new factorisation is needed and the Jacobian is singular.
         """
         lu = self._lu
+        if not refactor and lu is not None:
+            w_lu, d_lu, t_lu = self._lu_at
+            near = np.max(np.abs(w - w_lu)) <= 1e-6 * max(1.0, float(np.max(np.abs(w))))
+            if not (d_lu == delta and t_lu == tau and near):
+                lu = None
         if lu is None or refactor:
             lu = self.factorise(self.jacobian(w, delta, tau))
-            self._lu = lu
+            self._lu, self._lu_at = lu, (np.array(w, dtype=float, copy=True), delta, tau)
         Jp = self.jacobian_p(w, delta, tau)
         return -self._solve(lu, Jp)
 

@@ -57,9 +57,13 @@ def draw_state_space(ax: Axes, curves: Sequence[LimitCurve], *, experiments: Exp
         colour = colours[k % len(colours)]
         ax.plot(c.delta, c.gamma, styles.get(c.criterion, "-"), color=colour, lw=1.6,
                 label=f"t/L = {c.tau:g} ({c.criterion})")
-        if c.fold.any():
-            ax.plot(c.delta[c.fold], c.gamma[c.fold], "x", color=colour, ms=8, mew=2,
+        finite = c.fold & np.isfinite(c.gamma)
+        if finite.any():
+            ax.plot(c.delta[finite], c.gamma[finite], "x", color=colour, ms=8, mew=2,
                     label=f"fold, t/L = {c.tau:g}")
+        for d in c.delta[c.fold & ~np.isfinite(c.gamma)]:
+            # the energy criterion diverges at a fold (its value there is NaN): mark where
+            ax.axvline(d, color=colour, ls=":", lw=1.2, label=f"fold, t/L = {c.tau:g} ({c.criterion} diverges)")
     if scaling:
         hi = max([0.5] + [float(np.max(c.delta)) for c in curves])
         d = np.linspace(0.0, min(hi, 0.5), 300)

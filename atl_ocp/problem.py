@@ -358,7 +358,7 @@ def bound_evaluator(fn: ca.Function, w: np.ndarray, p: np.ndarray, *outs: np.nda
     Parameters
     ----------
     fn : casadi.Function
-        A function of ``(w, p)`` with one output.
+        A function of ``(w, p)``.
     w, p : ndarray
         Input arrays, read at every call (update them in place).
     *outs : ndarray
@@ -368,13 +368,26 @@ def bound_evaluator(fn: ca.Function, w: np.ndarray, p: np.ndarray, *outs: np.nda
     Returns
     -------
     (buffer, evaluate)
-        Keep ``buffer`` alive as long as ``evaluate`` is used.
+        ``evaluate()`` returns True on success. When CasADi's evaluation
+        fails (for example a singular matrix inside a linear solve), the
+        buffers would keep the previous call's values, so every output is
+        filled with NaN and ``evaluate()`` returns False. Keep ``buffer``
+        alive as long as ``evaluate`` is used.
     """
-    buf, evaluate = fn.buffer()
+    buf, raw = fn.buffer()
     buf.set_arg(0, memoryview(w))
     buf.set_arg(1, memoryview(p))
     for i, out in enumerate(outs):
         buf.set_res(i, memoryview(out))
+
+    def evaluate() -> bool:
+        raw()
+        if buf.ret() != 0:
+            for out in outs:
+                out.fill(math.nan)
+            return False
+        return True
+
     return buf, evaluate
 
 

@@ -624,7 +624,7 @@ def _solve_on(problem, w0, lam0, delta, tau, tol, newton_first=True):
     if newton_first and np.all(np.isfinite(w0)):
         r = problem.newton(_cold_newton_options(tol)).solve_certified(w0, delta, tau)
         total += r.iterations
-        if r.converged and not _plausible(problem, r.w):
+        if r.converged and r.violation <= tol.constraints and not _plausible(problem, r.w):
             return r.w, np.zeros(problem.n), "Newton: converged", total, True, r.violation
     for newton in (True, False):
         w, lam, status, iters, ok = _run_ipopt(problem, w0, lam0, delta, tau, tol, newton=newton)
@@ -638,12 +638,13 @@ def _solve_on(problem, w0, lam0, delta, tau, tol, newton_first=True):
 
 @functools.lru_cache(maxsize=8)
 def _cold_newton_options(tol: Tolerance):
-    """Newton's stopping rules for a solve from a rough guess: IPOPT's tolerance, its Newton-mode step limit."""
+    """Newton's stopping rules for a continuation step: IPOPT's tolerance (or the constraint tolerance if
+    tighter), the step limit of IPOPT's Newton mode."""
     from .newton import NewtonOptions  # local: newton imports problem, which solve imports
 
     # The residual may grow in the first steps from a circle (as in IPOPT's Newton mode, which does not
     # stop for that); a step that makes it non-finite or a singular Jacobian ends the try.
-    return NewtonOptions(tol=tol.ipopt, max_iter=30, max_growth=math.inf)
+    return NewtonOptions(tol=min(tol.ipopt, tol.constraints), max_iter=30, max_growth=math.inf)
 
 
 def _cold_path(problem, delta, tau, tol, newton_first=True):
@@ -679,7 +680,7 @@ def _cold_path(problem, delta, tau, tol, newton_first=True):
             step /= 2
             if step < 1e-3 * tau:  # bounded effort: about ten halvings
                 return w1, lam1, st1, total, False, v1, t_done
-    return w, lam, f"{status} (homotopy in tau from IPOPT's {cold_status} at tau=0)", total, True, viol, None
+    return w, lam, f"{status} (homotopy in tau from the loop at tau=0: {cold_status})", total, True, viol, None
 
 
 def _delta_homotopy(problem, delta, tol, newton_first=True):
@@ -871,7 +872,7 @@ def build_solution(
     ode = float(odes[i_worst])
     res = max(ode, viol)
     if not (res <= tol.residual) or not (viol <= tol.constraints):
-        if ode >= viol:
+        if viol <= tol.constraints:
             names = [f"region A, {n}" for n in model.STATES_A] + [f"region B, {n}" for n in model.STATES_B]
             detail = (f"ODE residual above tolerance {tol.residual:g} in {names[i_worst]} on a "
                       f"{problem.mesh.intervals} x {problem.mesh.degree} mesh")

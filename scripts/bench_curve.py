@@ -370,7 +370,7 @@ def main() -> None:
     sub = slice(None, None, 10) if args.quick else slice(None)
     bvp_tol = args.bvp_tol
     if bvp_tol is None:
-        for tol in (1e-4, 5e-5, 2e-5, 1e-5, 5e-6, 2e-6, 1e-6, 1e-7, 1e-8):
+        for tol in (1e-4, 7e-5, 5e-5, 4e-5, 3e-5, 2e-5, 1e-5, 5e-6, 2e-6, 1e-6, 1e-7, 1e-8):
             try:
                 g, wall, info = bvp_curve(deltas[sub], tau, start, tol)
             except RuntimeError as exc:
@@ -394,7 +394,13 @@ def main() -> None:
     wall_bvp = float(np.median(walls))  # the median of 3 runs
 
     # --- the comparison
-    runs = [atl_curve(tau, args.delta_max, points, mesh) for _ in range(5)]  # now that everything is warm
+    # once as in a fresh process: the CasADi functions and IPOPT instance for the mesh built inside the timing
+    loop_problem.cache_clear()
+    t0 = time.perf_counter()
+    first = trace_limit_curve(tau, delta_max=args.delta_max, points=points, mesh=mesh,
+                              options=ContinuationOptions())
+    t_first = time.perf_counter() - t0
+    runs = [atl_curve(tau, args.delta_max, points, mesh) for _ in range(5)]  # now that everything is built
     atl = sorted(runs, key=lambda c: c.elapsed)[2]  # the median of 5 runs
     e_atl = err(atl.gamma)
     P = loop_problem(mesh)
@@ -405,6 +411,9 @@ def main() -> None:
     print(f"solve_bvp (tol={bvp_tol:.0e}, {info['nodes'][0]}-{info['nodes'][1]} nodes, {info['calls']} calls; median of 3 runs): "
           f"{wall_bvp:8.3f} s   max rel error {e_bvp:.2e}")
     print(f"ratio solve_bvp / atl_ocp: {wall_bvp / atl.elapsed:.1f}")
+    print(f"atl_ocp's first curve in a process, building its CasADi functions and IPOPT instance for the mesh "
+          f"(about {t_first - atl.elapsed:.3f} s of it; imports excluded): {t_first:.3f} s, "
+          f"ratio {wall_bvp / t_first:.1f} (max rel error {err(first.gamma):.2e})")
     g_fd, wall_fd, info_fd = bvp_curve(deltas, tau, start, bvp_tol, analytic=False)
     print(f"solve_bvp with its default finite-difference Jacobians (same tol): {wall_fd:8.3f} s   max rel error "
           f"{err(g_fd):.2e}   ratio to atl_ocp {wall_fd / atl.elapsed:.1f}")
@@ -429,10 +438,11 @@ def main() -> None:
     ip = ipopt_breakdown(tau, deltas, mesh)
     print(f"IPOPT corrector called directly: {ip['wall']:.3f} s wall, {ip['iters']} iterations over {points - 1} points; "
           f"CasADi's function and derivative evaluations (g, its Jacobian, the Hessian, f) {ip['eval']:.3f} s; "
-          f"IPOPT's own timing statistics (ms resolution per call; summed they give {ip['overall']:.3f} s for its "
-          f"algorithm): primal-dual linear system (MUMPS: symbolic analysis, factorisation, solves) "
-          f"{100 * ip['linear'] / ip['overall']:.0f}%, function evaluations {100 * ip['ipopt_eval'] / ip['overall']:.0f}%, "
-          f"the rest {100 * (1 - (ip['linear'] + ip['ipopt_eval']) / ip['overall']):.0f}%")
+          f"IPOPT's own timing statistics (ms resolution per call, so parts under a millisecond per call, like its "
+          f"function evaluations, round to zero; summed they give {ip['overall']:.3f} s for its algorithm): "
+          f"primal-dual linear system (MUMPS: symbolic analysis, factorisation, solves) "
+          f"{100 * ip['linear'] / ip['overall']:.0f}%, the rest (its bookkeeping per iteration and per call) "
+          f"{100 * (1 - ip['linear'] / ip['overall']):.0f}%")
     corr = steps_t
     print(f"corrector alone: compiled Newton steps {corr:.3f} s vs IPOPT called directly {ip['wall']:.3f} s "
           f"(ratio {ip['wall'] / corr:.1f}); solve_bvp / Newton corrector alone {wall_bvp / corr:.1f}")

@@ -17,7 +17,7 @@ from atl_ocp.continuation import (
 )
 from atl_ocp.newton import NewtonCorrector, NewtonOptions
 from atl_ocp.problem import loop_problem
-from atl_ocp.solve import DEFAULT_MESH, max_overlap
+from atl_ocp.solve import DEFAULT_MESH, Tolerance, max_overlap
 
 
 def _assert_matches_cold(curve: LimitCurve, indices=None):
@@ -242,3 +242,32 @@ def test_energy_criterion_is_nan_at_a_fold_and_grows_towards_it():
     assert near[1] > 10 * near[0] > 0  # like (delta_fold - delta)^(-1/2): a factor 10 over 1e-3 -> 1e-5
     p = trace_limit_curve(0.05, delta_min=0.44, points=3, criterion="paper")
     assert np.all(np.isfinite(p.gamma)) and p.fold[-1]
+    # the figure marks both folds: an x on the paper's curve, a vertical line where the energy criterion diverges
+    import matplotlib.pyplot as plt
+
+    from atl_ocp.plotting_state import draw_state_space
+
+    fig, ax = plt.subplots()
+    draw_state_space(ax, [p, c])
+    labels = [ln.get_label() for ln in ax.get_lines()]
+    assert "fold, t/L = 0.05" in labels and "fold, t/L = 0.05 (energy diverges)" in labels
+    vline = ax.get_lines()[labels.index("fold, t/L = 0.05 (energy diverges)")]
+    assert vline.get_xdata()[0] == pytest.approx(d_f)
+    plt.close(fig)
+
+
+def test_long_steps_with_halving_match_cold_solves():
+    # requested points further apart than max_step: sub-steps, a failed step and halving; the last sub-step
+    # must land on the target (no sliver of a step feeding the Hermite predictor) and every point must be
+    # the loop of its own delta (regression: a failed compiled step once returned the previous point's loop)
+    for lo, hi in ((0.05, 0.19), (0.045, 0.185)):
+        c = trace_limit_curve(0.03, delta_min=lo, delta_max=hi, points=3, options=ContinuationOptions(max_step=0.1))
+        _assert_matches_cold(c)
+
+
+def test_newton_respects_a_tighter_constraint_tolerance():
+    tol = Tolerance(ipopt=1e-6, constraints=1e-9)
+    sol = solve_loop(0.2, 0.03, tolerance=tol)
+    for d in np.linspace(0.21, 0.3, 4):
+        sol = solve_loop(float(d), 0.03, guess=sol, tolerance=tol)
+        assert sol.residual <= tol.residual and np.max(np.abs(loop_problem(sol.mesh).residual(sol.w, d, 0.03))) <= 1e-9

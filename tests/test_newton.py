@@ -57,3 +57,26 @@ def test_hermite_predictor_is_exact_for_cubics():
     d0, d1 = 0.2, 0.23
     for d in (0.24, 0.26, 0.3):
         np.testing.assert_allclose(_hermite(d0, f(d0), df(d0), d1, f(d1), df(d1), d), f(d), rtol=1e-12, atol=1e-13)
+
+
+def test_failed_evaluation_never_returns_the_previous_result():
+    """A compiled step whose linear solve fails reports non-finite values, not the last call's buffers."""
+    P = loop_problem(Mesh(8, 5))
+    s = solve_loop(0.2, 0.0, mesh=P.mesh)
+    assert P.certified_step(s.w, 0.2, 0.0)[3] < 1e-10  # a converged call fills the buffers
+    for bad in (np.zeros(P.n), s.w * 1e30):  # singular Jacobian; QR fails on huge values
+        w_new, t, ode, viol = P.certified_step(bad, 0.3, 0.0)
+        assert np.isinf(viol) and np.all(np.isinf(ode)) and np.all(np.isnan(w_new))
+        r = NewtonCorrector(P).solve_certified(bad, 0.3, 0.0)
+        assert not r.converged and r.reason == "non-finite residual"
+
+
+def test_tangent_never_uses_another_points_factorisation():
+    P = loop_problem(Mesh(8, 5))
+    nc = NewtonCorrector(P)
+    a = solve_loop(0.11, 0.03, mesh=P.mesh)
+    b = solve_loop(0.4, 0.03, mesh=P.mesh)
+    fresh = nc.tangent(b.w, 0.4, 0.03, refactor=True)
+    r = nc.solve(a.w, 0.115, 0.03)  # a few steps from a: keeps an LU near delta = 0.115
+    assert r.converged and r.factorisations >= 1
+    np.testing.assert_allclose(nc.tangent(b.w, 0.4, 0.03), fresh, rtol=1e-10, atol=1e-10 * np.max(np.abs(fresh)))

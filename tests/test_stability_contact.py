@@ -62,7 +62,8 @@ def test_contact_flags_a_too_thick_strip():
     sol = solve_loop(0.3, 0.03)
     c = self_contact(sol)
     assert c.clearance_overlap < 0.1
-    # the same centrelines drawn as a strip thicker than the clearance cannot exist
+    # the same solution vector as a strip thicker than the clearance (fields re-sampled at tau = 0.12: the
+    # centreline of A is the same, C lies 0.12 further out) cannot exist
     fat = dataclasses.replace(sol, tau=0.12)
     cf = self_contact(fat, exclusion=c.exclusion)
     assert not cf.physical and "tau" in cf.reason
