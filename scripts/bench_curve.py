@@ -12,8 +12,8 @@ against a high-resolution atl_ocp reference, is below 1e-7: for atl_ocp the
 fastest of a list of small meshes that meets it (every point certified as
 always: fine-grid residual below 1e-4, Newton to max |g| <= 1e-10), ``tol``
 for solve_bvp (analytic Jacobians given to it). Then it prints, for one
-process: both wall times (medians of repeated runs), the ratio and both
-accuracies; where the time goes (function and derivative evaluation, the
+process: both wall times (each method timed in a fresh process of its own,
+best and median of its runs), the ratio and both accuracies; where the time goes (function and derivative evaluation, the
 solver's own work, linear algebra); the Newton corrector against the IPOPT
 corrector; and time per point against the mesh size N.
 
@@ -24,9 +24,11 @@ load average is printed first.
 from __future__ import annotations
 
 import argparse
+import json
 import math
 import os
 import re
+import subprocess
 import sys
 import tempfile
 import time
@@ -312,6 +314,35 @@ def ipopt_breakdown(tau, deltas, mesh):
     return tot
 
 
+def worker(extra: list, args) -> dict:
+    """Run this script in a fresh process in one of its timing modes; returns what it prints (JSON)."""
+    cmd = [sys.executable, __file__, "--tau", repr(args.tau), "--points", str(args.points),
+           "--delta-max", repr(args.delta_max), *extra]
+    out = subprocess.run(cmd, check=True, capture_output=True, text=True).stdout
+    return json.loads(out.strip().splitlines()[-1])
+
+
+def run_worker(args, deltas) -> None:
+    """Timing modes (a fresh process each): ``--worker-atl N D`` and ``--worker-bvp TOL [--fd]``."""
+    tau = args.tau
+    if args.worker_atl:
+        mesh = Mesh(*args.worker_atl)
+        t0 = time.perf_counter()
+        first = trace_limit_curve(tau, delta_max=args.delta_max, points=args.points, mesh=mesh)
+        t_first = time.perf_counter() - t0
+        times = [trace_limit_curve(tau, delta_max=args.delta_max, points=args.points, mesh=mesh).elapsed
+                 for _ in range(5)]
+        print(json.dumps({"first": t_first, "times": times, "first_elapsed": first.elapsed}))
+        return
+    start = solve_loop(0.001, tau, mesh=Mesh(36, 6))
+    ref = trace_limit_curve(tau, delta_max=args.delta_max, points=args.points, mesh=Mesh(36, 6))
+    times, g = [], None
+    for _ in range(3):
+        g, wall, _info = bvp_curve(deltas, tau, start, args.worker_bvp, analytic=not args.fd)
+        times.append(wall)
+    print(json.dumps({"times": times, "error": float(np.max(np.abs(g / ref.gamma - 1)))}))
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--tau", type=float, default=0.03)
@@ -321,9 +352,15 @@ def main() -> None:
     ap.add_argument("--atl-intervals", type=int, default=None, help="skip the atl_ocp tuning and use this N ...")
     ap.add_argument("--atl-degree", type=int, default=5, help="... and this degree d")
     ap.add_argument("--quick", action="store_true", help="tune on every 10th point only")
+    ap.add_argument("--worker-atl", type=int, nargs=2, metavar=("N", "D"), help=argparse.SUPPRESS)
+    ap.add_argument("--worker-bvp", type=float, metavar="TOL", help=argparse.SUPPRESS)
+    ap.add_argument("--fd", action="store_true", help=argparse.SUPPRESS)
     args = ap.parse_args()
     tau, points = args.tau, args.points
     deltas = np.linspace(0.001, args.delta_max, points)
+    if args.worker_atl or args.worker_bvp:
+        run_worker(args, deltas)
+        return
     print(f"load average {os.getloadavg()[0]:.2f} {os.getloadavg()[1]:.2f} {os.getloadavg()[2]:.2f} "
           f"on {os.cpu_count()} cores; scipy {scipy.__version__}")
     print(f"curve: tau={tau}, {points} points, delta in [0.001, {args.delta_max}]; target max rel error in gamma < {TARGET:g}")
@@ -390,33 +427,33 @@ def main() -> None:
         bvp_tol /= 10
         g_bvp, wall_bvp, info = bvp_curve(deltas, tau, start, bvp_tol)
         e_bvp = err(g_bvp)
-    walls = [wall_bvp] + [bvp_curve(deltas, tau, start, bvp_tol)[1] for _ in range(2)]
-    wall_bvp = float(np.median(walls))  # the median of 3 runs
 
-    # --- the comparison
-    # once as in a fresh process: the CasADi functions and IPOPT instance for the mesh built inside the timing
-    loop_problem.cache_clear()
-    t0 = time.perf_counter()
-    first = trace_limit_curve(tau, delta_max=args.delta_max, points=points, mesh=mesh,
-                              options=ContinuationOptions())
-    t_first = time.perf_counter() - t0
-    runs = [atl_curve(tau, args.delta_max, points, mesh) for _ in range(5)]  # now that everything is built
-    atl = sorted(runs, key=lambda c: c.elapsed)[2]  # the median of 5 runs
+    # --- the comparison: each method timed in a fresh process of its own (a long process slows solve_bvp
+    # down by up to 50 % over repeated runs here), the best and the median of its runs
+    t_atl = worker(["--worker-atl", str(mesh.intervals), str(mesh.degree)], args)
+    t_bvp = worker(["--worker-bvp", repr(bvp_tol)], args)
+    t_fd = worker(["--worker-bvp", repr(bvp_tol), "--fd"], args)
+    runs = [atl_curve(tau, args.delta_max, points, mesh) for _ in range(3)]  # for the breakdown below
+    atl = sorted(runs, key=lambda c: c.elapsed)[1]
     e_atl = err(atl.gamma)
     P = loop_problem(mesh)
-    print("\n=== whole curve, 1 process ===")
-    print(f"atl_ocp  (Mesh({mesh.intervals}, {mesh.degree}), {P.n} unknowns, Newton corrector; median of 5 runs, "
-          f"fastest {min(c.elapsed for c in runs):.3f} s): {atl.elapsed:8.3f} s   "
-          f"max rel error {e_atl:.2e}   ({1e3 * atl.elapsed / points:.2f} ms/point, cold start included)")
-    print(f"solve_bvp (tol={bvp_tol:.0e}, {info['nodes'][0]}-{info['nodes'][1]} nodes, {info['calls']} calls; median of 3 runs): "
-          f"{wall_bvp:8.3f} s   max rel error {e_bvp:.2e}")
-    print(f"ratio solve_bvp / atl_ocp: {wall_bvp / atl.elapsed:.1f}")
-    print(f"atl_ocp's first curve in a process, building its CasADi functions and IPOPT instance for the mesh "
-          f"(about {t_first - atl.elapsed:.3f} s of it; imports excluded): {t_first:.3f} s, "
-          f"ratio {wall_bvp / t_first:.1f} (max rel error {err(first.gamma):.2e})")
-    g_fd, wall_fd, info_fd = bvp_curve(deltas, tau, start, bvp_tol, analytic=False)
-    print(f"solve_bvp with its default finite-difference Jacobians (same tol): {wall_fd:8.3f} s   max rel error "
-          f"{err(g_fd):.2e}   ratio to atl_ocp {wall_fd / atl.elapsed:.1f}")
+    best, med = min(t_atl["times"]), float(np.median(t_atl["times"]))
+    print("\n=== whole curve, 1 process; each method in a fresh process (best and median of its runs) ===")
+    print(f"atl_ocp  (Mesh({mesh.intervals}, {mesh.degree}), {P.n} unknowns, Newton corrector; {len(t_atl['times'])} runs): "
+          f"best {best:.3f} s, median {med:.3f} s   max rel error {e_atl:.2e}   ({1e3 * best / points:.2f} ms/point, "
+          f"cold start included)")
+    print(f"solve_bvp (tol={bvp_tol:.0e}, {info['nodes'][0]}-{info['nodes'][1]} nodes, {info['calls']} calls; "
+          f"{len(t_bvp['times'])} runs): best {min(t_bvp['times']):.3f} s, median {np.median(t_bvp['times']):.3f} s   "
+          f"max rel error {e_bvp:.2e}")
+    print(f"ratio solve_bvp / atl_ocp: {min(t_bvp['times']) / best:.1f} (best to best), "
+          f"{np.median(t_bvp['times']) / med:.1f} (median to median)")
+    cold = atl.timings["cold_start"]
+    print(f"atl_ocp without its cold start (both then continue from a solved first loop; cold start {cold:.4f} s): "
+          f"best {best - cold:.3f} s, ratio {min(t_bvp['times']) / (best - cold):.1f}")
+    print(f"atl_ocp's first curve in its process, building its CasADi functions and IPOPT instance for the mesh "
+          f"(imports excluded): {t_atl['first']:.3f} s, ratio {min(t_bvp['times']) / t_atl['first']:.1f}")
+    print(f"solve_bvp with its default finite-difference Jacobians (same tol): best {min(t_fd['times']):.3f} s "
+          f"(max rel error {t_fd['error']:.2e}), ratio to atl_ocp {min(t_fd['times']) / best:.1f}")
 
     print("\n=== where the time goes ===")
     tm = atl.timings
@@ -432,7 +469,7 @@ def main() -> None:
           f"residual evaluation {parts['g']:.0f} us + sparse QR factorisation and solves (2 right-hand sides: the "
           f"step and the tangent) {parts['qr']:.0f} us + fine-grid certificate of the new iterate (its residual "
           f"included) {parts['cert']:.0f} us")
-    print(f"solve_bvp ({wall_bvp:.3f} s): fun/bc and Jacobian evaluation {info['eval']:.3f}; sparse LU "
+    print(f"solve_bvp (its last tuning run, {wall_bvp:.3f} s): fun/bc and Jacobian evaluation {info['eval']:.3f}; sparse LU "
           f"{info['lu']:.3f}; the rest (collocation residuals, Jacobian assembly, mesh refinement, Python) "
           f"{wall_bvp - info['eval'] - info['lu']:.3f}")
     ip = ipopt_breakdown(tau, deltas, mesh)
@@ -445,7 +482,7 @@ def main() -> None:
           f"{100 * (1 - ip['linear'] / ip['overall']):.0f}%")
     corr = steps_t
     print(f"corrector alone: compiled Newton steps {corr:.3f} s vs IPOPT called directly {ip['wall']:.3f} s "
-          f"(ratio {ip['wall'] / corr:.1f}); solve_bvp / Newton corrector alone {wall_bvp / corr:.1f}")
+          f"(ratio {ip['wall'] / corr:.1f}); solve_bvp (best) / Newton corrector alone {min(t_bvp['times']) / corr:.1f}")
 
     print("\n=== Newton vs IPOPT corrector (same mesh, same points, certification included) ===")
     ipc = atl_curve(tau, args.delta_max, points, mesh, corrector="ipopt")
