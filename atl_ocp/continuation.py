@@ -43,7 +43,7 @@ import json
 import math
 import os
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any, Callable, Literal, Sequence
 
 import numpy as np
@@ -57,6 +57,7 @@ from .solve import (
     Tolerance,
     build_solution,
     check_inputs,
+    _solve_on,
     max_overlap,
     solve_loop,
 )
@@ -200,11 +201,15 @@ class Fold:
         ``(delta_fold - delta)^(-1/2)``).
     beyond_cap : bool
         Whether it lies at or beyond the public cap ``(1 - tau)/2``.
+    note : str
+        Why ``gamma`` is NaN, if it is: the energy criterion diverges at a
+        fold, or the fold point failed its certificate (the reason).
     """
 
     delta: float
     gamma: float
     beyond_cap: bool
+    note: str = ""
 
 
 @dataclass(frozen=True)
@@ -288,7 +293,7 @@ class LimitCurve:
             "criterion": self.criterion,
             "delta_end": self.delta_end,
             "delta_end_reason": self.delta_end_reason,
-            "folds": [[f.delta, f.gamma, f.beyond_cap] for f in self.folds],
+            "folds": [[f.delta, f.gamma, f.beyond_cap, f.note] for f in self.folds],
             "mesh": {"intervals": self.mesh.intervals, "degree": self.mesh.degree, "scheme": self.mesh.scheme},
             "tolerance": {"ipopt": self.tolerance.ipopt, "constraints": self.tolerance.constraints,
                           "residual": self.tolerance.residual},
@@ -448,7 +453,8 @@ def read_curves_csv(path: str | os.PathLike) -> tuple[LimitCurve, ...]:
             fold=np.array([p[9] for p in pts], dtype=bool),
             delta_end=float(meta["delta_end"]),
             delta_end_reason=str(meta["delta_end_reason"]),
-            folds=tuple(Fold(float(a), float(b), bool(c)) for a, b, c in meta["folds"]),
+            folds=tuple(Fold(float(f[0]), float(f[1]), bool(f[2]), str(f[3]) if len(f) > 3 else "")
+                        for f in meta["folds"]),
             mesh=Mesh(int(m["intervals"]), int(m["degree"]), m["scheme"]),
             tolerance=Tolerance(float(t["ipopt"]), float(t["constraints"]), float(t["residual"])),
             elapsed=float(meta["elapsed"]),
@@ -517,9 +523,10 @@ class _Arclength:
         """Newton on ``g = 0`` and ``theta t . (X - X0) = h`` from ``X0 + h t``.
 
         A factorisation is kept for the next step while each step cuts the
-        residual at least tenfold (chord steps). Returns ``(X, iterations,
-        lu)`` with the last factorisation (of an iterate one step or less
-        from ``X``), or ``(None, iterations, None)``.
+        residual at least tenfold (chord steps). Converged at ``max |r| <=
+        min(tol.ipopt, tol.constraints)``. Returns ``(X, iterations, lu)``
+        with the last factorisation (of an iterate of this correction, a few
+        chord steps from ``X`` at most), or ``(None, iterations, None)``.
         """
         n = self.n
         X = X0 + h * t
@@ -529,7 +536,7 @@ class _Arclength:
             viol = float(np.max(np.abs(r))) if np.all(np.isfinite(r)) else math.inf
             if not math.isfinite(viol):
                 return None, it, None
-            if viol <= self.tol.ipopt and it > 0:
+            if viol <= min(self.tol.ipopt, self.tol.constraints) and it > 0:
                 return X, it, lu
             if it == max_iter:
                 return None, it, None
@@ -584,8 +591,10 @@ def _explore(problem: LoopProblem, newton: NewtonCorrector, sol0: LoopSolution, 
             # land exactly on the limit by a secant on the step size
             return _Explored(limit, "region B's length 1 - 2 delta tends to zero (delta -> 1/2)", folds, None)
         tn = arc.tangent(Y, t, lu)  # from the corrector's last factorisation: enough for a predictor
-        if tn[n] * t[n] < 0:
-            tn = arc.tangent(Y, t)  # a turn in delta is decided on the tangent factorised at Y itself
+        if tn[n] * t[n] < 0 or abs(tn[n]) < 0.1 * abs(t[n]):
+            # near a turn in delta (the delta component changes sign or falls fast) decide on the tangent
+            # factorised at Y itself
+            tn = arc.tangent(Y, t)
         if tn[n] * t[n] < 0:
             Xf = _refine_fold(arc, X, t, h)
             folds.append((float(Xf[n]), Xf[:n].copy()))
@@ -722,7 +731,15 @@ class _Natural:
                 return None, None, r.iterations, "newton"
         t = time.perf_counter()
         try:
-            s = solve_loop(delta, self.tau, guess=sol, mesh=self.P.mesh, tolerance=self.tol, solver="ipopt")
+            if self.opts.corrector == "ipopt":
+                # IPOPT as the corrector, from the same predictor as Newton's
+                w, _lam, status, iters, ok, viol = _solve_on(self.P, self.predict(sol, dw, delta), sol.lam_g, delta,
+                                                             self.tau, self.tol, newton_first=False)
+                if not ok:
+                    raise SolveError(delta, self.tau, status, viol, "IPOPT corrector did not converge")
+                s = self._certify(w, delta, status, iters, time.perf_counter() - t0)
+            else:  # the fallback after Newton failed: IPOPT from the last solved loop
+                s = solve_loop(delta, self.tau, guess=sol, mesh=self.P.mesh, tolerance=self.tol, solver="ipopt")
         except SolveError as exc:
             self.last_failure += ("; " if self.last_failure else "") + f"IPOPT: {exc}"
             return None, None, 0, "ipopt"
@@ -831,7 +848,8 @@ def trace_limit_curve(
     opts = options or ContinuationOptions()
     t_start = time.perf_counter()
     problem = loop_problem(mesh)
-    newton = problem.newton(opts.newton)  # cached per problem and options (it holds buffers)
+    # Newton converges as far as the certificate asks (cached per problem and options: it holds buffers)
+    newton = problem.newton(replace(opts.newton, tol=min(opts.newton.tol, tol.constraints)))
     newton.reset_timings()
 
     sol0 = solve_loop(delta_min, tau, mesh=mesh, tolerance=tol)  # cold: circle, then homotopy in tau
@@ -849,9 +867,10 @@ def trace_limit_curve(
             try:
                 sf = build_solution(problem, w_f, np.zeros(problem.n), d_f, tau, tol, "fold (pseudo-arclength)", 0, 0.0)
                 g_f = _gamma(sf, criterion, at_fold=True)
-            except SolveError:
-                g_f = math.nan
-            folds.append(Fold(d_f, g_f, d_f >= cap))
+                note = "the energy release rate diverges at a fold" if math.isnan(g_f) else ""
+            except SolveError as exc:
+                g_f, note = math.nan, f"fold point not certified: {exc}"
+            folds.append(Fold(d_f, g_f, d_f >= cap, note))
         if ex.delta_end < cap_end:
             delta_end, reason = ex.delta_end, ex.reason
             if ex.folds and ex.delta_end == ex.folds[0][0]:
@@ -869,6 +888,10 @@ def trace_limit_curve(
                 reason = f"region B's length 1 - 2 delta tends to zero (delta -> 1/2); stopped {opts.end_margin:g} short"
     else:
         delta_end, reason = delta_max, "requested delta_max"
+    if not delta_end - delta_min >= opts.min_step:
+        raise ContinuationError(delta_min, tau, delta_min,
+                                f"the family ends at delta={delta_end:.10g}, within {opts.min_step:g} of "
+                                f"delta_min ({reason})")
     targets = np.linspace(delta_min, delta_end, points)
     targets[0], targets[-1] = delta_min, delta_end
 

@@ -286,7 +286,7 @@ def step_breakdown(P, curve, tau):
 
 
 def ipopt_breakdown(tau, deltas, mesh):
-    """IPOPT as the corrector, called directly with timing statistics: evaluations, linear system, rest."""
+    """IPOPT as the corrector (secant predictor), called directly with timing statistics: evaluations, linear system, rest."""
     P = loop_problem(mesh)
     tol = Tolerance()
     fd, out = tempfile.mkstemp(prefix="atl_ipopt_", suffix=".out")
@@ -295,12 +295,15 @@ def ipopt_breakdown(tau, deltas, mesh):
                   "print_timing_statistics": "yes", "output_file": out, "file_print_level": 3})
     s = solve_loop(float(deltas[0]), tau, mesh=mesh)
     w, lam = s.w, s.lam_g
+    prev = None  # (delta, w) of the point before, for a secant predictor
     tot = {"wall": 0.0, "eval": 0.0, "iters": 0, "overall": 0.0, "linear": 0.0, "ipopt_eval": 0.0}
     names = {"overall": "OverallAlgorithm", "linear": "PDSystemSolverTotal", "ipopt_eval": "Function Evaluations"}
     pats = {k: re.compile(re.escape(v) + r"\.*:\s*[\d.]+ \(sys:\s*[\d.]+ wall:\s*([\d.]+)\)") for k, v in names.items()}
+    d_cur = float(deltas[0])
     for d in deltas[1:]:
         t0 = time.perf_counter()
-        r = S(x0=w, p=[float(d), tau], lbg=0.0, ubg=0.0, lam_g0=lam)
+        x0 = w if prev is None else w + (d - d_cur) / (d_cur - prev[0]) * (w - prev[1])
+        r = S(x0=x0, p=[float(d), tau], lbg=0.0, ubg=0.0, lam_g0=lam)
         tot["wall"] += time.perf_counter() - t0
         st = S.stats()
         tot["eval"] += sum(v for k, v in st.items() if k.startswith("t_wall_nlp"))
@@ -309,6 +312,7 @@ def ipopt_breakdown(tau, deltas, mesh):
         for k, pat in pats.items():
             m = pat.search(text)
             tot[k] += float(m.group(1)) if m else math.nan
+        prev, d_cur = (d_cur, w), float(d)
         w, lam = np.asarray(r["x"]).ravel(), np.asarray(r["lam_g"]).ravel()
     os.unlink(out)
     return tot
@@ -330,14 +334,14 @@ def run_worker(args, deltas) -> None:
         t0 = time.perf_counter()
         first = trace_limit_curve(tau, delta_max=args.delta_max, points=args.points, mesh=mesh)
         t_first = time.perf_counter() - t0
-        times = [trace_limit_curve(tau, delta_max=args.delta_max, points=args.points, mesh=mesh).elapsed
-                 for _ in range(5)]
-        print(json.dumps({"first": t_first, "times": times, "first_elapsed": first.elapsed}))
+        curves = [trace_limit_curve(tau, delta_max=args.delta_max, points=args.points, mesh=mesh) for _ in range(5)]
+        print(json.dumps({"first": t_first, "times": [c.elapsed for c in curves],
+                          "cold": [c.timings["cold_start"] for c in curves], "first_elapsed": first.elapsed}))
         return
     start = solve_loop(0.001, tau, mesh=Mesh(36, 6))
     ref = trace_limit_curve(tau, delta_max=args.delta_max, points=args.points, mesh=Mesh(36, 6))
     times, g = [], None
-    for _ in range(3):
+    for _ in range(5):
         g, wall, _info = bvp_curve(deltas, tau, start, args.worker_bvp, analytic=not args.fd)
         times.append(wall)
     print(json.dumps({"times": times, "error": float(np.max(np.abs(g / ref.gamma - 1)))}))
@@ -447,9 +451,9 @@ def main() -> None:
           f"max rel error {e_bvp:.2e}")
     print(f"ratio solve_bvp / atl_ocp: {min(t_bvp['times']) / best:.1f} (best to best), "
           f"{np.median(t_bvp['times']) / med:.1f} (median to median)")
-    cold = atl.timings["cold_start"]
-    print(f"atl_ocp without its cold start (both then continue from a solved first loop; cold start {cold:.4f} s): "
-          f"best {best - cold:.3f} s, ratio {min(t_bvp['times']) / (best - cold):.1f}")
+    warm = min(t - c for t, c in zip(t_atl["times"], t_atl["cold"]))
+    print(f"atl_ocp without its cold start (both then continue from a solved first loop): "
+          f"best {warm:.3f} s, ratio {min(t_bvp['times']) / warm:.1f}")
     print(f"atl_ocp's first curve in its process, building its CasADi functions and IPOPT instance for the mesh "
           f"(imports excluded): {t_atl['first']:.3f} s, ratio {min(t_bvp['times']) / t_atl['first']:.1f}")
     print(f"solve_bvp with its default finite-difference Jacobians (same tol): best {min(t_fd['times']):.3f} s "
@@ -469,11 +473,11 @@ def main() -> None:
           f"residual evaluation {parts['g']:.0f} us + sparse QR factorisation and solves (2 right-hand sides: the "
           f"step and the tangent) {parts['qr']:.0f} us + fine-grid certificate of the new iterate (its residual "
           f"included) {parts['cert']:.0f} us")
-    print(f"solve_bvp (its last tuning run, {wall_bvp:.3f} s): fun/bc and Jacobian evaluation {info['eval']:.3f}; sparse LU "
+    print(f"solve_bvp (its tuned run in this process, {wall_bvp:.3f} s): fun/bc and Jacobian evaluation {info['eval']:.3f}; sparse LU "
           f"{info['lu']:.3f}; the rest (collocation residuals, Jacobian assembly, mesh refinement, Python) "
           f"{wall_bvp - info['eval'] - info['lu']:.3f}")
     ip = ipopt_breakdown(tau, deltas, mesh)
-    print(f"IPOPT corrector called directly: {ip['wall']:.3f} s wall, {ip['iters']} iterations over {points - 1} points; "
+    print(f"IPOPT corrector called directly (secant predictor): {ip['wall']:.3f} s wall, {ip['iters']} iterations over {points - 1} points; "
           f"CasADi's function and derivative evaluations (g, its Jacobian, the Hessian, f) {ip['eval']:.3f} s; "
           f"IPOPT's own timing statistics (ms resolution per call, so parts under a millisecond per call, like its "
           f"function evaluations, round to zero; summed they give {ip['overall']:.3f} s for its algorithm): "
@@ -486,8 +490,8 @@ def main() -> None:
 
     print("\n=== Newton vs IPOPT corrector (same mesh, same points, certification included) ===")
     ipc = atl_curve(tau, args.delta_max, points, mesh, corrector="ipopt")
-    print(f"Newton: {atl.elapsed:.3f} s ({int(atl.iterations.sum())} Newton steps)   "
-          f"IPOPT: {ipc.elapsed:.3f} s ({int(ipc.iterations.sum())} IPOPT iterations)   "
+    print(f"Newton: {atl.elapsed:.3f} s ({int(atl.iterations[1:].sum())} Newton steps after the first loop)   "
+          f"IPOPT (same predictor): {ipc.elapsed:.3f} s ({int(ipc.iterations[1:].sum())} IPOPT iterations)   "
           f"ratio {ipc.elapsed / atl.elapsed:.1f}; max |gamma_newton / gamma_ipopt - 1| = "
           f"{np.max(np.abs(atl.gamma / ipc.gamma - 1)):.1e}")
 

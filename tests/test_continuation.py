@@ -234,7 +234,7 @@ def test_cli_curve(tmp_path, capsys):
 def test_energy_criterion_is_nan_at_a_fold_and_grows_towards_it():
     # at tau = 0.05 the curve ends at the fold; the energy release rate diverges there
     c = trace_limit_curve(0.05, delta_min=0.44, points=3, criterion="energy")
-    assert c.fold[-1] and math.isnan(c.gamma[-1]) and math.isnan(c.folds[0].gamma)
+    assert c.fold[-1] and math.isnan(c.gamma[-1]) and math.isnan(c.folds[0].gamma) and "diverges" in c.folds[0].note
     assert np.all(np.isfinite(c.gamma[:-1])) and np.all(c.gamma[:-1] > 0)
     d_f = c.delta[-1]
     near = [trace_limit_curve(0.05, delta_min=0.44, delta_max=d_f - e, points=2, criterion="energy").gamma[-1]
@@ -271,3 +271,47 @@ def test_newton_respects_a_tighter_constraint_tolerance():
     for d in np.linspace(0.21, 0.3, 4):
         sol = solve_loop(float(d), 0.03, guess=sol, tolerance=tol)
         assert sol.residual <= tol.residual and np.max(np.abs(loop_problem(sol.mesh).residual(sol.w, d, 0.03))) <= 1e-9
+
+
+def test_no_sliver_steps_and_hermite_only_for_short_extrapolation(monkeypatch):
+    from atl_ocp.continuation import _Natural
+
+    seen = []
+    orig = _Natural.step
+
+    def step(self, sol, dw, delta):
+        seen.append(delta - sol.delta)
+        return orig(self, sol, dw, delta)
+
+    monkeypatch.setattr(_Natural, "step", step)
+    trace_limit_curve(0.03, delta_min=0.05, delta_max=0.19, points=3, options=ContinuationOptions(max_step=0.1))
+    assert min(seen) > 1e-6, seen  # every sub-step lands on its target, none leaves a sliver behind
+    # a predictor built on an interval one rounding step wide falls back on the tangent, not a blown-up cubic
+    nat = _Natural.__new__(_Natural)
+
+    class Point:
+        delta, w = 0.12, np.zeros(3)
+
+    nat.prev = (0.12 - 1e-17, np.ones(3), np.zeros(3))
+    np.testing.assert_allclose(nat.predict(Point(), np.ones(3), 0.19), 0.07 * np.ones(3))
+
+
+def test_arclength_and_natural_corrector_meet_the_constraint_tolerance():
+    # an IPOPT tolerance looser than the constraint tolerance: the fold point is still certified
+    c = trace_limit_curve(0.03, delta_min=0.3, points=3, tolerance=Tolerance(ipopt=1e-6))
+    assert c.folds and c.folds[0].gamma == pytest.approx(950.676, rel=1e-5) and c.folds[0].note == ""
+    tight = trace_limit_curve(0.03, delta_max=0.45, points=40, tolerance=Tolerance(constraints=1e-11))
+    assert all(k == "newton" for k in tight.corrector[1:])  # no point needed the IPOPT fallback
+
+
+def test_family_ending_at_delta_min_raises():
+    with pytest.raises(ContinuationError, match="within"):
+        trace_limit_curve(0.05, delta_min=0.4734266, points=3)
+
+
+def test_ipopt_corrector_agrees_with_newton():
+    opts = ContinuationOptions(corrector="ipopt")
+    a = trace_limit_curve(0.03, delta_max=0.3, points=6, options=opts)
+    b = trace_limit_curve(0.03, delta_max=0.3, points=6)
+    assert all(k == "ipopt" for k in a.corrector[1:]) and all(k == "newton" for k in b.corrector[1:])
+    np.testing.assert_allclose(a.gamma, b.gamma, rtol=1e-10)

@@ -45,8 +45,8 @@ def _fmt_folds(c) -> str:
     if not c.folds:
         return "none"
     def gamma(f) -> str:
-        if math.isnan(f.gamma) and c.criterion == "energy":
-            return "nan (the energy release rate diverges at a fold)"
+        if math.isnan(f.gamma):
+            return f"nan ({f.note})" if f.note else "nan"
         return f"{f.gamma:.6g}"
 
     return "; ".join(f"delta={f.delta:.8g} gamma={gamma(f)}{' (beyond the cap)' if f.beyond_cap else ''}"
