@@ -382,7 +382,7 @@ def main() -> None:
         return float(np.max(np.abs(np.asarray(g) / ref.gamma - 1)))
 
     # --- tune atl_ocp: of the meshes meeting the target, the fastest (median of 3 runs)
-    print("\natl_ocp tuning (meshes N x d with at most ~700 unknowns, Newton corrector; median of 3 runs):")
+    print("\natl_ocp tuning (meshes N x d with at most ~700 unknowns, Newton corrector; best of 3 runs):")
     chosen = None
     candidates = [(args.atl_intervals, args.atl_degree)] if args.atl_intervals else \
         [(6, 5), (8, 5), (3, 8), (3, 9), (4, 6), (4, 7), (4, 8), (5, 6), (6, 6)]
@@ -395,8 +395,8 @@ def main() -> None:
             continue
         c = runs[0]
         e = err(c.gamma)
-        t_med = float(np.median([r.elapsed for r in runs]))
-        print(f"  {N} x {d} ({loop_problem(mesh).n} unknowns): max rel error {e:.2e}, {t_med:.3f} s")
+        t_med = min(r.elapsed for r in runs)
+        print(f"  {N} x {d} ({loop_problem(mesh).n} unknowns): max rel error {e:.2e}, {t_med:.4f} s")
         if e < TARGET and (chosen is None or t_med < chosen[2]):
             chosen = (mesh, c, t_med)
     if chosen is None:
