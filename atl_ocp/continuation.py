@@ -151,8 +151,9 @@ class ContinuationOptions:
         Corrector of the natural steps. ``"newton"``:
         :meth:`~atl_ocp.newton.NewtonCorrector.solve_certified` (compiled
         Newton steps that also return the tangent and the certificate) from
-        a cubic Hermite predictor. ``"ipopt"`` uses
-        :func:`~atl_ocp.solve.solve_loop` warm-started (the benchmark compares both).
+        a cubic Hermite predictor. ``"ipopt"``: IPOPT from the same
+        predictor (the benchmark compares both). Either way IPOPT, warm-started
+        from the last solved loop, is the fallback.
     end_margin : float
         Distance kept from the cap ``(1 - tau)/2`` (and from ``1/2``) when
         ``delta_max`` is None.
