@@ -39,7 +39,7 @@ import numpy as np
 import scipy.sparse as sps
 import scipy.sparse.linalg as spla
 
-from .problem import LoopProblem, bound_evaluator
+from .problem import LoopProblem, BufferedEvaluator
 
 __all__ = ["NewtonOptions", "NewtonResult", "CertifiedResult", "NewtonCorrector", "newton_corrector"]
 
@@ -174,24 +174,18 @@ class NewtonCorrector:
         self.options = options or NewtonOptions()
         n = problem.n
         self.n = n
-        self._w = np.zeros(n)
-        self._p = np.zeros(2)
-        self._buffers: list = []
         # residual g(w, p)
-        self._g = np.zeros(n)
-        self._geval = self._bind(problem.g, self._g)
+        self._geval = BufferedEvaluator(problem.g, n)
         # Jacobian in w: CasADi's CCS pattern is SciPy's CSC layout
         sp = problem.jac_w.sparsity_out(0)
         self._J_row = np.asarray(sp.row(), dtype=np.int32)
         self._J_colind = np.asarray(sp.colind(), dtype=np.int32)
-        self._J = np.zeros(sp.nnz())
-        self._Jeval = self._bind(problem.jac_w, self._J)
+        self._Jeval = BufferedEvaluator(problem.jac_w, n)
         # Jacobian in p = [delta, tau], dense (n x 2)
         spp = problem.jac_p.sparsity_out(0)
         self._Jp_row = np.asarray(spp.row(), dtype=np.int64)
         self._Jp_colind = np.asarray(spp.colind(), dtype=np.int64)
-        self._Jp = np.zeros(spp.nnz())
-        self._Jpeval = self._bind(problem.jac_p, self._Jp)
+        self._Jpeval = BufferedEvaluator(problem.jac_p, n)
         self._lu = None
         self._lu_at: tuple | None = None  # (w, delta, tau) where the kept LU was factorised
         # bordered matrix [[J, dg/d delta], [c^T, c_n]] of pseudo-arclength:
@@ -202,7 +196,7 @@ class NewtonCorrector:
         self._B_indptr = np.r_[colind + extra, colind[-1] + n + (n + 1)].astype(np.int32)
         nnzB = int(self._B_indptr[-1])
         self._B_indices = np.empty(nnzB, dtype=np.int32)
-        self._B_Jpos = np.empty(len(self._J), dtype=np.int64)
+        self._B_Jpos = np.empty(sp.nnz(), dtype=np.int64)
         self._B_rowpos = np.empty(n, dtype=np.int64)
         for j in range(n):
             lo, hi = colind[j], colind[j + 1]
@@ -220,12 +214,6 @@ class NewtonCorrector:
         self.counts: dict[str, int] = {"residual": 0, "jacobian": 0, "factorisation": 0, "solve": 0,
                                        "certified_step": 0}
 
-    def _bind(self, fn, out: np.ndarray):
-        """Evaluator of CasADi ``fn(w, p)`` writing its nonzeros into ``out`` (no copies)."""
-        buf, evaluate = bound_evaluator(fn, self._w, self._p, out)
-        self._buffers.append(buf)  # the buffer must outlive its evaluator
-        return evaluate
-
     def reset_timings(self) -> None:
         """Zero :attr:`timings` and :attr:`counts`."""
         for k in self.timings:
@@ -233,11 +221,6 @@ class NewtonCorrector:
             self.counts[k] = 0
 
     # --- evaluations -------------------------------------------------------
-    def _load(self, w: np.ndarray, delta: float, tau: float) -> None:
-        self._w[:] = w
-        self._p[0] = delta
-        self._p[1] = tau
-
     def residual(self, w: np.ndarray, delta: float, tau: float) -> np.ndarray:
         """``g(w, [delta, tau])`` as a new array.
 
@@ -254,11 +237,10 @@ class NewtonCorrector:
             The conditions (collocation, then :data:`~atl_ocp.problem.BC_NAMES`).
         """
         t = time.perf_counter()
-        self._load(w, delta, tau)
-        self._geval()
+        (g,) = self._geval(w, delta, tau)
         self.timings["residual"] += time.perf_counter() - t
         self.counts["residual"] += 1
-        return self._g.copy()
+        return g.copy()
 
     def jacobian(self, w: np.ndarray, delta: float, tau: float) -> sps.csc_matrix:
         """Sparse ``dg/dw`` at ``(w, delta, tau)`` (CSC).
@@ -276,9 +258,8 @@ class NewtonCorrector:
             The Jacobian (its values copied, the pattern shared).
         """
         t = time.perf_counter()
-        self._load(w, delta, tau)
-        self._Jeval()
-        J = sps.csc_matrix((self._J.copy(), self._J_row, self._J_colind), shape=(self.n, self.n))
+        (Jnz,) = self._Jeval(w, delta, tau)
+        J = sps.csc_matrix((Jnz.copy(), self._J_row, self._J_colind), shape=(self.n, self.n))
         self.timings["jacobian"] += time.perf_counter() - t
         self.counts["jacobian"] += 1
         return J
@@ -298,12 +279,11 @@ class NewtonCorrector:
         ndarray, shape (n, 2)
             ``dg/d delta`` and ``dg/d tau``.
         """
-        self._load(w, delta, tau)
-        self._Jpeval()
+        (Jp,) = self._Jpeval(w, delta, tau)
         out = np.zeros((self.n, 2))
         for c in range(2):
             lo, hi = self._Jp_colind[c], self._Jp_colind[c + 1]
-            out[self._Jp_row[lo:hi], c] = self._Jp[lo:hi]
+            out[self._Jp_row[lo:hi], c] = Jp[lo:hi]
         return out
 
     def bordered(self, w: np.ndarray, delta: float, tau: float, row: np.ndarray) -> sps.csc_matrix:
@@ -325,15 +305,14 @@ class NewtonCorrector:
         """
         t = time.perf_counter()
         n = self.n
-        self._load(w, delta, tau)
-        self._Jeval()
+        (Jnz,) = self._Jeval(w, delta, tau)
         data = np.empty(len(self._B_indices))
-        data[self._B_Jpos] = self._J
+        data[self._B_Jpos] = Jnz
         data[self._B_rowpos] = row[:n]
         col = np.zeros(n + 1)
-        self._Jpeval()
+        (Jp,) = self._Jpeval(w, delta, tau)
         lo, hi = self._Jp_colind[0], self._Jp_colind[1]
-        col[self._Jp_row[lo:hi]] = self._Jp[lo:hi]
+        col[self._Jp_row[lo:hi]] = Jp[lo:hi]
         col[n] = row[n]
         data[self._B_lastcol] = col
         B = sps.csc_matrix((data, self._B_indices, self._B_indptr), shape=(n + 1, n + 1))

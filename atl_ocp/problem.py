@@ -254,7 +254,7 @@ class LoopProblem:
             ``max |g(w_new)|`` (``inf`` if anything is not finite).
         """
         if self._step_eval is None:
-            self._step_eval = _Evaluator(self.newton_step, self.n)
+            self._step_eval = BufferedEvaluator(self.newton_step, self.n)
         w_new, t, ode, viol, probe = self._step_eval(w, delta, tau)
         if not np.isfinite(probe[0]) or not np.all(np.isfinite(w_new)):
             return w_new.copy(), t.copy(), np.full(ode.shape, math.inf), math.inf
@@ -279,7 +279,7 @@ class LoopProblem:
             ``max |g(w, [delta, tau])|`` (``inf`` if not finite).
         """
         if self._cert_eval is None:
-            self._cert_eval = _Evaluator(self.certificate, self.n)
+            self._cert_eval = BufferedEvaluator(self.certificate, self.n)
         ode, viol, probe = self._cert_eval(w, delta, tau)
         if not np.isfinite(probe[0]):
             return np.full(ode.shape, math.inf), math.inf
@@ -301,7 +301,7 @@ class LoopProblem:
             The collocation conditions followed by :data:`BC_NAMES`.
         """
         if self._g_eval is None:
-            self._g_eval = _Evaluator(self.g, self.n)
+            self._g_eval = BufferedEvaluator(self.g, self.n)
         (out,) = self._g_eval(w, delta, tau)
         return out.copy()
 
@@ -391,8 +391,20 @@ def bound_evaluator(fn: ca.Function, w: np.ndarray, p: np.ndarray, *outs: np.nda
     return buf, evaluate
 
 
-class _Evaluator:
-    """``fn(w, [delta, tau])`` evaluated into NumPy buffers (see :func:`bound_evaluator`); returns the buffers."""
+class BufferedEvaluator:
+    """``fn(w, [delta, tau])`` evaluated into NumPy buffers (see :func:`bound_evaluator`).
+
+    Calling it with ``(w, delta, tau)`` returns the output buffers themselves
+    (overwritten by the next call: copy what you keep); a failed evaluation
+    leaves them NaN.
+
+    Parameters
+    ----------
+    fn : casadi.Function
+        A function of ``(w, p)``, ``p = [delta, tau]``.
+    n : int
+        Length of ``w``.
+    """
 
     def __init__(self, fn: ca.Function, n: int) -> None:
         self.w, self.p = np.zeros(n), np.zeros(2)

@@ -517,7 +517,11 @@ def ode_residual(problem: LoopProblem, w: np.ndarray, tau: float) -> float:
 
 
 def ode_residual_detail(problem: LoopProblem, w: np.ndarray, tau: float) -> tuple[float, str]:
-    """Largest scaled ODE residual on the fine grid and where it occurs.
+    """Largest scaled ODE residual on the fine grid and where it occurs (NumPy).
+
+    The reference evaluation of the certificate: solutions are certified by
+    the compiled :meth:`LoopProblem.certify`, which the tests check against
+    this one.
 
     Parameters
     ----------

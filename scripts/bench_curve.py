@@ -261,7 +261,7 @@ def step_breakdown(P, curve, tau):
     """Cost of one compiled Newton step and of its parts, each timed alone at a point of the curve (us)."""
     import casadi as ca
 
-    from atl_ocp.problem import _Evaluator
+    from atl_ocp.problem import BufferedEvaluator
 
     i = len(curve.delta) // 2
     s = solve_loop(float(curve.delta[i]), tau, mesh=P.mesh)
@@ -276,7 +276,7 @@ def step_breakdown(P, curve, tau):
 
     wm, pm = ca.MX.sym("w", P.n), ca.MX.sym("p", 2)
     qr = ca.Function("qr", [wm, pm], [ca.solve(P.jac_w(wm, pm), ca.horzcat(P.g(wm, pm), P.jac_p(wm, pm)[:, 0]), "qr")])
-    ev = {k: _Evaluator(f, P.n) for k, f in (("jac", P.jac_w), ("g", P.g), ("jqr", qr))}
+    ev = {k: BufferedEvaluator(f, P.n) for k, f in (("jac", P.jac_w), ("g", P.g), ("jqr", qr))}
     out = {k: per_call(lambda e=e: e(w, d, tau)) for k, e in ev.items()}
     out["cert"] = per_call(lambda: P.certify(w, d, tau))
     out["step"] = per_call(lambda: P.certified_step(w, d, tau))
