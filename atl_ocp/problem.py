@@ -146,6 +146,42 @@ class LoopProblem:
 
         a0, a1 = w[self.A.first], w[self.A.last]
         b0, b1 = w[self.B.first], w[self.B.last]
+        bc = self.conditions(a0, a1, b0, b1, s1, s2, H_C, delta, tau)
+        gv = ca.vertcat(*g, *bc)
+        assert gv.numel() == self.n, (gv.numel(), self.n)
+        self._w, self._p, self._g = w, p, gv
+
+        self.g = ca.Function("g", [w, p], [gv], ["w", "p"], ["g"])
+        self.jac_w = ca.Function("jac_w", [w, p], [ca.jacobian(gv, w)], ["w", "p"], ["J"])
+        self.jac_p = ca.Function("jac_p", [w, p], [ca.jacobian(gv, p)], ["w", "p"], ["Jp"])
+        self.certificate = self._certificate_function()
+        self._solvers: dict = {}
+        self._g_eval = None  # buffer-bound evaluator of g, made on first use (see residual)
+        self._cert_eval = None  # buffer-bound evaluator of the certificate (see certify)
+        self._newton: dict = {}  # Newton correctors by options (see newton)
+        self._step = None  # compiled Newton step, built on first use (see newton_step)
+        self._step_full = None  # the same on the full system (see newton_step_full)
+        self._reduced = None  # the system without quadrature states (see reduced)
+        self._step_eval = None
+
+    @staticmethod
+    def conditions(a0, a1, b0, b1, s1, s2, H_C, delta, tau) -> list:
+        """The 17 boundary and junction conditions of :data:`BC_NAMES`.
+
+        Parameters
+        ----------
+        a0, a1 : sequence of expressions
+            Region A's states (:data:`~atl_ocp.model.STATES_A`) at ``xi = 0`` and ``xi = 1``.
+        b0, b1 : sequence of expressions
+            Region B's states (:data:`~atl_ocp.model.STATES_B`) at ``xi = 0`` and ``xi = 1``.
+        s1, s2, H_C, delta, tau : expressions
+            Free boundaries, Hamiltonian of C, overlap and thickness.
+
+        Returns
+        -------
+        list of 17 expressions
+            The residuals, in the order of :data:`BC_NAMES`.
+        """
         bc = [
             a0[0],
             a0[1],
@@ -166,20 +202,7 @@ class LoopProblem:
             H_C - model.hamiltonian_B(b1[4], b1[5]),
         ]
         assert len(bc) == len(BC_NAMES)
-        gv = ca.vertcat(*g, *bc)
-        assert gv.numel() == self.n, (gv.numel(), self.n)
-        self._w, self._p, self._g = w, p, gv
-
-        self.g = ca.Function("g", [w, p], [gv], ["w", "p"], ["g"])
-        self.jac_w = ca.Function("jac_w", [w, p], [ca.jacobian(gv, w)], ["w", "p"], ["J"])
-        self.jac_p = ca.Function("jac_p", [w, p], [ca.jacobian(gv, p)], ["w", "p"], ["Jp"])
-        self.certificate = self._certificate_function()
-        self._solvers: dict = {}
-        self._g_eval = None  # buffer-bound evaluator of g, made on first use (see residual)
-        self._cert_eval = None  # buffer-bound evaluator of the certificate (see certify)
-        self._newton: dict = {}  # Newton correctors by options (see newton)
-        self._step = None  # compiled Newton step, built on first use (see newton_step)
-        self._step_eval = None
+        return bc
 
     def _certificate_function(self) -> ca.Function:
         """The fine-grid check of a solution as one CasADi function (see the class docstring).
@@ -211,26 +234,59 @@ class LoopProblem:
                            ["w", "p"], ["ode", "violation", "probe"])
 
     @property
+    def reduced(self):
+        """The Newton system without the quadrature states (:class:`~atl_ocp.reduced.ReducedSystem`, built on first use)."""
+        if self._reduced is None:
+            from .reduced import ReducedSystem  # local: reduced uses this module's conditions
+
+            self._reduced = ReducedSystem(self)
+        return self._reduced
+
+    @property
     def newton_step(self) -> ca.Function:
         """One certified Newton step as a single CasADi function (built on first use).
 
-        ``newton_step(w, p) -> (w_new, dw_ddelta, ode, violation, probe)``:
-        ``w_new = w - J(w)^-1 g(w)``, the tangent ``dw/d delta = -J(w)^-1
-        dg/d delta`` from the same factorisation, and the :attr:`certificate`
-        of ``w_new``. ``J`` is factorised by CasADi's sparse QR (its
-        structure analysed once, when the function is built), which at this
-        size is faster than SciPy's SuperLU and saves every conversion
-        between CasADi and NumPy inside a step.
+        ``newton_step(w, p) -> (w_new, dw_ddelta, ode, violation, probe)``.
+        The step is taken on the :attr:`reduced` system (the quadrature
+        states ``x, y, s_C, s_I`` eliminated, exactly): ``v = w[select]``,
+        ``v_new = v - J(v)^-1 g(v)``, ``w_new = expand(v_new)``, and the
+        tangent ``dw/d delta`` is the image of ``-J(v)^-1 dg/d delta`` from
+        the same factorisation. ``J`` is factorised by CasADi's sparse QR
+        (its structure analysed once, when the function is built), which at
+        this size is faster than SciPy's SuperLU and saves every conversion
+        between CasADi and NumPy inside a step. The last three outputs are
+        the :attr:`certificate` of ``w_new`` on the full system. Only the
+        entries ``w[select]`` of the input are read.
         """
         if self._step is None:
+            R = self.reduced
+            w, p = ca.MX.sym("w", self.n), ca.MX.sym("p", 2)
+            v = w[R.select.tolist()]
+            gv, J, gd = R.system(v, p)
+            X = ca.solve(J, ca.horzcat(gv, gd), "qr")
+            w_new, t = R.expand(v - X[:, 0], p, -X[:, 1])
+            ode, viol, probe = self.certificate(w_new, p)
+            self._step = ca.Function("newton_step", [w, p], [w_new, t, ode, viol, probe],
+                                     ["w", "p"], ["w_new", "dw_ddelta", "ode", "violation", "probe"])
+        return self._step
+
+    @property
+    def newton_step_full(self) -> ca.Function:
+        """:attr:`newton_step` on the full system (every state a collocation unknown), for comparison.
+
+        ``w_new = w - J(w)^-1 g(w)`` with the full Jacobian :attr:`jac_w`
+        (same outputs). The benchmark reports what the elimination saves;
+        the tests check that both steps reach the same solution.
+        """
+        if self._step_full is None:
             w, p = ca.MX.sym("w", self.n), ca.MX.sym("p", 2)
             rhs = ca.horzcat(self.g(w, p), self.jac_p(w, p)[:, 0])
             X = ca.solve(self.jac_w(w, p), rhs, "qr")
             w_new = w - X[:, 0]
             ode, viol, probe = self.certificate(w_new, p)
-            self._step = ca.Function("newton_step", [w, p], [w_new, -X[:, 1], ode, viol, probe],
-                                     ["w", "p"], ["w_new", "dw_ddelta", "ode", "violation", "probe"])
-        return self._step
+            self._step_full = ca.Function("newton_step_full", [w, p], [w_new, -X[:, 1], ode, viol, probe],
+                                          ["w", "p"], ["w_new", "dw_ddelta", "ode", "violation", "probe"])
+        return self._step_full
 
     def certified_step(self, w: np.ndarray, delta: float, tau: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
         """One Newton step from ``w`` with the tangent there and the certificate of the new iterate.
