@@ -651,17 +651,42 @@ def _cold_newton_options(tol: Tolerance):
     return NewtonOptions(tol=min(tol.ipopt, tol.constraints), max_iter=30, max_growth=math.inf)
 
 
+#: Mesh of the cold solve from the circle in the ``"auto"`` mode (see :func:`_cold_path`): one interval of
+#: degree 4 (87 unknowns). Measured from delta = 0.001 to 0.499 at tau = 0, Newton on Mesh(3, 8), Mesh(12, 5)
+#: and Mesh(36, 6) converges from its loop in 3 steps to the loop IPOPT finds on those meshes from the circle.
+COLD_MESH = Mesh(1, 4)
+
+
 def _cold_path(problem, delta, tau, tol, newton_first=True):
     """Cold start: circle guess at tau = 0, then homotopy in tau if needed.
+
+    With ``newton_first`` the loop at tau = 0 is solved by IPOPT from the
+    circle on :data:`COLD_MESH` and carried to ``problem``'s mesh by Newton;
+    if either fails, IPOPT solves from the circle on ``problem``'s mesh.
 
     Returns (w, lam, status, iterations, ok, violation, tau_reached); ``tau_reached``
     is the last thickness solved when the homotopy in tau stopped short, else None.
     """
     total = 0
-    w0 = circle_guess(problem, delta, 0.0)
-    # the solve from the circle is IPOPT's in every mode; the continuation steps after it are Newton's first
-    w, lam, status, iters, ok, viol = _solve_on(problem, w0, None, delta, 0.0, tol, newton_first=False)
-    total += iters
+    ok = False
+    if newton_first and problem.mesh != COLD_MESH:
+        # IPOPT from the circle on a small mesh, where its per-iteration work is a third; then Newton on
+        # this mesh from that loop (IPOPT from it if Newton fails)
+        coarse = loop_problem(COLD_MESH)
+        wc, _lam, st_c, it_c, ok_c, _v = _solve_on(coarse, circle_guess(coarse, delta, 0.0), None, delta, 0.0, tol,
+                                                   newton_first=False)
+        total += it_c
+        if ok_c:
+            w, lam, status, iters, ok, viol = _solve_on(problem, transfer_vector(coarse, wc, problem), None, delta,
+                                                        0.0, tol, newton_first=True)
+            total += iters
+            status = f"{status} (from IPOPT on the {COLD_MESH.intervals} x {COLD_MESH.degree} mesh: {st_c})"
+    if not ok:
+        # the solve from the circle on this mesh (IPOPT's in every mode); the continuation steps after it are
+        # Newton's first
+        w, lam, status, iters, ok, viol = _solve_on(problem, circle_guess(problem, delta, 0.0), None, delta, 0.0,
+                                                    tol, newton_first=False)
+        total += iters
     if not ok:
         # homotopy in delta from a moderate overlap where the circle guess is good
         w, lam, status, n, ok, viol = _delta_homotopy(problem, delta, tol, newton_first)

@@ -192,8 +192,11 @@ def test_ipopt_cold_newton_continuation_ipopt_fallback(monkeypatch):
     from atl_ocp.newton import NewtonOptions
 
     mesh = Mesh(8, 5)
-    cold = solve_loop(0.2, 0.0, mesh=mesh)
-    assert cold.status == "Solve_Succeeded"  # IPOPT's
+    cold = solve_loop(0.2, 0.0, mesh=mesh)  # IPOPT from the circle on the small cold mesh, then Newton on this one
+    assert cold.status == "Newton: converged (from IPOPT on the 1 x 4 mesh: Solve_Succeeded)"
+    direct = solve_loop(0.2, 0.0, mesh=mesh, solver="ipopt")  # IPOPT from the circle on this mesh
+    assert direct.status == "Solve_Succeeded"
+    assert np.max(np.abs(direct.w - cold.w) / np.maximum(1.0, np.abs(cold.w))) < 1e-9
     thick = solve_loop(0.2, 0.03, mesh=mesh)  # circle by IPOPT, then the homotopy in tau by Newton
     warm = solve_loop(0.21, 0.03, mesh=mesh, guess=thick)
     assert thick.status.startswith("Newton") and warm.status.startswith("Newton")
@@ -205,3 +208,15 @@ def test_ipopt_cold_newton_continuation_ipopt_fallback(monkeypatch):
     monkeypatch.setattr(solve_mod, "_cold_newton_options", lambda tol: NewtonOptions(max_iter=1))
     fallback = solve_loop(0.21, 0.03, mesh=mesh, guess=thick)
     assert fallback.status == "Solve_Succeeded" and fallback.gamma_paper == pytest.approx(warm.gamma_paper, rel=1e-10)
+    # Newton failing on this mesh after the small-mesh cold solve: IPOPT from the small mesh's loop
+    cold2 = solve_loop(0.2, 0.0, mesh=mesh)
+    assert cold2.status == "Solve_Succeeded (from IPOPT on the 1 x 4 mesh: Solve_Succeeded)"
+    assert np.max(np.abs(direct.w - cold2.w) / np.maximum(1.0, np.abs(cold2.w))) < 1e-9
+    # and the small-mesh cold solve failing: IPOPT from the circle on this mesh
+    real = solve_mod._solve_on
+    monkeypatch.setattr(solve_mod, "_solve_on", lambda problem, *a, **k: (
+        (np.full(problem.n, np.nan), None, "forced failure", 0, False, np.inf) if problem.mesh == solve_mod.COLD_MESH
+        else real(problem, *a, **k)))
+    cold3 = solve_loop(0.2, 0.0, mesh=mesh)
+    assert cold3.status == "Solve_Succeeded"
+    assert np.max(np.abs(direct.w - cold3.w) / np.maximum(1.0, np.abs(cold3.w))) < 1e-9
