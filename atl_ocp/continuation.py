@@ -671,6 +671,25 @@ def _hermite(d0: float, w0: np.ndarray, t0: np.ndarray, d1: float, w1: np.ndarra
             + (3 * x2 - 2 * x3) * w1 + (x3 - x2) * h0 * t1)
 
 
+def _hermite_weights(nodes: Sequence[float], x: float) -> tuple[np.ndarray, np.ndarray]:
+    """Weights of Hermite interpolation on ``nodes`` at ``x``: ``p(x) = sum_i a_i f(x_i) + b_i f'(x_i)``.
+
+    With ``l_i`` the Lagrange basis on the nodes, ``a_i = (1 - 2 l_i'(x_i) (x - x_i)) l_i(x)^2`` and
+    ``b_i = (x - x_i) l_i(x)^2``; exact for polynomials of degree ``2 len(nodes) - 1``.
+    """
+    k = len(nodes)
+    a, b = np.empty(k), np.empty(k)
+    for i in range(k):
+        li, dli = 1.0, 0.0
+        for j in range(k):
+            if j != i:
+                li *= (x - nodes[j]) / (nodes[i] - nodes[j])
+                dli += 1.0 / (nodes[i] - nodes[j])
+        a[i] = (1.0 - 2.0 * dli * (x - nodes[i])) * li * li
+        b[i] = (x - nodes[i]) * li * li
+    return a, b
+
+
 class _Natural:
     """Natural continuation in delta with a Hermite predictor and step control."""
 
@@ -683,21 +702,46 @@ class _Natural:
         self.time_ipopt = 0.0
         self.last_failure = ""
         self.effort = 0  # Newton steps of the last correction (step control)
-        self.prev: tuple | None = None  # (delta, w, dw/d delta) of the point before the current one
+        # the last three points and their tangents dw/d delta, oldest first, the current point last
+        self.pd: list[float] = []
+        self.PW: np.ndarray | None = None
+        self.PT: np.ndarray | None = None
+
+    def _push(self, delta: float, w: np.ndarray, dw: np.ndarray, reset: bool = False) -> None:
+        if self.PW is None:
+            self.PW, self.PT = np.empty((3, len(w))), np.empty((3, len(w)))
+        if reset:
+            self.pd.clear()
+        k = len(self.pd)
+        if k == 3:
+            self.PW[:2], self.PT[:2] = self.PW[1:], self.PT[1:]
+            self.pd.pop(0)
+            k = 2
+        self.PW[k], self.PT[k] = w, dw
+        self.pd.append(delta)
 
     def predict(self, sol: LoopSolution, dw: np.ndarray, delta: float) -> np.ndarray:
-        """Predictor at ``delta``: cubic Hermite through the last two points and their tangents, else the tangent.
+        """Predictor at ``delta``: Hermite through the last points and their tangents, else the tangent.
 
-        The Hermite cubic is used only for an extrapolation at most three
-        times the length of the interval it is built on (beyond that its
-        cubic term amplifies the error of the interval's ends).
+        Through the last three points (degree 5) when they and ``delta`` are
+        nearly equally spaced (steps within a factor 2 of each other: the
+        requested points); else the cubic through the last two, used only
+        for an extrapolation at most three times the length of its interval
+        (beyond that its cubic term amplifies the error of the interval's
+        ends); else the tangent ``w + (delta - delta_0) dw/d delta``.
         """
-        if self.prev is not None:
-            d0, w0, t0 = self.prev
-            h0 = sol.delta - d0
-            if h0 > 0 and delta - sol.delta <= 3.0 * h0:
-                return _hermite(d0, w0, t0, sol.delta, sol.w, dw, delta)
-        return sol.w + (delta - sol.delta) * dw
+        if not self.pd or self.pd[-1] != sol.delta:
+            self._push(sol.delta, sol.w, dw, reset=True)
+        pd, k = self.pd, len(self.pd)
+        step = delta - sol.delta
+        if k >= 2:
+            h1 = pd[-1] - pd[-2]
+            if k == 3 and 0.5 * h1 <= pd[1] - pd[0] <= 2.0 * h1 and 0.5 * h1 <= step <= 2.0 * h1:
+                a, b = _hermite_weights(pd, delta)
+                return a @ self.PW + b @ self.PT
+            if h1 > 0 and step <= 3.0 * h1:
+                return _hermite(pd[-2], self.PW[k - 2], self.PT[k - 2], pd[-1], self.PW[k - 1], self.PT[k - 1], delta)
+        return sol.w + step * dw
 
     def _certify(self, w, delta, status, iters, elapsed, certificate=None):
         t = time.perf_counter()
@@ -773,10 +817,10 @@ class _Natural:
                                             f"failures (last tried delta={d_next:.10g}: {self.last_failure}); the "
                                             f"family may fold or end here, or the mesh may be too coarse")
                 continue
-            self.prev = (sol.delta, sol.w, dw)
             sol = new
             # the corrector's tangent is that of its last factorisation, one Newton step from the solution
             dw = dw_new if dw_new is not None else self.tangent(sol)
+            self._push(sol.delta, sol.w, dw)
             if self.effort <= self.opts.easy_iterations:
                 self.h = min(max(self.h, h) * self.opts.grow, self.opts.max_step)
             elif self.effort > self.opts.slow_iterations:

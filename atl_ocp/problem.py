@@ -204,20 +204,21 @@ class LoopProblem:
         assert len(bc) == len(BC_NAMES)
         return bc
 
-    def _certificate_function(self) -> ca.Function:
+    def _certificate_function(self, violation: bool = True) -> ca.Function:
         """The fine-grid check of a solution as one CasADi function (see the class docstring).
 
         Built on MX: the interpolation to the check grid is a sparse matrix
         product and every operation acts on whole vectors, which evaluates
         about three times faster than the same expressions expanded to SX.
+        Without ``violation``: ``(w, p) -> (ode, probe)``, the ODE part only.
         """
         w, p = ca.MX.sym("w", self.n), ca.MX.sym("p", 2)
         tau = p[1]
         s1, s2 = w[self.index.s1], w[self.index.s2]
         xi = check_grid(self.mesh)
         ode = []
-        gv = self.g(w, p)
-        probe = ca.sum1(gv)
+        gv = self.g(w, p) if violation else None
+        probe = ca.sum1(gv) if violation else ca.MX(0)
         phases = ((self.A, s1, lambda z: model.rhs_A(z, tau, lib=ca)), (self.B, s2 - s1, lambda z: model.rhs_B(z, lib=ca)))
         for ph, length, rhs in phases:
             M, dM = ph._interpolation_matrices(xi)
@@ -230,6 +231,8 @@ class LoopProblem:
             for i in range(ph.nx):
                 ode.append(ca.mmax(R[i, :]) / ca.fmax(1.0, ca.mmax(ca.fabs(F[i, :]))))
             probe += ca.sum2(ca.sum1(F)) + ca.sum2(ca.sum1(dZ))
+        if not violation:
+            return ca.Function("certificate_ode", [w, p], [ca.vertcat(*ode), probe], ["w", "p"], ["ode", "probe"])
         return ca.Function("certificate", [w, p], [ca.vertcat(*ode), ca.mmax(ca.fabs(gv)), probe],
                            ["w", "p"], ["ode", "violation", "probe"])
 
@@ -257,6 +260,12 @@ class LoopProblem:
         between CasADi and NumPy inside a step. The last three outputs are
         the :attr:`certificate` of ``w_new`` on the full system. Only the
         entries ``w[select]`` of the input are read.
+
+        The violation ``max |g(w_new)|`` is taken over the reduced conditions
+        at ``v_new``: the full conditions at ``w_new`` are those and the
+        eliminated defects, which ``expand`` satisfies by construction (to
+        round-off; a wrong expansion would also show in the fine-grid ODE
+        residuals of ``x, y, s_C, s_I``).
         """
         if self._step is None:
             R = self.reduced
@@ -264,8 +273,11 @@ class LoopProblem:
             v = w[R.select.tolist()]
             gv, J, gd = R.system(v, p)
             X = ca.solve(J, ca.horzcat(gv, gd), "qr")
-            w_new, t = R.expand(v - X[:, 0], p, -X[:, 1])
-            ode, viol, probe = self.certificate(w_new, p)
+            v_new = v - X[:, 0]
+            w_new, t, g_new = R.expand(v_new, p, -X[:, 1])
+            ode, probe = self._certificate_function(violation=False)(w_new, p)
+            viol = ca.mmax(ca.fabs(g_new))
+            probe = probe + ca.sum1(g_new)
             self._step = ca.Function("newton_step", [w, p], [w_new, t, ode, viol, probe],
                                      ["w", "p"], ["w_new", "dw_ddelta", "ode", "violation", "probe"])
         return self._step

@@ -79,8 +79,9 @@ class ReducedSystem:
         ``system(v, p) -> (g, J, dg_ddelta)``: the reduced conditions, their
         sparse Jacobian in ``v`` and their derivative in ``delta``.
     expand : casadi.Function
-        ``expand(v, p, dv) -> (w, dw)``: the full decision vector of ``v``
-        and the image ``(dw/dv) dv`` of a direction (a tangent).
+        ``expand(v, p, dv) -> (w, dw, g)``: the full decision vector of
+        ``v``, the image ``(dw/dv) dv`` of a direction (a tangent), and the
+        reduced conditions at ``v`` (as ``system``'s first output).
     n : int
         Number of reduced unknowns (and conditions).
     """
@@ -127,7 +128,8 @@ class ReducedSystem:
                                   ["v", "p"], ["g", "J", "dg_ddelta"])
         wv = ca.vertcat(*full)
         dv = ca.SX.sym("dv", self.n)
-        self.expand = ca.Function("expand", [v, p, dv], [wv, ca.jtimes(wv, v, dv)], ["v", "p", "dv"], ["w", "dw"])
+        self.expand = ca.Function("expand", [v, p, dv], [wv, ca.jtimes(wv, v, dv), gv], ["v", "p", "dv"],
+                                  ["w", "dw", "g"])
 
     def _phase(self, ph: PhaseGrid, length, rhs, full: list, h: float) -> list:
         """Conditions of one phase; fills ``full`` with the quadrature states at the roots."""

@@ -292,8 +292,37 @@ def test_no_sliver_steps_and_hermite_only_for_short_extrapolation(monkeypatch):
     class Point:
         delta, w = 0.12, np.zeros(3)
 
-    nat.prev = (0.12 - 1e-17, np.ones(3), np.zeros(3))
+    nat.pd, nat.PW, nat.PT = [], None, None
+    nat._push(0.12 - 1e-17, np.ones(3), np.zeros(3))
+    nat._push(0.12, np.zeros(3), np.ones(3))
     np.testing.assert_allclose(nat.predict(Point(), np.ones(3), 0.19), 0.07 * np.ones(3))
+
+
+def test_predictor_is_the_quintic_hermite_on_equal_steps_and_the_cubic_otherwise():
+    from atl_ocp.continuation import _Natural, _hermite, _hermite_weights
+
+    rng = np.random.default_rng(2)
+    c = rng.standard_normal((6, 4))
+    f = lambda d: sum(c[k] * d**k for k in range(6))  # noqa: E731
+    df = lambda d: sum(k * c[k] * d ** (k - 1) for k in range(1, 6))  # noqa: E731
+    a, b = _hermite_weights([0.1, 0.12, 0.14], 0.16)
+    exact = sum(a[i] * f(x) + b[i] * df(x) for i, x in enumerate([0.1, 0.12, 0.14]))
+    np.testing.assert_allclose(exact, f(0.16), rtol=1e-11, atol=1e-12)  # exact for quintics
+
+    class Point:
+        delta, w = 0.14, f(0.14)
+
+    nat = _Natural.__new__(_Natural)
+    nat.pd, nat.PW, nat.PT = [], None, None
+    for x in (0.1, 0.12, 0.14):
+        nat._push(x, f(x), df(x))
+    np.testing.assert_allclose(nat.predict(Point(), df(0.14), 0.16), f(0.16), rtol=1e-10, atol=1e-11)
+    # unequal steps: the cubic through the last two points
+    nat.pd, nat.PW, nat.PT = [], None, None
+    for x in (0.05, 0.12, 0.14):
+        nat._push(x, f(x), df(x))
+    np.testing.assert_allclose(nat.predict(Point(), df(0.14), 0.16),
+                               _hermite(0.12, f(0.12), df(0.12), 0.14, f(0.14), df(0.14), 0.16), rtol=1e-13)
 
 
 def test_arclength_and_natural_corrector_meet_the_constraint_tolerance():

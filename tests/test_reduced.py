@@ -30,8 +30,9 @@ def test_reduced_conditions_are_the_full_conditions_at_the_expanded_vector(mesh)
     p = np.array([0.27, 0.04])
     for scale in (0.0, 1e-3, 1e-1):
         v = w0[R.select] * (1 + scale * rng.standard_normal(R.n))
-        w, _ = R.expand(v, p, np.zeros(R.n))
+        w, _, g_e = R.expand(v, p, np.zeros(R.n))
         w = np.asarray(w).ravel()
+        np.testing.assert_allclose(np.asarray(g_e).ravel(), np.asarray(R.system(v, p)[0]).ravel(), rtol=1e-14, atol=1e-14)
         np.testing.assert_array_equal(w[R.select], v)  # the kept unknowns are copied
         g_full = np.abs(np.asarray(P.g(w, p)).ravel())
         g_red = np.abs(np.asarray(R.system(v, p)[0]).ravel())
