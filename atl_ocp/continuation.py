@@ -702,23 +702,27 @@ class _Natural:
         self.time_ipopt = 0.0
         self.last_failure = ""
         self.effort = 0  # Newton steps of the last correction (step control)
-        # the last three points and their tangents dw/d delta, oldest first, the current point last
+        # the last three points (rows 0-2 of P, a ring) and their tangents dw/d delta (rows 3-5), deltas oldest first
         self.pd: list[float] = []
-        self.PW: np.ndarray | None = None
-        self.PT: np.ndarray | None = None
+        self.slots: list[int] = []
+        self.P6: np.ndarray | None = None
+        self.c6 = np.zeros(6)
+        self._weights: dict = {}  # Hermite weights by normalised node positions (equal steps repeat them)
 
     def _push(self, delta: float, w: np.ndarray, dw: np.ndarray, reset: bool = False) -> None:
-        if self.PW is None:
-            self.PW, self.PT = np.empty((3, len(w))), np.empty((3, len(w)))
+        if self.P6 is None:
+            self.P6 = np.empty((6, len(w)))
         if reset:
             self.pd.clear()
-        k = len(self.pd)
-        if k == 3:
-            self.PW[:2], self.PT[:2] = self.PW[1:], self.PT[1:]
+            self.slots.clear()
+        if len(self.pd) == 3:
             self.pd.pop(0)
-            k = 2
-        self.PW[k], self.PT[k] = w, dw
+            slot = self.slots.pop(0)
+        else:
+            slot = len(self.pd)
+        self.P6[slot], self.P6[3 + slot] = w, dw
         self.pd.append(delta)
+        self.slots.append(slot)
 
     def predict(self, sol: LoopSolution, dw: np.ndarray, delta: float) -> np.ndarray:
         """Predictor at ``delta``: Hermite through the last points and their tangents, else the tangent.
@@ -737,10 +741,20 @@ class _Natural:
         if k >= 2:
             h1 = pd[-1] - pd[-2]
             if k == 3 and 0.5 * h1 <= pd[1] - pd[0] <= 2.0 * h1 and 0.5 * h1 <= step <= 2.0 * h1:
-                a, b = _hermite_weights(pd, delta)
-                return a @ self.PW + b @ self.PT
+                # the weights depend on the nodes relative to the last one, in units of the last step
+                key = (round((pd[0] - pd[2]) / h1, 12), round(step / h1, 12))
+                ab = self._weights.get(key)
+                if ab is None:
+                    ab = self._weights[key] = _hermite_weights([key[0], -1.0, 0.0], key[1])
+                a, b = ab
+                c = self.c6
+                for j, slot in enumerate(self.slots):  # the ring's rows are in slot order
+                    c[slot], c[3 + slot] = a[j], b[j] * h1
+                return np.dot(c, self.P6)
             if h1 > 0 and step <= 3.0 * h1:
-                return _hermite(pd[-2], self.PW[k - 2], self.PT[k - 2], pd[-1], self.PW[k - 1], self.PT[k - 1], delta)
+                i0, i1 = self.slots[-2], self.slots[-1]
+                P6 = self.P6
+                return _hermite(pd[-2], P6[i0], P6[3 + i0], pd[-1], P6[i1], P6[3 + i1], delta)
         return sol.w + step * dw
 
     def _certify(self, w, delta, status, iters, elapsed, certificate=None):

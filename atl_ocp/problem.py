@@ -162,6 +162,7 @@ class LoopProblem:
         self._step = None  # compiled Newton step, built on first use (see newton_step)
         self._step_full = None  # the same on the full system (see newton_step_full)
         self._reduced = None  # the system without quadrature states (see reduced)
+        self._cert_ode = None  # the certificate without the violation (see certificate_ode)
         self._step_eval = None
 
     @staticmethod
@@ -237,6 +238,13 @@ class LoopProblem:
                            ["w", "p"], ["ode", "violation", "probe"])
 
     @property
+    def certificate_ode(self) -> ca.Function:
+        """``certificate_ode(w, p) -> (ode, probe)``: the ODE part of :attr:`certificate` (built on first use)."""
+        if self._cert_ode is None:
+            self._cert_ode = self._certificate_function(violation=False)
+        return self._cert_ode
+
+    @property
     def reduced(self):
         """The Newton system without the quadrature states (:class:`~atl_ocp.reduced.ReducedSystem`, built on first use)."""
         if self._reduced is None:
@@ -275,7 +283,7 @@ class LoopProblem:
             X = ca.solve(J, ca.horzcat(gv, gd), "qr")
             v_new = v - X[:, 0]
             w_new, t, g_new = R.expand(v_new, p, -X[:, 1])
-            ode, probe = self._certificate_function(violation=False)(w_new, p)
+            ode, probe = self.certificate_ode(w_new, p)
             viol = ca.mmax(ca.fabs(g_new))
             probe = probe + ca.sum1(g_new)
             self._step = ca.Function("newton_step", [w, p], [w_new, t, ode, viol, probe],
@@ -324,7 +332,7 @@ class LoopProblem:
         if self._step_eval is None:
             self._step_eval = BufferedEvaluator(self.newton_step, self.n)
         w_new, t, ode, viol, probe = self._step_eval(w, delta, tau)
-        if not np.isfinite(probe[0]) or not np.all(np.isfinite(w_new)):
+        if not math.isfinite(probe[0]) or not np.isfinite(w_new).all():
             return w_new.copy(), t.copy(), np.full(ode.shape, math.inf), math.inf
         return w_new.copy(), t.copy(), ode.copy(), float(viol[0])
 

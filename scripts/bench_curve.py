@@ -13,7 +13,7 @@ fastest of a list of small meshes that meets it (every point certified as
 always: fine-grid residual below 1e-4, Newton to max |g| <= 1e-10), ``tol``
 for solve_bvp (analytic Jacobians given to it). Then it prints, for one
 process: both wall times (each method timed in a fresh process of its own,
-best and median of its runs), the ratio and both accuracies; where the time goes (function and derivative evaluation, the
+best and median of its runs over two rounds with the methods alternating), the ratio and both accuracies; where the time goes (function and derivative evaluation, the
 solver's own work, linear algebra); the Newton corrector against the IPOPT
 corrector; and time per point against the mesh size N.
 
@@ -61,6 +61,7 @@ class BVP:
         self.delta, self.tau = delta, tau
         self.t_eval = 0.0
         self.n_eval = 0
+        self.n_jac = 0
 
     def fun(self, x, y, p):
         t0 = time.perf_counter()
@@ -78,6 +79,7 @@ class BVP:
 
     def fun_jac(self, x, y, p):
         t0 = time.perf_counter()
+        self.n_jac += 1
         s1, s2 = p[0], p[1]
         tau = self.tau
         m = y.shape[1]
@@ -190,10 +192,13 @@ class _LUTimer:
         _bvp.splu = self.orig
 
 
-def bvp_curve(deltas: np.ndarray, tau: float, start, tol: float, max_nodes: int = 100000, analytic: bool = True):
-    """solve_bvp continued over ``deltas`` with secant predictors and step halving.
+def bvp_curve(deltas: np.ndarray, tau: float, start, tol: float, max_nodes: int = 100000, analytic: bool = True,
+              order: int = 1):
+    """solve_bvp continued over ``deltas`` with extrapolation predictors and step halving.
 
-    ``analytic=False`` leaves the Jacobians to solve_bvp's finite differences (its default use).
+    The predictor extrapolates the last ``order + 1`` solutions (evaluated on the current mesh) by a
+    polynomial in delta: ``order=1`` is the secant. ``analytic=False`` leaves the Jacobians to solve_bvp's
+    finite differences (its default use).
     """
     P0 = loop_problem(start.mesh)
     x = np.linspace(0.0, 1.0, 41)
@@ -201,19 +206,20 @@ def bvp_curve(deltas: np.ndarray, tau: float, start, tol: float, max_nodes: int 
     zB, _ = P0.B.interpolate(start.w, x)
     y = np.vstack([zA.T, zB.T])
     p = np.array([start.s1, start.s2, start.H_C])
-    t_eval, n_calls, n_nodes = 0.0, 0, []
+    t_eval, n_calls, n_jac, n_nodes = 0.0, 0, 0, []
 
     def run(d, x0, y0, p0):
-        nonlocal t_eval, n_calls
+        nonlocal t_eval, n_calls, n_jac
         prob = BVP(d, tau)
         out = solve_bvp(prob.fun, prob.bc, x0, y0, p0, fun_jac=prob.fun_jac if analytic else None,
                         bc_jac=prob.bc_jac if analytic else None, tol=tol, bc_tol=tol, max_nodes=max_nodes)
         t_eval += prob.t_eval
         n_calls += 1
+        n_jac += prob.n_jac
         return out
 
     gammas = np.empty(len(deltas))
-    prev = None  # (delta, sol) before the current one
+    hist = []  # (delta, sol) of the last solutions, the current one last
     cur_d = float(deltas[0])
     timer = _LUTimer()
     t0 = time.perf_counter()
@@ -223,29 +229,35 @@ def bvp_curve(deltas: np.ndarray, tau: float, start, tol: float, max_nodes: int 
             raise RuntimeError(f"solve_bvp failed at the start delta={cur_d}: {sol.message}")
         gammas[0] = gamma_of(sol)
         n_nodes.append(sol.x.size)
+        hist.append((cur_d, sol))
         for i in range(1, len(deltas)):
             target = float(deltas[i])
             h = target - cur_d
             while cur_d < target:
                 d_next = min(cur_d + h, target)
-                xk, yk, pk = sol.x, sol.y, sol.p
-                if prev is not None:  # secant predictor on the current mesh
-                    pd, ps = prev
-                    r = (d_next - cur_d) / (cur_d - pd)
-                    yk = yk + r * (yk - ps.sol(xk))
-                    pk = pk + r * (pk - ps.p)
+                xk = sol.x
+                pts = hist[-(order + 1):]
+                yk, pk = 0.0, 0.0
+                for j, (dj, sj) in enumerate(pts):  # Lagrange extrapolation on the current mesh
+                    lj = 1.0
+                    for m, (dm, _s) in enumerate(pts):
+                        if m != j:
+                            lj *= (d_next - dm) / (dj - dm)
+                    yk = yk + lj * (sj.y if sj is sol else sj.sol(xk))
+                    pk = pk + lj * sj.p
                 new = run(d_next, xk, yk, pk)
                 if new.status != 0:
                     h /= 2
                     if h < 1e-8:
                         raise RuntimeError(f"solve_bvp continuation stuck at delta={cur_d}: {new.message}")
                     continue
-                prev = (cur_d, sol)
                 sol, cur_d = new, d_next
+                hist = hist[-order:] + [(cur_d, sol)]
             gammas[i] = gamma_of(sol)
             n_nodes.append(sol.x.size)
     wall = time.perf_counter() - t0
-    return gammas, wall, {"eval": t_eval, "lu": timer.t, "calls": n_calls, "nodes": (min(n_nodes), max(n_nodes))}
+    return gammas, wall, {"eval": t_eval, "lu": timer.t, "calls": n_calls, "jacobians": n_jac,
+                          "nodes": (min(n_nodes), max(n_nodes))}
 
 
 # ---------------------------------------------------------------------------
@@ -274,13 +286,21 @@ def step_breakdown(P, curve, tau):
             f()
         return 1e6 * (time.perf_counter() - t0) / n
 
-    wm, pm = ca.MX.sym("w", P.n), ca.MX.sym("p", 2)
-    qr = ca.Function("qr", [wm, pm], [ca.solve(P.jac_w(wm, pm), ca.horzcat(P.g(wm, pm), P.jac_p(wm, pm)[:, 0]), "qr")])
-    ev = {k: BufferedEvaluator(f, P.n) for k, f in (("jac", P.jac_w), ("g", P.g), ("jqr", qr))}
-    out = {k: per_call(lambda e=e: e(w, d, tau)) for k, e in ev.items()}
-    out["cert"] = per_call(lambda: P.certify(w, d, tau))
+    # the step works on the reduced system (quadrature states eliminated): its parts, each a compiled function
+    R = P.reduced
+    v = w[R.select]
+    vm, pm = ca.MX.sym("v", R.n), ca.MX.sym("p", 2)
+    gv, J, gd = R.system(vm, pm)
+    qr = ca.Function("qr", [vm, pm], [ca.solve(J, ca.horzcat(gv, gd), "qr")])
+    expand = ca.Function("expand", [vm, pm], list(R.expand(vm, pm, vm)))
+    ev = {k: BufferedEvaluator(f, R.n) for k, f in (("system", R.system), ("sqr", qr), ("expand", expand))}
+    out = {k: per_call(lambda e=e: e(v, d, tau)) for k, e in ev.items()}
+    out["cert"] = per_call(lambda e=BufferedEvaluator(P.certificate_ode, P.n): e(w, d, tau))
     out["step"] = per_call(lambda: P.certified_step(w, d, tau))
-    out["qr"] = out["jqr"] - out["jac"] - out["g"]
+    full = BufferedEvaluator(P.newton_step_full, P.n)
+    out["full"] = per_call(lambda: full(w, d, tau))
+    out["qr"] = out["sqr"] - out["system"]
+    out["n_reduced"] = R.n
     out["steps"] = int(curve.iterations[1:].sum())
     return out
 
@@ -342,9 +362,10 @@ def run_worker(args, deltas) -> None:
     ref = trace_limit_curve(tau, delta_max=args.delta_max, points=args.points, mesh=Mesh(36, 6))
     times, g = [], None
     for _ in range(5):
-        g, wall, _info = bvp_curve(deltas, tau, start, args.worker_bvp, analytic=not args.fd)
+        g, wall, info = bvp_curve(deltas, tau, start, args.worker_bvp, analytic=not args.fd, order=args.bvp_order)
         times.append(wall)
-    print(json.dumps({"times": times, "error": float(np.max(np.abs(g / ref.gamma - 1)))}))
+    print(json.dumps({"times": times, "error": float(np.max(np.abs(g / ref.gamma - 1))),
+                      "jacobians": info["jacobians"]}))
 
 
 def main() -> None:
@@ -359,6 +380,7 @@ def main() -> None:
     ap.add_argument("--worker-atl", type=int, nargs=2, metavar=("N", "D"), help=argparse.SUPPRESS)
     ap.add_argument("--worker-bvp", type=float, metavar="TOL", help=argparse.SUPPRESS)
     ap.add_argument("--fd", action="store_true", help=argparse.SUPPRESS)
+    ap.add_argument("--bvp-order", type=int, default=1, help=argparse.SUPPRESS)
     args = ap.parse_args()
     tau, points = args.tau, args.points
     deltas = np.linspace(0.001, args.delta_max, points)
@@ -434,9 +456,18 @@ def main() -> None:
 
     # --- the comparison: each method timed in a fresh process of its own (a long process slows solve_bvp
     # down by up to 50 % over repeated runs here), the best and the median of its runs
-    t_atl = worker(["--worker-atl", str(mesh.intervals), str(mesh.degree)], args)
-    t_bvp = worker(["--worker-bvp", repr(bvp_tol)], args)
+    # two rounds, the methods alternating, so a slow spell of the machine does not fall on one method only
+    t_atl, t_bvp = {"times": [], "cold": []}, {"times": []}
+    for _ in range(2):
+        a = worker(["--worker-atl", str(mesh.intervals), str(mesh.degree)], args)
+        t_atl["times"] += a["times"]
+        t_atl["cold"] += a["cold"]
+        t_atl["first"] = min(t_atl.get("first", math.inf), a["first"])
+        b = worker(["--worker-bvp", repr(bvp_tol)], args)
+        t_bvp["times"] += b["times"]
+        t_bvp["jacobians"] = b["jacobians"]
     t_fd = worker(["--worker-bvp", repr(bvp_tol), "--fd"], args)
+    t_p5 = worker(["--worker-bvp", repr(bvp_tol), "--bvp-order", "5"], args)
     runs = [atl_curve(tau, args.delta_max, points, mesh) for _ in range(3)]  # for the breakdown below
     atl = sorted(runs, key=lambda c: c.elapsed)[1]
     e_atl = err(atl.gamma)
@@ -458,6 +489,9 @@ def main() -> None:
           f"(imports excluded): {t_atl['first']:.3f} s, ratio {min(t_bvp['times']) / t_atl['first']:.1f}")
     print(f"solve_bvp with its default finite-difference Jacobians (same tol): best {min(t_fd['times']):.3f} s "
           f"(max rel error {t_fd['error']:.2e}), ratio to atl_ocp {min(t_fd['times']) / best:.1f}")
+    print(f"solve_bvp with a degree-5 extrapolation predictor (the order of atl_ocp's quintic Hermite predictor) "
+          f"instead of the secant: best {min(t_p5['times']):.3f} s, {t_p5['jacobians']} Jacobians (secant: "
+          f"{t_bvp['jacobians']}), max rel error {t_p5['error']:.2e}, ratio to atl_ocp {min(t_p5['times']) / best:.1f}")
 
     print("\n=== where the time goes ===")
     tm = atl.timings
@@ -469,10 +503,12 @@ def main() -> None:
           f"{tm['certification']:.3f}; first tangent (SuperLU) "
           f"{tm.get('newton_jacobian', 0) + tm.get('newton_factorisation', 0) + tm.get('newton_solve', 0):.3f}; "
           f"predictor, step control and the rest {atl.elapsed - tm['cold_start'] - steps_t - tm['certification'] - tm['ipopt'] - tm.get('newton_jacobian', 0) - tm.get('newton_factorisation', 0) - tm.get('newton_solve', 0):.3f}")
-    print(f"  one compiled step ({parts['step']:.0f} us, timed alone) = Jacobian evaluation {parts['jac']:.0f} us + "
-          f"residual evaluation {parts['g']:.0f} us + sparse QR factorisation and solves (2 right-hand sides: the "
-          f"step and the tangent) {parts['qr']:.0f} us + fine-grid certificate of the new iterate (its residual "
-          f"included) {parts['cert']:.0f} us")
+    print(f"  one compiled step ({parts['step']:.0f} us, timed alone), on the system with the quadrature states "
+          f"x, y, s_C, s_I eliminated ({parts['n_reduced']} unknowns instead of {P.n}) = residual and Jacobian "
+          f"evaluation {parts['system']:.0f} us + sparse QR factorisation and solves (2 right-hand sides: the step "
+          f"and the tangent) {parts['qr']:.0f} us + the full vector, its tangent and its residual "
+          f"{parts['expand']:.0f} us + fine-grid ODE check {parts['cert']:.0f} us; the same step on the full "
+          f"system: {parts['full']:.0f} us")
     print(f"solve_bvp (its tuned run in this process, {wall_bvp:.3f} s): fun/bc and Jacobian evaluation {info['eval']:.3f}; sparse LU "
           f"{info['lu']:.3f}; the rest (collocation residuals, Jacobian assembly, mesh refinement, Python) "
           f"{wall_bvp - info['eval'] - info['lu']:.3f}")

@@ -292,7 +292,7 @@ def test_no_sliver_steps_and_hermite_only_for_short_extrapolation(monkeypatch):
     class Point:
         delta, w = 0.12, np.zeros(3)
 
-    nat.pd, nat.PW, nat.PT = [], None, None
+    nat.pd, nat.slots, nat.P6, nat.c6, nat._weights = [], [], None, np.zeros(6), {}
     nat._push(0.12 - 1e-17, np.ones(3), np.zeros(3))
     nat._push(0.12, np.zeros(3), np.ones(3))
     np.testing.assert_allclose(nat.predict(Point(), np.ones(3), 0.19), 0.07 * np.ones(3))
@@ -313,12 +313,12 @@ def test_predictor_is_the_quintic_hermite_on_equal_steps_and_the_cubic_otherwise
         delta, w = 0.14, f(0.14)
 
     nat = _Natural.__new__(_Natural)
-    nat.pd, nat.PW, nat.PT = [], None, None
-    for x in (0.1, 0.12, 0.14):
+    nat.pd, nat.slots, nat.P6, nat.c6, nat._weights = [], [], None, np.zeros(6), {}
+    for x in (0.06, 0.08, 0.1, 0.12, 0.14):  # the ring of the last three points wraps around
         nat._push(x, f(x), df(x))
     np.testing.assert_allclose(nat.predict(Point(), df(0.14), 0.16), f(0.16), rtol=1e-10, atol=1e-11)
     # unequal steps: the cubic through the last two points
-    nat.pd, nat.PW, nat.PT = [], None, None
+    nat.pd, nat.slots, nat.P6, nat.c6, nat._weights = [], [], None, np.zeros(6), {}
     for x in (0.05, 0.12, 0.14):
         nat._push(x, f(x), df(x))
     np.testing.assert_allclose(nat.predict(Point(), df(0.14), 0.16),
