@@ -21,8 +21,9 @@ How it works
    ``LimitCurve.delta_end_reason`` says which, and every fold found is
    listed in ``LimitCurve.folds`` even when it lies beyond the cap.
 3. The requested points ``linspace(delta_min, delta_end, points)`` are
-   solved by natural continuation in ``delta``: a cubic Hermite predictor
-   through the last two points and their tangents ``dw/d delta`` (the
+   solved by natural continuation in ``delta``: a Hermite predictor
+   through the last points and their tangents ``dw/d delta`` (degree 5
+   through three points on equal steps, cubic through two otherwise, the
    tangent ``w + h dw/d delta`` at the first step), and a Newton corrector
    whose compiled steps also return the tangent and the fine-grid
    certificate (:meth:`~atl_ocp.newton.NewtonCorrector.solve_certified`;
@@ -151,7 +152,7 @@ class ContinuationOptions:
         Corrector of the natural steps. ``"newton"``:
         :meth:`~atl_ocp.newton.NewtonCorrector.solve_certified` (compiled
         Newton steps that also return the tangent and the certificate) from
-        a cubic Hermite predictor. ``"ipopt"``: IPOPT from the same
+        a Hermite predictor (see ``_Natural.predict``). ``"ipopt"``: IPOPT from the same
         predictor (the benchmark compares both). Either way IPOPT, warm-started
         from the last solved loop, is the fallback.
     end_margin : float

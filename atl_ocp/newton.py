@@ -10,11 +10,13 @@ themselves. :class:`NewtonCorrector` runs plain Newton on the same residual
 * :meth:`NewtonCorrector.solve_certified` (the continuation's corrector):
   every step is one call of the compiled
   :attr:`~atl_ocp.problem.LoopProblem.newton_step`, which evaluates the
-  Jacobian, factorises it by CasADi's sparse QR (structure analysed once),
-  takes the step, returns the tangent ``dw/d delta`` from the same
-  factorisation and certifies the new iterate on the fine grid. From the
-  cubic Hermite predictor of the continuation nearly every point converges
-  in one step, so a point costs about one call.
+  Jacobian of the system with the quadrature states eliminated
+  (:mod:`atl_ocp.reduced`; 251 unknowns instead of 395 on ``Mesh(3, 8)``,
+  the same solutions), factorises it by CasADi's sparse QR (structure
+  analysed once), takes the step, returns the tangent ``dw/d delta`` from
+  the same factorisation and certifies the new iterate on the fine grid.
+  From the Hermite predictor of the continuation nearly every point
+  converges in one step, so a point costs about one call.
 * :meth:`NewtonCorrector.solve` (cold solves, pseudo-arclength, tangents):
   SciPy's sparse LU (SuperLU, natural column order, the fastest of its
   orderings here) on the CSC pattern of ``jac_w`` (CasADi's column-compressed

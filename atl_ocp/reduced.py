@@ -132,28 +132,34 @@ class ReducedSystem:
                                   ["w", "dw", "g"])
 
     def _phase(self, ph: PhaseGrid, length, rhs, full: list, h: float) -> list:
-        """Conditions of one phase; fills ``full`` with the quadrature states at the roots."""
+        """Conditions of one phase; fills ``full`` with the quadrature states at the roots.
+
+        Built from matrix products per interval (a scalar CasADi operation
+        from Python costs microseconds, so the loops stay over intervals).
+        """
         N, d, nx = ph.mesh.intervals, ph.mesh.degree, ph.nx
-        quad = self.quadrature[ph.name]
+        quad = list(self.quadrature[ph.name])
+        dyn = [i for i in range(nx) if i not in quad]
         M = np.linalg.inv(ph.C[1:, :].T)  # root values from root derivatives: Y = M (h dX/dxi)
         b = ph.D[1:] @ M  # end value from root derivatives (the quadrature weights)
+        Ct, Dend = ca.DM(ph.C.T / h), ca.DM(ph.D[None, :])
         out = []
         for k in range(N):
-            Z = [[full[ph.offset + (k * (d + 1) + j) * nx + i] for i in range(nx)] for j in range(d + 1)]
-            F = [rhs(Z[j]) for j in range(1, d + 1)]  # quadrature entries of Z at roots are unused (still 0)
-            for j in range(1, d + 1):
-                for i in range(nx):
-                    if i not in quad:
-                        dz = sum(Z[r][i] * float(ph.C[r, j - 1]) for r in range(d + 1))
-                        out.append(dz / h - length * F[j - 1][i])
-            nxt = [full[ph.offset + ((k + 1) * (d + 1)) * nx + i] for i in range(nx)]
-            for i in range(nx):
-                if i in quad:
-                    Fi = ca.vertcat(*[F[j][i] for j in range(d)])
-                    out.append(nxt[i] - Z[0][i] - h * length * ca.dot(ca.DM(b), Fi))
-                    Y = h * length * ca.mtimes(ca.DM(M), Fi)
-                    for r in range(1, d + 1):
-                        full[ph.offset + (k * (d + 1) + r) * nx + i] = Z[0][i] + Y[r - 1]
-                else:
-                    out.append(nxt[i] - sum(Z[r][i] * float(ph.D[r]) for r in range(d + 1)))
+            base = ph.offset + k * (d + 1) * nx
+            # Z: (d + 1) x nx, the states at the interval's points (quadrature entries at roots are 0: unused)
+            Z = ca.vertcat(*[ca.horzcat(*full[base + j * nx: base + (j + 1) * nx]) for j in range(d + 1)])
+            F = ca.vertcat(*[ca.horzcat(*rhs([Z[j, i] for i in range(nx)])) for j in range(1, d + 1)])  # d x nx
+            defects = ca.mtimes(Ct, Z) - length * F  # d x nx: dz/dxi - length f at the roots
+            out.append(ca.vec(defects[:, dyn].T))  # root by root, the states in order
+            nxt = ca.horzcat(*full[base + (d + 1) * nx: base + (d + 2) * nx])
+            end = ca.mtimes(Dend, Z)
+            Fq = F[:, quad]  # d x nq
+            cont = nxt - end
+            cont_q = nxt[0, quad] - Z[0, quad] - h * length * ca.mtimes(ca.DM(b[None, :]), Fq)
+            Y = h * length * ca.mtimes(ca.DM(M), Fq)  # d x nq
+            for c, i in enumerate(quad):
+                for r in range(1, d + 1):
+                    full[base + r * nx + i] = Z[0, i] + Y[r - 1, c]
+            row = [cont_q[0, quad.index(i)] if i in quad else cont[0, i] for i in range(nx)]
+            out.append(ca.vertcat(*row))
         return out

@@ -36,10 +36,11 @@ def test_reduced_conditions_are_the_full_conditions_at_the_expanded_vector(mesh)
         np.testing.assert_array_equal(w[R.select], v)  # the kept unknowns are copied
         g_full = np.abs(np.asarray(P.g(w, p)).ravel())
         g_red = np.abs(np.asarray(R.system(v, p)[0]).ravel())
-        big = max(1.0, float(np.max(g_full)))
+        # round-off of a condition: 1e-15 of its largest term, |w| |C| / h (the differentiation matrix)
+        eps = 1e-15 * np.max(np.abs(w)) * np.abs(P.A.C).sum(axis=0).max() * mesh.intervals
         # the eliminated conditions hold to round-off; the others are the reduced ones
-        np.testing.assert_allclose(np.sort(g_full)[-R.n:], np.sort(g_red), rtol=1e-9, atol=1e-12 * big)
-        assert np.sort(g_full)[:P.n - R.n].max() <= 1e-11 * big
+        np.testing.assert_allclose(np.sort(g_full)[-R.n:], np.sort(g_red), rtol=1e-9, atol=eps)
+        assert np.sort(g_full)[:P.n - R.n].max() <= eps
 
 
 def test_reduced_and_full_newton_steps_reach_the_same_solution():
