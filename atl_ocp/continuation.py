@@ -672,6 +672,21 @@ def _hermite(d0: float, w0: np.ndarray, t0: np.ndarray, d1: float, w1: np.ndarra
             + (3 * x2 - 2 * x3) * w1 + (x3 - x2) * h0 * t1)
 
 
+#: Number of points the natural continuation's predictor keeps (see ``_Natural.predict``).
+_HISTORY = 6
+
+
+def _lagrange_weights(nodes: Sequence[float], x: float) -> np.ndarray:
+    """Weights of polynomial interpolation on ``nodes`` at ``x``: ``p(x) = sum_i c_i f(x_i)``."""
+    k = len(nodes)
+    c = np.ones(k)
+    for i in range(k):
+        for j in range(k):
+            if j != i:
+                c[i] *= (x - nodes[j]) / (nodes[i] - nodes[j])
+    return c
+
+
 def _hermite_weights(nodes: Sequence[float], x: float) -> tuple[np.ndarray, np.ndarray]:
     """Weights of Hermite interpolation on ``nodes`` at ``x``: ``p(x) = sum_i a_i f(x_i) + b_i f'(x_i)``.
 
@@ -703,59 +718,92 @@ class _Natural:
         self.time_ipopt = 0.0
         self.last_failure = ""
         self.effort = 0  # Newton steps of the last correction (step control)
-        # the last three points (rows 0-2 of P, a ring) and their tangents dw/d delta (rows 3-5), deltas oldest first
+        self._reset_history()
+
+    def _reset_history(self) -> None:
+        # the last points (rows of HW, a ring; deltas oldest first) and their tangents dw/d delta (rows of
+        # HT where known: the corrector returns none when the predictor needs none)
         self.pd: list[float] = []
         self.slots: list[int] = []
-        self.P6: np.ndarray | None = None
-        self.c6 = np.zeros(6)
-        self._weights: dict = {}  # Hermite weights by normalised node positions (equal steps repeat them)
+        self.has_t: list[bool] = [False] * _HISTORY
+        self.HW: np.ndarray | None = None
+        self.HT: np.ndarray | None = None
+        self.c = np.zeros(_HISTORY)
+        self._weights: dict = {}  # predictor weights by normalised node positions (equal steps repeat them)
+        self.tangent_free = False  # whether the last prediction used no tangent
 
-    def _push(self, delta: float, w: np.ndarray, dw: np.ndarray, reset: bool = False) -> None:
-        if self.P6 is None:
-            self.P6 = np.empty((6, len(w)))
+    def _push(self, delta: float, w: np.ndarray, dw: np.ndarray | None, reset: bool = False) -> None:
+        if self.HW is None:
+            self.HW, self.HT = np.empty((_HISTORY, len(w))), np.empty((_HISTORY, len(w)))
         if reset:
             self.pd.clear()
             self.slots.clear()
-        if len(self.pd) == 3:
+            self.has_t = [False] * _HISTORY
+        if len(self.pd) == _HISTORY:
             self.pd.pop(0)
             slot = self.slots.pop(0)
         else:
             slot = len(self.pd)
-        self.P6[slot], self.P6[3 + slot] = w, dw
+        self.HW[slot] = w
+        self.has_t[slot] = dw is not None
+        if dw is not None:
+            self.HT[slot] = dw
         self.pd.append(delta)
         self.slots.append(slot)
 
-    def predict(self, sol: LoopSolution, dw: np.ndarray, delta: float) -> np.ndarray:
-        """Predictor at ``delta``: Hermite through the last points and their tangents, else the tangent.
+    def _cached(self, key: tuple, make: Callable[[], Any]) -> Any:
+        out = self._weights.get(key)
+        if out is None:
+            out = self._weights[key] = make()
+        return out
 
-        Through the last three points (degree 5) when they and ``delta`` are
-        nearly equally spaced (steps within a factor 2 of each other: the
-        requested points); else the cubic through the last two, used only
-        for an extrapolation at most three times the length of its interval
-        (beyond that its cubic term amplifies the error of the interval's
-        ends); else the tangent ``w + (delta - delta_0) dw/d delta``.
+    def predict(self, sol: LoopSolution, dw: np.ndarray | None, delta: float) -> np.ndarray:
+        """Predictor at ``delta`` from the last points (``tangent_free`` says whether it used a tangent).
+
+        In order of preference:
+
+        1. the polynomial of degree 5 through the last six points, when its
+           extrapolation weights sum in absolute value to at most 256 (63 on
+           equal steps), so it does not amplify the points' errors much; it
+           needs no tangent, so the corrector can skip it;
+        2. Hermite through the last points and their tangents: degree 5
+           through three when they and ``delta`` are nearly equally spaced
+           (steps within a factor 2 of each other), else the cubic through
+           the last two for an extrapolation at most three times the length
+           of its interval (beyond that its cubic term amplifies the error of
+           the interval's ends);
+        3. the tangent ``w + (delta - delta_0) dw/d delta`` (factorised now
+           if the corrector returned none).
         """
         if not self.pd or self.pd[-1] != sol.delta:
             self._push(sol.delta, sol.w, dw, reset=True)
-        pd, k = self.pd, len(self.pd)
+        pd, k, slots = self.pd, len(self.pd), self.slots
         step = delta - sol.delta
-        if k >= 2:
-            h1 = pd[-1] - pd[-2]
-            if k == 3 and 0.5 * h1 <= pd[1] - pd[0] <= 2.0 * h1 and 0.5 * h1 <= step <= 2.0 * h1:
-                # the weights depend on the nodes relative to the last one, in units of the last step
-                key = (round((pd[0] - pd[2]) / h1, 12), round(step / h1, 12))
-                ab = self._weights.get(key)
-                if ab is None:
-                    ab = self._weights[key] = _hermite_weights([key[0], -1.0, 0.0], key[1])
-                a, b = ab
-                c = self.c6
-                for j, slot in enumerate(self.slots):  # the ring's rows are in slot order
-                    c[slot], c[3 + slot] = a[j], b[j] * h1
-                return np.dot(c, self.P6)
-            if h1 > 0 and step <= 3.0 * h1:
-                i0, i1 = self.slots[-2], self.slots[-1]
-                P6 = self.P6
-                return _hermite(pd[-2], P6[i0], P6[3 + i0], pd[-1], P6[i1], P6[3 + i1], delta)
+        self.tangent_free = False
+        h1 = pd[-1] - pd[-2] if k >= 2 else 0.0
+        if k == _HISTORY and h1 > 0:
+            key = ("lagrange",) + tuple(round((x - pd[-1]) / h1, 12) for x in pd[:-1]) + (round(step / h1, 12),)
+            lw = self._cached(key, lambda: _lagrange_weights(list(key[1:-1]) + [0.0], key[-1]))
+            if np.sum(np.abs(lw)) <= 256.0:
+                c = self.c
+                for j, slot in enumerate(slots):  # the ring's rows are in slot order
+                    c[slot] = lw[j]
+                self.tangent_free = True
+                return np.dot(c, self.HW)
+        have = [self.has_t[sl] for sl in slots]
+        if k >= 3 and all(have[-3:]) and 0.5 * h1 <= pd[-2] - pd[-3] <= 2.0 * h1 and 0.5 * h1 <= step <= 2.0 * h1:
+            key = ("hermite", round((pd[-3] - pd[-1]) / h1, 12), round(step / h1, 12))
+            a, b = self._cached(key, lambda: _hermite_weights([key[1], -1.0, 0.0], key[2]))
+            out = 0.0
+            for j, slot in enumerate(slots[-3:]):
+                out = out + a[j] * self.HW[slot] + (b[j] * h1) * self.HT[slot]
+            return out
+        if k >= 2 and all(have[-2:]) and h1 > 0 and step <= 3.0 * h1:
+            i0, i1 = slots[-2], slots[-1]
+            return _hermite(pd[-2], self.HW[i0], self.HT[i0], pd[-1], self.HW[i1], self.HT[i1], delta)
+        if dw is None:
+            dw = self.tangent(sol)
+            self.HT[slots[-1]], self.has_t[slots[-1]] = dw, True
         return sol.w + step * dw
 
     def _certify(self, w, delta, status, iters, elapsed, certificate=None):
@@ -774,7 +822,8 @@ class _Natural:
         t0 = time.perf_counter()
         self.last_failure = ""
         if self.opts.corrector == "newton":
-            r = self.nc.solve_certified(self.predict(sol, dw, delta), delta, self.tau)
+            pred = self.predict(sol, dw, delta)
+            r = self.nc.solve_certified(pred, delta, self.tau, tangent=not self.tangent_free)
             if r.converged:
                 try:
                     s = self._certify(r.w, delta, "Newton: converged", r.iterations, time.perf_counter() - t0,
@@ -833,8 +882,9 @@ class _Natural:
                                             f"family may fold or end here, or the mesh may be too coarse")
                 continue
             sol = new
-            # the corrector's tangent is that of its last factorisation, one Newton step from the solution
-            dw = dw_new if dw_new is not None else self.tangent(sol)
+            # the corrector's tangent is that of its last factorisation, one Newton step from the solution;
+            # None if the predictor needed none (it factorises one if it does after all)
+            dw = dw_new
             self._push(sol.delta, sol.w, dw)
             if self.effort <= self.opts.easy_iterations:
                 self.h = min(max(self.h, h) * self.opts.grow, self.opts.max_step)

@@ -113,9 +113,10 @@ class CertifiedResult:
     ----------
     w : ndarray
         Last iterate.
-    tangent : ndarray
+    tangent : ndarray or None
         ``dw/d delta`` at the iterate before the last one (from the
-        factorisation of the last step; a predictor for the next point).
+        factorisation of the last step; a predictor for the next point);
+        None when the solve was asked for none.
     ode : ndarray
         Fine-grid ODE residuals of ``w`` (:meth:`~atl_ocp.problem.LoopProblem.certify`).
     violation : float
@@ -131,7 +132,7 @@ class CertifiedResult:
     """
 
     w: np.ndarray
-    tangent: np.ndarray
+    tangent: np.ndarray | None
     ode: np.ndarray
     violation: float
     converged: bool
@@ -426,7 +427,7 @@ class NewtonCorrector:
         converged = reason == "converged"
         return NewtonResult(w, converged, it, viol, reason, time.perf_counter() - t0, nfact)
 
-    def solve_certified(self, w0: np.ndarray, delta: float, tau: float) -> CertifiedResult:
+    def solve_certified(self, w0: np.ndarray, delta: float, tau: float, tangent: bool = True) -> CertifiedResult:
         """Newton's method by compiled steps, each certifying its new iterate.
 
         Every step is one call of :attr:`~atl_ocp.problem.LoopProblem.newton_step`
@@ -442,6 +443,9 @@ class NewtonCorrector:
             Initial guess (a predictor).
         delta, tau : float
             Parameters.
+        tangent : bool, optional
+            Return the tangent; without it every step is the cheaper
+            :attr:`~atl_ocp.problem.LoopProblem.newton_step_plain`.
 
         Returns
         -------
@@ -451,14 +455,15 @@ class NewtonCorrector:
         """
         t0 = time.perf_counter()
         opts = self.options
+        want_tangent = tangent
         w = np.array(w0, dtype=float, copy=True)
-        tangent = np.zeros(self.n)
+        tangent = np.zeros(self.n) if want_tangent else None
         ode = np.full(self.problem.A.nx + self.problem.B.nx, math.inf)
         viol, prev = math.inf, math.inf
         it, reason = 0, "max_iter"
         while it < opts.max_iter:
             t = time.perf_counter()
-            w_new, tan, ode_new, v = self.problem.certified_step(w, delta, tau)
+            w_new, tan, ode_new, v = self.problem.certified_step(w, delta, tau, want_tangent)
             self.timings["certified_step"] += time.perf_counter() - t
             self.counts["certified_step"] += 1
             it += 1

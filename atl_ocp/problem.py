@@ -161,6 +161,8 @@ class LoopProblem:
         self._newton: dict = {}  # Newton correctors by options (see newton)
         self._step = None  # compiled Newton step, built on first use (see newton_step)
         self._step_full = None  # the same on the full system (see newton_step_full)
+        self._step_plain = None  # the same without the tangent (see newton_step_plain)
+        self._plain_eval = None
         self._reduced = None  # the system without quadrature states (see reduced)
         self._cert_ode = None  # the certificate without the violation (see certificate_ode)
         self._step_eval = None
@@ -276,19 +278,40 @@ class LoopProblem:
         residuals of ``x, y, s_C, s_I``).
         """
         if self._step is None:
-            R = self.reduced
-            w, p = ca.MX.sym("w", self.n), ca.MX.sym("p", 2)
-            v = w[R.select.tolist()]
+            self._step = self._newton_step_function(tangent=True)
+        return self._step
+
+    @property
+    def newton_step_plain(self) -> ca.Function:
+        """:attr:`newton_step` without the tangent (built on first use), for predictors that need none.
+
+        ``newton_step_plain(w, p) -> (w_new, ode, violation, probe)``: one
+        right-hand side in the QR solve and no tangent expansion, about 10 %
+        cheaper than :attr:`newton_step`.
+        """
+        if self._step_plain is None:
+            self._step_plain = self._newton_step_function(tangent=False)
+        return self._step_plain
+
+    def _newton_step_function(self, tangent: bool) -> ca.Function:
+        R = self.reduced
+        w, p = ca.MX.sym("w", self.n), ca.MX.sym("p", 2)
+        v = w[R.select.tolist()]
+        if tangent:
             gv, J, gd = R.system(v, p)
             X = ca.solve(J, ca.horzcat(gv, gd), "qr")
-            v_new = v - X[:, 0]
-            w_new, t, g_new = R.expand(v_new, p, -X[:, 1])
-            ode, probe = self.certificate_ode(w_new, p)
-            viol = ca.mmax(ca.fabs(g_new))
-            probe = probe + ca.sum1(g_new)
-            self._step = ca.Function("newton_step", [w, p], [w_new, t, ode, viol, probe],
-                                     ["w", "p"], ["w_new", "dw_ddelta", "ode", "violation", "probe"])
-        return self._step
+            w_new, t, g_new = R.expand(v - X[:, 0], p, -X[:, 1])
+        else:
+            gv, J = R.system_gJ(v, p)
+            w_new, g_new = R.expand_w(v - ca.solve(J, gv, "qr"), p)
+        ode, probe = self.certificate_ode(w_new, p)
+        viol = ca.mmax(ca.fabs(g_new))
+        probe = probe + ca.sum1(g_new)
+        if tangent:
+            return ca.Function("newton_step", [w, p], [w_new, t, ode, viol, probe],
+                               ["w", "p"], ["w_new", "dw_ddelta", "ode", "violation", "probe"])
+        return ca.Function("newton_step_plain", [w, p], [w_new, ode, viol, probe],
+                           ["w", "p"], ["w_new", "ode", "violation", "probe"])
 
     @property
     def newton_step_full(self) -> ca.Function:
@@ -308,7 +331,8 @@ class LoopProblem:
                                           ["w", "p"], ["w_new", "dw_ddelta", "ode", "violation", "probe"])
         return self._step_full
 
-    def certified_step(self, w: np.ndarray, delta: float, tau: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
+    def certified_step(self, w: np.ndarray, delta: float, tau: float,
+                       tangent: bool = True) -> tuple[np.ndarray, np.ndarray | None, np.ndarray, float]:
         """One Newton step from ``w`` with the tangent there and the certificate of the new iterate.
 
         Parameters
@@ -317,24 +341,34 @@ class LoopProblem:
             Current iterate.
         delta, tau : float
             Overlap and thickness.
+        tangent : bool, optional
+            Also return the tangent (:attr:`newton_step`); without it the
+            cheaper :attr:`newton_step_plain` is used.
 
         Returns
         -------
         w_new : ndarray, shape (n,)
             The Newton iterate ``w - J(w)^-1 g(w)``.
-        dw_ddelta : ndarray, shape (n,)
-            Tangent ``-J(w)^-1 dg/d delta`` of the family at ``w``.
+        dw_ddelta : ndarray, shape (n,), or None
+            Tangent ``-J(w)^-1 dg/d delta`` of the family at ``w`` (None
+            without ``tangent``).
         ode : ndarray
             Fine-grid ODE residuals of ``w_new`` (as in :meth:`certify`).
         violation : float
             ``max |g(w_new)|`` (``inf`` if anything is not finite).
         """
-        if self._step_eval is None:
-            self._step_eval = BufferedEvaluator(self.newton_step, self.n)
-        w_new, t, ode, viol, probe = self._step_eval(w, delta, tau)
+        if tangent:
+            if self._step_eval is None:
+                self._step_eval = BufferedEvaluator(self.newton_step, self.n)
+            w_new, t, ode, viol, probe = self._step_eval(w, delta, tau)
+        else:
+            if self._plain_eval is None:
+                self._plain_eval = BufferedEvaluator(self.newton_step_plain, self.n)
+            (w_new, ode, viol, probe), t = self._plain_eval(w, delta, tau), None
+        t = None if t is None else t.copy()
         if not math.isfinite(probe[0]) or not np.isfinite(w_new).all():
-            return w_new.copy(), t.copy(), np.full(ode.shape, math.inf), math.inf
-        return w_new.copy(), t.copy(), ode.copy(), float(viol[0])
+            return w_new.copy(), t, np.full(ode.shape, math.inf), math.inf
+        return w_new.copy(), t, ode.copy(), float(viol[0])
 
     def certify(self, w: np.ndarray, delta: float, tau: float) -> tuple[np.ndarray, float]:
         """Fine-grid ODE residuals and condition violation of ``w`` (one compiled call).

@@ -78,10 +78,14 @@ class ReducedSystem:
     system : casadi.Function
         ``system(v, p) -> (g, J, dg_ddelta)``: the reduced conditions, their
         sparse Jacobian in ``v`` and their derivative in ``delta``.
+    system_gJ : casadi.Function
+        ``system_gJ(v, p) -> (g, J)``: the same without ``dg_ddelta``.
     expand : casadi.Function
         ``expand(v, p, dv) -> (w, dw, g)``: the full decision vector of
         ``v``, the image ``(dw/dv) dv`` of a direction (a tangent), and the
         reduced conditions at ``v`` (as ``system``'s first output).
+    expand_w : casadi.Function
+        ``expand_w(v, p) -> (w, g)``: the same without a direction.
     n : int
         Number of reduced unknowns (and conditions).
     """
@@ -124,12 +128,15 @@ class ReducedSystem:
                                 s1, s2, H_C, p[0], tau)
         gv = ca.vertcat(*g)
         assert gv.numel() == self.n, (gv.numel(), self.n)
-        self.system = ca.Function("reduced_system", [v, p], [gv, ca.jacobian(gv, v), ca.jacobian(gv, p)[:, 0]],
+        Jv = ca.jacobian(gv, v)
+        self.system = ca.Function("reduced_system", [v, p], [gv, Jv, ca.jacobian(gv, p)[:, 0]],
                                   ["v", "p"], ["g", "J", "dg_ddelta"])
+        self.system_gJ = ca.Function("reduced_system_gJ", [v, p], [gv, Jv], ["v", "p"], ["g", "J"])
         wv = ca.vertcat(*full)
         dv = ca.SX.sym("dv", self.n)
         self.expand = ca.Function("expand", [v, p, dv], [wv, ca.jtimes(wv, v, dv), gv], ["v", "p", "dv"],
                                   ["w", "dw", "g"])
+        self.expand_w = ca.Function("expand_w", [v, p], [wv, gv], ["v", "p"], ["w", "g"])
 
     def _phase(self, ph: PhaseGrid, length, rhs, full: list, h: float) -> list:
         """Conditions of one phase; fills ``full`` with the quadrature states at the roots.

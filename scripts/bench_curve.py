@@ -4,18 +4,24 @@ Usage: python scripts/bench_curve.py [--points 200] [--tau 0.03] [--delta-max 0.
                                      [--bvp-tol TOL] [--atl-intervals N [--atl-degree D]] [--quick]
 
 Both methods trace the same ``points`` overlaps in [0.001, delta_max] at one
-thickness by warm-started natural continuation from the same solved loop at
-delta = 0.001, on the same equations (the paper's 17-condition BVP, regions A
-and B stacked on xi in [0, 1] with the parameters s1, s2, H_C). Each is tuned
+thickness by warm-started natural continuation from a solved loop at
+delta = 0.001 (atl_ocp solves its own, cold; solve_bvp gets one), on the same
+equations (the paper's 17-condition BVP, regions A and B stacked on xi in
+[0, 1] with the parameters s1, s2, H_C; atl_ocp's Newton steps eliminate the
+quadrature states x, y, s_C, s_I of its collocation system exactly, see
+atl_ocp/reduced.py, which solve_bvp's form of the BVP cannot). Predictors:
+atl_ocp's Hermite through its tangents, solve_bvp's secant (a degree-5
+extrapolation is also timed: solve_bvp's work does not change). Each is tuned
 to the loosest setting whose largest relative error in gamma over all points,
 against a high-resolution atl_ocp reference, is below 1e-7: for atl_ocp the
 fastest of a list of small meshes that meets it (every point certified as
 always: fine-grid residual below 1e-4, Newton to max |g| <= 1e-10), ``tol``
 for solve_bvp (analytic Jacobians given to it). Then it prints, for one
-process: both wall times (each method timed in a fresh process of its own,
-best and median of its runs over two rounds with the methods alternating), the ratio and both accuracies; where the time goes (function and derivative evaluation, the
-solver's own work, linear algebra); the Newton corrector against the IPOPT
-corrector; and time per point against the mesh size N.
+process: both wall times (each method timed in fresh processes of its own,
+two rounds with the methods alternating, best and median of the runs), the
+ratio and both accuracies; where the time goes (function and derivative
+evaluation, the solver's own work, linear algebra); the Newton corrector
+against the IPOPT corrector; and time per point against the mesh size N.
 
 Not a test: it asserts nothing. Timings on a shared machine are noisy; the
 load average is printed first.
@@ -355,8 +361,11 @@ def run_worker(args, deltas) -> None:
         first = trace_limit_curve(tau, delta_max=args.delta_max, points=args.points, mesh=mesh)
         t_first = time.perf_counter() - t0
         curves = [trace_limit_curve(tau, delta_max=args.delta_max, points=args.points, mesh=mesh) for _ in range(5)]
+        best = min(curves, key=lambda c: c.elapsed)
         print(json.dumps({"first": t_first, "times": [c.elapsed for c in curves],
-                          "cold": [c.timings["cold_start"] for c in curves], "first_elapsed": first.elapsed}))
+                          "cold": [c.timings["cold_start"] for c in curves], "first_elapsed": first.elapsed,
+                          "best": {"elapsed": best.elapsed, "timings": best.timings,
+                                   "steps": int(best.iterations[1:].sum())}}))
         return
     start = solve_loop(0.001, tau, mesh=Mesh(36, 6))
     ref = trace_limit_curve(tau, delta_max=args.delta_max, points=args.points, mesh=Mesh(36, 6))
@@ -463,6 +472,8 @@ def main() -> None:
         t_atl["times"] += a["times"]
         t_atl["cold"] += a["cold"]
         t_atl["first"] = min(t_atl.get("first", math.inf), a["first"])
+        if "best" not in t_atl or a["best"]["elapsed"] < t_atl["best"]["elapsed"]:
+            t_atl["best"] = a["best"]
         b = worker(["--worker-bvp", repr(bvp_tol)], args)
         t_bvp["times"] += b["times"]
         t_bvp["jacobians"] = b["jacobians"]
@@ -494,15 +505,16 @@ def main() -> None:
           f"{t_bvp['jacobians']}), max rel error {t_p5['error']:.2e}, ratio to atl_ocp {min(t_p5['times']) / best:.1f}")
 
     print("\n=== where the time goes ===")
-    tm = atl.timings
+    # the fastest run of the fresh-process workers (a long process such as this one runs slower)
+    tm, elapsed = t_atl["best"]["timings"], t_atl["best"]["elapsed"]
     parts = step_breakdown(P, atl, tau)
-    n_steps = parts["steps"]
+    n_steps = t_atl["best"]["steps"]
     steps_t = tm["newton_certified_step"]
-    print(f"atl_ocp ({atl.elapsed:.3f} s): cold start {tm['cold_start']:.3f}; {n_steps} compiled Newton steps "
+    print(f"atl_ocp (its fastest run, {elapsed:.3f} s): cold start {tm['cold_start']:.3f}; {n_steps} compiled Newton steps "
           f"{steps_t:.3f} ({1e6 * steps_t / n_steps:.0f} us each); wrapping the certified points as LoopSolution "
           f"{tm['certification']:.3f}; first tangent (SuperLU) "
           f"{tm.get('newton_jacobian', 0) + tm.get('newton_factorisation', 0) + tm.get('newton_solve', 0):.3f}; "
-          f"predictor, step control and the rest {atl.elapsed - tm['cold_start'] - steps_t - tm['certification'] - tm['ipopt'] - tm.get('newton_jacobian', 0) - tm.get('newton_factorisation', 0) - tm.get('newton_solve', 0):.3f}")
+          f"predictor, step control and the rest {elapsed - tm['cold_start'] - steps_t - tm['certification'] - tm['ipopt'] - tm.get('newton_jacobian', 0) - tm.get('newton_factorisation', 0) - tm.get('newton_solve', 0):.3f}")
     print(f"  one compiled step ({parts['step']:.0f} us, timed alone), on the system with the quadrature states "
           f"x, y, s_C, s_I eliminated ({parts['n_reduced']} unknowns instead of {P.n}) = residual and Jacobian "
           f"evaluation {parts['system']:.0f} us + sparse QR factorisation and solves (2 right-hand sides: the step "

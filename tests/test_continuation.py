@@ -292,14 +292,14 @@ def test_no_sliver_steps_and_hermite_only_for_short_extrapolation(monkeypatch):
     class Point:
         delta, w = 0.12, np.zeros(3)
 
-    nat.pd, nat.slots, nat.P6, nat.c6, nat._weights = [], [], None, np.zeros(6), {}
+    nat._reset_history()
     nat._push(0.12 - 1e-17, np.ones(3), np.zeros(3))
     nat._push(0.12, np.zeros(3), np.ones(3))
     np.testing.assert_allclose(nat.predict(Point(), np.ones(3), 0.19), 0.07 * np.ones(3))
 
 
 def test_predictor_is_the_quintic_hermite_on_equal_steps_and_the_cubic_otherwise():
-    from atl_ocp.continuation import _Natural, _hermite, _hermite_weights
+    from atl_ocp.continuation import _Natural, _hermite, _hermite_weights, _lagrange_weights
 
     rng = np.random.default_rng(2)
     c = rng.standard_normal((6, 4))
@@ -313,12 +313,28 @@ def test_predictor_is_the_quintic_hermite_on_equal_steps_and_the_cubic_otherwise
         delta, w = 0.14, f(0.14)
 
     nat = _Natural.__new__(_Natural)
-    nat.pd, nat.slots, nat.P6, nat.c6, nat._weights = [], [], None, np.zeros(6), {}
+    nat._reset_history()
     for x in (0.06, 0.08, 0.1, 0.12, 0.14):  # the ring of the last three points wraps around
         nat._push(x, f(x), df(x))
     np.testing.assert_allclose(nat.predict(Point(), df(0.14), 0.16), f(0.16), rtol=1e-10, atol=1e-11)
+    assert not nat.tangent_free
+    # six points known: the quintic through them, no tangent needed (the tangents pushed are None)
+    nat._reset_history()
+    for x in (0.04, 0.06, 0.08, 0.1, 0.12, 0.14):
+        nat._push(x, f(x), None)
+    np.testing.assert_allclose(nat.predict(Point(), None, 0.16), f(0.16), rtol=1e-10, atol=1e-11)
+    assert nat.tangent_free
+    # six points so unevenly spaced that their extrapolation would amplify errors: Hermite instead
+    nat._reset_history()
+    xs = (0.1, 0.1001, 0.1002, 0.1003, 0.1004, 0.14)
+    assert np.sum(np.abs(_lagrange_weights(xs, 0.18))) > 256
+    for x in xs:
+        nat._push(x, f(x), df(x))
+    np.testing.assert_allclose(nat.predict(Point(), df(0.14), 0.18),
+                               _hermite(0.1004, f(0.1004), df(0.1004), 0.14, f(0.14), df(0.14), 0.18), rtol=1e-13)
+    assert not nat.tangent_free
     # unequal steps: the cubic through the last two points
-    nat.pd, nat.slots, nat.P6, nat.c6, nat._weights = [], [], None, np.zeros(6), {}
+    nat._reset_history()
     for x in (0.05, 0.12, 0.14):
         nat._push(x, f(x), df(x))
     np.testing.assert_allclose(nat.predict(Point(), df(0.14), 0.16),
