@@ -21,13 +21,14 @@ How it works
    ``LimitCurve.delta_end_reason`` says which, and every fold found is
    listed in ``LimitCurve.folds`` even when it lies beyond the cap.
 3. The requested points ``linspace(delta_min, delta_end, points)`` are
-   solved by natural continuation in ``delta``: a Hermite predictor
-   through the last points and their tangents ``dw/d delta`` (degree 5
-   through three points on equal steps, cubic through two otherwise, the
-   tangent ``w + h dw/d delta`` at the first step), and a Newton corrector
-   whose compiled steps also return the tangent and the fine-grid
-   certificate (:meth:`~atl_ocp.newton.NewtonCorrector.solve_certified`;
-   IPOPT is the fallback). Steps
+   solved by natural continuation in ``delta``: a predictor that
+   extrapolates the last six points by a quintic once they are known, and
+   before that (or on uneven steps) Hermite through the last points and
+   their tangents ``dw/d delta`` (the tangent ``w + h dw/d delta`` at the
+   first step), and a Newton corrector whose compiled steps also return the
+   fine-grid certificate and, when the predictor needs it, the tangent
+   (:meth:`~atl_ocp.newton.NewtonCorrector.solve_certified`; IPOPT is the
+   fallback). Steps
    grow after easy corrections and halve after a failed or slow one, and
    every requested ``delta`` is hit exactly. Each point is certified by
    :func:`~atl_ocp.solve.build_solution`.
@@ -687,6 +688,12 @@ def _lagrange_weights(nodes: Sequence[float], x: float) -> np.ndarray:
     return c
 
 
+def _lagrange_checked(nodes: Sequence[float], x: float) -> tuple[np.ndarray, bool]:
+    """:func:`_lagrange_weights` and whether they sum in absolute value to at most 256 (63 on equal steps)."""
+    c = _lagrange_weights(nodes, x)
+    return c, bool(np.sum(np.abs(c)) <= 256.0)
+
+
 def _hermite_weights(nodes: Sequence[float], x: float) -> tuple[np.ndarray, np.ndarray]:
     """Weights of Hermite interpolation on ``nodes`` at ``x``: ``p(x) = sum_i a_i f(x_i) + b_i f'(x_i)``.
 
@@ -782,9 +789,13 @@ class _Natural:
         self.tangent_free = False
         h1 = pd[-1] - pd[-2] if k >= 2 else 0.0
         if k == _HISTORY and h1 > 0:
-            key = ("lagrange",) + tuple(round((x - pd[-1]) / h1, 12) for x in pd[:-1]) + (round(step / h1, 12),)
-            lw = self._cached(key, lambda: _lagrange_weights(list(key[1:-1]) + [0.0], key[-1]))
-            if np.sum(np.abs(lw)) <= 256.0:
+            # the weights depend on the nodes relative to the last one, in units of the last step (the
+            # fifth node is at -1 by that unit, the last at 0)
+            inv, last = 1.0 / h1, pd[-1]
+            key = (round((pd[0] - last) * inv, 12), round((pd[1] - last) * inv, 12),
+                   round((pd[2] - last) * inv, 12), round((pd[3] - last) * inv, 12), round(step * inv, 12))
+            lw, ok = self._cached(key, lambda: _lagrange_checked(list(key[:4]) + [-1.0, 0.0], key[4]))
+            if ok:
                 c = self.c
                 for j, slot in enumerate(slots):  # the ring's rows are in slot order
                     c[slot] = lw[j]
@@ -792,8 +803,8 @@ class _Natural:
                 return np.dot(c, self.HW)
         have = [self.has_t[sl] for sl in slots]
         if k >= 3 and all(have[-3:]) and 0.5 * h1 <= pd[-2] - pd[-3] <= 2.0 * h1 and 0.5 * h1 <= step <= 2.0 * h1:
-            key = ("hermite", round((pd[-3] - pd[-1]) / h1, 12), round(step / h1, 12))
-            a, b = self._cached(key, lambda: _hermite_weights([key[1], -1.0, 0.0], key[2]))
+            key = (round((pd[-3] - pd[-1]) / h1, 12), round(step / h1, 12))
+            a, b = self._cached(key, lambda: _hermite_weights([key[0], -1.0, 0.0], key[1]))
             out = 0.0
             for j, slot in enumerate(slots[-3:]):
                 out = out + a[j] * self.HW[slot] + (b[j] * h1) * self.HT[slot]
@@ -809,7 +820,7 @@ class _Natural:
     def _certify(self, w, delta, status, iters, elapsed, certificate=None):
         t = time.perf_counter()
         try:
-            return build_solution(self.P, w, np.zeros(self.P.n), delta, self.tau, self.tol, status, iters, elapsed,
+            return build_solution(self.P, w, None, delta, self.tau, self.tol, status, iters, elapsed,
                                   certificate=certificate)
         finally:
             self.time_certify += time.perf_counter() - t

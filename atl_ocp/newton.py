@@ -15,8 +15,9 @@ themselves. :class:`NewtonCorrector` runs plain Newton on the same residual
   the same solutions), factorises it by CasADi's sparse QR (structure
   analysed once), takes the step, returns the tangent ``dw/d delta`` from
   the same factorisation and certifies the new iterate on the fine grid.
-  From the Hermite predictor of the continuation nearly every point
-  converges in one step, so a point costs about one call.
+  From the continuation's predictor nearly every point converges in one
+  step, so a point costs about one call (without the tangent once the
+  predictor needs none: :attr:`~atl_ocp.problem.LoopProblem.newton_step_plain`).
 * :meth:`NewtonCorrector.solve` (cold solves, pseudo-arclength, tangents):
   SciPy's sparse LU (SuperLU, natural column order, the fastest of its
   orderings here) on the CSC pattern of ``jac_w`` (CasADi's column-compressed

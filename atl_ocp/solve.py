@@ -844,7 +844,7 @@ def solve_loop(
 def build_solution(
     problem: LoopProblem,
     w: np.ndarray,
-    lam: np.ndarray,
+    lam: np.ndarray | None,
     delta: float,
     tau: float,
     tol: Tolerance,
@@ -861,7 +861,8 @@ def build_solution(
     problem : LoopProblem
         The discretised BVP ``w`` solves.
     w, lam : ndarray
-        Primal solution and constraint multipliers.
+        Primal solution and constraint multipliers (``lam`` None: zeros, as
+        for a Newton solve).
     delta, tau : float
         Overlap and thickness.
     tol : Tolerance
@@ -897,7 +898,7 @@ def build_solution(
         odes, viol = problem.certify(w, delta, tau)
     else:
         odes, viol = np.full(problem.A.nx + problem.B.nx, math.inf), math.inf
-    i_worst = int(np.argmax(odes))
+    i_worst = int(odes.argmax())
     ode = float(odes[i_worst])
     res = max(ode, viol)
     if not (res <= tol.residual) or not (viol <= tol.constraints):
@@ -912,9 +913,10 @@ def build_solution(
         raise SolveError(delta, tau, status, res, detail)
     ix = problem.index
     s1, s2, H_C = float(w[ix.s1]), float(w[ix.s2]), float(w[ix.H_C])
-    uA1 = float(w[problem.A.last][5])
-    uB1 = float(w[problem.B.first][5])
-    w_out, lam_out = np.array(w, dtype=float, copy=True), np.array(lam, dtype=float, copy=True)
+    uA1 = float(w[problem.A.last.start + 5])
+    uB1 = float(w[problem.B.first.start + 5])
+    w_out = np.array(w, dtype=float, copy=True)
+    lam_out = np.zeros(problem.n) if lam is None else np.array(lam, dtype=float, copy=True)
     w_out.flags.writeable = False
     lam_out.flags.writeable = False
     return LoopSolution(

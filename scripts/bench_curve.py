@@ -10,8 +10,8 @@ equations (the paper's 17-condition BVP, regions A and B stacked on xi in
 [0, 1] with the parameters s1, s2, H_C; atl_ocp's Newton steps eliminate the
 quadrature states x, y, s_C, s_I of its collocation system exactly, see
 atl_ocp/reduced.py, which solve_bvp's form of the BVP cannot). Predictors:
-atl_ocp's Hermite through its tangents, solve_bvp's secant (a degree-5
-extrapolation is also timed: solve_bvp's work does not change). Each is tuned
+atl_ocp's quintic through its last six points, solve_bvp's secant (the
+quintic is also timed for solve_bvp: its work does not change). Each is tuned
 to the loosest setting whose largest relative error in gamma over all points,
 against a high-resolution atl_ocp reference, is below 1e-7: for atl_ocp the
 fastest of a list of small meshes that meets it (every point certified as
@@ -303,6 +303,7 @@ def step_breakdown(P, curve, tau):
     out = {k: per_call(lambda e=e: e(v, d, tau)) for k, e in ev.items()}
     out["cert"] = per_call(lambda e=BufferedEvaluator(P.certificate_ode, P.n): e(w, d, tau))
     out["step"] = per_call(lambda: P.certified_step(w, d, tau))
+    out["plain"] = per_call(lambda: P.certified_step(w, d, tau, tangent=False))
     full = BufferedEvaluator(P.newton_step_full, P.n)
     out["full"] = per_call(lambda: full(w, d, tau))
     out["qr"] = out["sqr"] - out["system"]
@@ -500,8 +501,8 @@ def main() -> None:
           f"(imports excluded): {t_atl['first']:.3f} s, ratio {min(t_bvp['times']) / t_atl['first']:.1f}")
     print(f"solve_bvp with its default finite-difference Jacobians (same tol): best {min(t_fd['times']):.3f} s "
           f"(max rel error {t_fd['error']:.2e}), ratio to atl_ocp {min(t_fd['times']) / best:.1f}")
-    print(f"solve_bvp with a degree-5 extrapolation predictor (the order of atl_ocp's quintic Hermite predictor) "
-          f"instead of the secant: best {min(t_p5['times']):.3f} s, {t_p5['jacobians']} Jacobians (secant: "
+    print(f"solve_bvp with a degree-5 extrapolation predictor through its last six solutions (atl_ocp's "
+          f"predictor) instead of the secant: best {min(t_p5['times']):.3f} s, {t_p5['jacobians']} Jacobians (secant: "
           f"{t_bvp['jacobians']}), max rel error {t_p5['error']:.2e}, ratio to atl_ocp {min(t_p5['times']) / best:.1f}")
 
     print("\n=== where the time goes ===")
@@ -520,7 +521,8 @@ def main() -> None:
           f"evaluation {parts['system']:.0f} us + sparse QR factorisation and solves (2 right-hand sides: the step "
           f"and the tangent) {parts['qr']:.0f} us + the full vector, its tangent and its residual "
           f"{parts['expand']:.0f} us + fine-grid ODE check {parts['cert']:.0f} us; the same step on the full "
-          f"system: {parts['full']:.0f} us")
+          f"system: {parts['full']:.0f} us; without the tangent (the continuation's steps once its predictor "
+          f"extrapolates six points): {parts['plain']:.0f} us")
     print(f"solve_bvp (its tuned run in this process, {wall_bvp:.3f} s): fun/bc and Jacobian evaluation {info['eval']:.3f}; sparse LU "
           f"{info['lu']:.3f}; the rest (collocation residuals, Jacobian assembly, mesh refinement, Python) "
           f"{wall_bvp - info['eval'] - info['lu']:.3f}")
