@@ -152,8 +152,9 @@ class ContinuationOptions:
     corrector : {"newton", "ipopt"}
         Corrector of the natural steps. ``"newton"``:
         :meth:`~atl_ocp.newton.NewtonCorrector.solve_certified` (compiled
-        Newton steps that also return the tangent and the certificate) from
-        a Hermite predictor (see ``_Natural.predict``). ``"ipopt"``: IPOPT from the same
+        Newton steps that also return the certificate, and the tangent when
+        the predictor needs it) from the predictor of ``_Natural.predict``
+        (the quintic through the last six points once known). ``"ipopt"``: IPOPT from the same
         predictor (the benchmark compares both). Either way IPOPT, warm-started
         from the last solved loop, is the fallback.
     end_margin : float
@@ -689,9 +690,15 @@ def _lagrange_weights(nodes: Sequence[float], x: float) -> np.ndarray:
 
 
 def _lagrange_checked(nodes: Sequence[float], x: float) -> tuple[np.ndarray, bool]:
-    """:func:`_lagrange_weights` and whether they sum in absolute value to at most 256 (63 on equal steps)."""
-    c = _lagrange_weights(nodes, x)
-    return c, bool(np.sum(np.abs(c)) <= 256.0)
+    """:func:`_lagrange_weights` and whether they sum in absolute value to at most 256 (63 on equal steps).
+
+    Coincident nodes (not reachable from the continuation's steps) give "not usable".
+    """
+    try:
+        c = _lagrange_weights(nodes, x)
+    except ZeroDivisionError:
+        return np.zeros(len(nodes)), False
+    return c, bool(np.all(np.isfinite(c)) and np.sum(np.abs(c)) <= 256.0)
 
 
 def _hermite_weights(nodes: Sequence[float], x: float) -> tuple[np.ndarray, np.ndarray]:
@@ -714,7 +721,7 @@ def _hermite_weights(nodes: Sequence[float], x: float) -> tuple[np.ndarray, np.n
 
 
 class _Natural:
-    """Natural continuation in delta with a Hermite predictor and step control."""
+    """Natural continuation in delta: the predictor of :meth:`predict`, Newton (or IPOPT), step control."""
 
     def __init__(self, problem: LoopProblem, tau: float, opts: ContinuationOptions, tol: Tolerance,
                  newton: NewtonCorrector) -> None:
@@ -813,8 +820,11 @@ class _Natural:
             i0, i1 = slots[-2], slots[-1]
             return _hermite(pd[-2], self.HW[i0], self.HT[i0], pd[-1], self.HW[i1], self.HT[i1], delta)
         if dw is None:
-            dw = self.tangent(sol)
-            self.HT[slots[-1]], self.has_t[slots[-1]] = dw, True
+            if self.has_t[slots[-1]]:  # factorised for an earlier try from this point
+                dw = self.HT[slots[-1]]
+            else:
+                dw = self.tangent(sol)
+                self.HT[slots[-1]], self.has_t[slots[-1]] = dw, True
         return sol.w + step * dw
 
     def _certify(self, w, delta, status, iters, elapsed, certificate=None):
@@ -825,8 +835,8 @@ class _Natural:
         finally:
             self.time_certify += time.perf_counter() - t
 
-    def step(self, sol: LoopSolution, dw: np.ndarray, delta: float):
-        """One corrector solve at ``delta`` from ``sol``.
+    def step(self, sol: LoopSolution, dw: np.ndarray | None, delta: float):
+        """One corrector solve at ``delta`` from ``sol`` (``dw``: its tangent, None if not known).
 
         Returns (solution, tangent at the solution or None, iterations, corrector); solution None on failure.
         """
@@ -872,8 +882,8 @@ class _Natural:
         """``dw/d delta`` at ``sol`` from a fresh factorisation (SuperLU)."""
         return self.nc.tangent(sol.w, sol.delta, self.tau, refactor=True)[:, 0]
 
-    def reach(self, sol: LoopSolution, dw: np.ndarray, target: float):
-        """Continue from ``sol`` to exactly ``target``; returns (solution, tangent, iterations, corrector)."""
+    def reach(self, sol: LoopSolution, dw: np.ndarray | None, target: float):
+        """Continue from ``sol`` to exactly ``target``; returns (solution, tangent or None, iterations, corrector)."""
         total = 0
         corr = "newton"
         while sol.delta != target:

@@ -267,14 +267,17 @@ class LoopProblem:
         the same factorisation. ``J`` is factorised by CasADi's sparse QR
         (its structure analysed once, when the function is built), which at
         this size is faster than SciPy's SuperLU and saves every conversion
-        between CasADi and NumPy inside a step. The last three outputs are
-        the :attr:`certificate` of ``w_new`` on the full system. Only the
-        entries ``w[select]`` of the input are read.
+        between CasADi and NumPy inside a step. Only the entries
+        ``w[select]`` of the input are read.
 
-        The violation ``max |g(w_new)|`` is taken over the reduced conditions
-        at ``v_new``: the full conditions at ``w_new`` are those and the
-        eliminated defects, which ``expand`` satisfies by construction (to
-        round-off; a wrong expansion would also show in the fine-grid ODE
+        The last three outputs certify ``w_new`` like :attr:`certificate`:
+        the fine-grid ODE residuals of all 14 states on the full vector, and
+        the violation ``max |g|`` over the reduced conditions at ``v_new``.
+        The full conditions at ``w_new`` are those (evaluated in another
+        order, so they agree to round-off: on Mesh(36, 6) at delta = 0.45,
+        tau = 0.05, 1.4e-10 against 6.8e-11) and the eliminated defects,
+        which ``expand`` satisfies by construction (``tests/test_reduced.py``
+        checks both; a wrong expansion would also show in the fine-grid
         residuals of ``x, y, s_C, s_I``).
         """
         if self._step is None:
@@ -348,14 +351,16 @@ class LoopProblem:
         Returns
         -------
         w_new : ndarray, shape (n,)
-            The Newton iterate ``w - J(w)^-1 g(w)``.
+            The Newton iterate of the reduced system, expanded
+            (:attr:`newton_step`).
         dw_ddelta : ndarray, shape (n,), or None
-            Tangent ``-J(w)^-1 dg/d delta`` of the family at ``w`` (None
-            without ``tangent``).
+            Tangent ``dw/d delta`` of the family at ``w``, from the same
+            factorisation (None without ``tangent``).
         ode : ndarray
             Fine-grid ODE residuals of ``w_new`` (as in :meth:`certify`).
         violation : float
-            ``max |g(w_new)|`` (``inf`` if anything is not finite).
+            ``max |g|`` of the reduced conditions at ``w_new`` (``inf`` if
+            anything is not finite).
         """
         if tangent:
             if self._step_eval is None:

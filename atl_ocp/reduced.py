@@ -73,6 +73,10 @@ class ReducedSystem:
         ``v = w[select]``: every state but the quadrature states at every
         point, the quadrature states at the interval boundaries, then
         ``s1, s2, H_C``.
+    rows : ndarray of int
+        Positions in the full conditions ``g`` of the reduced conditions:
+        ``system(v)[0]`` equals ``g(expand(v))[rows]`` up to round-off, and
+        the other rows of ``g(expand(v))`` (the eliminated defects) vanish.
     quadrature : dict of str to tuple of int
         The eliminated states of each phase (``"A"``, ``"B"``).
     system : casadi.Function
@@ -122,6 +126,19 @@ class ReducedSystem:
         g = []
         for ph, length in ((problem.A, s1), (problem.B, s2 - s1)):
             g += self._phase(ph, length, rhs[ph.name], full, h)
+        # where each reduced condition sits in the full g: per interval the non-quadrature defects root by
+        # root, then the continuity of every state; then the 17 conditions
+        rows = []
+        off = 0
+        for ph in (problem.A, problem.B):
+            quad = self.quadrature[ph.name]
+            for k in range(N):
+                base = off + k * (d + 1) * ph.nx
+                rows += [base + (j - 1) * ph.nx + i for j in range(1, d + 1) for i in range(ph.nx) if i not in quad]
+                rows += [base + d * ph.nx + i for i in range(ph.nx)]
+            off += N * (d + 1) * ph.nx
+        rows += list(range(problem.n_collocation, problem.n))
+        self.rows = np.array(rows, dtype=np.int64)
         point = lambda ph, q: [full[ph.offset + q * ph.nx + i] for i in range(ph.nx)]  # noqa: E731
         A, B = problem.A, problem.B
         g += problem.conditions(point(A, 0), point(A, A.n_points - 1), point(B, 0), point(B, B.n_points - 1),
@@ -134,6 +151,8 @@ class ReducedSystem:
         self.system_gJ = ca.Function("reduced_system_gJ", [v, p], [gv, Jv], ["v", "p"], ["g", "J"])
         wv = ca.vertcat(*full)
         dv = ca.SX.sym("dv", self.n)
+        # (dw/dv) dv is the tangent dw/d delta for dv = dv/d delta because w(v) does not depend on delta
+        # itself; it does depend on tau (through s_C' = 1 + tau u), so dw/d tau would need d expand/d tau too
         self.expand = ca.Function("expand", [v, p, dv], [wv, ca.jtimes(wv, v, dv), gv], ["v", "p", "dv"],
                                   ["w", "dw", "g"])
         self.expand_w = ca.Function("expand_w", [v, p], [wv, gv], ["v", "p"], ["w", "g"])

@@ -172,7 +172,8 @@ class LoopSolution:
     solve_time : float
         Wall time of the solve in seconds, excluding the NLP build.
     w, lam_g : ndarray
-        Primal solution and constraint multipliers (for warm starts).
+        Primal solution and constraint multipliers (for IPOPT warm starts;
+        zeros when Newton took the last step, which has none).
     samples : int
         Number of arc-length samples of each region's fields.
     """
@@ -626,7 +627,7 @@ def _solve_on(problem, w0, lam0, delta, tau, tol, newton_first=True):
     """
     total = 0
     if newton_first and np.all(np.isfinite(w0)):
-        r = problem.newton(_cold_newton_options(tol)).solve_certified(w0, delta, tau)
+        r = problem.newton(_cold_newton_options(tol)).solve_certified(w0, delta, tau, tangent=False)
         total += r.iterations
         if r.converged and r.violation <= tol.constraints and not _plausible(problem, r.w):
             return r.w, np.zeros(problem.n), "Newton: converged", total, True, r.violation
@@ -661,8 +662,10 @@ def _cold_path(problem, delta, tau, tol, newton_first=True):
     """Cold start: circle guess at tau = 0, then homotopy in tau if needed.
 
     With ``newton_first`` the loop at tau = 0 is solved by IPOPT from the
-    circle on :data:`COLD_MESH` and carried to ``problem``'s mesh by Newton;
-    if either fails, IPOPT solves from the circle on ``problem``'s mesh.
+    circle on :data:`COLD_MESH` and carried to ``problem``'s mesh by Newton
+    (by IPOPT from that loop if Newton fails); if that fails too, or the
+    solve on :data:`COLD_MESH` does, IPOPT solves from the circle on
+    ``problem``'s mesh.
 
     Returns (w, lam, status, iterations, ok, violation, tau_reached); ``tau_reached``
     is the last thickness solved when the homotopy in tau stopped short, else None.
@@ -774,10 +777,12 @@ def solve_loop(
     samples : int, optional
         Number of arc-length samples of each region's fields.
     solver : {"auto", "ipopt"}, optional
-        ``"auto"``: IPOPT solves the loop from the circle (the cold solve);
-        the continuation steps after it (the homotopy in thickness, a warm
-        start from ``guess``, the re-solve on a refined mesh) run plain
-        Newton on the collocation system first (compiled steps, sparse QR;
+        ``"auto"``: IPOPT solves the loop from the circle (the cold solve)
+        on the small :data:`COLD_MESH`, and Newton carries it to ``mesh``
+        (IPOPT from the circle on ``mesh`` if that fails); the continuation
+        steps after it (the homotopy in thickness, a warm start from
+        ``guess``, the re-solve on a refined mesh) run plain Newton on the
+        collocation system first (compiled steps, sparse QR;
         :meth:`~atl_ocp.newton.NewtonCorrector.solve_certified`) with IPOPT
         as the fallback. ``"ipopt"``: IPOPT for every step (every trial step
         accepted, then globalised), for cross-checks. The result's

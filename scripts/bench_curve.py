@@ -466,8 +466,10 @@ def main() -> None:
 
     # --- the comparison: each method timed in a fresh process of its own (a long process slows solve_bvp
     # down by up to 50 % over repeated runs here), the best and the median of its runs
-    # two rounds, the methods alternating, so a slow spell of the machine does not fall on one method only
-    t_atl, t_bvp = {"times": [], "cold": []}, {"times": []}
+    # two rounds, the methods alternating, so a slow spell of the machine does not fall on one method only;
+    # solve_bvp with the secant and with atl_ocp's predictor (the quintic through the last six solutions)
+    t_atl = {"times": [], "cold": []}
+    t_bvp = {1: {"times": []}, 5: {"times": []}}
     for _ in range(2):
         a = worker(["--worker-atl", str(mesh.intervals), str(mesh.degree)], args)
         t_atl["times"] += a["times"]
@@ -475,35 +477,36 @@ def main() -> None:
         t_atl["first"] = min(t_atl.get("first", math.inf), a["first"])
         if "best" not in t_atl or a["best"]["elapsed"] < t_atl["best"]["elapsed"]:
             t_atl["best"] = a["best"]
-        b = worker(["--worker-bvp", repr(bvp_tol)], args)
-        t_bvp["times"] += b["times"]
-        t_bvp["jacobians"] = b["jacobians"]
+        for order, tb in t_bvp.items():
+            b = worker(["--worker-bvp", repr(bvp_tol), "--bvp-order", str(order)], args)
+            tb["times"] += b["times"]
+            tb["jacobians"], tb["error"] = b["jacobians"], b["error"]
     t_fd = worker(["--worker-bvp", repr(bvp_tol), "--fd"], args)
-    t_p5 = worker(["--worker-bvp", repr(bvp_tol), "--bvp-order", "5"], args)
     runs = [atl_curve(tau, args.delta_max, points, mesh) for _ in range(3)]  # for the breakdown below
     atl = sorted(runs, key=lambda c: c.elapsed)[1]
     e_atl = err(atl.gamma)
     P = loop_problem(mesh)
     best, med = min(t_atl["times"]), float(np.median(t_atl["times"]))
-    print("\n=== whole curve, 1 process; each method in a fresh process (best and median of its runs) ===")
+    print("\n=== whole curve, 1 process; each method in fresh processes (two rounds alternating; best and median) ===")
     print(f"atl_ocp  (Mesh({mesh.intervals}, {mesh.degree}), {P.n} unknowns, Newton corrector; {len(t_atl['times'])} runs): "
           f"best {best:.3f} s, median {med:.3f} s   max rel error {e_atl:.2e}   ({1e3 * best / points:.2f} ms/point, "
           f"cold start included)")
-    print(f"solve_bvp (tol={bvp_tol:.0e}, {info['nodes'][0]}-{info['nodes'][1]} nodes, {info['calls']} calls; "
-          f"{len(t_bvp['times'])} runs): best {min(t_bvp['times']):.3f} s, median {np.median(t_bvp['times']):.3f} s   "
-          f"max rel error {e_bvp:.2e}")
-    print(f"ratio solve_bvp / atl_ocp: {min(t_bvp['times']) / best:.1f} (best to best), "
-          f"{np.median(t_bvp['times']) / med:.1f} (median to median)")
+    for order, name in ((1, "secant predictor"), (5, "atl_ocp's predictor, the quintic through the last six solutions")):
+        tb = t_bvp[order]
+        print(f"solve_bvp (tol={bvp_tol:.0e}, {info['nodes'][0]}-{info['nodes'][1]} nodes, {info['calls']} calls, {name}; "
+              f"{len(tb['times'])} runs): best {min(tb['times']):.3f} s, median {np.median(tb['times']):.3f} s   "
+              f"max rel error {tb['error']:.2e}, {tb['jacobians']} Jacobians")
+    fast = min(t_bvp.values(), key=lambda tb: min(tb["times"]))  # the faster solve_bvp
+    b_best, b_med = min(fast["times"]), float(np.median(fast["times"]))
+    print(f"ratio solve_bvp (the faster of the two) / atl_ocp: {b_best / best:.1f} (best to best), "
+          f"{b_med / med:.1f} (median to median)")
     warm = min(t - c for t, c in zip(t_atl["times"], t_atl["cold"]))
     print(f"atl_ocp without its cold start (both then continue from a solved first loop): "
-          f"best {warm:.3f} s, ratio {min(t_bvp['times']) / warm:.1f}")
+          f"best {warm:.3f} s, ratio {b_best / warm:.1f}")
     print(f"atl_ocp's first curve in its process, building its CasADi functions and IPOPT instance for the mesh "
-          f"(imports excluded): {t_atl['first']:.3f} s, ratio {min(t_bvp['times']) / t_atl['first']:.1f}")
-    print(f"solve_bvp with its default finite-difference Jacobians (same tol): best {min(t_fd['times']):.3f} s "
-          f"(max rel error {t_fd['error']:.2e}), ratio to atl_ocp {min(t_fd['times']) / best:.1f}")
-    print(f"solve_bvp with a degree-5 extrapolation predictor through its last six solutions (atl_ocp's "
-          f"predictor) instead of the secant: best {min(t_p5['times']):.3f} s, {t_p5['jacobians']} Jacobians (secant: "
-          f"{t_bvp['jacobians']}), max rel error {t_p5['error']:.2e}, ratio to atl_ocp {min(t_p5['times']) / best:.1f}")
+          f"(imports excluded): {t_atl['first']:.3f} s, ratio {b_best / t_atl['first']:.1f}")
+    print(f"solve_bvp with its default finite-difference Jacobians (same tol, secant; 5 runs): best "
+          f"{min(t_fd['times']):.3f} s (max rel error {t_fd['error']:.2e}), ratio to atl_ocp {min(t_fd['times']) / best:.1f}")
 
     print("\n=== where the time goes ===")
     # the fastest run of the fresh-process workers (a long process such as this one runs slower)
@@ -536,7 +539,7 @@ def main() -> None:
           f"{100 * (1 - ip['linear'] / ip['overall']):.0f}%")
     corr = steps_t
     print(f"corrector alone: compiled Newton steps {corr:.3f} s vs IPOPT called directly {ip['wall']:.3f} s "
-          f"(ratio {ip['wall'] / corr:.1f}); solve_bvp (best) / Newton corrector alone {min(t_bvp['times']) / corr:.1f}")
+          f"(ratio {ip['wall'] / corr:.1f}); solve_bvp (best) / Newton corrector alone {b_best / corr:.1f}")
 
     print("\n=== Newton vs IPOPT corrector (same mesh, same points, certification included) ===")
     ipc = atl_curve(tau, args.delta_max, points, mesh, corrector="ipopt")

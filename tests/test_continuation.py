@@ -314,16 +314,20 @@ def test_predictor_is_the_quintic_hermite_on_equal_steps_and_the_cubic_otherwise
 
     nat = _Natural.__new__(_Natural)
     nat._reset_history()
-    for x in (0.06, 0.08, 0.1, 0.12, 0.14):  # the ring of the last three points wraps around
+    for x in (0.1, 0.12, 0.14):  # three points: the quintic Hermite through them
         nat._push(x, f(x), df(x))
     np.testing.assert_allclose(nat.predict(Point(), df(0.14), 0.16), f(0.16), rtol=1e-10, atol=1e-11)
     assert not nat.tangent_free
-    # six points known: the quintic through them, no tangent needed (the tangents pushed are None)
+    # six points known: the quintic through them, no tangent needed (the tangents pushed are None); nine
+    # pushed, so the ring of six has wrapped and its rows are out of order; two steps, each predicted twice
+    # (the second time from the cached weights)
     nat._reset_history()
-    for x in (0.04, 0.06, 0.08, 0.1, 0.12, 0.14):
+    for x in (-0.02, 0.0, 0.02, 0.04, 0.06, 0.08, 0.1, 0.12, 0.14):
         nat._push(x, f(x), None)
-    np.testing.assert_allclose(nat.predict(Point(), None, 0.16), f(0.16), rtol=1e-10, atol=1e-11)
-    assert nat.tangent_free
+    assert nat.slots != sorted(nat.slots)
+    for target in (0.16, 0.15, 0.16, 0.15):
+        np.testing.assert_allclose(nat.predict(Point(), None, target), f(target), rtol=1e-10, atol=1e-11)
+        assert nat.tangent_free
     # six points so unevenly spaced that their extrapolation would amplify errors: Hermite instead
     nat._reset_history()
     xs = (0.1, 0.1001, 0.1002, 0.1003, 0.1004, 0.14)

@@ -18,7 +18,7 @@ def test_quadrature_states_are_those_no_derivative_depends_on():
 @pytest.mark.parametrize("mesh", [Mesh(3, 8), Mesh(5, 4, "radau")])
 def test_reduced_conditions_are_the_full_conditions_at_the_expanded_vector(mesh):
     """At any reduced vector (not a solution), the expanded vector satisfies every eliminated defect and the
-    reduced conditions are the remaining full conditions, value for value."""
+    reduced conditions are the remaining full conditions, row for row."""
     P = loop_problem(mesh)
     R = P.reduced
     assert R.n == P.n - sum(len(q) * mesh.intervals * mesh.degree for q in R.quadrature.values())
@@ -34,13 +34,16 @@ def test_reduced_conditions_are_the_full_conditions_at_the_expanded_vector(mesh)
         w = np.asarray(w).ravel()
         np.testing.assert_allclose(np.asarray(g_e).ravel(), np.asarray(R.system(v, p)[0]).ravel(), rtol=1e-14, atol=1e-14)
         np.testing.assert_array_equal(w[R.select], v)  # the kept unknowns are copied
-        g_full = np.abs(np.asarray(P.g(w, p)).ravel())
-        g_red = np.abs(np.asarray(R.system(v, p)[0]).ravel())
+        g_full = np.asarray(P.g(w, p)).ravel()
+        g_red = np.asarray(R.system(v, p)[0]).ravel()
         # round-off of a condition: 1e-15 of its largest term, |w| |C| / h (the differentiation matrix)
         eps = 1e-15 * np.max(np.abs(w)) * np.abs(P.A.C).sum(axis=0).max() * mesh.intervals
-        # the eliminated conditions hold to round-off; the others are the reduced ones
-        np.testing.assert_allclose(np.sort(g_full)[-R.n:], np.sort(g_red), rtol=1e-9, atol=eps)
-        assert np.sort(g_full)[:P.n - R.n].max() <= eps
+        # the reduced conditions are the full ones at their rows, value for value (sign included) ...
+        assert len(set(R.rows.tolist())) == R.n
+        np.testing.assert_allclose(g_full[R.rows], g_red, rtol=1e-9, atol=eps)
+        # ... and the eliminated ones hold to round-off
+        others = np.setdiff1d(np.arange(P.n), R.rows)
+        assert len(others) == P.n - R.n and np.max(np.abs(g_full[others])) <= eps
 
 
 def test_reduced_and_full_newton_steps_reach_the_same_solution():
