@@ -780,14 +780,15 @@ class _Natural:
            extrapolation weights sum in absolute value to at most 256 (63 on
            equal steps), so it does not amplify the points' errors much; it
            needs no tangent, so the corrector can skip it;
-        2. Hermite through the last points and their tangents: degree 5
+        2. Hermite through the last points and their tangents, when the
+           corrector returned them (before six points are known): degree 5
            through three when they and ``delta`` are nearly equally spaced
            (steps within a factor 2 of each other), else the cubic through
            the last two for an extrapolation at most three times the length
            of its interval (beyond that its cubic term amplifies the error of
            the interval's ends);
         3. the tangent ``w + (delta - delta_0) dw/d delta`` (factorised now
-           if the corrector returned none).
+           if the corrector returned none, and kept for a retry).
         """
         if not self.pd or self.pd[-1] != sol.delta:
             self._push(sol.delta, sol.w, dw, reset=True)

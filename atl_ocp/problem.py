@@ -274,8 +274,9 @@ class LoopProblem:
         the fine-grid ODE residuals of all 14 states on the full vector, and
         the violation ``max |g|`` over the reduced conditions at ``v_new``.
         The full conditions at ``w_new`` are those (evaluated in another
-        order, so they agree to round-off: on Mesh(36, 6) at delta = 0.45,
-        tau = 0.05, 1.4e-10 against 6.8e-11) and the eliminated defects,
+        order, so they agree to round-off: at a Newton iterate on Mesh(36, 6),
+        delta = 0.45, tau = 0.05, full 1.4e-10 against reduced 6.8e-11) and
+        the eliminated defects,
         which ``expand`` satisfies by construction (``tests/test_reduced.py``
         checks both; a wrong expansion would also show in the fine-grid
         residuals of ``x, y, s_C, s_I``).

@@ -503,8 +503,9 @@ def main() -> None:
     warm = min(t - c for t, c in zip(t_atl["times"], t_atl["cold"]))
     print(f"atl_ocp without its cold start (both then continue from a solved first loop): "
           f"best {warm:.3f} s, ratio {b_best / warm:.1f}")
-    print(f"atl_ocp's first curve in its process, building its CasADi functions and IPOPT instance for the mesh "
-          f"(imports excluded): {t_atl['first']:.3f} s, ratio {b_best / t_atl['first']:.1f}")
+    print(f"atl_ocp's first curve in its process, building the CasADi functions of its mesh and of the 1 x 4 cold "
+          f"mesh and the latter's IPOPT instance (imports excluded): {t_atl['first']:.3f} s, "
+          f"ratio {b_best / t_atl['first']:.1f}")
     print(f"solve_bvp with its default finite-difference Jacobians (same tol, secant; 5 runs): best "
           f"{min(t_fd['times']):.3f} s (max rel error {t_fd['error']:.2e}), ratio to atl_ocp {min(t_fd['times']) / best:.1f}")
 
