@@ -276,7 +276,10 @@ def atl_curve(tau, delta_max, points, mesh, corrector="newton"):
 
 
 def step_breakdown(P, curve, tau):
-    """Cost of one compiled Newton step and of its parts, each timed alone at a point of the curve (us)."""
+    """Cost of one compiled Newton step and of its parts, each timed alone at a point of the curve (us).
+
+    The parts are separate compiled functions, so they add up to about the step (which also slices ``w`` and
+    combines their outputs)."""
     import casadi as ca
 
     from atl_ocp.problem import BufferedEvaluator
@@ -285,12 +288,16 @@ def step_breakdown(P, curve, tau):
     s = solve_loop(float(curve.delta[i]), tau, mesh=P.mesh)
     w, d = np.array(s.w), float(s.delta)
 
-    def per_call(f, n=400):
+    def per_call(f, n=100, batches=7):
+        """Mean time of a call in the fastest of ``batches`` batches of ``n`` calls (noise only adds time)."""
         f()
-        t0 = time.perf_counter()
-        for _ in range(n):
-            f()
-        return 1e6 * (time.perf_counter() - t0) / n
+        best = math.inf
+        for _ in range(batches):
+            t0 = time.perf_counter()
+            for _ in range(n):
+                f()
+            best = min(best, (time.perf_counter() - t0) / n)
+        return 1e6 * best
 
     # the step works on the reduced system (quadrature states eliminated): its parts, each a compiled function
     R = P.reduced
