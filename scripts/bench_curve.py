@@ -420,24 +420,25 @@ def main() -> None:
     def err(g):
         return float(np.max(np.abs(np.asarray(g) / ref.gamma - 1)))
 
-    # --- tune atl_ocp: of the meshes meeting the target, the fastest (median of 3 runs)
-    print("\natl_ocp tuning (meshes N x d with at most ~700 unknowns, Newton corrector; best of 3 runs):")
+    # --- tune atl_ocp: of the meshes meeting the target, the fastest (best of 5 runs in a fresh process: in
+    # this long process the timings drift)
+    print("\natl_ocp tuning (meshes N x d with at most ~700 unknowns, Newton corrector; error here, time as the "
+          "best of 5 runs in a fresh process):")
     chosen = None
     candidates = [(args.atl_intervals, args.atl_degree)] if args.atl_intervals else \
         [(6, 5), (8, 5), (3, 8), (3, 9), (4, 6), (4, 7), (4, 8), (5, 6), (6, 6)]
     for N, d in candidates:
         mesh = Mesh(N, d)
         try:
-            runs = [atl_curve(tau, args.delta_max, points, mesh) for _ in range(3)]
+            c = atl_curve(tau, args.delta_max, points, mesh)
         except SolveError as exc:
             print(f"  {N} x {d}: not certified ({str(exc)[:90]})")
             continue
-        c = runs[0]
         e = err(c.gamma)
-        t_med = min(r.elapsed for r in runs)
-        print(f"  {N} x {d} ({loop_problem(mesh).n} unknowns): max rel error {e:.2e}, {t_med:.4f} s")
-        if e < TARGET and (chosen is None or t_med < chosen[2]):
-            chosen = (mesh, c, t_med)
+        t_best = min(worker(["--worker-atl", str(N), str(d)], args)["times"])
+        print(f"  {N} x {d} ({loop_problem(mesh).n} unknowns): max rel error {e:.2e}, {t_best:.4f} s")
+        if e < TARGET and (chosen is None or t_best < chosen[2]):
+            chosen = (mesh, c, t_best)
     if chosen is None:
         print("  no mesh met the target")
         return
