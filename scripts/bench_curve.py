@@ -14,7 +14,7 @@ atl_ocp's quintic through its last six points, solve_bvp's secant (the
 quintic is also timed for solve_bvp: its work does not change). Each is tuned
 to the loosest setting whose largest relative error in gamma over all points,
 against a high-resolution atl_ocp reference, is below 1e-7: for atl_ocp the
-fastest of a list of small meshes that meets it (every point certified as
+fastest (best of 5 runs in a fresh process) of a list of small meshes that meets it (every point certified as
 always: fine-grid residual below 1e-4, Newton to max |g| <= 1e-10), ``tol``
 for solve_bvp (analytic Jacobians given to it). Then it prints, for one
 process: both wall times (each method timed in fresh processes of its own,
