@@ -49,7 +49,7 @@ from dataclasses import dataclass, field, replace
 from typing import Any, Callable, Literal, Sequence
 
 import numpy as np
-from .collocation import Mesh
+from .collocation import Mesh, lagrange_basis
 from .newton import NewtonCorrector, NewtonOptions
 from .problem import LoopProblem, loop_problem
 from .solve import (
@@ -664,40 +664,18 @@ def _gamma(sol: LoopSolution, criterion: str, at_fold: bool = False) -> float:
     return float(sol.gamma(criterion))
 
 
-def _hermite(d0: float, w0: np.ndarray, t0: np.ndarray, d1: float, w1: np.ndarray, t1: np.ndarray,
-             d: float) -> np.ndarray:
-    """Cubic Hermite extrapolation to ``d`` of the family through ``(d0, w0, t0)`` and ``(d1, w1, t1)``."""
-    h0 = d1 - d0
-    x = (d - d0) / h0
-    x2, x3 = x * x, x * x * x
-    return ((2 * x3 - 3 * x2 + 1) * w0 + (x3 - 2 * x2 + x) * h0 * t0
-            + (3 * x2 - 2 * x3) * w1 + (x3 - x2) * h0 * t1)
-
-
 #: Number of points the natural continuation's predictor keeps (see ``_Natural.predict``).
 _HISTORY = 6
 
 
-def _lagrange_weights(nodes: Sequence[float], x: float) -> np.ndarray:
-    """Weights of polynomial interpolation on ``nodes`` at ``x``: ``p(x) = sum_i c_i f(x_i)``."""
-    k = len(nodes)
-    c = np.ones(k)
-    for i in range(k):
-        for j in range(k):
-            if j != i:
-                c[i] *= (x - nodes[j]) / (nodes[i] - nodes[j])
-    return c
-
-
 def _lagrange_checked(nodes: Sequence[float], x: float) -> tuple[np.ndarray, bool]:
-    """:func:`_lagrange_weights` and whether they sum in absolute value to at most 256 (63 on equal steps).
+    """Lagrange weights on ``nodes`` at ``x`` (``p(x) = sum_i c_i f(x_i)``) and whether they are usable.
 
-    Coincident nodes (not reachable from the continuation's steps) give "not usable".
+    Usable: finite and summing in absolute value to at most 256 (63 for an extrapolation by one of six
+    equal steps). Coincident nodes (not reachable from the continuation's steps) are not usable.
     """
-    try:
-        c = _lagrange_weights(nodes, x)
-    except ZeroDivisionError:
-        return np.zeros(len(nodes)), False
+    with np.errstate(divide="ignore", invalid="ignore"):
+        c = lagrange_basis(np.asarray(nodes, dtype=float), x)[0][0]
     return c, bool(np.all(np.isfinite(c)) and np.sum(np.abs(c)) <= 256.0)
 
 
@@ -707,17 +685,10 @@ def _hermite_weights(nodes: Sequence[float], x: float) -> tuple[np.ndarray, np.n
     With ``l_i`` the Lagrange basis on the nodes, ``a_i = (1 - 2 l_i'(x_i) (x - x_i)) l_i(x)^2`` and
     ``b_i = (x - x_i) l_i(x)^2``; exact for polynomials of degree ``2 len(nodes) - 1``.
     """
-    k = len(nodes)
-    a, b = np.empty(k), np.empty(k)
-    for i in range(k):
-        li, dli = 1.0, 0.0
-        for j in range(k):
-            if j != i:
-                li *= (x - nodes[j]) / (nodes[i] - nodes[j])
-                dli += 1.0 / (nodes[i] - nodes[j])
-        a[i] = (1.0 - 2.0 * dli * (x - nodes[i])) * li * li
-        b[i] = (x - nodes[i]) * li * li
-    return a, b
+    nodes = np.asarray(nodes, dtype=float)
+    l2 = lagrange_basis(nodes, x)[0][0] ** 2
+    dl = np.diag(lagrange_basis(nodes, nodes)[1])  # l_i'(x_i)
+    return (1.0 - 2.0 * dl * (x - nodes)) * l2, (x - nodes) * l2
 
 
 class _Natural:
@@ -811,15 +782,20 @@ class _Natural:
                 return np.dot(c, self.HW)
         have = [self.has_t[sl] for sl in slots]
         if k >= 3 and all(have[-3:]) and 0.5 * h1 <= pd[-2] - pd[-3] <= 2.0 * h1 and 0.5 * h1 <= step <= 2.0 * h1:
+            use = slots[-3:]  # the quintic through three points
             key = (round((pd[-3] - pd[-1]) / h1, 12), round(step / h1, 12))
-            a, b = self._cached(key, lambda: _hermite_weights([key[0], -1.0, 0.0], key[1]))
+        elif k >= 2 and all(have[-2:]) and h1 > 0 and step <= 3.0 * h1:
+            use = slots[-2:]  # the cubic through two
+            key = (round(step / h1, 12),)
+        else:
+            use = None
+        if use is not None:
+            # nodes relative to the last one, in units of the last step (the one before is at -1)
+            a, b = self._cached(key, lambda: _hermite_weights(list(key[:-1]) + [-1.0, 0.0], key[-1]))
             out = 0.0
-            for j, slot in enumerate(slots[-3:]):
+            for j, slot in enumerate(use):
                 out = out + a[j] * self.HW[slot] + (b[j] * h1) * self.HT[slot]
             return out
-        if k >= 2 and all(have[-2:]) and h1 > 0 and step <= 3.0 * h1:
-            i0, i1 = slots[-2], slots[-1]
-            return _hermite(pd[-2], self.HW[i0], self.HT[i0], pd[-1], self.HW[i1], self.HT[i1], delta)
         if dw is None:
             if self.has_t[slots[-1]]:  # factorised for an earlier try from this point
                 dw = self.HT[slots[-1]]

@@ -33,7 +33,7 @@ from typing import Callable
 import numpy as np
 from scipy.interpolate import CubicSpline
 
-from .collocation import Mesh
+from .collocation import Mesh, lagrange_basis
 from .io import atomic_write_text
 from .solve import DEFAULT_MESH, TAU_MAX, LoopSolution, SolveError, Tolerance, max_overlap, solve_loop
 
@@ -218,15 +218,6 @@ def gamma_c_zero_overlap(
     return cubic, abs(cubic - quad)
 
 
-def _lagrange_weights(nodes: np.ndarray, t: float) -> np.ndarray:
-    w = np.ones(len(nodes))
-    for i, ti in enumerate(nodes):
-        for j, tj in enumerate(nodes):
-            if i != j:
-                w[i] *= (t - tj) / (ti - tj)
-    return w
-
-
 @dataclass(frozen=True)
 class GammaTable:
     """gamma_c(delta, tau) for one criterion, traced on a grid and interpolated.
@@ -305,7 +296,7 @@ class GammaTable:
         j = int(np.searchsorted(self.taus, tau)) - 1  # taus[j] < tau < taus[j+1]
         j0 = int(np.clip(j - (k // 2 - 1), 0, n - k))
         idx = np.arange(j0, j0 + k)
-        return idx, _lagrange_weights(self.taus[idx], tau)
+        return idx, lagrange_basis(np.asarray(self.taus[idx], dtype=float), tau)[0][0]
 
     def gamma(self, delta: float | np.ndarray, tau: float | np.ndarray) -> np.ndarray | float:
         """Interpolated gamma_c; ``nan`` outside the traced domain.

@@ -119,6 +119,9 @@ class LoopProblem:
         every evaluated quantity (not finite if any of them is not). The same
         quantity as :func:`atl_ocp.solve.ode_residual_detail` (NumPy), in one
         compiled call (see :meth:`certify`).
+    certificate_ode : casadi.Function
+        ``certificate_ode(w, p) -> (ode, probe)``: its ODE part alone (the
+        compiled Newton steps take the violation from their own residual).
 
     See Also
     --------
@@ -154,6 +157,7 @@ class LoopProblem:
         self.g = ca.Function("g", [w, p], [gv], ["w", "p"], ["g"])
         self.jac_w = ca.Function("jac_w", [w, p], [ca.jacobian(gv, w)], ["w", "p"], ["J"])
         self.jac_p = ca.Function("jac_p", [w, p], [ca.jacobian(gv, p)], ["w", "p"], ["Jp"])
+        self.certificate_ode = self._certificate_ode_function()
         self.certificate = self._certificate_function()
         self._solvers: dict = {}
         self._g_eval = None  # buffer-bound evaluator of g, made on first use (see residual)
@@ -164,7 +168,6 @@ class LoopProblem:
         self._step_plain = None  # the same without the tangent (see newton_step_plain)
         self._plain_eval = None
         self._reduced = None  # the system without quadrature states (see reduced)
-        self._cert_ode = None  # the certificate without the violation (see certificate_ode)
         self._step_eval = None
 
     @staticmethod
@@ -207,21 +210,19 @@ class LoopProblem:
         assert len(bc) == len(BC_NAMES)
         return bc
 
-    def _certificate_function(self, violation: bool = True) -> ca.Function:
-        """The fine-grid check of a solution as one CasADi function (see the class docstring).
+    def _certificate_ode_function(self) -> ca.Function:
+        """The fine-grid ODE check of a solution as one CasADi function: ``(w, p) -> (ode, probe)``.
 
         Built on MX: the interpolation to the check grid is a sparse matrix
         product and every operation acts on whole vectors, which evaluates
         about three times faster than the same expressions expanded to SX.
-        Without ``violation``: ``(w, p) -> (ode, probe)``, the ODE part only.
         """
         w, p = ca.MX.sym("w", self.n), ca.MX.sym("p", 2)
         tau = p[1]
         s1, s2 = w[self.index.s1], w[self.index.s2]
         xi = check_grid(self.mesh)
         ode = []
-        gv = self.g(w, p) if violation else None
-        probe = ca.sum1(gv) if violation else ca.MX(0)
+        probe = ca.MX(0)
         phases = ((self.A, s1, lambda z: model.rhs_A(z, tau, lib=ca)), (self.B, s2 - s1, lambda z: model.rhs_B(z, lib=ca)))
         for ph, length, rhs in phases:
             M, dM = ph._interpolation_matrices(xi)
@@ -234,17 +235,15 @@ class LoopProblem:
             for i in range(ph.nx):
                 ode.append(ca.mmax(R[i, :]) / ca.fmax(1.0, ca.mmax(ca.fabs(F[i, :]))))
             probe += ca.sum2(ca.sum1(F)) + ca.sum2(ca.sum1(dZ))
-        if not violation:
-            return ca.Function("certificate_ode", [w, p], [ca.vertcat(*ode), probe], ["w", "p"], ["ode", "probe"])
-        return ca.Function("certificate", [w, p], [ca.vertcat(*ode), ca.mmax(ca.fabs(gv)), probe],
-                           ["w", "p"], ["ode", "violation", "probe"])
+        return ca.Function("certificate_ode", [w, p], [ca.vertcat(*ode), probe], ["w", "p"], ["ode", "probe"])
 
-    @property
-    def certificate_ode(self) -> ca.Function:
-        """``certificate_ode(w, p) -> (ode, probe)``: the ODE part of :attr:`certificate` (built on first use)."""
-        if self._cert_ode is None:
-            self._cert_ode = self._certificate_function(violation=False)
-        return self._cert_ode
+    def _certificate_function(self) -> ca.Function:
+        """:attr:`certificate_ode` with ``max |g|`` (see the class docstring)."""
+        w, p = ca.MX.sym("w", self.n), ca.MX.sym("p", 2)
+        ode, probe = self.certificate_ode(w, p)
+        gv = self.g(w, p)
+        return ca.Function("certificate", [w, p], [ode, ca.mmax(ca.fabs(gv)), probe + ca.sum1(gv)],
+                           ["w", "p"], ["ode", "violation", "probe"])
 
     @property
     def reduced(self):
@@ -274,8 +273,8 @@ class LoopProblem:
         the fine-grid ODE residuals of all 14 states on the full vector, and
         the violation ``max |g|`` over the reduced conditions at ``v_new``.
         The full conditions at ``w_new`` are those (evaluated in another
-        order, so they agree to round-off: at a Newton iterate on Mesh(36, 6),
-        delta = 0.45, tau = 0.05, full 1.4e-10 against reduced 6.8e-11) and
+        order, so they agree to round-off: along the tau = 0.05 curve on
+        Mesh(36, 6), full at most 1.3e-10 where the reduced are 6.0e-11) and
         the eliminated defects,
         which ``expand`` satisfies by construction (``tests/test_reduced.py``
         checks both; a wrong expansion would also show in the fine-grid

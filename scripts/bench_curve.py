@@ -49,6 +49,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from atl_ocp import Mesh, solve_loop  # noqa: E402
 from atl_ocp import model  # noqa: E402
+from atl_ocp.collocation import lagrange_basis  # noqa: E402
 from atl_ocp.continuation import ContinuationOptions, trace_limit_curve  # noqa: E402
 from atl_ocp.problem import loop_problem  # noqa: E402
 from atl_ocp.solve import SolveError, Tolerance  # noqa: E402
@@ -243,12 +244,9 @@ def bvp_curve(deltas: np.ndarray, tau: float, start, tol: float, max_nodes: int 
                 d_next = min(cur_d + h, target)
                 xk = sol.x
                 pts = hist[-(order + 1):]
+                lw = lagrange_basis(np.array([dj for dj, _s in pts]), d_next)[0][0]
                 yk, pk = 0.0, 0.0
-                for j, (dj, sj) in enumerate(pts):  # Lagrange extrapolation on the current mesh
-                    lj = 1.0
-                    for m, (dm, _s) in enumerate(pts):
-                        if m != j:
-                            lj *= (d_next - dm) / (dj - dm)
+                for lj, (dj, sj) in zip(lw, pts):  # Lagrange extrapolation on the current mesh
                     yk = yk + lj * (sj.y if sj is sol else sj.sol(xk))
                     pk = pk + lj * sj.p
                 new = run(d_next, xk, yk, pk)

@@ -299,7 +299,12 @@ def test_no_sliver_steps_and_hermite_only_for_short_extrapolation(monkeypatch):
 
 
 def test_predictor_is_the_quintic_hermite_on_equal_steps_and_the_cubic_otherwise():
-    from atl_ocp.continuation import _Natural, _hermite, _hermite_weights, _lagrange_weights
+    from atl_ocp.collocation import lagrange_basis
+    from atl_ocp.continuation import _Natural, _hermite_weights
+
+    def cubic(d0, d1, d):  # the cubic Hermite through (d0, d1) of f, at d
+        a, b = _hermite_weights([d0, d1], d)
+        return a[0] * f(d0) + b[0] * df(d0) + a[1] * f(d1) + b[1] * df(d1)
 
     rng = np.random.default_rng(2)
     c = rng.standard_normal((6, 4))
@@ -331,18 +336,16 @@ def test_predictor_is_the_quintic_hermite_on_equal_steps_and_the_cubic_otherwise
     # six points so unevenly spaced that their extrapolation would amplify errors: Hermite instead
     nat._reset_history()
     xs = (0.1, 0.1001, 0.1002, 0.1003, 0.1004, 0.14)
-    assert np.sum(np.abs(_lagrange_weights(xs, 0.18))) > 256
+    assert np.sum(np.abs(lagrange_basis(np.array(xs), 0.18)[0][0])) > 256
     for x in xs:
         nat._push(x, f(x), df(x))
-    np.testing.assert_allclose(nat.predict(Point(), df(0.14), 0.18),
-                               _hermite(0.1004, f(0.1004), df(0.1004), 0.14, f(0.14), df(0.14), 0.18), rtol=1e-13)
+    np.testing.assert_allclose(nat.predict(Point(), df(0.14), 0.18), cubic(0.1004, 0.14, 0.18), rtol=1e-13)
     assert not nat.tangent_free
     # unequal steps: the cubic through the last two points
     nat._reset_history()
     for x in (0.05, 0.12, 0.14):
         nat._push(x, f(x), df(x))
-    np.testing.assert_allclose(nat.predict(Point(), df(0.14), 0.16),
-                               _hermite(0.12, f(0.12), df(0.12), 0.14, f(0.14), df(0.14), 0.16), rtol=1e-13)
+    np.testing.assert_allclose(nat.predict(Point(), df(0.14), 0.16), cubic(0.12, 0.14, 0.16), rtol=1e-13)
 
 
 def test_arclength_and_natural_corrector_meet_the_constraint_tolerance():

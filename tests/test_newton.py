@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from atl_ocp import Mesh, solve_loop
-from atl_ocp.continuation import _hermite
+from atl_ocp.continuation import _hermite_weights
 from atl_ocp.newton import NewtonCorrector, NewtonOptions
 from atl_ocp.problem import loop_problem
 
@@ -56,7 +56,9 @@ def test_hermite_predictor_is_exact_for_cubics():
     df = lambda d: c[1] + 2 * c[2] * d + 3 * c[3] * d**2  # noqa: E731
     d0, d1 = 0.2, 0.23
     for d in (0.24, 0.26, 0.3):
-        np.testing.assert_allclose(_hermite(d0, f(d0), df(d0), d1, f(d1), df(d1), d), f(d), rtol=1e-12, atol=1e-13)
+        a, b = _hermite_weights([d0, d1], d)
+        np.testing.assert_allclose(a[0] * f(d0) + b[0] * df(d0) + a[1] * f(d1) + b[1] * df(d1), f(d), rtol=1e-12,
+                                   atol=1e-13)
 
 
 def test_failed_evaluation_never_returns_the_previous_result():

@@ -40,7 +40,7 @@ def test_reduced_conditions_are_the_full_conditions_at_the_expanded_vector(mesh)
         eps = 1e-15 * np.max(np.abs(w)) * np.abs(P.A.C).sum(axis=0).max() * mesh.intervals
         # the reduced conditions are the full ones at their rows, value for value (sign included) ...
         assert len(set(R.rows.tolist())) == R.n
-        np.testing.assert_allclose(g_full[R.rows], g_red, rtol=1e-9, atol=eps)
+        np.testing.assert_allclose(g_full[R.rows], g_red, rtol=0, atol=eps)
         # ... and the eliminated ones hold to round-off
         others = np.setdiff1d(np.arange(P.n), R.rows)
         assert len(others) == P.n - R.n and np.max(np.abs(g_full[others])) <= eps
