@@ -17,6 +17,7 @@ the energy at fixed inner-layer length s1 (``front="inner"``), which is what
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
@@ -33,7 +34,7 @@ if TYPE_CHECKING:  # pragma: no cover
 #: Elements per region of the energy discretisation used for a LoopSolution.
 STABILITY_ELEMENTS = 100
 
-__all__ = ["STABILITY_ELEMENTS", "Stability", "reduced_hessian_eigenvalues", "loop_stability", "energy_stability", "polish_kkt"]
+__all__ = ["STABILITY_ELEMENTS", "KKT_TOLERANCE", "Stability", "kkt_floor", "reduced_hessian_eigenvalues", "loop_stability", "energy_stability", "polish_kkt"]
 
 
 @dataclass(frozen=True)
@@ -42,23 +43,39 @@ class Stability:
 
     Parameters
     ----------
-    stable : bool
-        Smallest reduced-Hessian eigenvalue > 0.
+    stable : bool or None
+        Smallest reduced-Hessian eigenvalue > 0; None when the test is
+        undetermined (no KKT point of the energy discretisation was found near
+        the solution, see ``reason``).
     min_eigenvalue : float
-        Smallest eigenvalue of the reduced Hessian (L2 metric of the angle).
+        Smallest eigenvalue of the reduced Hessian (L2 metric of the angle);
+        NaN when undetermined.
     n : int
         Elements per region of the energy discretisation used.
     front : str
         What the overlap constraint holds fixed (``"inner"``: s1, ``"interface"``: s_I(s1)).
     kkt_residual : float
         Residual of the KKT system at the point tested.
+    kkt_floor : float, optional
+        The residual accepted as a KKT point: the larger of 1e-8 and the
+        rounding level ``eps max|J| max|x|`` of the KKT system (which grows as
+        region B shortens, ``delta -> (1 - tau)/2``). NaN when not computed.
+    reason : str, optional
+        Why the test is undetermined (empty when it is not).
     """
 
-    stable: bool
+    stable: bool | None
     min_eigenvalue: float
     n: int
     front: str
     kkt_residual: float
+    kkt_floor: float = float("nan")
+    reason: str = ""
+
+    @property
+    def determined(self) -> bool:
+        """Whether the test gave an answer (``stable`` is True or False)."""
+        return self.stable is not None
 
 
 def reduced_hessian_eigenvalues(
@@ -157,8 +174,44 @@ def polish_kkt(
     return x, lam, res
 
 
+#: Tolerance of the KKT residual for a KKT point, when above the rounding level of the KKT system.
+KKT_TOLERANCE = 1e-8
+
+
+def kkt_floor(prob: EnergyProblem, x: np.ndarray, lam: np.ndarray, p: Sequence[float] | np.ndarray) -> float:
+    """Rounding level of the KKT residual at ``x``: ``eps max|J| max(1, max|x|)``.
+
+    Near the cap ``delta -> (1 - tau)/2`` region B's elements have length
+    ``h_B = (s2 - s1)/n -> 0``; the KKT Jacobian's entries grow like ``1/h_B``
+    and Newton's method stalls at a residual of about a tenth of this level
+    (measured: 7.6e-10 against 4.4e-9 at delta = 0.4999, 4.4e-7 against
+    4.4e-6 at delta = 0.4999999, tau = 0), however many steps it takes.
+
+    Parameters
+    ----------
+    prob : EnergyProblem
+        The discretised problem.
+    x, lam : ndarray
+        Primal point and multipliers.
+    p : sequence of 2 floats
+        Problem parameters.
+
+    Returns
+    -------
+    float
+    """
+    _, J = prob.kkt(x, lam, p)
+    return float(np.finfo(float).eps * np.max(np.abs(np.asarray(J, dtype=float))) * max(1.0, np.max(np.abs(x))))
+
+
 def loop_stability(sol: "LoopSolution", *, n: int = STABILITY_ELEMENTS) -> Stability:
     """Stability of a BVP equilibrium (at fixed s1, which is what the BVP holds).
+
+    The test is *undetermined* (``stable`` None, ``min_eigenvalue`` NaN, the
+    reason in ``reason``) when Newton's method on the KKT system finds no KKT
+    point near ``sol``: its residual stays above both :data:`KKT_TOLERANCE`
+    and the rounding level :func:`kkt_floor` (which dominates as
+    ``delta -> (1 - tau)/2``).
 
     Parameters
     ----------
@@ -171,11 +224,6 @@ def loop_stability(sol: "LoopSolution", *, n: int = STABILITY_ELEMENTS) -> Stabi
     -------
     Stability
         The second-order test, with ``front="inner"``.
-
-    Raises
-    ------
-    ValueError
-        If Newton's method does not reach a KKT point near ``sol``.
     """
     prob = energy_problem(int(n), int(n), "inner")
     thA = lambda s: np.interp(s, sol.A.s, sol.A.theta)  # noqa: E731
@@ -187,13 +235,13 @@ def loop_stability(sol: "LoopSolution", *, n: int = STABILITY_ELEMENTS) -> Stabi
     x0 = prob.from_profile(sol.s1, sol.s2, theta)
     p = [sol.s1, sol.tau]
     x, lam, res = polish_kkt(prob, x0, p)
-    if not res < 1e-8:
-        raise ValueError(
-            f"stability test failed for delta={sol.delta:g}, tau={sol.tau:g}: no KKT point near the solution "
-            f"(residual {res:.2e})"
-        )
+    floor = kkt_floor(prob, x, lam, p) if np.all(np.isfinite(x)) and np.all(np.isfinite(lam)) else math.nan
+    if not res <= max(KKT_TOLERANCE, floor):  # NaN (a diverged Newton) lands here too
+        reason = (f"no KKT point of the energy discretisation ({n} elements per region) near the solution: "
+                  f"residual {res:.2e} above {max(KKT_TOLERANCE, floor):.2e}")
+        return Stability(None, math.nan, int(n), "inner", res, floor, reason)
     ev = reduced_hessian_eigenvalues(prob, x, lam, p)
-    return Stability(bool(ev[0] > 0), float(ev[0]), int(n), "inner", res)
+    return Stability(bool(ev[0] > 0), float(ev[0]), int(n), "inner", res, floor)
 
 
 def energy_stability(es: EnergySolution, *, front: str = "interface") -> Stability:

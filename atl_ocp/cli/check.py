@@ -69,8 +69,11 @@ def run(args: argparse.Namespace) -> int:
         print(cross_check(sol.delta, sol.tau, n=args.n, front=front, bvp=sol).table())
     st, ct = sol.stability, sol.contact
     print()
-    print(f"stability (energy at fixed s1, {st.n} elements): {'stable' if st.stable else 'UNSTABLE'}, "
-          f"smallest reduced-Hessian eigenvalue {st.min_eigenvalue:.6g}")
+    if st.stable is None:
+        print(f"stability (energy at fixed s1, {st.n} elements): undetermined ({st.reason})")
+    else:
+        print(f"stability (energy at fixed s1, {st.n} elements): {'stable' if st.stable else 'UNSTABLE'}, "
+              f"smallest reduced-Hessian eigenvalue {st.min_eigenvalue:.6g}")
     print(f"self-contact: {'physical' if ct.physical else 'NON-PHYSICAL: ' + ct.reason} "
           f"(largest |u| tau/2 {ct.curvature:.4g}; clearance of B to the overlap {ct.clearance_overlap:.4g}, "
           f"of a region to itself {ct.clearance_self:.4g}, tau {sol.tau:g})")

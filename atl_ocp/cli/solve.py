@@ -99,10 +99,10 @@ def format_summary(sol: LoopSolution) -> str:
 
 
 def _stability_text(sol: LoopSolution) -> str:
-    try:
-        return f"{'yes' if sol.stable else 'NO'}   (smallest reduced-Hessian eigenvalue {sol.min_eigenvalue:.6g})"
-    except ValueError as exc:  # the second-order test has no KKT point to work with (delta -> 1/2)
-        return f"not evaluated ({exc})"
+    st = sol.stability
+    if st.stable is None:  # no KKT point of the energy discretisation near the loop (delta -> (1 - tau)/2)
+        return f"undetermined ({st.reason})"
+    return f"{'yes' if st.stable else 'NO'}   (smallest reduced-Hessian eigenvalue {st.min_eigenvalue:.6g})"
 
 
 def contact_text(sol: LoopSolution) -> str:

@@ -33,7 +33,7 @@ if TYPE_CHECKING:  # pragma: no cover
     from atl_ocp.ocp.collocation import Mesh
     from atl_ocp.solving.solve import LoopSolution, Tolerance
 
-__all__ = ["Family", "principal_family", "select_branch", "label_solution", "BRANCHES", "DELTA_START", "S1_MATCH"]
+__all__ = ["Family", "principal_family", "select_branch", "label_solution", "from_family", "BRANCHES", "DELTA_START", "S1_MATCH"]
 
 #: Values of ``solve_loop(..., branch=)``.
 BRANCHES = ("principal", "other", "any")
@@ -239,3 +239,60 @@ def label_solution(sol: "LoopSolution", branch: str, guess: "LoopSolution | None
     if guess is not None:
         return replace(sol, branch=guess.branch or "unchecked")
     return select_branch(sol, branch, mesh, samples)
+
+
+def from_family(delta: float, tau: float, mesh: "Mesh", tolerance: "Tolerance", samples: int = 201) -> "LoopSolution":
+    """The principal loop at ``(delta, tau)`` reached along the family, when the homotopy in thickness failed.
+
+    The homotopy in tau at fixed delta can meet a fold in tau (the fold of
+    the family in delta passes this overlap at a smaller thickness) although
+    the family at ``tau`` itself reaches ``delta``; the loop is then solved
+    from the nearest point of the family traced at ``tau`` on ``mesh``.
+
+    Parameters
+    ----------
+    delta, tau : float
+        The request.
+    mesh : Mesh
+        Mesh of the trace and of the solve.
+    tolerance : Tolerance
+        Certification tolerances.
+    samples : int, optional
+        Field samples.
+
+    Returns
+    -------
+    LoopSolution
+        Labelled ``principal``.
+
+    Raises
+    ------
+    SolveError
+        ``"beyond a fold"`` naming the fold if the family folds below
+        ``delta``; ``"family ended"`` if its trace ended before ``delta``.
+    """
+    from atl_ocp.solving.inputs import MAX_INTERVALS
+    from atl_ocp.solving.solve import build_solution, solve_loop
+
+    for m in (mesh, mesh.refined(2)):  # a trace that lost its certificate on a coarse mesh may fold on a finer one
+        fam = principal_family(tau, m, tolerance)
+        if fam.fold is not None or fam.delta_end >= delta or m.intervals * 2 > MAX_INTERVALS:
+            break
+    if fam.fold is not None and delta > fam.fold:
+        raise SolveError(delta, tau, "beyond a fold", math.nan,
+                         f"the family of loops connected to the circle folds at delta={fam.fold:.8g} for "
+                         f"tau={tau:g}; a loop at larger delta is on another branch (ask for it with "
+                         f"branch='other' / --branch other)")
+    if fam.delta_end < delta:
+        raise SolveError(delta, tau, "family ended", math.nan,
+                         f"the homotopy in thickness failed, and the principal family at tau={tau:g} was traced "
+                         f"only up to delta={fam.delta_end:.6g} ({fam.reason})")
+    i = max(0, int(np.searchsorted(fam.delta, delta)) - 1)
+    problem = loop_problem(fam.mesh)
+    guess = build_solution(problem, fam.w[i], None, float(fam.delta[i]), tau, tolerance, "family point", 0, 0.0)
+    guess = replace(guess, branch="principal")
+    sol = solve_loop(delta, tau, guess=guess, mesh=fam.mesh, tolerance=tolerance, samples=samples)
+    if fam.mesh != mesh:  # traced on the refined mesh: the result is on the mesh asked for
+        sol = solve_loop(delta, tau, guess=sol, mesh=mesh, tolerance=tolerance, samples=samples)
+    return replace(sol, status=sol.status + f" (from the principal family at delta={fam.delta[i]:.6g}: the "
+                                            f"homotopy in thickness at this overlap failed)")

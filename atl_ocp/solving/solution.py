@@ -44,9 +44,12 @@ class SolveError(RuntimeError):
         The solver status (or the name of the check that failed).
     residual : float
         The residual reached (``nan`` if not evaluated).
+    mesh : Mesh or None
+        The mesh of the failed solve, when known (named in the message).
     """
 
-    def __init__(self, delta: float, tau: float, status: str, residual: float, detail: str = "") -> None:
+    def __init__(self, delta: float, tau: float, status: str, residual: float, detail: str = "", *,
+                 mesh: Mesh | None = None) -> None:
         """Record the failed request and build the one-line message.
 
         Parameters
@@ -59,13 +62,17 @@ class SolveError(RuntimeError):
             The residual reached (``nan`` if not evaluated).
         detail : str, optional
             Why it failed; appended to the message in parentheses if not empty.
+        mesh : Mesh, optional
+            The mesh of the failed solve.
         """
-        self.delta, self.tau, self.status, self.residual = delta, tau, status, residual
+        self.delta, self.tau, self.status, self.residual, self.mesh = delta, tau, status, residual, mesh
+        self.detail = detail
         said_ok = any(w in status.lower() for w in ("converged", "succeeded", "success"))
         shown = status
         for word in ("converged", "Solve_Succeeded"):  # the solver finished, but the answer is not certified
             shown = shown.replace(word, "finished")
-        msg = f"loop not solved for delta={delta:.10g}, tau={tau:.10g}: " + (
+        on = f" on the {mesh.intervals} x {mesh.degree} mesh" if mesh is not None else ""
+        msg = f"loop not solved for delta={delta:.10g}, tau={tau:.10g}{on}: " + (
             f"status {shown}, but its result failed the check" if said_ok else f"status {status}")
         if math.isfinite(residual):
             msg += f", residual {residual:.3g}"
@@ -253,13 +260,18 @@ class LoopSolution:
         return loop_stability(self)
 
     @property
-    def stable(self) -> bool:
-        """Whether the equilibrium is a strict local minimum of the energy (reduced Hessian > 0)."""
+    def stable(self) -> bool | None:
+        """Whether the equilibrium is a strict local minimum of the energy (reduced Hessian > 0).
+
+        None when the test is undetermined (``stability.reason`` says why: no KKT
+        point of the energy discretisation was found near the loop, e.g. when
+        region B is too short for its elements as ``delta -> (1 - tau)/2``).
+        """
         return self.stability.stable
 
     @property
     def min_eigenvalue(self) -> float:
-        """Smallest eigenvalue of the reduced Hessian of the discretised energy."""
+        """Smallest eigenvalue of the reduced Hessian of the discretised energy (NaN when undetermined)."""
         return self.stability.min_eigenvalue
 
     @functools.cached_property
@@ -289,8 +301,8 @@ class LoopSolution:
         """
         return {
             "gamma_energy": self.gamma("energy"),
-            "stable": self.stable,
-            "min_eigenvalue": self.min_eigenvalue,
+            "stable": self.stable,  # None (null) when undetermined
+            "min_eigenvalue": self.min_eigenvalue if math.isfinite(self.min_eigenvalue) else None,
             "physical": self.physical,
             "contact": self.contact.to_json(),
             "branch": self.branch,

@@ -14,6 +14,7 @@ from __future__ import annotations
 import functools
 import math
 import time
+from dataclasses import replace
 from typing import Literal
 
 import numpy as np
@@ -126,23 +127,39 @@ def _plausible(problem: LoopProblem, w: np.ndarray) -> str:
     return ""
 
 
-def _solve_on(problem, w0, lam0, delta, tau, tol, newton_first=True):
+def _solve_on(problem, w0, lam0, delta, tau, tol, newton_first=True, ipopt=True):
     """One solve of the collocation system from ``w0``.
 
     With ``newton_first`` (continuation steps): plain Newton first
     (:meth:`~atl_ocp.ocp.newton.NewtonCorrector.solve_certified`: compiled steps
     with sparse QR; IPOPT with every trial step accepted takes the same steps
     at several times the cost per step). Then, or without it (cold solves),
-    IPOPT in that Newton mode, then the globalised IPOPT.
+    IPOPT in that Newton mode, then the globalised IPOPT; with ``ipopt``
+    False, Newton only (a continuation step on a fine mesh, where an IPOPT
+    iteration costs a hundred Newton steps: measured 0.3-0.4 s against 2 ms
+    on 48 x 5; halving the step is the cheaper remedy).
+
+    Newton's iterate is accepted when its violation is within
+    ``tol.constraints`` even if it stopped above its own stopping tolerance
+    ``min(tol.ipopt, tol.constraints)``: on fine meshes the violation stalls
+    at its rounding level between the two (measured 1.9e-10 on 48 x 5 and
+    3.5e-10 on 48 x 7 from a loop of the 24 x 5 mesh), which once sent every
+    such warm start on to IPOPT.
 
     Returns (w, lam, status, iters, ok, violation).
     """
     total = 0
+    w, lam, status, ok, viol = w0, lam0, "not started", False, math.inf
     if newton_first and np.all(np.isfinite(w0)):
         r = problem.newton(_cold_newton_options(tol)).solve_certified(w0, delta, tau, tangent=False)
         total += r.iterations
-        if r.converged and r.violation <= tol.constraints and not _plausible(problem, r.w):
-            return r.w, np.zeros(problem.n), "Newton: converged", total, True, r.violation
+        if r.violation <= tol.constraints and not _plausible(problem, r.w):
+            status = "Newton: converged" if r.converged else (
+                f"Newton: at its rounding level (violation {r.violation:.2g} <= {tol.constraints:g})")
+            return r.w, np.zeros(problem.n), status, total, True, r.violation
+        w, status, viol = r.w, f"Newton: {r.reason}", r.violation
+        if not ipopt:
+            return w, np.zeros(problem.n), status, total, False, viol
     for newton in (True, False):
         w, lam, status, iters, ok = _run_ipopt(problem, w0, lam0, delta, tau, tol, newton=newton)
         total += iters
@@ -170,14 +187,17 @@ def _cold_newton_options(tol: Tolerance):
 COLD_MESH = Mesh(1, 4)
 
 
-def _cold_path(problem, delta, tau, tol, newton_first=True):
+def _cold_path(problem, delta, tau, tol, newton_first=True, ipopt=True):
     """Cold start: circle guess at tau = 0, then homotopy in tau if needed.
 
     With ``newton_first`` the loop at tau = 0 is solved by IPOPT from the
     circle on :data:`COLD_MESH` and carried to ``problem``'s mesh by Newton
     (by IPOPT from that loop if Newton fails); if that fails too, or the
     solve on :data:`COLD_MESH` does, IPOPT solves from the circle on
-    ``problem``'s mesh.
+    ``problem``'s mesh. With ``ipopt`` False (and ``newton_first``) IPOPT
+    runs only on :data:`COLD_MESH`: every step on ``problem``'s mesh is
+    Newton's, so the effort is bounded by Newton steps (at most 30 per
+    step, about ten halvings of the thickness step).
 
     Returns (w, lam, status, iterations, ok, violation, tau_reached); ``tau_reached``
     is the last thickness solved when the homotopy in tau stopped short, else None.
@@ -193,9 +213,11 @@ def _cold_path(problem, delta, tau, tol, newton_first=True):
         total += it_c
         if ok_c:
             w, lam, status, iters, ok, viol = _solve_on(problem, transfer_vector(coarse, wc, problem), None, delta,
-                                                        0.0, tol, newton_first=True)
+                                                        0.0, tol, newton_first=True, ipopt=ipopt)
             total += iters
             status = f"{status} (from IPOPT on the {COLD_MESH.intervals} x {COLD_MESH.degree} mesh: {st_c})"
+    if not ok and not ipopt and newton_first:
+        return w, lam, status, total, False, viol, None
     if not ok:
         # the solve from the circle on this mesh (IPOPT's in every mode); the continuation steps after it are
         # Newton's first
@@ -215,7 +237,7 @@ def _cold_path(problem, delta, tau, tol, newton_first=True):
     t_done, step = 0.0, min(tau, 0.01)
     while t_done < tau:
         t_next = min(tau, t_done + step)
-        w1, lam1, st1, it1, ok1, v1 = _solve_on(problem, w, lam, delta, t_next, tol, newton_first)
+        w1, lam1, st1, it1, ok1, v1 = _solve_on(problem, w, lam, delta, t_next, tol, newton_first, ipopt=ipopt)
         total += it1
         if ok1:
             w, lam, status, viol, t_done = w1, lam1, st1, v1, t_next
@@ -252,6 +274,74 @@ def _delta_homotopy(problem, delta, tol, newton_first=True):
             if abs(step) < 1e-4:
                 return w1, lam1, st1, total, False, v1
     return w, lam, status, total, True, viol
+
+
+def _finer_than_default(mesh: Mesh) -> bool:
+    """Whether ``mesh`` has more collocation points per phase than :data:`DEFAULT_MESH`."""
+    return mesh.intervals * mesh.degree > DEFAULT_MESH.intervals * DEFAULT_MESH.degree
+
+
+def _mesh_name(mesh: Mesh) -> str:
+    return f"{mesh.intervals} x {mesh.degree}"
+
+
+def _cold_failure(problem, w, tau, reached) -> str:
+    """Why a cold path failed, for the message."""
+    if reached is not None:
+        return (f"the homotopy in thickness from tau=0 stopped at tau={reached:.6g}: the family of "
+                f"equilibria at this overlap may end or fold before tau={tau:g} "
+                f"(`atl curve --tau {tau:g}` shows where the family at this thickness ends)")
+    return _plausible(problem, w) or "cold start from a circle did not converge"
+
+
+#: Statuses of a SolveError that refuse a loop for its branch (a finer mesh does not change them).
+BRANCH_REFUSALS = ("beyond a fold", "on the principal branch", "other branch")
+
+
+def _via_default_mesh(problem, delta, tau, tol, samples, branch):
+    """Cold start for an explicit mesh finer than the default: solve as without a mesh, then carry over.
+
+    The default call (:data:`DEFAULT_MESH`, refined as its certificate asks, the
+    branch checked there) is solved first and its certified loop carried to
+    ``problem``'s mesh by Newton (IPOPT from it if Newton fails). The homotopy
+    in thickness at fixed ``delta`` can meet a fold in tau that a fine mesh
+    resolves and the coarse one steps over (``solve_loop(0.2479, 0.1662,
+    mesh=Mesh(48))``: the homotopy on 48 x 5 stops at tau = 0.0956, where the
+    principal family's fold in delta passes this overlap; on 12 x 5 it
+    reaches the loop the principal family has at tau = 0.1662). If the
+    default call fails, the cold path runs on ``problem``'s mesh with Newton
+    only (no IPOPT there), so that its effort stays bounded.
+
+    Returns (coarse, w, lam, status, iterations, ok, violation); ``coarse`` is
+    the default call's loop (None if it failed).
+
+    Raises
+    ------
+    SolveError
+        The default call's refusal of a branch (beyond a fold, ...); or when
+        both ways fail, naming the mesh and what to try.
+    """
+    try:
+        coarse = solve_loop(delta, tau, tolerance=tol, samples=samples, branch=branch)
+    except SolveError as exc:
+        if exc.status in BRANCH_REFUSALS:
+            raise
+        coarse, first = None, exc
+    if coarse is not None:
+        w, lam, status, iters, ok, viol = _solve_on(problem, transfer(coarse, problem), None, delta, tau, tol, True)
+        iters += coarse.iterations
+        if ok:
+            return coarse, w, lam, (f"{status} (carried over from the certified loop on the "
+                                    f"{_mesh_name(coarse.mesh)} mesh: {coarse.status})"), iters, True, viol
+        first = SolveError(delta, tau, status, viol, f"carrying the certified loop of the {_mesh_name(coarse.mesh)} "
+                           f"mesh over to {_mesh_name(problem.mesh)} did not converge", mesh=problem.mesh)
+    w, lam, status, iters, ok, viol, reached = _cold_path(problem, delta, tau, tol, True, ipopt=False)
+    if ok:
+        return None, w, lam, f"{status} (Newton on this mesh; the default call failed)", iters, True, viol
+    why = _cold_failure(problem, w, tau, reached)
+    before = "so did the call without a mesh" if why == first.detail else f"the call without a mesh failed: {first}"
+    raise SolveError(delta, tau, status, viol, f"Newton only on this mesh: {why}; {before}; try a warm start "
+                     f"(guess=) from a nearby loop", mesh=problem.mesh)
 
 
 def solve_loop(
@@ -332,6 +422,7 @@ def solve_loop(
     tol = tolerance or Tolerance()
     problem = loop_problem(mesh)
     t0 = time.perf_counter()
+    carried = None  # the certified loop of the default mesh an explicit fine mesh's solve started from
     if guess is not None:
         if guess.mesh == mesh:
             w0, lam0 = guess.w, guess.lam_g
@@ -339,28 +430,37 @@ def solve_loop(
             w0, lam0 = transfer(guess, problem), None
         w, lam, status, iters, ok, viol = _solve_on(problem, w0, lam0, delta, tau, tol, newton_first)
         if not ok:
-            raise SolveError(delta, tau, status, viol, _plausible(problem, w) or "warm start did not converge")
+            raise SolveError(delta, tau, status, viol, _plausible(problem, w) or "warm start did not converge",
+                             mesh=mesh)
+    elif newton_first and _finer_than_default(mesh):
+        coarse, w, lam, status, iters, ok, viol = _via_default_mesh(problem, delta, tau, tol, samples, branch)
+        if ok:
+            carried = coarse
     else:
         w, lam, status, iters, ok, viol, reached = _cold_path(problem, delta, tau, tol, newton_first)
         if not ok:
-            if reached is not None:
-                detail = (
-                    f"the homotopy in thickness from tau=0 stopped at tau={reached:.6g}: the family of "
-                    f"equilibria at this overlap may end or fold before tau={tau:g} "
-                    f"(`atl curve --tau {tau:g}` shows where the family at this thickness ends)"
-                )
-            else:
-                detail = _plausible(problem, w) or "cold start from a circle did not converge"
-            raise SolveError(delta, tau, status, viol, detail)
+            first = SolveError(delta, tau, status, viol, _cold_failure(problem, w, tau, reached), mesh=mesh)
+            if reached is None or branch == "other":
+                raise first
+            from atl_ocp.solving.branch import DELTA_START, from_family
+
+            if delta <= DELTA_START:
+                raise first
+            return from_family(delta, tau, mesh, tol, samples)  # raises naming the fold, if the family folds
     for attempt in range(refine + 1):
         try:
             sol = build_solution(problem, w, lam, delta, tau, tol, status, iters, time.perf_counter() - t0, samples)
-        except SolveError:
+        except SolveError as exc:
             if attempt == refine or _max_violation(problem, w, delta, tau) > tol.constraints:
+                if exc.mesh is None:
+                    raise SolveError(exc.delta, exc.tau, exc.status, exc.residual, exc.detail,
+                                     mesh=problem.mesh) from None
                 raise
         else:
-            from atl_ocp.solving.branch import label_solution
+            from atl_ocp.solving.branch import S1_MATCH, label_solution
 
+            if carried is not None and abs(sol.s1 - carried.s1) <= 10 * S1_MATCH:
+                return replace(sol, branch=carried.branch)  # the same loop, checked on the default mesh
             return label_solution(sol, branch, guess, mesh, samples)
         # the fine-grid residual is above tolerance: the mesh is too coarse for this shape
         finer = loop_problem(problem.mesh.refined(2))
@@ -369,7 +469,8 @@ def solve_loop(
         iters += it
         problem = finer
         if not ok:
-            raise SolveError(delta, tau, status, viol, f"did not converge on the refined mesh {finer.mesh.intervals} x {finer.mesh.degree}")
+            raise SolveError(delta, tau, status, viol, f"did not converge on the refined mesh {finer.mesh.intervals} x {finer.mesh.degree}",
+                             mesh=finer.mesh)
     raise SolveError(delta, tau, status, math.nan, "mesh refinement exhausted")  # pragma: no cover
 
 
