@@ -22,10 +22,29 @@ The names below are imported on first use, so ``import atl_ocp`` is cheap.
 
 from __future__ import annotations
 
-import importlib
-from typing import Any
+import os as _os
+import sys as _sys
 
-from atl_ocp import _compat
+if _sys.argv and (_os.path.basename(_sys.argv[0]) == "atl"
+                  or (_sys.argv[0] == "-m" and "atl_ocp.cli" in getattr(_sys, "orig_argv", ()))):
+    # The ``atl`` command (the test of atl_ocp.cli.interrupt.running_as_command): from the package's first
+    # statement on, a Ctrl-C exits 130 with one line and no traceback (the command's own handler replaces
+    # this one); only the interpreter's start-up and the console script's first lines come before.
+    import signal as _signal
+
+    def _interrupted(signum, frame):  # pragma: no cover - timing dependent
+        _os.write(2, b"atl: interrupted\n")
+        _os._exit(130)
+
+    try:
+        _signal.signal(_signal.SIGINT, _interrupted)
+    except ValueError:  # not the main thread
+        pass
+
+import importlib  # noqa: E402
+from typing import Any  # noqa: E402
+
+from atl_ocp import _compat  # noqa: E402
 
 __version__ = "0.2.0"
 

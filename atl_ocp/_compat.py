@@ -8,7 +8,6 @@ should import from the subpackages.
 from __future__ import annotations
 
 import importlib
-import importlib.abc
 import importlib.util
 import sys
 
@@ -39,7 +38,7 @@ ALIASES: dict[str, str] = {
 }
 
 
-class _AliasLoader(importlib.abc.Loader):
+class _AliasLoader:  # the loader protocol (not importlib.abc.Loader: importing importlib.abc costs ~25 ms)
     def __init__(self, target: str) -> None:
         self.target = target
 
@@ -50,7 +49,7 @@ class _AliasLoader(importlib.abc.Loader):
         pass
 
 
-class _AliasFinder(importlib.abc.MetaPathFinder):
+class _AliasFinder:  # the meta path finder protocol
     def find_spec(self, fullname, path=None, target=None):
         new = ALIASES.get(fullname)
         if new is None and fullname.startswith("atl_ocp.commands."):

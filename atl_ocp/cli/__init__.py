@@ -23,7 +23,7 @@ from typing import TYPE_CHECKING, Sequence  # noqa: E402
 if TYPE_CHECKING:  # pragma: no cover
     from typing import NoReturn
 
-__all__ = ["main", "build_parser", "COMMANDS", "UsageError", "limit_blas_threads"]
+__all__ = ["main", "build_parser", "COMMANDS", "UsageError", "limit_blas_threads", "mesh_hint"]
 
 #: Command modules under atl_ocp.cli, in the order shown in --help.
 COMMANDS: tuple[str, ...] = ("solve", "demo", "classify", "gc", "racquet", "paths", "check", "curve", "image",
@@ -172,11 +172,44 @@ def main(argv: Sequence[str] | None = None) -> int:
     except RuntimeError as exc:
         if not _is_solve_error(exc):
             raise
-        hint = ""
-        if args is not None and hasattr(args, "intervals") and exc.status not in ("beyond a fold", "on the principal branch", "other branch"):
-            hint = "; a finer mesh may help (e.g. --intervals 48)"
-        print(f"atl: error: {exc}{hint}", file=sys.stderr)
+        print(f"atl: error: {exc}{mesh_hint(args, exc)}", file=sys.stderr)
         return 1
+
+
+def mesh_hint(args: argparse.Namespace | None, exc: BaseException) -> str:
+    """What mesh a failed solve tried and which ``--intervals`` to try next ('' when a mesh cannot help).
+
+    Parameters
+    ----------
+    args : argparse.Namespace or None
+        The parsed arguments (None if parsing had not finished).
+    exc : BaseException
+        The solver's error (its ``mesh``, when set, is the last mesh tried).
+
+    Returns
+    -------
+    str
+        ``"; tried ...; try --intervals M"``, ``"; tried ...; no finer mesh is accepted ..."`` or ``""``.
+    """
+    from atl_ocp.cli.common import DEFAULT_MESH_ARGS, MAX_INTERVALS
+
+    if args is None or not hasattr(args, "intervals"):
+        return ""
+    if getattr(exc, "status", "") in ("beyond a fold", "on the principal branch", "other branch"):
+        return ""  # the branch, not the mesh
+    last = getattr(exc, "mesh", None)
+    d_intervals, d_degree, _ = DEFAULT_MESH_ARGS
+    degree = args.degree or (last.degree if last is not None else d_degree)
+    if args.intervals is None and args.degree is None and args.scheme is None:
+        tried_n = last.intervals if last is not None else d_intervals
+        tried = f"the default mesh {d_intervals} x {d_degree}" + (
+            f", refined up to {tried_n} x {degree}" if tried_n > d_intervals else "")
+    else:
+        tried_n = args.intervals or d_intervals
+        tried = f"--intervals {tried_n}" + (f" --degree {args.degree}" if args.degree else "")
+    if tried_n >= MAX_INTERVALS:
+        return f"; tried {tried}; no finer mesh is accepted ({MAX_INTERVALS} intervals is the largest)"
+    return f"; tried {tried}; a finer mesh may help: try --intervals {min(2 * tried_n, MAX_INTERVALS)}"
 
 
 def _broken_pipe() -> int:
