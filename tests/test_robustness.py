@@ -254,3 +254,74 @@ def test_time_limit_stops_a_long_solve(capsys):
     t0 = time.perf_counter()
     code, _, err = _run(capsys, "--time-limit", "2", "solve", "--delta", "0.3", "--tau", "0.1", "--intervals", "48")
     assert code == 1 and "time limit of 2 s" in err and time.perf_counter() - t0 < 15
+
+
+# ---------------------------------------------------------------------------
+# explicit fine meshes, the stability test near the cap, the failure hint (issue 13, last gaps)
+
+#: Bound (s) on an explicit-mesh solve of the issue on the shared 2-core machine (measured 5-15 s; it raised
+#: after 220-377 s before an explicit fine mesh started as the default call does).
+EXPLICIT_MESH_BOUND = 60.0
+
+
+def test_explicit_fine_mesh_returns_the_default_loop_within_the_bound():
+    import time
+
+    d, t = 0.24786065062080775, 0.16620098514145157
+    default = solve_loop(d, t)
+    t0 = time.perf_counter()
+    fine = solve_loop(d, t, mesh=Mesh(48))
+    assert time.perf_counter() - t0 < EXPLICIT_MESH_BOUND
+    assert fine.mesh == Mesh(48) and fine.residual <= fine.tolerance.residual
+    assert fine.s1 == pytest.approx(default.s1, abs=1e-6) and fine.branch == "principal"
+    assert "carried over from the certified loop" in fine.status
+    # a warm start onto 48 x 7 is Newton's (its violation stalls at 3.5e-10, within tol.constraints = 1e-9)
+    warm = solve_loop(d, t, guess=default, mesh=Mesh(48, 7))
+    assert warm.status.startswith("Newton") and warm.s1 == pytest.approx(default.s1, abs=1e-6)
+
+
+def test_explicit_mesh_beyond_the_fold_is_refused_within_the_bound(capsys):
+    import time
+
+    t0 = time.perf_counter()
+    code, _, err = _run(capsys, "solve", "--delta", "0.3", "--tau", "0.1", "--intervals", "48")
+    assert time.perf_counter() - t0 < EXPLICIT_MESH_BOUND
+    assert code == 1 and "folds at delta=0.2401" in err and "--intervals" not in err and err.count("\n") == 1
+
+
+def test_stability_near_the_cap_is_determined_or_honestly_undetermined(capsys, monkeypatch):
+    import json
+
+    from atl_ocp.analysis import stability
+
+    sol = solve_loop(0.4999993578615936, 0.0)
+    st = sol.stability
+    assert st.determined and st.stable and st.kkt_residual <= st.kkt_floor  # above 1e-8: the rounding level
+    # a KKT system that Newton cannot solve: undetermined, not an exception
+    monkeypatch.setattr(stability, "polish_kkt", lambda prob, x0, p: (x0, [0.0] * 4, 1.0))
+    again = solve_loop(0.3, 0.0)
+    assert again.stable is None and "no KKT point" in again.stability.reason
+    code, out, err = _run(capsys, "solve", "--delta", "0.3")
+    assert code == 0 and "stable       : undetermined (no KKT point" in out
+    code, out, _ = _run(capsys, "solve", "--delta", "0.3", "--json")
+    rec = json.loads(out)
+    assert code == 0 and rec["stable"] is None and rec["min_eigenvalue"] is None
+
+
+@pytest.mark.parametrize("given, last, expected", [
+    ((None, None, None), Mesh(12), "; tried the default mesh 12 x 5; a finer mesh may help: try --intervals 24"),
+    ((None, None, None), Mesh(48), "; tried the default mesh 12 x 5, refined up to 48 x 5; a finer mesh may help: "
+                                   "try --intervals 96"),
+    ((48, None, None), Mesh(48), "; tried --intervals 48; a finer mesh may help: try --intervals 96"),
+    ((150, 6, None), Mesh(150, 6), "; tried --intervals 150 --degree 6; a finer mesh may help: try --intervals 200"),
+    ((200, None, None), Mesh(200), "; tried --intervals 200; no finer mesh is accepted (200 intervals is the largest)"),
+    ((None, 7, None), None, "; tried --intervals 12 --degree 7; a finer mesh may help: try --intervals 24"),
+])
+def test_failure_hint_names_what_was_tried_and_what_next(given, last, expected):
+    import argparse
+
+    from atl_ocp.cli import mesh_hint
+
+    args = argparse.Namespace(intervals=given[0], degree=given[1], scheme=given[2])
+    assert mesh_hint(args, SolveError(0.3, 0.1, "Maximum_Iterations_Exceeded", 1.0, mesh=last)) == expected
+    assert mesh_hint(args, SolveError(0.3, 0.1, "beyond a fold", math.nan)) == ""
