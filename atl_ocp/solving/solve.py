@@ -369,7 +369,16 @@ def solve_loop(
         Warm start (primal and multipliers). Without it the solve starts from
         a circle at tau = 0 and reaches ``tau`` by homotopy in thickness.
     mesh : Mesh, optional
-        Discretisation; :data:`DEFAULT_MESH` if omitted.
+        Discretisation; :data:`DEFAULT_MESH` if omitted. A cold solve on a
+        mesh with more collocation points than the default makes the default
+        call first (its refinement and branch check included) and carries its
+        certified loop over to ``mesh`` by Newton; if the default call fails,
+        the cold path runs on ``mesh`` with Newton steps only (IPOPT only on
+        the one-interval :data:`COLD_MESH`), so the effort stays bounded: the
+        default call's, one carry-over (at most 30 Newton steps and 130 IPOPT
+        iterations), or Newton steps (at most 30 per thickness step, about ten
+        halvings). docs/robustness.md has the measured times (a 48-interval
+        solve of the issue's loop: 7 s where it failed after 377 s).
     refine : int, optional
         How many times the mesh may be doubled when the solve converges but
         the fine-grid residual is above tolerance (sharply curved shapes of
