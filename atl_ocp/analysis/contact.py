@@ -35,6 +35,8 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from atl_ocp.analysis.polyline import Segments, first_crossing
+
 if TYPE_CHECKING:  # pragma: no cover
     from atl_ocp.solving.solve import LoopSolution
 
@@ -184,104 +186,6 @@ def _strip(sol: "LoopSolution", overhang: float):
     return P[keep], S[keep], R[keep], TH[keep], U[keep], partner
 
 
-def _point_segment_distance(X: np.ndarray, P: np.ndarray, body: bool = False):
-    """Distance from every point X to every segment of the polyline P, shape (len(X), len(P) - 1).
-
-    With ``body`` also the distance to the segment's part of the strip's body as a second array: along
-    the normal of the segment where X projects onto it, at an interior vertex only from within the
-    wedge between its two segments' normals, and never beyond the strip's square free ends (infinite
-    where X lies beside no section of that segment).
-    """
-    # component by component on (len(X), len(P) - 1) arrays (no (n, m, 2) temporaries: about twice as fast)
-    ax, ay = P[:-1, 0], P[:-1, 1]
-    abx, aby = P[1:, 0] - ax, P[1:, 1] - ay
-    L2 = np.maximum(abx * abx + aby * aby, 1e-300)
-    apx = X[:, 0:1] - ax[None, :]
-    apy = X[:, 1:2] - ay[None, :]
-    t_raw = (apx * abx + apy * aby) / L2
-    t = np.clip(t_raw, 0.0, 1.0)
-    out = np.hypot(apx - t * abx, apy - t * aby)
-    if not body:
-        return out
-    along = np.where((t_raw >= 0) & (t_raw <= 1), out, np.inf)
-    # interior vertex v (start of segment v, end of v - 1): X beyond the end of v - 1 and before v's start
-    vert = np.hypot(X[:, None, 0] - P[None, 1:-1, 0], X[:, None, 1] - P[None, 1:-1, 1])
-    wedge = (t_raw[:, :-1] > 1) & (t_raw[:, 1:] < 0)
-    vert = np.where(wedge, vert, np.inf)
-    inside = along.copy()
-    inside[:, 1:] = np.minimum(inside[:, 1:], vert)  # vertex at the start of segments 1..m-1
-    inside[:, :-1] = np.minimum(inside[:, :-1], vert)  # and at the end of segments 0..m-2
-    return out, inside
-
-
-def _basin(D: np.ndarray, foot: np.ndarray) -> np.ndarray:
-    """Mask (n, n - 1) of the segments about ``foot[i]`` over which the distance from point i grows.
-
-    From segment ``foot[i]`` (and ``foot[i] - 1``) outwards along the strip, as long as the
-    distance to the next segment does not fall.
-    """
-    n, m = D.shape
-    k = np.arange(m)
-    step = np.diff(D, axis=1)  # step[i, k] = D[i, k+1] - D[i, k]
-    slack = 1e-12
-    fr = np.clip(foot, 0, m - 1)
-    # right end: first k >= foot with step[k] < -slack
-    falls = (step < -slack) & (k[None, :-1] >= fr[:, None])
-    right = np.where(falls.any(axis=1), falls.argmax(axis=1), m - 1)
-    # left end: last k <= foot - 1 with step[k - 1] > slack, i.e. D[k-1] < D[k] (walking left it falls)
-    fl = np.clip(foot - 1, 0, m - 1)
-    rises = (step > slack) & (k[None, :-1] < fl[:, None])
-    last = m - 2 - np.argmax(rises[:, ::-1], axis=1)
-    left = np.where(rises.any(axis=1), last + 1, 0)
-    mask = (k[None, :] >= left[:, None]) & (k[None, :] <= right[:, None])
-    return mask
-
-
-def _crossings(P: np.ndarray, Q: np.ndarray | None = None,
-               skip: np.ndarray | None = None) -> tuple[int, int, float] | None:
-    """First proper crossing of a segment of polyline P with one of Q (P itself if None): (k, l, margin).
-
-    Adjacent segments of one polyline are not compared; ``skip`` (shape (len(P) - 1, len(Q) - 1)) masks
-    other pairs not to test. The margin is the smallest distance of an end point from the other segment's
-    line; crossings within :data:`CROSSING_TOLERANCE` of an end count as touching.
-    """
-    same = Q is None
-    Q = P if same else Q
-    if len(P) < 2 or len(Q) < 2:
-        return None
-    a, b, c, e = P[:-1], P[1:], Q[:-1], Q[1:]
-    # candidates: pairs whose bounding boxes overlap (the orientation tests only for those)
-    lo_p, hi_p = np.minimum(a, b), np.maximum(a, b)
-    lo_q, hi_q = np.minimum(c, e), np.maximum(c, e)
-    cand = ((lo_p[:, None, 0] <= hi_q[None, :, 0]) & (lo_q[None, :, 0] <= hi_p[:, None, 0])
-            & (lo_p[:, None, 1] <= hi_q[None, :, 1]) & (lo_q[None, :, 1] <= hi_p[:, None, 1]))
-    if same:
-        cand = np.triu(cand, 2)  # each pair once, neighbours left out
-    if skip is not None:
-        cand &= ~skip
-    k, l = np.nonzero(cand)
-    if len(k) == 0:
-        return None
-    a, b, c, e = a[k], b[k], c[l], e[l]
-    ab, ce = b - a, e - c
-    Lab = np.maximum(np.hypot(ab[:, 0], ab[:, 1]), 1e-300)
-    Lce = np.maximum(np.hypot(ce[:, 0], ce[:, 1]), 1e-300)
-
-    def side(p0, d, L0, q):  # signed distance of q from the line through p0 along d
-        return (d[:, 0] * (q[:, 1] - p0[:, 1]) - d[:, 1] * (q[:, 0] - p0[:, 0])) / L0
-
-    o1, o2 = side(a, ab, Lab, c), side(a, ab, Lab, e)
-    o3, o4 = side(c, ce, Lce, a), side(c, ce, Lce, b)
-    tol = CROSSING_TOLERANCE
-    ok = (o1 * o2 < 0) & (o3 * o4 < 0)
-    ok &= (np.abs(o1) > tol) & (np.abs(o2) > tol) & (np.abs(o3) > tol) & (np.abs(o4) > tol)
-    if not ok.any():
-        return None
-    i = int(np.argmax(ok))
-    margin = float(min(abs(o1[i]), abs(o2[i]), abs(o3[i]), abs(o4[i])))
-    return int(k[i]), int(l[i]), margin
-
-
 def self_contact(sol: "LoopSolution", *, overhang: float = 0.0) -> Contact:
     """Admissibility test of a loop's body (see the module docstring).
 
@@ -321,7 +225,7 @@ def self_contact(sol: "LoopSolution", *, overhang: float = 0.0) -> Contact:
 
     # 2. crossings of the centreline, then of the faces
     crosses = False
-    cross = _crossings(P)
+    cross = first_crossing(P, tolerance=CROSSING_TOLERANCE)
     if cross is not None:
         k, l, margin = cross
         violations.append(Violation("crossing", str(R[k]), float(S[k]), margin, str(R[l]), float(S[l])))
@@ -339,12 +243,15 @@ def self_contact(sol: "LoopSolution", *, overhang: float = 0.0) -> Contact:
         is_inner = np.r_[np.ones(m, bool), False, np.zeros(m, bool), False]
         reg = R[np.minimum(seg_pt, n - 1)]
         # C's inner face is A's outer face (the glued interface): those sides touch along their length
-        glued = ((is_inner & (reg == "C"))[:, None] & (is_outer & (reg == "A"))[None, :])
-        glued |= glued.T
-        skip = glued
-        skip[0, -1] = skip[-1, 0] = True  # the polyline is closed
+        c_inner, a_outer = is_inner & (reg == "C"), is_outer & (reg == "A")
+        last = len(bound) - 2
+
+        def skip(k, l):
+            closed = ((k == 0) & (l == last)) | ((k == last) & (l == 0))  # the polyline is closed
+            return (c_inner[k] & a_outer[l]) | (c_inner[l] & a_outer[k]) | closed
+
         if not crosses:
-            hit = _crossings(bound, None, skip)
+            hit = first_crossing(bound, None, skip, tolerance=CROSSING_TOLERANCE)
             if hit is not None:
                 k, l, margin = hit
                 a, b = min(seg_pt[k], n - 1), min(seg_pt[l], n - 1)
@@ -358,29 +265,40 @@ def self_contact(sol: "LoopSolution", *, overhang: float = 0.0) -> Contact:
         u_seg = np.maximum(np.abs(U[:-1]), np.abs(U[1:]))
         sag = float(np.max(seg_len**2 * u_seg / 8.0))
         idx = np.arange(n)
-        Dc = _point_segment_distance(P, P)
-        own = _basin(Dc, idx)
-        left_s = np.where(own, seg_mid_s[None, :], np.inf).min(axis=1)
-        right_s = np.where(own, seg_mid_s[None, :], -np.inf).max(axis=1)
+        # the distances of every point to every segment, evaluated only where they can matter
+        # (atl_ocp.analysis.polyline: the same numbers as the dense n x (n - 1) arrays)
+        segs = Segments(P)
+        left, right = segs.basin_ends(P, idx)
+        if np.all(np.diff(seg_mid_s) >= 0):
+            left_s, right_s = seg_mid_s[left], seg_mid_s[right]
+        else:  # pragma: no cover  (S increases along the strip)
+            k = np.arange(n - 1)[None, :]
+            own = (left[:, None] <= k) & (k <= right[:, None])
+            left_s = np.where(own, seg_mid_s[None, :], np.inf).min(axis=1)
+            right_s = np.where(own, seg_mid_s[None, :], -np.inf).max(axis=1)
         interior = (idx > 0) & (idx < n - 1)
         if interior.any():
             exclusion = float(np.min(np.minimum(S - left_s, right_s - S)[interior]))
         worst = None
+        has_partner = partner >= 0
         for face, sign in ((inner, 1.0), (outer, -1.0)):
-            D, Dbody = _point_segment_distance(face, P, body=True)
-            near = _basin(D, idx)
-            has_partner = partner >= 0
-            if has_partner.any():
-                near[has_partner] |= _basin(D[has_partner], partner[has_partner])
-            Dm = np.where(near, np.inf, Dbody)
-            j = np.argmin(Dm, axis=1)
-            dmin = Dm[idx, j] + 0.5 * tau  # as a centreline distance: the layers need tau
-            for i in np.flatnonzero(np.isfinite(dmin)):
-                other = seg_region[j[i]]
-                if R[i] == other:
-                    clear_self = min(clear_self, float(dmin[i]))
-                elif "B" in (R[i], other) or "D" in (R[i], other):
-                    clear_overlap = min(clear_overlap, float(dmin[i]))
+            bounds = segs._bounds(face)
+            near = [segs.basin_ends(face, idx, bounds)]
+            if has_partner.any():  # the basin about the glued partner too (empty where there is none)
+                sub = np.flatnonzero(has_partner)
+                lo2, hi2 = np.ones(n, dtype=int), np.zeros(n, dtype=int)
+                lo2[sub], hi2[sub] = segs.basin_ends(face[sub], partner[sub], tuple(b[sub] for b in bounds))
+                near.append((lo2, hi2))
+            dbody, j = segs.nearest_outside(face, near, bounds)
+            dmin = dbody + 0.5 * tau  # as a centreline distance: the layers need tau
+            fin = np.isfinite(dmin)
+            other = seg_region[j]
+            same = fin & (R == other)
+            with_b = (R == "B") | (other == "B") | (R == "D") | (other == "D")
+            if same.any():
+                clear_self = min(clear_self, float(dmin[same].min()))
+            if (fin & ~same & with_b).any():
+                clear_overlap = min(clear_overlap, float(dmin[fin & ~same & with_b].min()))
             i = int(np.argmin(dmin))
             if worst is None or dmin[i] < worst[0]:
                 worst = (float(dmin[i]), i, int(j[i]))
