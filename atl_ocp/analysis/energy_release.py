@@ -33,8 +33,6 @@ from typing import TYPE_CHECKING
 
 import casadi as ca
 import numpy as np
-import scipy.sparse as sp
-import scipy.sparse.linalg as spla
 
 from atl_ocp.physics import loop as model
 from atl_ocp.ocp.collocation import Mesh, PhaseGrid
@@ -177,14 +175,6 @@ def _energy_functions(mesh: Mesh) -> _EnergyFunctions:
     return _EnergyFunctions(mesh)
 
 
-def _to_csc(J: ca.DM) -> sp.csc_matrix:
-    sparsity = J.sparsity()  # CasADi stores column-compressed, like scipy's csc
-    return sp.csc_matrix(
-        (np.asarray(J.nonzeros(), dtype=float), np.asarray(sparsity.row()), np.asarray(sparsity.colind())),
-        shape=J.shape,
-    )
-
-
 def energy_sensitivity(sol: "LoopSolution") -> EnergySensitivity:
     """Energy of ``sol`` and its parametric sensitivities by the implicit function theorem.
 
@@ -211,11 +201,14 @@ def energy_sensitivity(sol: "LoopSolution") -> EnergySensitivity:
     e = float(e)
     e_w = np.asarray(e_w, dtype=float).ravel()
     e_p = np.asarray(e_p, dtype=float).ravel()
-    Jw = _to_csc(prob.jac_w(sol.w, p))
+    Jw = prob.jac_w(sol.w, p)
     Jp = np.asarray(ca.densify(prob.jac_p(sol.w, p)), dtype=float)
-    try:
-        lam = spla.splu(Jw).solve(e_w, trans="T")  # g_w^T lam = de/dw
-    except RuntimeError as exc:  # singular factor
+    try:  # g_w^T lam = de/dw by CSparse's sparse LU inside CasADi (SciPy's SuperLU gives the same to 1e-9)
+        lu = ca.Linsol("energy_release", "csparse", Jw.sparsity())
+        lu.sfact(Jw)
+        lu.nfact(Jw)
+        lam = np.asarray(lu.solve(Jw, ca.DM(e_w), True), dtype=float).ravel()
+    except RuntimeError as exc:
         raise ValueError(
             f"energy sensitivity undefined at delta={sol.delta:g}, tau={sol.tau:g}: singular Jacobian ({exc})"
         ) from None

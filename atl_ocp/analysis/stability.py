@@ -21,7 +21,6 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
-import scipy.linalg as sla
 
 from atl_ocp.analysis.energy import EnergyProblem, EnergySolution, energy_problem
 
@@ -62,7 +61,8 @@ class Stability:
 
 
 def reduced_hessian_eigenvalues(
-    prob: EnergyProblem, x: np.ndarray, lam: np.ndarray, p: Sequence[float] | np.ndarray
+    prob: EnergyProblem, x: np.ndarray, lam: np.ndarray, p: Sequence[float] | np.ndarray,
+    kkt_jacobian: np.ndarray | None = None,
 ) -> np.ndarray:
     """Eigenvalues (ascending) of the Lagrangian Hessian on the constraints' tangent space.
 
@@ -81,24 +81,49 @@ def reduced_hessian_eigenvalues(
     p : sequence of 2 floats
         Problem parameters ``[delta, tau]`` (``[s1, tau]`` for
         ``front="inner"``).
+    kkt_jacobian : ndarray, optional
+        ``prob.kkt``'s Jacobian at exactly ``(x, lam, p)``, if already
+        evaluated: ``[[hess_x L, jac_x g^T], [jac_x g, 0]]``, whose blocks are
+        used instead of evaluating ``prob.hess_jac``.
 
     Returns
     -------
     ndarray
         Eigenvalues in ascending order.
     """
-    H, Jg = prob.hess_jac(x, lam, p)
-    H = np.asarray(H, dtype=float)
-    Jg = np.asarray(Jg, dtype=float)
+    if kkt_jacobian is not None:
+        nx = prob.layout.size
+        J = np.asarray(kkt_jacobian, dtype=float)
+        H, Jg = J[:nx, :nx], J[nx:, :nx]
+    else:
+        H, Jg = prob.hess_jac(x, lam, p)
+        H = np.asarray(H, dtype=float)
+        Jg = np.asarray(Jg, dtype=float)
     lay = prob.layout
     s1, s2 = x[lay.s1], x[lay.s2]
     m = np.ones(lay.size)
     m[lay.theta_A] = s1 / lay.n_A
     m[lay.theta_B] = (s2 - s1) / lay.n_B
-    Z = sla.null_space(Jg)
+    Z = _null_space(Jg)
     a = Z.T @ H @ Z
     b = Z.T @ (m[:, None] * Z)
-    return sla.eigh(0.5 * (a + a.T), 0.5 * (b + b.T), eigvals_only=True)
+    return _generalised_eigvalsh(0.5 * (a + a.T), 0.5 * (b + b.T))
+
+
+def _null_space(A: np.ndarray) -> np.ndarray:
+    """Orthonormal basis of the null space of ``A`` by SVD (as ``scipy.linalg.null_space``; NumPy only)."""
+    u, s, vh = np.linalg.svd(A, full_matrices=True)
+    tol = (s.max() if s.size else 0.0) * np.finfo(float).eps * max(A.shape)
+    rank = int(np.sum(s > tol))
+    return vh[rank:, :].T.conj()
+
+
+def _generalised_eigvalsh(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Eigenvalues (ascending) of the symmetric-definite pencil ``(a, b)``: those of ``L^-1 a L^-T`` with
+    ``b = L L^T`` (the reduction of LAPACK's sygvd, which ``scipy.linalg.eigh(a, b)`` calls; NumPy only)."""
+    L = np.linalg.cholesky(b)
+    c = np.linalg.solve(L, np.linalg.solve(L, a).T)  # L^-1 (L^-1 a)^T = L^-1 a L^-T (a symmetric)
+    return np.linalg.eigvalsh(0.5 * (c + c.T))
 
 
 def polish_kkt(
@@ -137,6 +162,12 @@ def polish_kkt(
     residual : float
         Largest absolute KKT residual at the last evaluation.
     """
+    return _polish(prob, x0, p, tol, max_iter)[:3]
+
+
+def _polish(prob, x0, p, tol, max_iter):
+    """:func:`polish_kkt`, also returning the KKT Jacobian of the last evaluation (at the returned point if
+    it converged)."""
     nx = prob.layout.size
     x = np.array(x0, dtype=float)
     # least-squares multipliers at the starting point
@@ -145,16 +176,20 @@ def polish_kkt(
     Jg = np.asarray(J, dtype=float)[nx:, :nx]
     lam = -np.linalg.lstsq(Jg.T, grad_f, rcond=None)[0]
     res = np.inf
+    at = None  # the Jacobian evaluated at the current (x, lam)
     for _ in range(max_iter):
         F, J = prob.kkt(x, lam, p)
         F = np.asarray(F, dtype=float).ravel()
+        J = np.asarray(J, dtype=float)
+        at = J
         res = float(np.max(np.abs(F)))
         if res < tol:
             break
-        dz = np.linalg.solve(np.asarray(J, dtype=float), -F)
+        dz = np.linalg.solve(J, -F)
         x = x + dz[:nx]
         lam = lam + dz[nx:]
-    return x, lam, res
+        at = None
+    return x, lam, res, at
 
 
 def loop_stability(sol: "LoopSolution", *, n: int = STABILITY_ELEMENTS) -> Stability:
@@ -186,13 +221,13 @@ def loop_stability(sol: "LoopSolution", *, n: int = STABILITY_ELEMENTS) -> Stabi
 
     x0 = prob.from_profile(sol.s1, sol.s2, theta)
     p = [sol.s1, sol.tau]
-    x, lam, res = polish_kkt(prob, x0, p)
+    x, lam, res, J = _polish(prob, x0, p, 1e-10, 30)
     if not res < 1e-8:
         raise ValueError(
             f"stability test failed for delta={sol.delta:g}, tau={sol.tau:g}: no KKT point near the solution "
             f"(residual {res:.2e})"
         )
-    ev = reduced_hessian_eigenvalues(prob, x, lam, p)
+    ev = reduced_hessian_eigenvalues(prob, x, lam, p, kkt_jacobian=J)  # J None (not converged): evaluated there
     return Stability(bool(ev[0] > 0), float(ev[0]), int(n), "inner", res)
 
 
@@ -213,7 +248,7 @@ def energy_stability(es: EnergySolution, *, front: str = "interface") -> Stabili
     """
     prob = energy_problem(es.n, es.n, front)
     p = [es.delta, es.tau]
-    F, _ = prob.kkt(es.x, es.lam_g, p)
+    F, J = prob.kkt(es.x, es.lam_g, p)
     res = float(np.max(np.abs(np.asarray(F, dtype=float))))
-    ev = reduced_hessian_eigenvalues(prob, es.x, es.lam_g, p)
+    ev = reduced_hessian_eigenvalues(prob, es.x, es.lam_g, p, kkt_jacobian=J)
     return Stability(bool(ev[0] > 0), float(ev[0]), es.n, front, res)

@@ -227,7 +227,8 @@ class Arclength:
 
 def explore(tr: Transcription, newton: NewtonCorrector, w0: np.ndarray, p0: Sequence[float], k: int,
             opts: ContinuationOptions, tol: Tolerance, *, upper: float = math.inf,
-            upper_reason: str = "the end of the parameter's range", path: list | None = None) -> Explored:
+            upper_reason: str = "the end of the parameter's range", path: list | None = None,
+            passing: float | None = None) -> Explored:
     """Follow the family upward in ``p_k`` from the solution ``w0`` until it ends, folds or reaches ``upper``.
 
     Parameters
@@ -252,6 +253,10 @@ def explore(tr: Transcription, newton: NewtonCorrector, w0: np.ndarray, p0: Sequ
         Why the family stops at ``upper`` (for :attr:`Explored.reason`).
     path : list, optional
         Receives every accepted point ``X = (w, p_k)``.
+    passing : float, optional
+        Stop as soon as two accepted points lie above this value of ``p_k``
+        (the points before are those of the whole trace; ``value_end`` is
+        then the last point's value and ``last_w`` its vector).
 
     Returns
     -------
@@ -270,6 +275,7 @@ def explore(tr: Transcription, newton: NewtonCorrector, w0: np.ndarray, p0: Sequ
     folds: list = []
     h_min = 1e-9
     name = tr.problem.parameters[k]
+    above = 0
     while True:
         Y, it, lu = arc.correct(X, t, h)
         bad = "corrector did not converge" if Y is None else arc.admissible(Y)
@@ -293,6 +299,10 @@ def explore(tr: Transcription, newton: NewtonCorrector, w0: np.ndarray, p0: Sequ
         X, t = Y, tn
         if path is not None:
             path.append(X.copy())
+        if passing is not None and X[n] > passing:
+            above += 1
+            if above == 2:
+                return Explored(float(X[n]), f"stopped two points beyond {name}={passing:.8g}", folds, X[:n].copy())
         if it <= opts.easy_iterations:
             h = min(h * 1.5, opts.arclength_max_step)
         elif it > opts.slow_iterations:

@@ -1,30 +1,24 @@
 """Newton corrector on the collocation residual of a transcribed problem.
 
-The problems of this layer are square: as many conditions ``g(w, p) = 0`` as
-unknowns ``w`` (:mod:`atl_ocp.ocp.transcription`). Along a continuation path,
-where every guess is already close, IPOPT's per-call work (its KKT system is
-twice the size, its barrier and filter bookkeeping) costs more than the Newton
-steps themselves. :class:`NewtonCorrector` runs plain Newton on the same
-residual ``g`` with its sparse Jacobian ``jac_w``, in two ways:
+The problems of this layer are square: as many conditions ``g(w, p) = 0`` as unknowns ``w``
+(:mod:`atl_ocp.ocp.transcription`). Along a continuation path, where every guess is already close,
+IPOPT's per-call work (its KKT system is twice the size, its barrier and filter bookkeeping) costs more
+than the Newton steps themselves. :class:`NewtonCorrector` runs plain Newton on the same residual ``g``
+with its sparse Jacobian ``jac_w``, in two ways:
 
-* :meth:`NewtonCorrector.solve_certified` (the continuation's corrector):
-  every step is one call of the compiled
-  :meth:`~atl_ocp.ocp.transcription.Transcription.step_function`, which
-  evaluates the Jacobian of the system with the quadrature states eliminated
-  (:mod:`atl_ocp.ocp.reduced`; for the loop 251 unknowns instead of 395 on
-  ``Mesh(3, 8)``, the same solutions), factorises it by CasADi's sparse QR
-  (structure analysed once), takes the step, returns the tangent ``dw/dp_k``
-  from the same factorisation and certifies the new iterate on the fine
-  grid. From the continuation's predictor nearly every point converges in
-  one step, so a point costs about one call (without the tangent once the
-  predictor needs none).
-* :meth:`NewtonCorrector.solve` (cold solves, pseudo-arclength, tangents):
-  SciPy's sparse LU (SuperLU, natural column order, the fastest of its
-  orderings here) on the CSC pattern of ``jac_w`` (CasADi's column-compressed
-  storage is SciPy's layout), with evaluation buffers set up once so an
-  evaluation writes straight into NumPy arrays; a factorisation is kept for
-  the next step while the residual falls fast, and the kept LU gives the
-  tangent ``dw/dp`` at one back-substitution.
+* :meth:`NewtonCorrector.solve_certified` (the continuation's corrector): every step is one call of the
+  compiled :meth:`~atl_ocp.ocp.transcription.Transcription.step_function`, which evaluates the Jacobian
+  of the system with the quadrature states eliminated (:mod:`atl_ocp.ocp.reduced`; for the loop 251
+  unknowns instead of 395 on ``Mesh(3, 8)``, the same solutions), factorises it by CasADi's sparse QR
+  (structure analysed once), takes the step, returns the tangent ``dw/dp_k`` from the same factorisation
+  and certifies the new iterate on the fine grid. From the continuation's predictor nearly every point
+  converges in one step, so a point costs about one call (without the tangent once the predictor needs
+  none).
+* :meth:`NewtonCorrector.solve` (cold solves, pseudo-arclength, tangents): SciPy's sparse LU (SuperLU,
+  SciPy imported on first use; natural column order, the fastest here) on the CSC pattern of ``jac_w`` (CasADi's
+  column-compressed storage is SciPy's layout), with evaluation buffers set up once so an evaluation
+  writes straight into NumPy arrays; a factorisation is kept for the next step while the residual falls
+  fast, and the kept LU gives the tangent ``dw/dp`` at one back-substitution.
 
 A converged vector is certified by the problem's client (for the loop
 :func:`atl_ocp.solving.solve.build_solution`) before it becomes a solution.
@@ -35,13 +29,16 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
-import scipy.sparse as sps
-import scipy.sparse.linalg as spla
 
 from atl_ocp.ocp.evaluate import BufferedEvaluator
 from atl_ocp.ocp.transcription import Transcription
+
+if TYPE_CHECKING:  # pragma: no cover  (SciPy is imported where the SuperLU path runs)
+    import scipy.sparse as sps
+    import scipy.sparse.linalg as spla
 
 __all__ = ["NewtonOptions", "NewtonResult", "CertifiedResult", "NewtonCorrector", "newton_corrector"]
 
@@ -181,16 +178,15 @@ class NewtonCorrector:
         self._lu = None
         self._lu_at: tuple | None = None  # (w, p) where the kept LU was factorised
         #: cumulative wall time (s) per kind of work, for benchmarks
-        self.timings: dict[str, float] = {"residual": 0.0, "jacobian": 0.0, "factorisation": 0.0, "solve": 0.0,
-                                          "certified_step": 0.0}
-        self.counts: dict[str, int] = {"residual": 0, "jacobian": 0, "factorisation": 0, "solve": 0,
-                                       "certified_step": 0}
+        kinds = ("residual", "jacobian", "factorisation", "solve", "certified_step")
+        self.timings: dict[str, float] = dict.fromkeys(kinds, 0.0)
+        self.counts: dict[str, int] = dict.fromkeys(kinds, 0)
         self._ready = False  # the SuperLU path's evaluators, made on first use (see _setup)
 
     def __getattr__(self, name: str):
         # the evaluators of g and its Jacobians and the bordered pattern are made on first use: the compiled
-        # certified steps (solve_certified) need none of them, so a command that only takes those never
-        # loads g, jac_w and jac_p
+        # certified steps (solve_certified) need none of them (nor SciPy), so a command that only takes
+        # those never loads g, jac_w and jac_p
         if name.startswith("_") and not self.__dict__.get("_ready", True):
             self._setup()
             return object.__getattribute__(self, name)
@@ -275,6 +271,7 @@ class NewtonCorrector:
         scipy.sparse.csc_matrix, shape (n, n)
             The Jacobian (its values copied, the pattern shared).
         """
+        import scipy.sparse as sps  # here, not at the top: the compiled steps need no SciPy
         t = time.perf_counter()
         (Jnz,) = self._Jeval(w, *p)
         J = sps.csc_matrix((Jnz.copy(), self._J_row, self._J_colind), shape=(self.n, self.n))
@@ -323,6 +320,7 @@ class NewtonCorrector:
         scipy.sparse.csc_matrix, shape (n + 1, n + 1)
             The bordered matrix.
         """
+        import scipy.sparse as sps  # here, not at the top: the compiled steps need no SciPy
         t = time.perf_counter()
         n = self.n
         (Jnz,) = self._Jeval(w, *p)
@@ -363,6 +361,7 @@ class NewtonCorrector:
         RuntimeError
             If ``J`` is exactly singular (SuperLU).
         """
+        import scipy.sparse.linalg as spla  # here, not at the top (see jacobian)
         t = time.perf_counter()
         try:
             lu = spla.splu(J, permc_spec="NATURAL", relax=1, panel_size=1, options={"Equil": False})

@@ -17,7 +17,6 @@ from typing import Sequence
 
 import casadi as ca
 import numpy as np
-import scipy.sparse as sps
 
 from atl_ocp.ocp.collocation import Mesh, PhaseGrid, check_grid
 from atl_ocp.ocp.declaration import Ends, FreeBoundaryProblem, Named
@@ -226,6 +225,8 @@ class Transcription:
         product and every operation acts on whole vectors, which evaluates
         about three times faster than the same expressions expanded to SX.
         """
+        import scipy.sparse as sps  # local: only a build of the certificate needs it
+
         w, p = ca.MX.sym("w", self.n), ca.MX.sym("p", self.n_p)
         q, pn = self.named_scalars(w), Named(self.problem.parameters, [p[i] for i in range(self.n_p)])
         xi = check_grid(self.mesh)

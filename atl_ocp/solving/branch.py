@@ -20,7 +20,6 @@ check is skipped.
 
 from __future__ import annotations
 
-import functools
 import math
 from dataclasses import dataclass, field, replace
 from typing import TYPE_CHECKING
@@ -60,6 +59,10 @@ class Family:
         The fold's delta if the trace ended at a fold.
     delta, s1 : ndarray
         The traced points (delta increasing).
+    complete : bool
+        False when the trace was stopped two points beyond the overlap asked
+        about (``until`` of :func:`principal_family`); ``delta_end`` and
+        ``reason`` then say where.
     """
 
     tau: float
@@ -70,6 +73,12 @@ class Family:
     delta: np.ndarray = field(repr=False)
     s1: np.ndarray = field(repr=False)
     w: np.ndarray = field(repr=False)
+    complete: bool = True
+
+    def covers(self, delta: float) -> bool:
+        """Whether this trace answers :func:`select_branch` at ``delta`` as the whole trace would: it is
+        whole, or it has two points beyond ``delta`` (:meth:`s1_at` uses two on either side)."""
+        return self.complete or int(np.sum(self.delta > delta)) >= 2
 
     def s1_at(self, delta: float) -> float:
         """s1 of the family at ``delta`` (cubic through the nearest traced points; NaN outside the trace)."""
@@ -86,8 +95,10 @@ class Family:
         return self.w[i]
 
 
-@functools.lru_cache(maxsize=64)
-def principal_family(tau: float, mesh: "Mesh", tolerance: "Tolerance") -> Family:
+_TRACED: dict = {}
+
+
+def principal_family(tau: float, mesh: "Mesh", tolerance: "Tolerance", until: float | None = None) -> Family:
     """Trace the family connected to the circle at thickness ``tau`` on ``mesh`` (cached).
 
     Parameters
@@ -98,11 +109,30 @@ def principal_family(tau: float, mesh: "Mesh", tolerance: "Tolerance") -> Family
         Discretisation of the trace.
     tolerance : Tolerance
         Certification tolerances.
+    until : float, optional
+        The trace may stop two points beyond this overlap (all that
+        :func:`select_branch` needs at ``delta = until``; the points up to
+        there are those of the whole trace). Default: the whole trace.
 
     Returns
     -------
     Family
+        A cached trace if it covers ``until`` (:meth:`Family.covers`).
     """
+    key = (tau, mesh, tolerance)
+    fam = _TRACED.get(key)
+    if fam is not None and (fam.complete or (until is not None and fam.covers(until))):
+        return fam
+    fam = _trace_family(tau, mesh, tolerance, until)
+    if until is not None and not fam.covers(until):  # (not expected: the trace runs upward) the whole trace
+        fam = _trace_family(tau, mesh, tolerance, None)
+    if len(_TRACED) >= 64:
+        _TRACED.pop(next(iter(_TRACED)))
+    _TRACED[key] = fam
+    return fam
+
+
+def _trace_family(tau: float, mesh: "Mesh", tolerance: "Tolerance", until: float | None) -> Family:
     from atl_ocp.ocp.continuation import ContinuationOptions, explore
     from atl_ocp.solving.solve import solve_loop
 
@@ -112,14 +142,16 @@ def principal_family(tau: float, mesh: "Mesh", tolerance: "Tolerance") -> Family
     sol0 = solve_loop(DELTA_START, tau, mesh=mesh, tolerance=tolerance, branch="any", refine=0)
     path: list = [np.r_[sol0.w, sol0.delta]]
     ex = explore(problem, newton, sol0.w, (sol0.delta, tau), 0, opts, tolerance, upper=0.5 - opts.end_margin,
-                 upper_reason="region B's length 1 - 2 delta tends to zero (delta -> 1/2)", path=path)
+                 upper_reason="region B's length 1 - 2 delta tends to zero (delta -> 1/2)", path=path,
+                 passing=until)
     X = np.array(path)
     n = problem.n
     d = X[:, n]
     keep = np.r_[True, np.diff(d) > 0]  # the trace runs upward in delta up to the fold
     X, d = X[keep], d[keep]
     fold = ex.value_end if ex.reason.startswith("fold") else None
-    return Family(tau, mesh, float(ex.value_end), ex.reason, fold, d, X[:, problem.index.s1], X[:, :n])
+    complete = until is None or not ex.reason.startswith("stopped")
+    return Family(tau, mesh, float(ex.value_end), ex.reason, fold, d, X[:, problem.index.s1], X[:, :n], complete)
 
 
 def _families(sol: "LoopSolution", mesh: "Mesh"):
@@ -131,7 +163,7 @@ def _families(sol: "LoopSolution", mesh: "Mesh"):
         meshes.append(sol.mesh)
     meshes.append(meshes[-1].refined(2))
     for m in meshes:
-        yield principal_family(sol.tau, m, sol.tolerance)
+        yield principal_family(sol.tau, m, sol.tolerance, until=sol.delta)
 
 
 def select_branch(sol: "LoopSolution", branch: str, mesh: "Mesh", samples: int = 201) -> "LoopSolution":

@@ -142,6 +142,7 @@ def _solve_on(problem, w0, lam0, delta, tau, tol, newton_first=True):
         r = problem.newton(_cold_newton_options(tol)).solve_certified(w0, delta, tau, tangent=False)
         total += r.iterations
         if r.converged and r.violation <= tol.constraints and not _plausible(problem, r.w):
+            _CERTIFIED[problem.mesh] = (r.w, delta, tau, (r.ode, r.violation))
             return r.w, np.zeros(problem.n), "Newton: converged", total, True, r.violation
     for newton in (True, False):
         w, lam, status, iters, ok = _run_ipopt(problem, w0, lam0, delta, tau, tol, newton=newton)
@@ -151,6 +152,20 @@ def _solve_on(problem, w0, lam0, delta, tau, tol, newton_first=True):
         if ok:
             break
     return w, lam, status, total, ok, viol
+
+
+#: The certificate of the last iterate a compiled Newton step accepted, per mesh: (w, delta, tau, (ode, violation)).
+#: The step evaluated it on exactly that vector (the check of Transcription.certify), so build_solution need not
+#: evaluate it again (nor load the separate certificate function).
+_CERTIFIED: dict = {}
+
+
+def _certificate_of(problem, w, delta, tau):
+    """The step's certificate of ``w`` if ``w`` is the very array it was computed for, else None."""
+    got = _CERTIFIED.get(problem.mesh)
+    if got is not None and got[0] is w and got[1] == delta and got[2] == tau:
+        return got[3]
+    return None
 
 
 @functools.lru_cache(maxsize=8)
@@ -354,7 +369,8 @@ def solve_loop(
             raise SolveError(delta, tau, status, viol, detail)
     for attempt in range(refine + 1):
         try:
-            sol = build_solution(problem, w, lam, delta, tau, tol, status, iters, time.perf_counter() - t0, samples)
+            sol = build_solution(problem, w, lam, delta, tau, tol, status, iters, time.perf_counter() - t0, samples,
+                                 certificate=_certificate_of(problem, w, delta, tau))
         except SolveError:
             if attempt == refine or _max_violation(problem, w, delta, tau) > tol.constraints:
                 raise
