@@ -254,3 +254,17 @@ def test_time_limit_stops_a_long_solve(capsys):
     t0 = time.perf_counter()
     code, _, err = _run(capsys, "--time-limit", "2", "solve", "--delta", "0.3", "--tau", "0.1", "--intervals", "48")
     assert code == 1 and "time limit of 2 s" in err and time.perf_counter() - t0 < 15
+
+
+def test_family_trace_stopped_beyond_delta_answers_as_the_whole_trace():
+    """The branch check traces the family only two points beyond the delta asked: the same points up to there."""
+    from atl_ocp.solving import branch
+    from atl_ocp.solving.solution import DEFAULT_MESH
+
+    tol = Tolerance()
+    part = branch._trace_family(0.03, DEFAULT_MESH, tol, 0.2)
+    whole = branch._trace_family(0.03, DEFAULT_MESH, tol, None)
+    assert not part.complete and whole.complete and part.covers(0.2) and len(part.delta) < len(whole.delta)
+    k = len(part.delta)
+    assert np.array_equal(part.delta, whole.delta[:k]) and np.array_equal(part.w, whole.w[:k])
+    assert part.s1_at(0.2) == whole.s1_at(0.2)
