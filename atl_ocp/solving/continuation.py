@@ -211,8 +211,18 @@ class _Natural(Predictor):
         return s, None, s.iterations, "ipopt"
 
     def tangent(self, sol: LoopSolution) -> np.ndarray:
-        """``dw/d delta`` at ``sol`` from a fresh factorisation (SuperLU)."""
-        return self.nc.tangent(sol.w, sol.delta, self.tau, refactor=True)[:, 0]
+        """``dw/d delta`` at ``sol`` from a fresh factorisation (the compiled step's sparse QR at ``sol``, the
+        function the corrector calls: no SuperLU, so a curve needs neither SciPy nor ``g``, ``jac_w``, ``jac_p``).
+
+        Raises
+        ------
+        RuntimeError
+            If the Jacobian is singular there (the tangent is not finite).
+        """
+        _w, dw, _ode, _viol = self.P.certified_step(sol.w, sol.delta, self.tau, tangent=True, k=0)
+        if not np.all(np.isfinite(dw)):
+            raise RuntimeError(f"singular Jacobian at delta={sol.delta:g}, tau={self.tau:g}: no tangent")
+        return dw
 
     def reach(self, sol: LoopSolution, dw: np.ndarray | None, target: float):
         """Continue from ``sol`` to exactly ``target``; returns (solution, tangent or None, iterations, corrector)."""
