@@ -9,7 +9,9 @@ Runs ``python -m atl_ocp.cli ...`` (this checkout's package, first on
 prints the best and median wall and CPU time of each, with the machine's load
 average (on a busy machine the CPU time is the steadier number).
 One untimed run of each command goes first (it warms the OS file cache and
-any on-disk cache of the package).
+any on-disk cache of the package, and writes the package's bytecode:
+``PYTHONDONTWRITEBYTECODE`` is dropped from the commands' environment, as an
+installed package has its bytecode compiled).
 """
 
 from __future__ import annotations
@@ -30,6 +32,7 @@ COMMANDS: tuple[tuple[str, ...], ...] = (
     ("--help",),
     ("solve", "--delta", "abc"),
     ("solve", "--delta", "0.2", "--json"),
+    ("solve", "--delta", "0.2", "--tau", "0.03", "--json"),
     ("curve", "--tau", "0.03", "--delta-min", "0.002", "--delta-max", "0.45", "--points", "225",
      "--no-progress"),
 )
@@ -53,6 +56,8 @@ def main() -> None:
     parser.add_argument("--runs", type=int, default=5, help="timed runs per command (default 5)")
     opts = parser.parse_args()
     env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(ROOT), os.environ.get("PYTHONPATH", "")]).rstrip(os.pathsep))
+    # an installed package has its bytecode compiled: without it every run compiles the package's sources
+    env.pop("PYTHONDONTWRITEBYTECODE", None)
     print(f"python {sys.version.split()[0]}; {os.cpu_count()} cores; load average "
           + " ".join(f"{x:.2f}" for x in os.getloadavg()))
     print(f"{'command':<84} {'status':>6} {'wall best':>9} {'median':>7} {'CPU best':>9} {'median':>7}  (s)")

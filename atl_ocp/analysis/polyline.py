@@ -1,13 +1,15 @@
 """Distance and crossing queries of points against a polyline, pruned by blocks of segments.
 
 The engine of the body test (:func:`atl_ocp.analysis.contact.self_contact`). Each query returns
-exactly what the dense evaluation (every point against every segment, an ``n x (n - 1)`` array)
-returns: the same floating-point formulas are evaluated, pair by pair, on the pairs that can matter,
-and a block of :data:`BLOCK` consecutive segments is skipped only when a bound proves that it cannot
-change the answer. ``tests/test_contact_fast.py`` checks this against the dense reference.
+exactly what the dense evaluation (every point against every segment, an ``n x (n - 1)`` array; the
+test's former code, kept as the reference in ``tests/contact_reference.py``) returns: the same
+floating-point formulas are evaluated, pair by pair, on the pairs that can matter, and a block of
+:data:`BLOCK` consecutive segments is skipped only when a bound proves that it cannot change the
+answer. ``tests/test_contact_fast.py`` checks every field of the two verdicts against each other.
+On the 601-point strip of a ``t/L = 0.03`` loop the test takes about a third of the dense one's time.
 
 - :meth:`Segments.basin_ends`: the stretch about a foot segment over which the distance from a point
-  grows (the dense ``_basin`` of :mod:`~atl_ocp.analysis.contact`). A step from segment ``c`` to
+  grows (the reference's ``_basin``). A step from segment ``c`` to
   ``c + 1`` cannot fall when the point lies behind the starts of both segments (the nearest points are
   their starts, and ``|X - v_{c+1}|^2 >= |X - v_c|^2 + |v_{c+1} - v_c|^2``); a bound on the directions
   and extent of a block proves that for all its segments at once, so only the blocks where the strip
@@ -31,7 +33,7 @@ __all__ = ["BLOCK", "Segments", "first_crossing"]
 BLOCK = 8
 #: Safety margin of the bounds (units of length; the rounding of the bounds is about 1e-15).
 MARGIN = 1e-10
-#: Slack of a step of the distance (as in the dense ``_basin``).
+#: Slack of a step of the distance (as in the reference's ``_basin``).
 SLACK = 1e-12
 #: Walks still open for this many points or fewer are finished on all their remaining steps at once.
 TAIL = 32
@@ -342,7 +344,7 @@ def first_crossing(P: np.ndarray, Q: np.ndarray | None = None,
                    tolerance: float, block: int = BLOCK) -> tuple[int, int, float] | None:
     """First proper crossing of a segment of polyline P with one of Q (P itself if None): (k, l, margin).
 
-    Exactly the dense ``_crossings`` of :mod:`~atl_ocp.analysis.contact`: candidates are the pairs
+    Exactly the reference's ``_crossings``: candidates are the pairs
     whose bounding boxes overlap (adjacent segments of one polyline, and pairs for which ``skip(k, l)``
     is true, left out), the first in row-major order that crosses by more than ``tolerance`` from
     every end is returned with its margin (the smallest distance of an end point from the other
