@@ -203,11 +203,15 @@ def energy_sensitivity(sol: "LoopSolution") -> EnergySensitivity:
     e_p = np.asarray(e_p, dtype=float).ravel()
     Jw = prob.jac_w(sol.w, p)
     Jp = np.asarray(ca.densify(prob.jac_p(sol.w, p)), dtype=float)
-    try:  # g_w^T lam = de/dw by CSparse's sparse LU inside CasADi (SciPy's SuperLU gives the same to 1e-9)
+    try:  # g_w^T lam = de/dw by CSparse's sparse LU inside CasADi, with one step of iterative refinement
+        # (without it the ill-conditioned system loses digits: at tau = 0, where gamma_energy = u_A(s1)^2,
+        # 4.8e-10 relative at delta = 0.01 on Mesh(3, 8); refined 1.6e-14, SciPy's SuperLU 3.4e-14)
         lu = ca.Linsol("energy_release", "csparse", Jw.sparsity())
         lu.sfact(Jw)
         lu.nfact(Jw)
         lam = np.asarray(lu.solve(Jw, ca.DM(e_w), True), dtype=float).ravel()
+        r = e_w - np.asarray(ca.mtimes(Jw.T, ca.DM(lam)), dtype=float).ravel()
+        lam = lam + np.asarray(lu.solve(Jw, ca.DM(r), True), dtype=float).ravel()
     except RuntimeError as exc:
         raise ValueError(
             f"energy sensitivity undefined at delta={sol.delta:g}, tau={sol.tau:g}: singular Jacobian ({exc})"
