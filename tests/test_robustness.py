@@ -325,3 +325,17 @@ def test_failure_hint_names_what_was_tried_and_what_next(given, last, expected):
     args = argparse.Namespace(intervals=given[0], degree=given[1], scheme=given[2])
     assert mesh_hint(args, SolveError(0.3, 0.1, "Maximum_Iterations_Exceeded", 1.0, mesh=last)) == expected
     assert mesh_hint(args, SolveError(0.3, 0.1, "beyond a fold", math.nan)) == ""
+
+
+def test_family_trace_stopped_beyond_delta_answers_as_the_whole_trace():
+    """The branch check traces the family only two points beyond the delta asked: the same points up to there."""
+    from atl_ocp.solving import branch
+    from atl_ocp.solving.solution import DEFAULT_MESH
+
+    tol = Tolerance()
+    part = branch._trace_family(0.03, DEFAULT_MESH, tol, 0.2)
+    whole = branch._trace_family(0.03, DEFAULT_MESH, tol, None)
+    assert not part.complete and whole.complete and part.covers(0.2) and len(part.delta) < len(whole.delta)
+    k = len(part.delta)
+    assert np.array_equal(part.delta, whole.delta[:k]) and np.array_equal(part.w, whole.w[:k])
+    assert part.s1_at(0.2) == whole.s1_at(0.2)

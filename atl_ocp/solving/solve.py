@@ -161,6 +161,7 @@ def _solve_on(problem, w0, lam0, delta, tau, tol, newton_first=True, ipopt=True)
                 and r.violation <= tol.constraints:
             status = "Newton: converged" if r.converged else (
                 f"Newton: at its rounding level (violation {r.violation:.2g} <= {tol.constraints:g})")
+            _CERTIFIED[problem.mesh] = (r.w, delta, tau, (r.ode, r.violation))
             return r.w, np.zeros(problem.n), status, total, True, r.violation
         w, status, viol = r.w, f"Newton: {r.reason}", r.violation
         if not ipopt:
@@ -173,6 +174,20 @@ def _solve_on(problem, w0, lam0, delta, tau, tol, newton_first=True, ipopt=True)
         if ok:
             break
     return w, lam, status, total, ok, viol
+
+
+#: The certificate of the last iterate a compiled Newton step accepted, per mesh: (w, delta, tau, (ode, violation)).
+#: The step evaluated it on exactly that vector (the check of Transcription.certify), so build_solution need not
+#: evaluate it again (nor load the separate certificate function).
+_CERTIFIED: dict = {}
+
+
+def _certificate_of(problem, w, delta, tau):
+    """The step's certificate of ``w`` if ``w`` is the very array it was computed for, else None."""
+    got = _CERTIFIED.get(problem.mesh)
+    if got is not None and got[0] is w and got[1] == delta and got[2] == tau:
+        return got[3]
+    return None
 
 
 @functools.lru_cache(maxsize=8)
@@ -463,7 +478,8 @@ def solve_loop(
             return from_family(delta, tau, mesh, tol, samples)  # raises naming the fold, if the family folds
     for attempt in range(refine + 1):
         try:
-            sol = build_solution(problem, w, lam, delta, tau, tol, status, iters, time.perf_counter() - t0, samples)
+            sol = build_solution(problem, w, lam, delta, tau, tol, status, iters, time.perf_counter() - t0, samples,
+                                 certificate=_certificate_of(problem, w, delta, tau))
         except SolveError as exc:
             if attempt == refine or _max_violation(problem, w, delta, tau) > tol.constraints:
                 if exc.mesh is None:
