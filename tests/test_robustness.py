@@ -298,7 +298,7 @@ def test_stability_near_the_cap_is_determined_or_honestly_undetermined(capsys, m
     st = sol.stability
     assert st.determined and st.stable and st.kkt_residual <= st.kkt_floor  # above 1e-8: the rounding level
     # a KKT system that Newton cannot solve: undetermined, not an exception
-    monkeypatch.setattr(stability, "polish_kkt", lambda prob, x0, p: (x0, [0.0] * 4, 1.0))
+    monkeypatch.setattr(stability, "_polish", lambda prob, x0, p, tol, max_iter: (x0, [0.0] * 4, 1.0, None))
     again = solve_loop(0.3, 0.0)
     assert again.stable is None and "no KKT point" in again.stability.reason
     code, out, err = _run(capsys, "solve", "--delta", "0.3")
