@@ -237,8 +237,8 @@ def test_cli_thick_solve_and_curve(tmp_path, capsys):
 
     assert main(["solve", "--delta", "0.2", "--half-twists", "1", "--beta", "100", "--tau", "0.01", "--json"]) == 0
     d = json.loads(capsys.readouterr().out)
-    assert tuple(d) == TWISTED_JSON_KEYS and d["tau"] == 0.01 and d["gamma_energy"] is None
-    assert abs(d["link"] - 0.5) < 1e-6
+    assert tuple(d) == TWISTED_JSON_KEYS and d["tau"] == 0.01
+    assert abs(d["link"] - 0.5) < 1e-6 and 0.5 * d["gamma_paper"] < d["gamma_energy"] < d["gamma_paper"]
     out, fig = tmp_path / "t.csv", tmp_path / "t.png"
     assert main(["curve", "--half-twists", "1", "--beta", "100", "--tau", "0.01", "--points", "2",
                  "--delta-min", "0.15", "--delta-max", "0.2", "--out", str(out), "--plot", str(fig)]) == 0
@@ -246,9 +246,7 @@ def test_cli_thick_solve_and_curve(tmp_path, capsys):
     assert tuple(lines[0].split(",")) == TWISTED_CSV_KEYS and len(lines) == 3
     row = dict(zip(TWISTED_CSV_KEYS, lines[2].split(",")))
     assert float(row["tau"]) == 0.01 and abs(float(row["gamma_paper"]) - d["gamma_paper"]) < 1e-7 * d["gamma_paper"]
-    capsys.readouterr()
-    assert main(["curve", "--half-twists", "1", "--tau", "0.01", "--criterion", "energy", "--out", str(out),
-                 "--plot", str(fig)]) == 2
+    assert abs(float(row["gamma_energy"]) - d["gamma_energy"]) < 1e-7 * d["gamma_energy"]
 
 
 # --- thickness tau > 0 (atl_ocp.problems.twisted_thick, atl_ocp.solving.twisted_thick) -------------------
@@ -262,6 +260,9 @@ def test_thick_untwisted_is_the_planar_loop_with_thickness(delta, tau, beta):
     H_C = planar.w[loop_problem(sol.mesh).index.H_C]
     assert sol.tau == tau and sol.residual < 1e-4 and sol.violation < 1e-9
     assert abs(sol.gamma("paper") - planar.gamma("paper")) < 1e-8 * planar.gamma("paper")
+    # the energy criterion: adjoint sensitivities of the 3-D energy against the planar package's
+    assert abs(sol.gamma("energy") - planar.gamma("energy")) < 1e-8 * planar.gamma("energy")
+    assert abs(sol.energy - planar.energy) < 1e-8 * planar.energy
     assert abs(sol.s1 - planar.s1) < 1e-8 and abs(sol.s2 - planar.s2) < 1e-8
     assert abs(sol.H_C - H_C) < 1e-8 * abs(H_C)
     assert sol.max_out_of_plane < 1e-10 and abs(sol.link) < 1e-10
@@ -293,6 +294,68 @@ def test_thick_tends_to_zero_thickness():
         assert 1.9 < da / db < 2.1 and abs(db) < 1e-3
     assert abs(b.energy - thin.energy) < abs(a.energy - thin.energy) < 1e-3
     assert abs(b.gamma_paper - thin.gamma_paper) < abs(a.gamma_paper - thin.gamma_paper) < 0.5
+    ga, gb = a.gamma_energy - thin.gamma_energy, b.gamma_energy - thin.gamma_energy  # first order in tau
+    assert 1.8 < ga / gb < 2.2 and abs(gb) < 0.5
+
+
+def test_thick_energy_criterion_is_the_derivative_along_the_family():
+    """n = 1, tau = 0.03: the adjoint e_delta, e_tau equal central differences of certified energies.
+
+    The neighbours are Newton solves of the same transcription from the solution (h = 1e-4: the
+    differences' truncation error is O(h^2), measured 2.5e-7 relative in gamma_energy).
+    """
+    from atl_ocp.ocp.transcription import transcribe
+    from atl_ocp.problems import twisted_thick as decl
+    from atl_ocp.solving.twisted import _newton
+    from atl_ocp.solving.twisted_thick import build_thick_solution, peeling_ratio
+
+    delta, tau, beta, c, h = 0.2, 0.03, 100.0, 1.0, 1e-4
+    sol = solve_twisted(delta, tau, half_twists=1, beta=beta, c=c, writhe_points=8)
+    tr = transcribe(decl.thick_declaration(1), sol.mesh)
+
+    def energy(d, t):
+        w, why = _newton(tr, sol.w, (d, t, beta, c), sol.tolerance)
+        assert w is not None, why
+        return build_thick_solution(tr, w, d, t, 1, beta, c, sol.tolerance, "fd", writhe_points=8).energy
+
+    e_d = (energy(delta + h, tau) - energy(delta - h, tau)) / (2 * h)
+    e_t = (energy(delta, tau + h) - energy(delta, tau - h)) / (2 * h)
+    F = decl.thick_functions()
+    u = np.asarray(F["u"](tr.phases["A"].values(sol.w)[-1], sol.H_C, tau, beta, c)).ravel()
+    g_fd = e_d - (sol.energy + delta * e_d + tau * e_t) / peeling_ratio(u, tau)
+    assert abs(g_fd - sol.gamma("energy")) < 2e-6 * sol.gamma("energy")
+    assert abs(u[2]) > 1e-3  # A twists at s1: the peeling ratio's tilt term is exercised
+
+
+@pytest.mark.slow
+def test_thick_energy_criterion_against_the_direct_minimiser():
+    """gamma_energy from finite differences of the direct minimiser's energies (no costates, no adjoint).
+
+    The direct transcription imposes s1 and returns s_I(s1) = delta, so e_delta = dE/ds1 / (ddelta/ds1)
+    and e_tau at fixed delta = dE/dtau - e_delta ddelta/dtau, by central differences (h = 3e-4), on
+    N = 50 and 100 intervals, Richardson-extrapolated (second order). Measured: 23.528087 against the
+    collocation's 23.527865 (9e-6 relative: the differences' O(h^2) error; h = 1e-3 gives 5e-5).
+    """
+    from atl_ocp.analysis.twisted_thick_direct import minimise_thick_direct
+    from atl_ocp.ocp.transcription import transcribe
+    from atl_ocp.problems import twisted_thick as decl
+    from atl_ocp.solving.twisted_thick import peeling_ratio
+
+    delta, tau, beta, c, h = 0.2, 0.03, 100.0, 1.0, 3e-4
+    sol = solve_twisted(delta, tau, half_twists=1, beta=beta, c=c, writhe_points=8)
+    tr = transcribe(decl.thick_declaration(1), sol.mesh)
+    u = np.asarray(decl.thick_functions()["u"](tr.phases["A"].values(sol.w)[-1], sol.H_C, tau, beta, c)).ravel()
+    g = []
+    for n in (50, 100):
+        m, a, b, tp, tm = (minimise_thick_direct(sol, n, **k) for k in (
+            {}, {"s1": sol.s1 + h}, {"s1": sol.s1 - h}, {"tau": tau + h}, {"tau": tau - h}))
+        assert all(x.status == "converged" for x in (m, a, b, tp, tm))
+        e_d = (a.energy - b.energy) / (a.s_I - b.s_I)
+        e_t = (tp.energy - tm.energy) / (2 * h) - e_d * (tp.s_I - tm.s_I) / (2 * h)
+        e = m.energy + e_d * (delta - m.s_I)
+        g.append(e_d - (e + delta * e_d + tau * e_t) / peeling_ratio(u, tau))
+    extrapolated = (4 * g[1] - g[0]) / 3
+    assert abs(extrapolated - sol.gamma("energy")) < 3e-5 * sol.gamma("energy")
 
 
 @pytest.mark.slow

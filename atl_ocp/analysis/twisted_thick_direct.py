@@ -49,16 +49,20 @@ class DirectThick:
     min_eigenvalue: float = float("nan")
 
 
-def minimise_thick_direct(sol, intervals: int = 100, stability: bool = False) -> DirectThick:
+def minimise_thick_direct(sol, intervals: int = 100, stability: bool = False, s1: float | None = None,
+                          tau: float | None = None) -> DirectThick:
     """Minimise the energy of the thick twisted loop at the ``s1`` of ``sol`` (a thick ``TwistedSolution``).
 
     ``sol`` also gives the starting point (its states interpolated) and the
-    parameters ``tau, beta, c, half_twists``.
+    parameters ``tau, beta, c, half_twists``. ``s1`` and ``tau``, when given,
+    replace the solution's (a nearby loop started from ``sol``: finite
+    differences of the energy without the collocation system).
     """
     from atl_ocp.ocp.transcription import transcribe
     from atl_ocp.problems.twisted_thick import thick_declaration
 
-    tau, beta, c, n_tw = sol.tau, sol.beta, sol.c, sol.half_twists
+    tau = sol.tau if tau is None else float(tau)
+    beta, c, n_tw = sol.beta, sol.c, sol.half_twists
     tr = transcribe(thick_declaration(n_tw), sol.mesh)
     N = intervals
     F = thick_functions()
@@ -72,7 +76,7 @@ def minimise_thick_direct(sol, intervals: int = 100, stability: bool = False) ->
     cA = opti.variable(3, N)  # u1, u2, nu
     rB, qB, uB = opti.variable(3, N + 1), opti.variable(4, N + 1), opti.variable(3, N)
     s2 = opti.variable()
-    s1 = sol.s1
+    s1 = sol.s1 if s1 is None else float(s1)
     hA, hB = s1 / N, (s2 - s1) / N
     energy = 0
     for k in range(N):

@@ -48,7 +48,7 @@ def check_twisted_arguments(args: argparse.Namespace, plot: bool = False) -> boo
 
 
 def _json_ready(d: dict) -> dict:
-    """NaN (gamma_energy at tau > 0) as JSON null."""
+    """NaN (gamma_energy exactly at a fold) as JSON null."""
     return {k: (None if isinstance(v, float) and v != v else v) for k, v in d.items()}
 
 
@@ -68,7 +68,7 @@ def run_twisted(args: argparse.Namespace, mesh) -> int:
     rows = [("s1", f"{sol.s1:.12f}"), ("s2", f"{sol.s2:.12f}"),
             ("gamma_paper", f"{sol.gamma_paper:.12g}   (G_c L^2/K, jump of inner-layer energy density)"),
             ("gamma_energy", f"{sol.gamma_energy:.12g}   (G_c L^2/K, energy release along the peeling path)"
-                             if sol.tau == 0 else "not derived for tau > 0"),
+                             if sol.gamma_energy == sol.gamma_energy else "none: a fold in delta"),
             ("energy", f"{sol.energy:.12g}   (K/L)"), ("twist", f"{sol.twist:.9f}"),
             ("writhe", f"{sol.writhe:.9f}"), ("link", f"{sol.link:.9f}   (twist + writhe; n/2 = {sol.half_twists / 2:g})"),
             ("residual", f"{sol.residual:.2e}   (tolerance {sol.tolerance.residual:.0e}, fine grid)"),
@@ -105,9 +105,6 @@ def run_twisted_curve(args: argparse.Namespace, mesh, default_tau: list) -> int:
         raise ValueError("--half-twists takes one --criterion")
     if args.data:
         raise ValueError("--data is not available with --half-twists")
-    if tau > 0.0 and args.criterion[0] != "paper":
-        raise ValueError("with --half-twists and --tau > 0 only --criterion paper is available "
-                         "(energy not derived)")
     if args.points < 2:
         raise ValueError(f"--points must be at least 2, got {args.points}")
     delta_max = TWISTED_DELTA_MAX if args.delta_max is None else args.delta_max

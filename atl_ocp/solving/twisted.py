@@ -74,10 +74,14 @@ class TwistedSolution:
         The paper's criterion: jump of the inner layer's energy density at s1,
         ``W(u_B(s1)) - W(u_A(s1))`` with ``W = (beta u1^2 + u2^2 + c u3^2)/2``.
     gamma_energy : float
-        Energy-consistent criterion: B's energy density minus the bilayer's at
-        s1, ``W(u_B) - 2 W(u_A)`` (at zero thickness the derivative of the
-        total energy along the peeling path, checked by finite differences in
-        ``tests/test_twisted.py``).
+        Energy-consistent criterion, the energy release rate along the peeling
+        path ``G L^2/K = e_delta - (e + delta e_delta + tau e_tau)/c``. At zero
+        thickness it is B's energy density minus the bilayer's at s1,
+        ``W(u_B) - 2 W(u_A)``; with thickness it comes from the adjoint
+        sensitivities of the total energy
+        (:func:`~atl_ocp.solving.twisted_thick.energy_release`; NaN exactly at a
+        fold in delta). Checked by finite differences and, with thickness, by
+        an independent energy minimiser in ``tests/test_twisted.py``.
     energy : float
         Total elastic energy of A, B and C (C equals A at zero thickness), in K/L.
     twist, writhe, link : float
@@ -135,8 +139,9 @@ class TwistedSolution:
         if criterion == "paper":
             return self.gamma_paper
         if criterion == "energy":
-            if self.tau > 0.0:
-                raise ValueError("the energy criterion is not derived for the twisted loop with tau > 0; use 'paper'")
+            if self.gamma_energy != self.gamma_energy:
+                raise ValueError(f"the energy criterion has no value at delta = {self.delta:.10g}, tau = {self.tau:.10g}: "
+                                 "the family of equilibria has a fold in delta there (no derivative along it)")
             return self.gamma_energy
         raise ValueError(f"criterion must be 'paper' or 'energy', got {criterion!r}")
 

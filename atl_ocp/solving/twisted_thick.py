@@ -10,10 +10,12 @@ Paths, each step a Newton solve of the layer certified on the fine grid:
   thickness, then a homotopy in ``tau``.
 
 Topology with thickness: B ends at C's start ``r_A(0) - tau d1_A(0)``, not at
-``r_A(0)``, so the closed curve used for the link is A's centreline blended
-into C's, ``r_A(s) - tau w(s/s1) d1_A(s)`` on A with ``w(x) = 1 - 3 x^2 + 2 x^3`` (so the
-curve is C^1: its tangent at s = 0 is C's, at s1 A's), then B; its framing is
-d1 projected normal to the tangent. Twist and writhe of that polygon
+``r_A(0)``, so the closed curve used for the link is the ring A + B's centreline
+moved towards C's start, ``r(s) - tau w(s/s2) d1(s)`` on ``[0, s2]`` with
+``w(x) = 1 - 3 x^2 + 2 x^3`` (so the curve is C^1: its tangent at s = 0 is C's,
+at s2 B's, which is C's too; the blend spreads the offset ``tau`` over the whole
+ring, not over A alone, where it would be steep at small overlap); its framing
+is d1 projected normal to the tangent. Twist and writhe of that polygon
 (:func:`ribbon_twist`, :func:`~atl_ocp.physics.rod.writhe_polygon`), each
 Richardson-extrapolated from ``N`` and ``2 N`` vertices.
 """
@@ -22,6 +24,7 @@ from __future__ import annotations
 
 import math
 
+import casadi as ca
 import numpy as np
 
 from atl_ocp.ocp.collocation import Mesh
@@ -33,7 +36,8 @@ from atl_ocp.solving.solve import Tolerance
 from atl_ocp.solving.twisted import (DEFAULT_MESH, MAX_TAU, TwistedSolution, TwistedSolveError, _continue, _newton,
                                      check_twisted_inputs)
 
-__all__ = ["solve_twisted_thick", "build_thick_solution", "ribbon_twist", "MAX_TAU", "thick_curve"]
+__all__ = ["solve_twisted_thick", "build_thick_solution", "ribbon_twist", "MAX_TAU", "thick_curve", "energy_release",
+           "peeling_ratio"]
 
 #: Thickness at which the homotopy from the zero-thickness loop starts.
 _TAU_START = 0.002
@@ -65,14 +69,14 @@ def ribbon_twist(points: np.ndarray, normals: np.ndarray, closing_sign: float) -
 def _polygon(tr: Transcription, w: np.ndarray, tau: float, n: int) -> tuple[np.ndarray, np.ndarray]:
     s1, s2 = float(w[tr.scalar["s1"]]), float(w[tr.scalar["s2"]])
     nA = max(4, int(round(n * s1 / s2)))
-    xa = np.arange(nA) / nA
+    xa, xb = np.arange(nA) / nA, np.arange(n - nA) / (n - nA)
     zA = tr.phases["A"].interpolate(w, xa)[0]
-    zB = tr.phases["B"].interpolate(w, np.arange(n - nA) / (n - nA))[0]
-    d1A = np.array([rod.rotation(q)[0] for q in zA[:, 3:7]])
-    d1B = np.array([rod.rotation(q)[0] for q in zB[:, 3:7]])
-    blend = 1.0 - xa * xa * (3.0 - 2.0 * xa)  # 1 at s = 0, 0 at s1, flat at both: the closed curve is C^1
-    pts = np.concatenate([zA[:, :3] - tau * blend[:, None] * d1A, zB[:, :3]])
-    return pts, np.concatenate([d1A, d1B])
+    zB = tr.phases["B"].interpolate(w, xb)[0]
+    d1 = np.array([rod.rotation(q)[0] for q in np.concatenate([zA[:, 3:7], zB[:, 3:7]])])
+    x = np.concatenate([s1 * xa, s1 + (s2 - s1) * xb]) / s2  # arc length of the ring over its length
+    blend = 1.0 - x * x * (3.0 - 2.0 * x)  # 1 at s = 0, 0 at s2, flat at both: the closed curve is C^1
+    pts = np.concatenate([zA[:, :3], zB[:, :3]]) - tau * blend[:, None] * d1
+    return pts, d1
 
 
 def _topology(tr: Transcription, w: np.ndarray, tau: float, half_twists: int, n: int) -> tuple[float, float]:
@@ -83,6 +87,77 @@ def _topology(tr: Transcription, w: np.ndarray, tau: float, half_twists: int, n:
         tw.append(ribbon_twist(pts, nrm, sign))
         wr.append(rod.writhe_polygon(pts))
     return (4 * tw[1] - tw[0]) / 3.0, (4 * wr[1] - wr[0]) / 3.0
+
+
+def _energy_integrands() -> dict:
+    F = decl.thick_functions()
+    return {"A": lambda z, q, p: F["L"](ca.vertcat(*z), q.H_C, p.tau, p.beta, p.c),
+            "B": lambda z, q, p: rod.energy_density(rod.curvature(z[10:13], p.beta, p.c), p.beta, p.c)}
+
+
+def peeling_ratio(u_A_s1: np.ndarray, tau: float) -> float:
+    """Interface length lost per length of C peeled at the front: ``(ds_I/ds_A) / (ds_C/ds_A)`` at s1.
+
+    With A's curvature-twist ``u = (u1, u2, u3)`` at s1, ``ds_I/ds_A =
+    |(1 + tau u2/2, tau u3/2)|`` (the mid-interface) and ``ds_C/ds_A = sigma =
+    |(1 + tau u2, tau u3)|``; at ``u3 = 0`` this is the planar loop's
+    ``(1 + tau u/2)/(1 + tau u)``.
+
+    Parameters
+    ----------
+    u_A_s1 : ndarray
+        ``(u1, u2, u3)`` of A at s1.
+    tau : float
+        Thickness.
+
+    Returns
+    -------
+    float
+        The peeling ratio.
+    """
+    u2, u3 = float(u_A_s1[1]), float(u_A_s1[2])
+    return math.hypot(1.0 + 0.5 * tau * u2, 0.5 * tau * u3) / math.hypot(1.0 + tau * u2, tau * u3)
+
+
+def energy_release(tr: Transcription, w: np.ndarray, p: tuple, u_A_s1: np.ndarray) -> float:
+    """The energy criterion ``gamma_energy = e_delta - (e + delta e_delta + tau e_tau) / c`` with thickness.
+
+    ``e(delta, tau)`` is the total energy of A, B and C (units K/L) along the
+    family of equilibria at fixed ``beta, c`` and half-twists, its derivatives
+    by the adjoint of the collocation system
+    (:func:`~atl_ocp.ocp.sensitivity.integral_sensitivity`), and ``c`` the
+    :func:`peeling_ratio`: peeling a length dx of C's tip shortens L by dx and
+    the interface overlap by ``c dx``, so ``G = dE/dDelta + (dE/dL)/c`` with
+    ``E = (K/L) e(Delta/L, t/L)``, as for the planar loop
+    (:mod:`atl_ocp.analysis.energy_release`; at ``half_twists = 0`` the two agree).
+
+    Parameters
+    ----------
+    tr : Transcription
+        The thick declaration's transcription.
+    w : ndarray
+        A certified solution.
+    p : tuple
+        ``(delta, tau, beta, c)``.
+    u_A_s1 : ndarray
+        A's curvature-twist at s1.
+
+    Returns
+    -------
+    float
+        ``G_c L^2 / K`` under the energy criterion.
+
+    Raises
+    ------
+    ValueError
+        At a fold in delta (singular Jacobian).
+    """
+    from atl_ocp.ocp.sensitivity import integral_function, integral_sensitivity
+
+    delta, tau = float(p[0]), float(p[1])
+    e = integral_sensitivity(tr, integral_function(tr, "energy", _energy_integrands()), w, p)
+    e_delta, e_tau = e.total["delta"], e.total["tau"]
+    return e_delta - (e.value + delta * e_delta + tau * e_tau) / peeling_ratio(u_A_s1, tau)
 
 
 def build_thick_solution(tr: Transcription, w: np.ndarray, delta: float, tau: float, half_twists: int,
@@ -108,8 +183,12 @@ def build_thick_solution(tr: Transcription, w: np.ndarray, delta: float, tau: fl
     uA1 = np.asarray(F["u"](vals_A[-1], H_C, tau, beta, c)).ravel()
     uB1 = np.asarray(rod.curvature(vals_B[0, 10:13], beta, c))
     WA, WB = rod.energy_density(uA1, beta, c), rod.energy_density(uB1, beta, c)
+    try:
+        release = energy_release(tr, w, p, uA1)
+    except ValueError:  # at a fold in delta: no derivative along the family
+        release = float("nan")
     return TwistedSolution(delta=delta, tau=tau, half_twists=int(half_twists), beta=beta, c=c, s1=s1, s2=s2,
-                           gamma_paper=float(WB - WA), gamma_energy=float("nan"), energy=float(energy),
+                           gamma_paper=float(WB - WA), gamma_energy=float(release), energy=float(energy),
                            twist=float(twist), writhe=float(wr), link=float(twist + wr), max_out_of_plane=out,
                            residual=float(np.max(ode)), violation=float(viol), mesh=tr.mesh, tolerance=tol,
                            status=status, w=w.copy(), H_C=H_C, stationarity=stationarity)
@@ -132,7 +211,7 @@ def solve_twisted_thick(delta: float, tau: float, half_twists: int = 1, beta: fl
     Returns
     -------
     TwistedSolution
-        ``gamma_energy`` is NaN (the energy criterion with thickness is not derived here).
+        ``gamma_energy`` from :func:`energy_release` (NaN exactly at a fold in delta).
 
     Raises
     ------
