@@ -1,7 +1,7 @@
 """gamma_c(delta) of the Moebius loop for tau in {0, 0.01, 0.03} and beta in {10, 100, 1000}, folds and stability.
 
 Usage: PYTHONPATH=. python scripts/figure_twisted.py [--quick]
-Writes docs/twisted.png (one panel per tau, the planar loop at the same tau in black, folds marked x,
+Writes docs/twisted.png (one column per tau, one row per criterion (paper, energy), the planar loop at the same tau in black, folds marked x,
 points found unstable marked o) and docs/twisted_ribbon.png, and prints every measured number:
 per curve where it ends (fold or end of range), max |link - 1/2|, time per point, and the stability
 samples along it (tau = 0: the discrete rod of atl_ocp.analysis.twisted_rods, N = 100 edges;
@@ -48,8 +48,9 @@ def stability_along(sols, label):
     out = []
     for s in picked:
         ev = stability(s)
-        out.append((s.delta, s.gamma_paper, ev))
-        print(f"  {label}: delta = {s.delta:.4f}  gamma_paper = {s.gamma_paper:.4f}  min eigenvalue = {ev:.4g}")
+        out.append((s.delta, s, ev))
+        print(f"  {label}: delta = {s.delta:.4f}  gamma_paper = {s.gamma_paper:.4f}  gamma_energy = "
+              f"{s.gamma_energy:.4f}  min eigenvalue = {ev:.4g}")
     return out
 
 
@@ -57,6 +58,7 @@ panels = {}
 for tau in taus:
     t = time.perf_counter()
     planar = trace_limit_curve(tau, delta_min=D_MIN, delta_max=D_MAX, points=60)
+    planar_energy = trace_limit_curve(tau, delta_min=D_MIN, delta_max=D_MAX, points=60, criterion="energy")
     print(f"tau = {tau:g}, planar: ends at delta = {planar.delta_end:.6g} ({planar.delta_end_reason}), "
           f"{time.perf_counter() - t:.1f} s")
     curves, folds, stab = {}, [], {}
@@ -75,13 +77,18 @@ for tau in taus:
                     sols, found = explore_thick(D_MIN, tau, 1, beta, 1.0, upper=D_MAX, mesh=Mesh(32, 5),
                                                 writhe_points=800, step=0.2)
                     reason = found.reason + " (Mesh(32, 5))"
-                folds += [(f, s.gamma_paper) for f, s in ((x.delta, x) for x in sols[-1:]) if "fold" in reason]
+                folds += [(x.delta, x) for x in sols[-1:] if "fold" in reason]
         except TwistedSolveError as e:
             print(f"tau = {tau:g}, beta = {beta:g}: {e}")
             continue
         el = (time.perf_counter() - t) / len(sols)
+        for d in (0.05, 0.2, 0.4):
+            x = min(sols, key=lambda s: abs(s.delta - d))
+            print(f"  near delta = {d}: delta = {x.delta:.4f}, gamma_paper = {x.gamma_paper:.4f}, "
+                  f"gamma_energy = {x.gamma_energy:.4f}")
         print(f"tau = {tau:g}, beta = {beta:g}, n = 1: {len(sols)} points, delta in [{sols[0].delta:.4f}, "
-              f"{sols[-1].delta:.6f}], ends: {reason}; gamma_paper at the end {sols[-1].gamma_paper:.4f}; "
+              f"{sols[-1].delta:.6f}], ends: {reason}; at the end gamma_paper {sols[-1].gamma_paper:.4f}, "
+              f"gamma_energy {sols[-1].gamma_energy:.4f}; "
               f"max |link - 1/2| = {max(abs(s.link - 0.5) for s in sols):.2e}; {el:.2f} s per point")
         curves[f"beta = {beta:g}"] = sols
         stab[f"n = 1, beta = {beta:g}"] = stability_along(sols, f"n = 1, beta = {beta:g}")
@@ -89,8 +96,10 @@ for tau in taus:
         zero = [solve_twisted(d, tau, half_twists=0, beta=beta, c=1.0, writhe_points=8, mesh=sols[0].mesh)
                 for d in samples if d < planar.delta_end]
         stab[f"n = 0, beta = {beta:g}"] = stability_along(zero, f"n = 0, beta = {beta:g}")
-    panels[tau] = dict(curves=curves, planar=(planar.delta, planar.gamma), folds=folds, stability=stab)
+    panels[tau] = dict(curves=curves, planar={"paper": (planar.delta, planar.gamma),
+                                              "energy": (planar_energy.delta, planar_energy.gamma)},
+                       folds=folds, stability=stab)
 
-plot_twisted_panels(panels, "docs/twisted.png")
+plot_twisted_panels(panels, "docs/twisted.png", criteria=("paper", "energy"))
 plot_ribbon(solve_twisted(0.2, half_twists=1, beta=100.0, c=1.0), "docs/twisted_ribbon.png")
 print("wrote docs/twisted.png, docs/twisted_ribbon.png")

@@ -50,39 +50,54 @@ def plot_twisted_curves(curves: dict, planar: tuple, path: str, criterion: str =
         plt.close(fig)
 
 
-def plot_twisted_panels(panels: dict, path: str) -> None:
-    """gamma_c(delta) (paper criterion, log scale), one panel per thickness, as the planar state space.
+def plot_twisted_panels(panels: dict, path: str, criteria: tuple = ("paper",)) -> None:
+    """gamma_c(delta) (log scale), one column per thickness and one row per criterion, as the planar state space.
 
     Parameters
     ----------
     panels : dict of float to dict
         Per ``tau``: ``curves`` (label -> list of TwistedSolution, n = 1),
-        ``planar`` (deltas, gammas of the planar loop at that tau), ``folds``
-        (list of (delta, gamma)) and ``stability`` (label -> list of
-        (delta, gamma, smallest eigenvalue)); a non-positive eigenvalue is
-        drawn as an open circle, NaN (no verdict) as an open grey square.
+        ``planar`` (criterion -> (deltas, gammas) of the planar loop at that
+        tau; a bare tuple is the paper criterion's), ``folds`` (list of
+        (delta, TwistedSolution)) and ``stability`` (label -> list of
+        (delta, TwistedSolution, smallest eigenvalue)); a non-positive
+        eigenvalue is drawn as an open circle, NaN (no verdict) as an open
+        grey square.
     path : str
         Output PNG, written atomically.
+    criteria : tuple of str
+        The rows: ``"paper"`` and/or ``"energy"``.
     """
-    fig, axes = plt.subplots(1, len(panels), figsize=(4.2 * len(panels), 4.2), sharey=True, squeeze=False)
-    for ax, (tau, pan) in zip(axes[0], panels.items()):
-        ax.semilogy(pan["planar"][0], pan["planar"][1], "k-", lw=2, label="planar loop (n = 0)")
-        for label, sols in pan["curves"].items():
-            ax.semilogy([s.delta for s in sols], [s.gamma_paper for s in sols], "-", label=f"Moebius, {label}")
-        for k, (d, g) in enumerate(pan["folds"]):
-            ax.semilogy([d], [g], "kx", ms=8, mew=2, label="fold" if k == 0 else None)
-        rows = [r for rs in pan["stability"].values() for r in rs]
-        bad = [(d, g) for d, g, ev in rows if ev <= 0]
-        unknown = [(d, g) for d, g, ev in rows if ev != ev]
-        if bad:
-            ax.semilogy(*zip(*bad), "o", mfc="none", mec="r", ms=8, label="unstable (reduced Hessian)")
-        if unknown:
-            ax.semilogy(*zip(*unknown), "s", mfc="none", mec="0.5", ms=7, label="stability not decided")
-        ax.set_xlabel(r"overlap $\delta = \Delta/L$")
-        ax.set_title(rf"$\tau = {tau:g}$")
-        ax.grid(True, which="both", alpha=0.3)
-        ax.legend(fontsize=7)
-    axes[0][0].set_ylabel(r"$\gamma_c = G_c L^2/K$ (paper criterion)")
+    def gamma(sol, criterion):
+        return sol.gamma_paper if criterion == "paper" else sol.gamma_energy  # NaN exactly at a fold: not drawn
+
+    fig, axes = plt.subplots(len(criteria), len(panels), figsize=(4.2 * len(panels), 4.0 * len(criteria)),
+                             sharey="row", squeeze=False)
+    for row, criterion in enumerate(criteria):
+        for ax, (tau, pan) in zip(axes[row], panels.items()):
+            planar = pan["planar"] if isinstance(pan["planar"], dict) else {"paper": pan["planar"]}
+            if criterion in planar:
+                ax.semilogy(planar[criterion][0], planar[criterion][1], "k-", lw=2, label="planar loop (n = 0)")
+            for label, sols in pan["curves"].items():
+                ax.semilogy([s.delta for s in sols], [gamma(s, criterion) for s in sols], "-",
+                            label=f"Moebius, {label}")
+            for k, (d, s) in enumerate(pan["folds"]):
+                ax.semilogy([d], [gamma(s, criterion)], "kx", ms=8, mew=2, label="fold" if k == 0 else None)
+            rows = [r for rs in pan["stability"].values() for r in rs]
+            stable = [(d, gamma(s, criterion)) for d, s, ev in rows if ev > 0]
+            bad = [(d, gamma(s, criterion)) for d, s, ev in rows if ev <= 0]
+            unknown = [(d, gamma(s, criterion)) for d, s, ev in rows if ev != ev]
+            if stable:
+                ax.semilogy(*zip(*stable), ".", color="0.3", ms=5, label="stable (reduced Hessian > 0)")
+            if bad:
+                ax.semilogy(*zip(*bad), "o", mfc="none", mec="r", ms=8, label="unstable (reduced Hessian)")
+            if unknown:
+                ax.semilogy(*zip(*unknown), "s", mfc="none", mec="0.5", ms=7, label="stability not decided")
+            ax.set_xlabel(r"$\Delta/L$")
+            ax.set_title(rf"$t/L = {tau:g}$, {criterion} criterion")
+            ax.grid(True, which="both", alpha=0.3)
+            ax.legend(fontsize=6, loc="upper left")
+        axes[row][0].set_ylabel(r"$G_c L^2/K$")
     fig.tight_layout()
     try:
         atomic_save(path, lambda p: fig.savefig(p, dpi=130))

@@ -180,8 +180,12 @@ def _newton(tr: Transcription, w0: np.ndarray, p: tuple, tol: Tolerance) -> tupl
 
 
 def _continue(tr: Transcription, w: np.ndarray, p0: tuple, p1: tuple, tol: Tolerance,
-              steps: int, log: bool = False) -> tuple[np.ndarray | None, str]:
-    """Newton continuation from ``p0`` (solved: ``w``) to ``p1``, secant predictor, step halving."""
+              steps: int, log: bool = False, grow: bool = True) -> tuple[np.ndarray | None, str]:
+    """Newton continuation from ``p0`` (solved: ``w``) to ``p1``, secant predictor, step halving.
+
+    ``grow=False`` never lets a step exceed ``1/steps`` of the way (a long
+    Newton jump can land on another branch of equilibria).
+    """
     a0, a1 = np.asarray(p0, float), np.asarray(p1, float)
     moving = a0 != a1
 
@@ -203,7 +207,7 @@ def _continue(tr: Transcription, w: np.ndarray, p0: tuple, p1: tuple, tol: Toler
                 return None, why
             continue
         w_prev, t_prev, w, t = w, t, w_new, t + h
-        h *= 1.5
+        h = h * 1.5 if grow else min(1.5 * h, 1.0 / steps)
     return w, "converged"
 
 

@@ -22,6 +22,7 @@ Richardson-extrapolated from ``N`` and ``2 N`` vertices.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import casadi as ca
@@ -41,6 +42,8 @@ __all__ = ["solve_twisted_thick", "build_thick_solution", "ribbon_twist", "MAX_T
 
 #: Thickness at which the homotopy from the zero-thickness loop starts.
 _TAU_START = 0.002
+#: Fine-grid residual allowed on the homotopy's way (not for the loop returned).
+_PATH_RESIDUAL = 1e-2
 
 
 def ribbon_twist(points: np.ndarray, normals: np.ndarray, closing_sign: float) -> float:
@@ -248,16 +251,23 @@ def solve_twisted_thick(delta: float, tau: float, half_twists: int = 1, beta: fl
         sol0 = solve_twisted(delta, 0.0, half_twists, beta, c, mesh=mesh, tolerance=tol, writhe_points=8)
         thin_tr = transcribe(thin.twisted_declaration(int(half_twists)), mesh)
         w0 = decl.thin_to_thick_guess(tr, thin_tr, sol0.w, beta, c)
-        w, why = _newton(tr, w0, (delta, tau, beta, c), tol)  # directly at tau first
+        # A homotopy in tau from a thin loop, each step at most 5 % in tau: a direct Newton jump from the
+        # zero-thickness loop to tau can land on another branch (measured: delta = 0.02, tau = 0.03,
+        # beta = 10 gave gamma_paper 16.93 at energy 37.636, the homotopy 24.01 at 37.475).
+        # The path's points are solutions of the collocation system (max |g| as tight as ever); the fine-grid
+        # check is loosened on the way only, where A's tilt has a boundary layer of width ~ tau sqrt(beta/c)
+        # that the mesh does not resolve at the thinnest tau, and the loop returned is certified in full.
+        path_tol = dataclasses.replace(tol, residual=max(tol.residual, _PATH_RESIDUAL))
         t0 = min(tau, _TAU_START)
-        if w is None and t0 < tau:  # else: a homotopy in tau from a thinner loop
-            w, why = _newton(tr, w0, (delta, t0, beta, c), tol)
-            if w is not None:
-                w, why = _continue(tr, w, (delta, t0, beta, c), (delta, tau, beta, c), tol,
-                                   steps=max(2, int(math.log(tau / t0) * 2)), log=True)
+        w, why = _newton(tr, w0, (delta, t0, beta, c), path_tol)
+        if w is not None and t0 < tau:
+            w, why = _continue(tr, w, (delta, t0, beta, c), (delta, tau, beta, c), path_tol,
+                               steps=max(2, math.ceil(math.log(tau / t0) / math.log(1.05))), log=True, grow=False)
+        if w is not None:
+            w, why = _newton(tr, w, (delta, tau, beta, c), tol)
         if w is None:
             raise fail(f"start from the zero-thickness loop: {why}")
-        status = "zero-thickness twisted loop as the start, Newton (homotopy in tau if needed)"
+        status = "zero-thickness twisted loop as the start, Newton homotopy in tau"
     return build_thick_solution(tr, w, delta, tau, half_twists, beta, c, tol, status, writhe_points)
 
 
