@@ -391,3 +391,28 @@ def test_thick_link_at_small_overlap():
     """The closing curve spreads C's offset over the ring: link 1/2 to 1e-6 where A is as short as tau."""
     sol = solve_twisted(0.03, 0.03, half_twists=1, beta=100.0, c=1.0)
     assert abs(sol.link - 0.5) < 1e-6 and abs(sol.writhe) > 1e-3
+
+
+def test_writhe_by_matrix_products_equals_the_direct_pair_sum():
+    """rod.writhe_polygon (Gram and matrix products) against the plain sum over pairs of edge midpoints."""
+    def direct(P):
+        E = np.roll(P, -1, axis=0) - P
+        M = P + 0.5 * E
+        d = M[:, None, :] - M[None, :, :]
+        r3 = np.sum(d * d, axis=-1) ** 1.5
+        np.fill_diagonal(r3, np.inf)
+        return float(np.sum(np.sum(np.cross(E[:, None, :], E[None, :, :]) * d, axis=-1) / r3)) / (4 * math.pi)
+
+    rng = np.random.default_rng(7)
+    t = 2 * math.pi * np.arange(600) / 600
+    trefoil = np.c_[np.sin(t) + 2 * np.sin(2 * t), np.cos(t) - 2 * np.cos(2 * t), -np.sin(3 * t)]
+    offset_ring = np.c_[np.cos(t), np.sin(t), 1e-3 * np.sin(3 * t)] + [50.0, -30.0, 10.0]  # far from the origin
+    wobbly = np.c_[np.cos(t), np.sin(2 * t), np.sin(3 * t)] + 0.01 * rng.standard_normal((600, 3))
+    for P in (trefoil, offset_ring, wobbly):
+        # round-off of the Gram form |m_i|^2 + |m_j|^2 - 2 m_i.m_j: eps max|m|^2 / min r^2 relative (centred m)
+        M = P - P.mean(axis=0)
+        M = M + 0.5 * (np.roll(M, -1, axis=0) - M)
+        r2 = np.sum((M[:, None, :] - M[None, :, :]) ** 2, axis=-1)
+        np.fill_diagonal(r2, np.inf)
+        bound = 8 * np.finfo(float).eps * np.max(np.sum(M * M, axis=1)) / np.min(r2)
+        assert abs(rod.writhe_polygon(P, chunk=97) - direct(P)) < bound * max(1.0, abs(direct(P)))

@@ -185,18 +185,21 @@ def writhe_polygon(points: np.ndarray, chunk: int = 512) -> float:
     P = np.asarray(points, dtype=float)
     if P.ndim != 2 or P.shape[1] != 3 or len(P) < 4:
         raise ValueError(f"points must be an (N, 3) array with N >= 4, got shape {P.shape}")
+    P = P - P.mean(axis=0)  # centred: the Gram expansion of |m_i - m_j|^2 below loses less
     E = np.roll(P, -1, axis=0) - P
     M = P + 0.5 * E
+    # (e_i x e_j) . (m_i - m_j) = e_j . a_i + e_i . a_j with a_i = m_i x e_i: two matrix products
+    A = np.cross(M, E)
+    sq = np.sum(M * M, axis=1)
     N = len(P)
     total = 0.0
     for i0 in range(0, N, chunk):
         i = slice(i0, min(i0 + chunk, N))
-        d = M[i, None, :] - M[None, :, :]
-        r3 = np.sum(d * d, axis=-1) ** 1.5
+        triple = A[i] @ E.T + E[i] @ A.T
+        r2 = sq[i, None] + sq[None, :] - 2.0 * (M[i] @ M.T)
         rows = np.arange(i0, min(i0 + chunk, N))
-        r3[np.arange(len(rows)), rows] = np.inf  # i = j contributes nothing
-        triple = np.sum(np.cross(E[i, None, :], E[None, :, :]) * d, axis=-1)
-        total += float(np.sum(triple / r3))
+        r2[np.arange(len(rows)), rows] = np.inf  # i = j contributes nothing
+        total += float(np.sum(triple / (r2 * np.sqrt(r2))))
     return total / (4.0 * math.pi)
 
 
