@@ -374,6 +374,7 @@ def test_thick_start_follows_the_family_from_zero_thickness():
     16.93, energy 37.636, measured); the homotopy in tau at 5 % steps and one at 1 % steps agree.
     """
     from atl_ocp.problems import twisted_thick as thick
+    from atl_ocp.solving.twisted import _continue
 
     delta, tau, beta = 0.02, 0.03, 10.0
     sol = solve_twisted(delta, tau, half_twists=1, beta=beta, c=1.0, writhe_points=8)
