@@ -11,11 +11,14 @@ Paths, each step a Newton solve of the layer certified on the fine grid:
 
 Topology with thickness: B ends at C's start ``r_A(0) - tau d1_A(0)``, not at
 ``r_A(0)``, so the closed curve used for the link is the ring A + B's centreline
-moved towards C's start, ``r(s) - tau w(s/s2) d1(s)`` on ``[0, s2]`` with
-``w(x) = 1 - 3 x^2 + 2 x^3`` (so the curve is C^1: its tangent at s = 0 is C's,
-at s2 B's, which is C's too; the blend spreads the offset ``tau`` over the whole
-ring, not over A alone, where it would be steep at small overlap); its framing
-is d1 projected normal to the tangent. Twist and writhe of that polygon
+moved towards C's start: ``r(s) - tau f(s/s2) v(s)`` on ``[0, s2]`` with the
+smoothstep fade ``f(x) = 1 - 3 x^2 + 2 x^3`` (1 at s = 0, 0 at s2, flat at both)
+and the direction ``v(s) = d1(0) + g(s) (d1(s) - d1(0))``, ``g`` a smoothstep from
+1 at s = 0 to 0 at ``s1/2``. So the curve closes on C's start, its tangent at
+s = 0 is C's (``d1'`` enters through ``g = 1, g' = 0``) and at s2 B's, which is
+C's too, and it has no corner at s1, where A's and B's curvatures differ
+(``v`` is constant there); spreading the offset over the ring keeps it gentle at
+small overlap. Its framing is d1 projected normal to the edges. Twist and writhe of that polygon
 (:func:`ribbon_twist`, :func:`~atl_ocp.physics.rod.writhe_polygon`), each
 Richardson-extrapolated from ``N`` and ``2 N`` vertices.
 """
@@ -69,16 +72,24 @@ def ribbon_twist(points: np.ndarray, normals: np.ndarray, closing_sign: float) -
     return float(np.sum(ang)) / (2.0 * math.pi)
 
 
+def _smoothstep(x: np.ndarray) -> np.ndarray:
+    x = np.clip(x, 0.0, 1.0)
+    return x * x * (3.0 - 2.0 * x)
+
+
 def _polygon(tr: Transcription, w: np.ndarray, tau: float, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """The closed curve of the link and its framing (see the module docstring), ``n`` vertices."""
     s1, s2 = float(w[tr.scalar["s1"]]), float(w[tr.scalar["s2"]])
     nA = max(4, int(round(n * s1 / s2)))
     xa, xb = np.arange(nA) / nA, np.arange(n - nA) / (n - nA)
     zA = tr.phases["A"].interpolate(w, xa)[0]
     zB = tr.phases["B"].interpolate(w, xb)[0]
     d1 = np.array([rod.rotation(q)[0] for q in np.concatenate([zA[:, 3:7], zB[:, 3:7]])])
-    x = np.concatenate([s1 * xa, s1 + (s2 - s1) * xb]) / s2  # arc length of the ring over its length
-    blend = 1.0 - x * x * (3.0 - 2.0 * x)  # 1 at s = 0, 0 at s2, flat at both: the closed curve is C^1
-    pts = np.concatenate([zA[:, :3], zB[:, :3]]) - tau * blend[:, None] * d1
+    s = np.concatenate([s1 * xa, s1 + (s2 - s1) * xb])
+    fade = 1.0 - _smoothstep(s / s2)  # 1 at s = 0, 0 at s2, flat at both
+    turn = np.where(s < 0.5 * s1, 1.0 - _smoothstep(2.0 * s / s1), 0.0)  # 1 at s = 0, 0 from s1/2 on, flat
+    offset = d1[0] + turn[:, None] * (d1 - d1[0])
+    pts = np.concatenate([zA[:, :3], zB[:, :3]]) - tau * fade[:, None] * offset
     return pts, d1
 
 
