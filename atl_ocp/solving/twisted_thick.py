@@ -80,7 +80,9 @@ def _smoothstep(x: np.ndarray) -> np.ndarray:
 def _polygon(tr: Transcription, w: np.ndarray, tau: float, n: int) -> tuple[np.ndarray, np.ndarray]:
     """The closed curve of the link and its framing (see the module docstring), ``n`` vertices."""
     s1, s2 = float(w[tr.scalar["s1"]]), float(w[tr.scalar["s2"]])
-    nA = max(4, int(round(n * s1 / s2)))
+    # vertices by arc length, but at least half of them on B: at large overlap B is short and sharply bent
+    # (delta = 0.459, tau = 0.03, beta = 1000: |link - 1/2| 1.1e-6 by arc length, 1.2e-7 so, at 1200 vertices)
+    nA = min(max(4, int(round(n * s1 / s2))), n - n // 2)
     xa, xb = np.arange(nA) / nA, np.arange(n - nA) / (n - nA)
     zA = tr.phases["A"].interpolate(w, xa)[0]
     zB = tr.phases["B"].interpolate(w, xb)[0]
