@@ -237,8 +237,8 @@ def test_cli_thick_solve_and_curve(tmp_path, capsys):
 
     assert main(["solve", "--delta", "0.2", "--half-twists", "1", "--beta", "100", "--tau", "0.01", "--json"]) == 0
     d = json.loads(capsys.readouterr().out)
-    assert tuple(d) == TWISTED_JSON_KEYS and d["tau"] == 0.01 and d["gamma_energy"] is None
-    assert abs(d["link"] - 0.5) < 1e-6
+    assert tuple(d) == TWISTED_JSON_KEYS and d["tau"] == 0.01
+    assert abs(d["link"] - 0.5) < 1e-6 and 0.5 * d["gamma_paper"] < d["gamma_energy"] < d["gamma_paper"]
     out, fig = tmp_path / "t.csv", tmp_path / "t.png"
     assert main(["curve", "--half-twists", "1", "--beta", "100", "--tau", "0.01", "--points", "2",
                  "--delta-min", "0.15", "--delta-max", "0.2", "--out", str(out), "--plot", str(fig)]) == 0
@@ -246,9 +246,7 @@ def test_cli_thick_solve_and_curve(tmp_path, capsys):
     assert tuple(lines[0].split(",")) == TWISTED_CSV_KEYS and len(lines) == 3
     row = dict(zip(TWISTED_CSV_KEYS, lines[2].split(",")))
     assert float(row["tau"]) == 0.01 and abs(float(row["gamma_paper"]) - d["gamma_paper"]) < 1e-7 * d["gamma_paper"]
-    capsys.readouterr()
-    assert main(["curve", "--half-twists", "1", "--tau", "0.01", "--criterion", "energy", "--out", str(out),
-                 "--plot", str(fig)]) == 2
+    assert abs(float(row["gamma_energy"]) - d["gamma_energy"]) < 1e-7 * d["gamma_energy"]
 
 
 # --- thickness tau > 0 (atl_ocp.problems.twisted_thick, atl_ocp.solving.twisted_thick) -------------------
@@ -262,6 +260,9 @@ def test_thick_untwisted_is_the_planar_loop_with_thickness(delta, tau, beta):
     H_C = planar.w[loop_problem(sol.mesh).index.H_C]
     assert sol.tau == tau and sol.residual < 1e-4 and sol.violation < 1e-9
     assert abs(sol.gamma("paper") - planar.gamma("paper")) < 1e-8 * planar.gamma("paper")
+    # the energy criterion: adjoint sensitivities of the 3-D energy against the planar package's
+    assert abs(sol.gamma("energy") - planar.gamma("energy")) < 1e-8 * planar.gamma("energy")
+    assert abs(sol.energy - planar.energy) < 1e-8 * planar.energy
     assert abs(sol.s1 - planar.s1) < 1e-8 and abs(sol.s2 - planar.s2) < 1e-8
     assert abs(sol.H_C - H_C) < 1e-8 * abs(H_C)
     assert sol.max_out_of_plane < 1e-10 and abs(sol.link) < 1e-10
@@ -293,6 +294,68 @@ def test_thick_tends_to_zero_thickness():
         assert 1.9 < da / db < 2.1 and abs(db) < 1e-3
     assert abs(b.energy - thin.energy) < abs(a.energy - thin.energy) < 1e-3
     assert abs(b.gamma_paper - thin.gamma_paper) < abs(a.gamma_paper - thin.gamma_paper) < 0.5
+    ga, gb = a.gamma_energy - thin.gamma_energy, b.gamma_energy - thin.gamma_energy  # first order in tau
+    assert 1.8 < ga / gb < 2.2 and abs(gb) < 0.5
+
+
+def test_thick_energy_criterion_is_the_derivative_along_the_family():
+    """n = 1, tau = 0.03: the adjoint e_delta, e_tau equal central differences of certified energies.
+
+    The neighbours are Newton solves of the same transcription from the solution (h = 1e-4: the
+    differences' truncation error is O(h^2), measured 2.5e-7 relative in gamma_energy).
+    """
+    from atl_ocp.ocp.transcription import transcribe
+    from atl_ocp.problems import twisted_thick as decl
+    from atl_ocp.solving.twisted import _newton
+    from atl_ocp.solving.twisted_thick import build_thick_solution, peeling_ratio
+
+    delta, tau, beta, c, h = 0.2, 0.03, 100.0, 1.0, 1e-4
+    sol = solve_twisted(delta, tau, half_twists=1, beta=beta, c=c, writhe_points=8)
+    tr = transcribe(decl.thick_declaration(1), sol.mesh)
+
+    def energy(d, t):
+        w, why = _newton(tr, sol.w, (d, t, beta, c), sol.tolerance)
+        assert w is not None, why
+        return build_thick_solution(tr, w, d, t, 1, beta, c, sol.tolerance, "fd", writhe_points=8).energy
+
+    e_d = (energy(delta + h, tau) - energy(delta - h, tau)) / (2 * h)
+    e_t = (energy(delta, tau + h) - energy(delta, tau - h)) / (2 * h)
+    F = decl.thick_functions()
+    u = np.asarray(F["u"](tr.phases["A"].values(sol.w)[-1], sol.H_C, tau, beta, c)).ravel()
+    g_fd = e_d - (sol.energy + delta * e_d + tau * e_t) / peeling_ratio(u, tau)
+    assert abs(g_fd - sol.gamma("energy")) < 2e-6 * sol.gamma("energy")
+    assert abs(u[2]) > 1e-3  # A twists at s1: the peeling ratio's tilt term is exercised
+
+
+@pytest.mark.slow
+def test_thick_energy_criterion_against_the_direct_minimiser():
+    """gamma_energy from finite differences of the direct minimiser's energies (no costates, no adjoint).
+
+    The direct transcription imposes s1 and returns s_I(s1) = delta, so e_delta = dE/ds1 / (ddelta/ds1)
+    and e_tau at fixed delta = dE/dtau - e_delta ddelta/dtau, by central differences (h = 3e-4), on
+    N = 50 and 100 intervals, Richardson-extrapolated (second order). Measured: 23.528087 against the
+    collocation's 23.527865 (9e-6 relative: the differences' O(h^2) error; h = 1e-3 gives 5e-5).
+    """
+    from atl_ocp.analysis.twisted_thick_direct import minimise_thick_direct
+    from atl_ocp.ocp.transcription import transcribe
+    from atl_ocp.problems import twisted_thick as decl
+    from atl_ocp.solving.twisted_thick import peeling_ratio
+
+    delta, tau, beta, c, h = 0.2, 0.03, 100.0, 1.0, 3e-4
+    sol = solve_twisted(delta, tau, half_twists=1, beta=beta, c=c, writhe_points=8)
+    tr = transcribe(decl.thick_declaration(1), sol.mesh)
+    u = np.asarray(decl.thick_functions()["u"](tr.phases["A"].values(sol.w)[-1], sol.H_C, tau, beta, c)).ravel()
+    g = []
+    for n in (50, 100):
+        m, a, b, tp, tm = (minimise_thick_direct(sol, n, **k) for k in (
+            {}, {"s1": sol.s1 + h}, {"s1": sol.s1 - h}, {"tau": tau + h}, {"tau": tau - h}))
+        assert all(x.status == "converged" for x in (m, a, b, tp, tm))
+        e_d = (a.energy - b.energy) / (a.s_I - b.s_I)
+        e_t = (tp.energy - tm.energy) / (2 * h) - e_d * (tp.s_I - tm.s_I) / (2 * h)
+        e = m.energy + e_d * (delta - m.s_I)
+        g.append(e_d - (e + delta * e_d + tau * e_t) / peeling_ratio(u, tau))
+    extrapolated = (4 * g[1] - g[0]) / 3
+    assert abs(extrapolated - sol.gamma("energy")) < 3e-5 * sol.gamma("energy")
 
 
 @pytest.mark.slow
@@ -302,3 +365,54 @@ def test_thick_moebius_curve_folds_and_keeps_its_link():
     sols, found = explore_thick(0.1, 0.01, 1, 100.0, 1.0, writhe_points=1200, step=0.2)
     assert "fold" in found.reason and 0.44 < found.value_end < 0.46
     assert max(abs(s.link - 0.5) for s in sols) < 1e-6
+
+
+def test_thick_start_follows_the_family_from_zero_thickness():
+    """delta = 0.02, tau = 0.03, beta = 10: the start is the loop connected to tau = 0 (a fine homotopy's).
+
+    A direct Newton jump from the zero-thickness loop lands here on another equilibrium (gamma_paper
+    16.93, energy 37.636, measured); the homotopy in tau at 5 % steps and one at 1 % steps agree.
+    """
+    from atl_ocp.problems import twisted_thick as thick
+    from atl_ocp.solving.twisted import _continue
+
+    delta, tau, beta = 0.02, 0.03, 10.0
+    sol = solve_twisted(delta, tau, half_twists=1, beta=beta, c=1.0, writhe_points=8)
+    tr = transcribe(thick.thick_declaration(1), sol.mesh)
+    start = solve_twisted(delta, 0.002, half_twists=1, beta=beta, c=1.0, writhe_points=8)
+    w, why = _continue(tr, start.w, (delta, 0.002, beta, 1.0), (delta, tau, beta, 1.0), sol.tolerance,
+                       steps=int(math.log(tau / 0.002) / math.log(1.01)) + 1, log=True, grow=False)
+    assert w is not None, why
+    assert np.max(np.abs(w - sol.w)) < 1e-7
+    assert abs(sol.gamma_paper - 24.0146206) < 1e-6  # the other equilibrium has 16.93
+
+
+def test_thick_link_at_small_overlap():
+    """The closing curve spreads C's offset over the ring: link 1/2 to 1e-6 where A is as short as tau."""
+    sol = solve_twisted(0.03, 0.03, half_twists=1, beta=100.0, c=1.0)
+    assert abs(sol.link - 0.5) < 1e-6 and abs(sol.writhe) > 1e-3
+
+
+def test_writhe_by_matrix_products_equals_the_direct_pair_sum():
+    """rod.writhe_polygon (Gram and matrix products) against the plain sum over pairs of edge midpoints."""
+    def direct(P):
+        E = np.roll(P, -1, axis=0) - P
+        M = P + 0.5 * E
+        d = M[:, None, :] - M[None, :, :]
+        r3 = np.sum(d * d, axis=-1) ** 1.5
+        np.fill_diagonal(r3, np.inf)
+        return float(np.sum(np.sum(np.cross(E[:, None, :], E[None, :, :]) * d, axis=-1) / r3)) / (4 * math.pi)
+
+    rng = np.random.default_rng(7)
+    t = 2 * math.pi * np.arange(600) / 600
+    trefoil = np.c_[np.sin(t) + 2 * np.sin(2 * t), np.cos(t) - 2 * np.cos(2 * t), -np.sin(3 * t)]
+    offset_ring = np.c_[np.cos(t), np.sin(t), 1e-3 * np.sin(3 * t)] + [50.0, -30.0, 10.0]  # far from the origin
+    wobbly = np.c_[np.cos(t), np.sin(2 * t), np.sin(3 * t)] + 0.01 * rng.standard_normal((600, 3))
+    for P in (trefoil, offset_ring, wobbly):
+        # round-off of the Gram form |m_i|^2 + |m_j|^2 - 2 m_i.m_j: eps max|m|^2 / min r^2 relative (centred m)
+        M = P - P.mean(axis=0)
+        M = M + 0.5 * (np.roll(M, -1, axis=0) - M)
+        r2 = np.sum((M[:, None, :] - M[None, :, :]) ** 2, axis=-1)
+        np.fill_diagonal(r2, np.inf)
+        bound = 8 * np.finfo(float).eps * np.max(np.sum(M * M, axis=1)) / np.min(r2)
+        assert abs(rod.writhe_polygon(P, chunk=97) - direct(P)) < bound * max(1.0, abs(direct(P)))

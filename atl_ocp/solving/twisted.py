@@ -74,10 +74,14 @@ class TwistedSolution:
         The paper's criterion: jump of the inner layer's energy density at s1,
         ``W(u_B(s1)) - W(u_A(s1))`` with ``W = (beta u1^2 + u2^2 + c u3^2)/2``.
     gamma_energy : float
-        Energy-consistent criterion: B's energy density minus the bilayer's at
-        s1, ``W(u_B) - 2 W(u_A)`` (at zero thickness the derivative of the
-        total energy along the peeling path, checked by finite differences in
-        ``tests/test_twisted.py``).
+        Energy-consistent criterion, the energy release rate along the peeling
+        path ``G L^2/K = e_delta - (e + delta e_delta + tau e_tau)/c``. At zero
+        thickness it is B's energy density minus the bilayer's at s1,
+        ``W(u_B) - 2 W(u_A)``; with thickness it comes from the adjoint
+        sensitivities of the total energy
+        (:func:`~atl_ocp.solving.twisted_thick.energy_release`; NaN exactly at a
+        fold in delta). Checked by finite differences and, with thickness, by
+        an independent energy minimiser in ``tests/test_twisted.py``.
     energy : float
         Total elastic energy of A, B and C (C equals A at zero thickness), in K/L.
     twist, writhe, link : float
@@ -135,8 +139,9 @@ class TwistedSolution:
         if criterion == "paper":
             return self.gamma_paper
         if criterion == "energy":
-            if self.tau > 0.0:
-                raise ValueError("the energy criterion is not derived for the twisted loop with tau > 0; use 'paper'")
+            if self.gamma_energy != self.gamma_energy:
+                raise ValueError(f"the energy criterion has no value at delta = {self.delta:.10g}, tau = {self.tau:.10g}: "
+                                 "the family of equilibria has a fold in delta there (no derivative along it)")
             return self.gamma_energy
         raise ValueError(f"criterion must be 'paper' or 'energy', got {criterion!r}")
 
@@ -175,8 +180,12 @@ def _newton(tr: Transcription, w0: np.ndarray, p: tuple, tol: Tolerance) -> tupl
 
 
 def _continue(tr: Transcription, w: np.ndarray, p0: tuple, p1: tuple, tol: Tolerance,
-              steps: int, log: bool = False) -> tuple[np.ndarray | None, str]:
-    """Newton continuation from ``p0`` (solved: ``w``) to ``p1``, secant predictor, step halving."""
+              steps: int, log: bool = False, grow: bool = True) -> tuple[np.ndarray | None, str]:
+    """Newton continuation from ``p0`` (solved: ``w``) to ``p1``, secant predictor, step halving.
+
+    ``grow=False`` never lets a step exceed ``1/steps`` of the way (a long
+    Newton jump can land on another branch of equilibria).
+    """
     a0, a1 = np.asarray(p0, float), np.asarray(p1, float)
     moving = a0 != a1
 
@@ -198,7 +207,7 @@ def _continue(tr: Transcription, w: np.ndarray, p0: tuple, p1: tuple, tol: Toler
                 return None, why
             continue
         w_prev, t_prev, w, t = w, t, w_new, t + h
-        h *= 1.5
+        h = h * 1.5 if grow else min(1.5 * h, 1.0 / steps)
     return w, "converged"
 
 
