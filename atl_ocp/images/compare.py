@@ -14,11 +14,13 @@ from typing import TYPE_CHECKING
 import numpy as np
 from scipy.spatial import cKDTree
 
+from atl_ocp.images.curvature import moving_average
+
 if TYPE_CHECKING:  # pragma: no cover
     from atl_ocp.images.reading import Centreline
     from atl_ocp.solving.solve import LoopSolution
 
-__all__ = ["Comparison", "VisibleMidline", "compare", "visible_midline"]
+__all__ = ["Comparison", "VisibleMidline", "compare", "visible_midline", "smoothed_midline"]
 
 
 @dataclass(frozen=True)
@@ -84,6 +86,72 @@ def visible_midline(solution: LoopSolution) -> VisibleMidline:
     closed = np.column_stack([np.r_[x, x[:1]], np.r_[y, y[:1]]])
     arc = np.r_[0.0, np.cumsum(np.hypot(*np.diff(closed, axis=0).T))]
     return VisibleMidline(x, y, u, region, s_model, arc[:-1] / arc[-1], float(arc[-1]))
+
+
+def smoothed_midline(solution: LoopSolution, points: int, window: int, *, subdivisions: int = 8) -> np.ndarray:
+    """The model's visible midline as :func:`~atl_ocp.images.reading.extract_centreline` reports it.
+
+    The reader samples the photograph's midpoints at equal steps of arc
+    length around the ring and smooths them by a circular moving average of
+    ``window`` points (the paper's Appendix A). A moving average of ``w``
+    points spaced ``h`` moves a curve of curvature ``kappa`` towards its
+    centre of curvature by about ``kappa h^2 (w^2 - 1) / 24``: 0.2 px for a
+    window of 45 px on a ring of radius 380 px, as large as the reader's
+    own accuracy. A fit that compares the smoothed photograph with the
+    unsmoothed model therefore finds the loop too small where it is most
+    curved. This function applies the same operation to the model.
+
+    The curve (:func:`visible_midline`) is first densified between its
+    samples by cubic Hermite interpolation with the exact tangents
+    ``(sin theta, cos theta)``, so the chords of the samples add no sag. The
+    steps of ``tau/2`` at the ends of the overlap stay straight segments.
+    The curve is then sampled at ``points`` equal steps of arc length from
+    s = 0 and smoothed by :func:`~atl_ocp.images.curvature.moving_average`.
+
+    Parameters
+    ----------
+    solution : LoopSolution
+        A solved loop.
+    points : int
+        Number of samples around the ring. Use the photograph's number of
+        centreline points, so that the spacing is the reader's ``step``.
+    window : int
+        Moving-average window in points: the centreline's ``smooth_window``.
+    subdivisions : int
+        Hermite points per interval between the solution's samples.
+
+    Returns
+    -------
+    ndarray, shape (points, 2)
+        Points in units of L, in the order of :func:`visible_midline`.
+
+    Raises
+    ------
+    ValueError
+        If ``points`` is below 16, or ``window`` is not in [1, points].
+    """
+    points, window, m = int(points), int(window), max(1, int(subdivisions))
+    if points < 16:
+        raise ValueError(f"points must be >= 16, got {points}")
+    if not 1 <= window <= points:
+        raise ValueError(f"window must be in [1, {points}] points, got {window}")
+    A, B, tau = solution.A, solution.B, float(solution.tau)
+    pieces = []
+    for x, y, th in ((A.x - 0.5 * tau * np.cos(A.theta), A.y + 0.5 * tau * np.sin(A.theta), A.theta),
+                     (B.x[1:-1], B.y[1:-1], B.theta[1:-1])):
+        P = np.column_stack([x, y])
+        T = np.column_stack([np.sin(th), np.cos(th)])
+        h = np.hypot(*np.diff(P, axis=0).T)[:, None, None]
+        q = (np.arange(m) / m)[None, :, None]
+        h00, h10, h01, h11 = 2 * q**3 - 3 * q**2 + 1, q**3 - 2 * q**2 + q, -2 * q**3 + 3 * q**2, q**3 - q**2
+        dense = (h00 * P[:-1, None] + h10 * h * T[:-1, None] + h01 * P[1:, None] + h11 * h * T[1:, None])
+        pieces += [dense.reshape(-1, 2), P[-1:]]
+    curve = np.vstack(pieces)
+    closed = np.vstack([curve, curve[:1]])
+    arc = np.r_[0.0, np.cumsum(np.hypot(*np.diff(closed, axis=0).T))]
+    t = np.linspace(0.0, arc[-1], points, endpoint=False)
+    sampled = np.column_stack([np.interp(t, arc, closed[:, 0]), np.interp(t, arc, closed[:, 1])])
+    return moving_average(sampled, window)
 
 
 @dataclass(frozen=True)

@@ -12,7 +12,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 from scipy.optimize import least_squares
 
-from atl_ocp.images.compare import _fit_mask, _nearest_on_polyline, visible_midline
+from atl_ocp.images.compare import _fit_mask, _nearest_on_polyline, smoothed_midline
 from atl_ocp.solving.solve import TAU_MAX, SolveError, Tolerance, max_overlap, solve_loop
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -117,6 +117,13 @@ class _Problem:
         self.tail = _tail_points(cl)
         self.has_tail = self.tail.shape[0] > 0
         self.weights = {"midline": 1.0, "thickness": 1.0, "tail": 1.0}
+        self._midline: tuple = (None, None)
+
+    def midline(self, sol: LoopSolution) -> np.ndarray:
+        """The model's visible midline smoothed as the reader smoothed this photograph's (model units)."""
+        if self._midline[0] is not sol:
+            self._midline = (sol, smoothed_midline(sol, self.cl.s.size, self.cl.smooth_window))
+        return self._midline[1]
 
     # parameter vector: delta, [tau], [overhang], log c, angle, tx, ty
     def unpack(self, p: np.ndarray) -> tuple[float, float, float, float, float, np.ndarray]:
@@ -147,9 +154,8 @@ class _Problem:
     def blocks(self, p: np.ndarray) -> dict[str, np.ndarray]:
         delta, tau, ell, c, angle, t = self.unpack(p)
         sol = self.loops(delta, tau)
-        vm = visible_midline(sol)
         Q = _rotation(angle, self.reflected)
-        model = c * np.column_stack([vm.x, vm.y]) @ Q.T + t
+        model = c * self.midline(sol) @ Q.T + t
         _, si, fr = _nearest_on_polyline(self.img, model)
         nxt = (si + 1) % model.shape[0]
         seg = model[nxt] - model[si]
