@@ -117,14 +117,14 @@ def fit_options(args: argparse.Namespace) -> dict:
         physics = {name: getattr(args, flag) for flag, name, _ in PHYSICS}
         physics.update({f"{name}_std": getattr(args, f"{flag}_std") for flag, name, _ in PHYSICS})
         physics["criterion"] = args.criterion
-        from atl_ocp.statespace.adhesion import _poisson, _positive, _std
+        from atl_ocp.statespace.inputs import check_poisson_ratio, check_positive, check_std
 
         for flag, name, _ in PHYSICS:
             if name == "poisson_ratio":
-                _poisson(physics[name])
+                check_poisson_ratio(physics[name])
             else:
-                _positive(name, physics[name])
-            _std(f"{name}_std", physics[f"{name}_std"])
+                check_positive(name, physics[name])
+            check_std(f"{name}_std", physics[f"{name}_std"])
     if args.tau is not None:
         from atl_ocp.solving.solve import TAU_MAX
 

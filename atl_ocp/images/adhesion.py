@@ -8,7 +8,7 @@ limiting equilibria, so (as for ``atl gc``, :mod:`atl_ocp.statespace.adhesion`):
 Without an overhang the loop holds at its overlap, so it only shows that
 G_c is at least that value: a lower bound. The error is propagated to first
 order as ``atl gc`` does (partial derivatives of gamma_c by central
-differences of direct solves, :func:`atl_ocp.statespace.adhesion._gamma_partials`)
+differences of direct solves, :func:`atl_ocp.statespace.adhesion.gamma_partials`)
 from the fit's covariance of ``(delta, tau)`` and from the standard errors of
 L, t, w, E and nu.
 """
@@ -21,7 +21,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from atl_ocp.images.fit import Fit
-from atl_ocp.statespace.adhesion import _gamma_partials, _poisson, _positive, _std, bending_stiffness
+from atl_ocp.statespace.adhesion import gamma_partials
+from atl_ocp.statespace.inputs import bending_stiffness, check_poisson_ratio, check_positive, check_std
 
 __all__ = ["PhotoAdhesion", "photo_adhesion"]
 
@@ -109,19 +110,19 @@ def photo_adhesion(
         raise ValueError(f"criterion must be 'paper' or 'energy', got {criterion!r}")
     if result.solution is None or not math.isfinite(result.delta):
         raise ValueError("the fit has no fitted loop (see its verdict): G_c cannot be given")
-    L = _positive("length", length)
-    t = _positive("thickness", thickness)
-    w = _positive("width", width)
-    E = _positive("youngs_modulus", youngs_modulus)
-    nu = _poisson(poisson_ratio)
-    sig = {"length": _std("length_std", length_std), "thickness": _std("thickness_std", thickness_std),
-           "width": _std("width_std", width_std), "youngs_modulus": _std("youngs_modulus_std", youngs_modulus_std),
-           "poisson_ratio": _std("poisson_ratio_std", poisson_ratio_std)}
+    L = check_positive("length", length)
+    t = check_positive("thickness", thickness)
+    w = check_positive("width", width)
+    E = check_positive("youngs_modulus", youngs_modulus)
+    nu = check_poisson_ratio(poisson_ratio)
+    sig = {"length": check_std("length_std", length_std), "thickness": check_std("thickness_std", thickness_std),
+           "width": check_std("width_std", width_std), "youngs_modulus": check_std("youngs_modulus_std", youngs_modulus_std),
+           "poisson_ratio": check_std("poisson_ratio_std", poisson_ratio_std)}
     sol = result.solution
     g = sol.gamma(criterion)
     K = bending_stiffness(E, w, t, nu)
     G = g * K / L**2
-    gd, gt = _gamma_partials(result.delta, result.tau, criterion, sol, result.mesh, result.tolerance)
+    gd, gt = gamma_partials(result.delta, result.tau, criterion, sol, result.mesh, result.tolerance)
     grad = np.array([gd, gt])
     var_fit = float(grad @ result.covariance_delta_tau @ grad) * (K / L**2) ** 2
     dlnG = {"length": -2.0 / L, "thickness": 3.0 / t, "width": 1.0 / w, "youngs_modulus": 1.0 / E,

@@ -31,7 +31,7 @@ import numpy as np
 from scipy.optimize import brentq
 
 from atl_ocp.ocp.collocation import Mesh
-from atl_ocp.statespace.inputs import _poisson, _positive, _std, bending_stiffness
+from atl_ocp.statespace.inputs import bending_stiffness, check_poisson_ratio, check_positive, check_std
 from atl_ocp.statespace.racquet import RACQUET_FACTOR, RacquetResult, racquet_adhesion, racquet_measurement
 from atl_ocp.statespace.gamma_table import GammaTable, load_table, solve_near
 from atl_ocp.solving.solve import DEFAULT_MESH, TAU_MAX, LoopSolution, Tolerance, max_overlap
@@ -45,6 +45,7 @@ __all__ = [
     "bending_stiffness",
     "critical_overlap",
     "RACQUET_FACTOR",
+    "gamma_partials",
 ]
 
 #: Fewest Monte Carlo samples accepted (a standard deviation needs many).
@@ -138,7 +139,39 @@ class AdhesionResult:
         }
 
 
-def _gamma_partials(delta, tau, criterion, sol: LoopSolution, mesh, tol) -> tuple[float, float]:
+def gamma_partials(
+    delta: float, tau: float, criterion: str, solution: LoopSolution, mesh: Mesh, tolerance: Tolerance
+) -> tuple[float, float]:
+    """Partial derivatives of gamma_c(delta, tau) by central differences of direct solves.
+
+    The step is :data:`FD_STEP` in each variable (in delta at most half the
+    distance to 0 and to the largest overlap). Near the edges of tau's range
+    the difference in tau is one-sided, of second order. Each solve is
+    warm-started from ``solution``.
+
+    Parameters
+    ----------
+    delta, tau : float
+        The point, inside the model's range.
+    criterion : {"paper", "energy"}
+        Which gamma_c (:meth:`~atl_ocp.solving.solve.LoopSolution.gamma`).
+    solution : LoopSolution
+        The loop solved at ``(delta, tau)``.
+    mesh : Mesh
+    tolerance : Tolerance
+        Of the solves.
+
+    Returns
+    -------
+    (float, float)
+        ``d gamma_c / d delta`` and ``d gamma_c / d tau``.
+
+    Raises
+    ------
+    SolveError
+        If a neighbouring loop cannot be solved.
+    """
+    sol, tol = solution, tolerance
     h = FD_STEP
     hd = min(h, 0.5 * delta, 0.5 * (max_overlap(tau) - delta))
     gp = solve_near(delta + hd, tau, sol, mesh, tol).gamma(criterion)
@@ -226,13 +259,13 @@ def adhesion_energy(
     """
     if criterion not in ("paper", "energy"):
         raise ValueError(f"criterion must be 'paper' or 'energy', got {criterion!r}")
-    L = _positive("length", length)
-    t = _positive("thickness", thickness)
-    w = _positive("width", width)
-    E = _positive("youngs_modulus", youngs_modulus)
-    nu = _poisson(poisson_ratio)
-    D = _positive("min_overlap", min_overlap)
-    sig = {n: _std(f"{n}_std", v) for n, v in zip(_INPUTS, (length_std, thickness_std, width_std,
+    L = check_positive("length", length)
+    t = check_positive("thickness", thickness)
+    w = check_positive("width", width)
+    E = check_positive("youngs_modulus", youngs_modulus)
+    nu = check_poisson_ratio(poisson_ratio)
+    D = check_positive("min_overlap", min_overlap)
+    sig = {n: check_std(f"{n}_std", v) for n, v in zip(_INPUTS, (length_std, thickness_std, width_std,
                                                                youngs_modulus_std, poisson_ratio_std, min_overlap_std))}
     if int(mc_samples) < 0 or 0 < int(mc_samples) < MC_MIN_SAMPLES:
         raise ValueError(f"mc_samples must be 0 (no Monte Carlo) or at least {MC_MIN_SAMPLES}, got {mc_samples!r}")
@@ -243,7 +276,7 @@ def adhesion_energy(
     g = sol.gamma(criterion)
     K = bending_stiffness(E, w, t, nu)
     G = g * K / L**2
-    gd, gt = _gamma_partials(delta, tau, criterion, sol, mesh, tol)
+    gd, gt = gamma_partials(delta, tau, criterion, sol, mesh, tol)
     # first order: d ln G for each input
     dlnG = {
         "length": -2.0 / L + (gd * (-delta / L) + gt * (-tau / L)) / g,
@@ -354,10 +387,10 @@ def critical_overlap(
         Bad input; gamma below gamma_c at delta = 1e-4 (no overlap holds);
         or the curve is not met before (L - t)/2 or the end of the family.
     """
-    G = _positive("G_c", G_c)
-    L, t, w, E = (_positive(n, v) for n, v in (("length", length), ("thickness", thickness), ("width", width),
+    G = check_positive("G_c", G_c)
+    L, t, w, E = (check_positive(n, v) for n, v in (("length", length), ("thickness", thickness), ("width", width),
                                                  ("youngs_modulus", youngs_modulus)))
-    nu = _poisson(poisson_ratio)
+    nu = check_poisson_ratio(poisson_ratio)
     tau = t / L
     if tau > TAU_MAX:
         raise ValueError(f"thickness/length must be at most {TAU_MAX}, got t/L = {tau:.6g}")

@@ -4,10 +4,30 @@ from __future__ import annotations
 
 import math
 
-__all__ = ["bending_stiffness"]
+__all__ = ["bending_stiffness", "check_positive", "check_std", "check_poisson_ratio"]
 
 
-def _positive(name: str, value) -> float:
+def check_positive(name: str, value: object) -> float:
+    """A measured input that must be a positive finite number, as a float.
+
+    Parameters
+    ----------
+    name : str
+        The input's name, for the error message (e.g. ``"thickness"``).
+    value : object
+        The value given (a number or anything ``float()`` accepts).
+
+    Returns
+    -------
+    float
+        ``float(value)``.
+
+    Raises
+    ------
+    ValueError
+        If it is not a number, not finite or not positive; the message names
+        the input and what is allowed.
+    """
     try:
         v = float(value)
     except (TypeError, ValueError):
@@ -17,7 +37,26 @@ def _positive(name: str, value) -> float:
     return v
 
 
-def _std(name: str, value) -> float:
+def check_std(name: str, value: object) -> float:
+    """A standard error of an input: a finite number >= 0, as a float.
+
+    Parameters
+    ----------
+    name : str
+        Its name, for the error message (e.g. ``"thickness_std"``).
+    value : object
+        The value given.
+
+    Returns
+    -------
+    float
+        ``float(value)``.
+
+    Raises
+    ------
+    ValueError
+        If it is not a number, not finite or negative.
+    """
     try:
         v = float(value)
     except (TypeError, ValueError):
@@ -27,7 +66,24 @@ def _std(name: str, value) -> float:
     return v
 
 
-def _poisson(value) -> float:
+def check_poisson_ratio(value: object) -> float:
+    """Poisson's ratio nu of an isotropic solid: a finite number in (-1, 0.5], as a float.
+
+    Parameters
+    ----------
+    value : object
+        The value given.
+
+    Returns
+    -------
+    float
+        ``float(value)``.
+
+    Raises
+    ------
+    ValueError
+        If it is not a number or lies outside (-1, 0.5].
+    """
     try:
         v = float(value)
     except (TypeError, ValueError):

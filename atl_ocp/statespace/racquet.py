@@ -32,7 +32,7 @@ from functools import lru_cache
 from atl_ocp.ocp.collocation import Mesh
 from atl_ocp.ocp.tolerance import Tolerance
 from atl_ocp.solving.racquet import RacquetSolution, RacquetSolveError, racquet_fold, solve_racquet
-from atl_ocp.statespace.inputs import _poisson, _positive, _std, bending_stiffness
+from atl_ocp.statespace.inputs import bending_stiffness, check_poisson_ratio, check_positive, check_std
 
 __all__ = ["RACQUET_FACTOR", "WIDTHS", "RacquetResult", "racquet_adhesion", "racquet_measurement"]
 
@@ -231,11 +231,11 @@ def racquet_adhesion(width_W: float, K: float, *, width_std: float = 0.0, K_std:
     RacquetSolveError
         If a racquet is not solved.
     """
-    W = _positive("width_W", width_W)
-    Kf = _positive("K", K)
-    t = 0.0 if thickness is None else _std("thickness", thickness)
-    sig = {"width_W": _std("width_std", width_std), "K": _std("K_std", K_std),
-           "thickness": _std("thickness_std", thickness_std)}
+    W = check_positive("width_W", width_W)
+    Kf = check_positive("K", K)
+    t = 0.0 if thickness is None else check_std("thickness", thickness)
+    sig = {"width_W": check_std("width_std", width_std), "K": check_std("K_std", K_std),
+           "thickness": check_std("thickness_std", thickness_std)}
     sol = _factor_root(W, t, criterion, width_measured, mesh, tolerance)
     return _result(W, Kf, t, sol, width_measured == "outer", {"K": 1.0 / Kf}, {"width_W": -2.0 / W, "K": 1.0 / Kf,
                    "thickness": 0.0}, sig, criterion, width_measured)
@@ -286,15 +286,15 @@ def racquet_measurement(width_W: float, thickness: float, youngs_modulus: float,
     RacquetSolveError
         If a racquet is not solved.
     """
-    W = _positive("width_W", width_W)
-    t = _positive("thickness", thickness)
-    E = _positive("youngs_modulus", youngs_modulus)
-    nu = _poisson(poisson_ratio)
-    w = 1.0 if strip_width is None else _positive("strip_width", strip_width)
-    sig = {"width_W": _std("width_std", width_std), "thickness": _std("thickness_std", thickness_std),
-           "youngs_modulus": _std("youngs_modulus_std", youngs_modulus_std),
-           "poisson_ratio": _std("poisson_ratio_std", poisson_ratio_std),
-           "strip_width": 0.0 if strip_width is None else _std("strip_width_std", strip_width_std)}
+    W = check_positive("width_W", width_W)
+    t = check_positive("thickness", thickness)
+    E = check_positive("youngs_modulus", youngs_modulus)
+    nu = check_poisson_ratio(poisson_ratio)
+    w = 1.0 if strip_width is None else check_positive("strip_width", strip_width)
+    sig = {"width_W": check_std("width_std", width_std), "thickness": check_std("thickness_std", thickness_std),
+           "youngs_modulus": check_std("youngs_modulus_std", youngs_modulus_std),
+           "poisson_ratio": check_std("poisson_ratio_std", poisson_ratio_std),
+           "strip_width": 0.0 if strip_width is None else check_std("strip_width_std", strip_width_std)}
     K = bending_stiffness(E, w, t, nu)
     sol = _factor_root(W, t, criterion, width_measured, mesh, tolerance)
     dlnK = {"thickness": 3.0 / t, "youngs_modulus": 1.0 / E, "poisson_ratio": 2.0 * nu / (1.0 - nu**2),
