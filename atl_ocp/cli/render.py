@@ -22,8 +22,11 @@ def register(sub: argparse._SubParsersAction) -> None:
                     "any angle and side and an overhang. With --frames N, draw N frames of the loop opening along "
                     "its quasi-static path from (--delta, --tau) to --to-delta: frame k has peeled x_k, overlap "
                     "(delta - x_k)/(1 - x_k), thickness tau/(1 - x_k) and an overhang x_k/(1 - x_k) of its own L, "
-                    "all drawn at the first frame's pixels per L; OUT must then contain '{}' or '%d' for the number.")
-    p.add_argument("out", help="output PNG/TIFF/JPEG file (with --frames: a pattern such as frame_{:03d}.png)")
+                    "all drawn at the first frame's pixels per L; OUT must then contain '{}' or '%d' for the number, or be "
+                    "a video (.mkv or .avi: FFV1, lossless; .mp4: H.264 at quantiser 0), written with PyAV (the "
+                    "optional extra 'video').")
+    p.add_argument("out", help="output PNG/TIFF/JPEG file (with --frames: a pattern such as frame_{:03d}.png, "
+                                "or a video file such as opening.mkv)")
     p.add_argument("--delta", type=finite_float, required=True, help="overlap Delta/L (first frame with --frames)")
     p.add_argument("--tau", type=finite_float, default=0.02, help="thickness t/L (default 0.02)")
     p.add_argument("--px-per-L", type=finite_float, default=2000.0, help="pixels per L (default 2000)")
@@ -127,31 +130,54 @@ def run(args: argparse.Namespace) -> int:
         raise ValueError("--frames needs --to-delta (the overlap of the last frame)")
     if not 0.0 < args.to_delta < args.delta:
         raise ValueError(f"--to-delta must be in (0, --delta = {args.delta:g}), got {args.to_delta:g}")
-    if "{" not in args.out and "%" not in args.out:
-        raise ValueError("with --frames, OUT must contain '{}' (e.g. frame_{:03d}.png) or '%d' for the frame number")
-    try:
-        names = [_name(args.out, k) for k in range(args.frames)]
-    except (IndexError, KeyError, ValueError, TypeError):
-        raise ValueError(f"bad frame name pattern {args.out!r}: use e.g. frame_{{:03d}}.png or frame_%03d.png") from None
-    _check_image_name(names[0])
+    from atl_ocp.images.video import WRITE_CODECS, is_video, write_video
+
+    video = is_video(args.out)
+    if video:
+        if args.out[args.out.rfind("."):].lower() not in WRITE_CODECS:
+            raise ValueError(f"cannot write the video {args.out}: its name must end in " + ", ".join(WRITE_CODECS))
+        from atl_ocp.io import check_output_path
+
+        check_output_path(args.out)
+        names = [f"{args.out}#{k}" for k in range(args.frames)]
+    else:
+        if "{" not in args.out and "%" not in args.out:
+            raise ValueError("with --frames, OUT must contain '{}' (e.g. frame_{:03d}.png) or '%d' for the frame "
+                             "number, or be a video file (.mkv, .avi, .mp4)")
+        try:
+            names = [_name(args.out, k) for k in range(args.frames)]
+        except (IndexError, KeyError, ValueError, TypeError):
+            raise ValueError(f"bad frame name pattern {args.out!r}: use e.g. frame_{{:03d}}.png or frame_%03d.png") from None
+        _check_image_name(names[0])
     d0, t0 = args.delta, args.tau
     x_end = (d0 - args.to_delta) / (1.0 - args.to_delta)
     xs = np.linspace(0.0, x_end, args.frames)
-    sol = None
-    shape = tuple(args.size) if args.size else None
     rows = []
-    for k, (x, name) in enumerate(zip(xs, names)):
-        d, t = (d0 - x) / (1 - x), t0 / (1 - x)
-        sol = solve_loop(d, t, guess=sol) if sol is not None else solve_loop(d, t)
-        r = render_loop(sol, px_per_L=args.px_per_L * (1 - x), overhang=x / (1 - x), rotation=args.angle,
-                        mirror=args.mirror, shape=shape, margin=20.0 + 0.5 * args.px_per_L * x_end,
-                        seed=args.seed + k, **photo)
-        shape = r.image.shape[:2]
-        _save(name, r.image)
-        rows.append({"file": name, "x": float(x), "delta": float(d), "tau": float(t), "overhang": float(x / (1 - x))})
+    shape = [tuple(args.size) if args.size else None]
+
+    def pictures():
+        sol = None
+        for k, (x, name) in enumerate(zip(xs, names)):
+            d, t = (d0 - x) / (1 - x), t0 / (1 - x)
+            sol = solve_loop(d, t, guess=sol) if sol is not None else solve_loop(d, t)
+            r = render_loop(sol, px_per_L=args.px_per_L * (1 - x), overhang=x / (1 - x), rotation=args.angle,
+                            mirror=args.mirror, shape=shape[0], margin=20.0 + 0.5 * args.px_per_L * x_end,
+                            seed=args.seed + k, **photo)
+            shape[0] = r.image.shape[:2]
+            rows.append({"file": name, "x": float(x), "delta": float(d), "tau": float(t),
+                         "overhang": float(x / (1 - x))})
+            yield name, r.image
+
+    if video:
+        write_video(args.out, (image for _, image in pictures()))
+    else:
+        for name, image in pictures():
+            _save(name, image)
+    shape = shape[0]
     if args.json:
         print(json.dumps({"frames": rows, "shape": list(shape)}))
     else:
-        print(f"wrote {len(rows)} frames {names[0]} ... {names[-1]} ({shape[0]} x {shape[1]} px): delta "
+        where = f"{args.out}" if video else f"{names[0]} ... {names[-1]}"
+        print(f"wrote {len(rows)} frames {where} ({shape[0]} x {shape[1]} px): delta "
               f"{rows[0]['delta']:g} -> {rows[-1]['delta']:.4g}, tau {t0:g} -> {rows[-1]['tau']:.4g}")
     return 0

@@ -9,6 +9,10 @@ from .common import finite_float, positive_int
 from .image import PHYSICS, fit_options, progress_bar
 
 
+#: Default bound on the number of frames fitted (a fit takes seconds).
+MAX_FRAMES = 300
+
+
 def register(sub: argparse._SubParsersAction) -> None:
     """Add ``atl track`` (fit every frame of an opening loop) to the ``atl`` parser.
 
@@ -21,11 +25,14 @@ def register(sub: argparse._SubParsersAction) -> None:
         "track", help="fit every frame of a loop as it opens; its path in the state space",
         description="Fit the model to every frame (numbered images, in the order given or sorted by name with a "
                     "directory or glob), each warm-started from the previous frame's loop. The camera must not move: "
-                    "the peeled length x = 1 - L/L_first comes from the fitted loop length L in pixels. Video files "
-                    "are not read (no registry package with its own video decoder is installed here): extract the "
-                    "frames to PNG or TIFF first. Writes delta, tau and the overhang per frame (--out) and the measured "
+                    "the peeled length x = 1 - L/L_first comes from the fitted loop length L in pixels. A video file "
+                    "(.mp4, .mkv, .avi, .mov, .m4v, .webm) is decoded frame by frame with PyAV, the optional extra "
+                    "'video' (pip install 'atl_ocp[video]'), whose wheels bring their own FFmpeg. Writes delta, tau and the overhang per frame (--out) and the measured "
                     "path drawn over opening_path's prediction from the first frame (--plot), as the paper's Figure 5.")
-    p.add_argument("frames", nargs="+", help="frames: image files, a directory or a quoted glob pattern")
+    p.add_argument("frames", nargs="+", help="frames: image files, a directory, a quoted glob pattern, or one video file")
+    p.add_argument("--every", type=positive_int, default=1, help="fit every K-th frame, from the first (default 1)")
+    p.add_argument("--max-frames", type=positive_int, default=MAX_FRAMES,
+                   help=f"fit at most this many frames (after --every; default {MAX_FRAMES})")
     p.add_argument("--out", metavar="CSV", help="table: frame, file, x, L_px, delta_path and the fit's columns")
     p.add_argument("--plot", metavar="PNG", help="measured path over the predicted one (delta, gamma) and delta(x)")
     p.add_argument("--gamma", type=finite_float,
@@ -119,15 +126,34 @@ def run(args: argparse.Namespace) -> int:
         check_output_path(args.out)
     if args.plot is not None:
         check_output_path(args.plot, figure=True)
-    files = [f for spec in args.frames for f in expand_photos(spec)]
-    if len(files) < 2:
-        raise ValueError(f"atl track needs at least two frames, got {len(files)}")
+    from atl_ocp.images.video import is_video, read_video, video_frame_count
+
+    videos = [spec for spec in args.frames if is_video(spec)]
+    more = 0  # frames left out by --max-frames
+    if videos:
+        if len(args.frames) > 1:
+            raise ValueError("give one video file, or image frames, not both or several videos")
+        declared = video_frame_count(videos[0])
+        kept = None if declared is None else -(-declared // args.every)
+        total = args.max_frames if kept is None else min(kept, args.max_frames)
+        more = 0 if kept is None else max(kept - args.max_frames, 0)
+        frames = read_video(videos[0], every=args.every, max_frames=args.max_frames)
+    else:
+        files = [f for spec in args.frames for f in expand_photos(spec)][::args.every]
+        more = max(len(files) - args.max_frames, 0)
+        frames = files = files[:args.max_frames]
+        total = len(files)
+        if total < 2:
+            raise ValueError(f"atl track needs at least two frames, got {total}")
     opts = fit_options(args)
-    update, close = progress_bar(len(files), "frame")
+    update, close = progress_bar(total, "frame")
     try:
-        tr = track(files, opts, progress=update)
+        tr = track(frames, opts, progress=update)
     finally:
         close()
+    files = tr.files
+    if len(files) < 2:
+        raise ValueError(f"atl track needs at least two frames, got {len(files)} from {videos[0]}")
     ok = np.isfinite(tr.delta)
     if not ok.any():
         raise ValueError("no frame could be fitted: " + "; ".join(sorted({r["reason"] for r in tr.rows}))[:300])
@@ -148,13 +174,16 @@ def run(args: argparse.Namespace) -> int:
         plot_track(tr, gamma0, tau0, args.plot, limiting=_limiting_curve(tr.delta[first], gamma0, tau0, args.criterion))
     summary = {"frames": len(files), "fitted": int(ok.sum()), "delta_first": float(tr.delta[first]),
                "delta_last": float(tr.delta[last]), "x_last": float(tr.x[last]), "gamma0": float(gamma0),
-               "path_error": tr.path_error, "good": sum(r["verdict"] == "good" for r in tr.rows)}
+               "path_error": tr.path_error, "good": sum(r["verdict"] == "good" for r in tr.rows),
+               "left_out": more}
     if args.json:
         print(json.dumps({k: (None if isinstance(v, float) and math.isnan(v) else v) for k, v in summary.items()}))
         return 0
     print(f"{len(files)} frames, {summary['fitted']} fitted ({summary['good']} good): delta {summary['delta_first']:.4f} -> "
           f"{summary['delta_last']:.4f}, peeled x = {summary['x_last']:.4f} of L0; largest |delta - opening path| = "
           f"{summary['path_error']:.4f}; gamma0 = {gamma0:.4g}")
+    if more:
+        print(f"  {more} more frames were left out by --max-frames {args.max_frames}")
     if args.out:
         print(f"  table : {args.out}")
     if args.plot:

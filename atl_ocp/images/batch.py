@@ -17,7 +17,7 @@ import math
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Callable, Sequence
+from typing import Callable, Iterable, Sequence
 
 import numpy as np
 
@@ -92,18 +92,22 @@ def fit_row(result, adhesion=None, name: str = "", criterion: str | None = None)
     return row
 
 
-def fit_photo(path: str | os.PathLike, options: dict | None = None) -> tuple[dict, object, object, object]:
+def fit_photo(
+    path: str | os.PathLike, options: dict | None = None, *, image: np.ndarray | None = None
+) -> tuple[dict, object, object, object]:
     """Read and fit one photograph; never raises for a bad photograph.
 
     Parameters
     ----------
     path : path
-        The photograph.
+        The photograph (with ``image``: only its name, for the row).
     options : dict, optional
         ``tau`` (held fixed), ``physics`` (keyword arguments of
         :func:`~atl_ocp.images.adhesion.photo_adhesion` except the fit),
         ``extract`` (of :func:`~atl_ocp.images.reading.extract_centreline`),
         ``guess`` (a LoopSolution), ``restarts``.
+    image : ndarray, optional
+        The picture itself (e.g. a video's frame), instead of reading ``path``.
 
     Returns
     -------
@@ -125,12 +129,13 @@ def fit_photo(path: str | os.PathLike, options: dict | None = None) -> tuple[dic
     name = str(path)
     empty = {k: None for k in ROW_KEYS}
     empty.update(file=name, criterion=criterion)
+    source = path if image is None else image
     try:
-        load_image(path)
+        load_image(source)
     except ImageError as exc:
         return {**empty, "verdict": "failed", "reason": str(exc)}, None, None, None
     try:
-        cl = extract_centreline(path, **o.get("extract", {}))
+        cl = extract_centreline(source, **o.get("extract", {}))
     except ImageError as exc:
         return {**empty, "verdict": "poor", "reason": str(exc)}, None, None, None
     try:
@@ -258,7 +263,7 @@ class Track:
 
 
 def track(
-    frames: Sequence[str | os.PathLike],
+    frames: Iterable[str | os.PathLike | tuple[str, np.ndarray]],
     options: dict | None = None,
     *,
     progress: Callable[[int], None] | None = None,
@@ -267,8 +272,9 @@ def track(
 
     Parameters
     ----------
-    frames : sequence of path
-        Numbered images of one loop, in order (the camera fixed).
+    frames : iterable of path or of (name, image)
+        Numbered images of one loop, in order (the camera fixed), or decoded
+        frames with their names (:func:`~atl_ocp.images.video.read_video`).
     options : dict, optional
         As for :func:`fit_photo`.
     progress : callable, optional
@@ -277,13 +283,20 @@ def track(
     Returns
     -------
     Track
+
+    Raises
+    ------
+    ValueError
+        If there are no frames.
     """
     opts = dict(options or {})
-    rows, L_px, delta, ell = [], [], [], []
+    rows, L_px, delta, ell, names = [], [], [], [], []
     guess = None
     for f in frames:
         opts["guess"] = guess
-        row, _, result, _ = fit_photo(f, opts)
+        name, image = f if isinstance(f, tuple) else (f, None)
+        names.append(str(name))
+        row, _, result, _ = fit_photo(name, opts, image=image)
         ok = result is not None and row["verdict"] != "failed" and row["delta"] is not None
         rows.append(row)
         L_px.append(result.L_px if ok else math.nan)
@@ -293,9 +306,11 @@ def track(
             guess = result.solution
         if progress:
             progress(1)
+    if not rows:
+        raise ValueError("no frames to track")
     L_px, delta, ell = np.array(L_px), np.array(delta), np.array(ell)
     first = int(np.flatnonzero(np.isfinite(L_px))[0]) if np.isfinite(L_px).any() else 0
     x = 1.0 - L_px / L_px[first]
     d1 = delta[first]
-    return Track(files=tuple(str(f) for f in frames), rows=tuple(rows), L_px=L_px, x=x, delta=delta,
+    return Track(files=tuple(names), rows=tuple(rows), L_px=L_px, x=x, delta=delta,
                  overhang=ell, delta_path=(d1 - x) / (1.0 - x))
