@@ -16,6 +16,7 @@ pixel coordinates.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any, Sequence
 
@@ -27,7 +28,12 @@ from atl_ocp.images.compare import visible_midline
 if TYPE_CHECKING:  # pragma: no cover
     from atl_ocp.solving.solve import LoopSolution
 
-__all__ = ["Rendered", "render_loop", "render_bands", "render_ring"]
+__all__ = ["Rendered", "render_loop", "render_bands", "render_ring", "RENDER_CHORD_PX"]
+
+#: Longest chord, in pixels, between the samples of a region drawn by :func:`render_loop`.
+RENDER_CHORD_PX = 5.0
+#: Most samples per region drawn.
+MAX_SAMPLES = 20001
 
 
 @dataclass(frozen=True)
@@ -331,6 +337,13 @@ def render_loop(
         raise ValueError(f"thickness must be > 0 (got {t}); pass thickness= for a zero-thickness solution")
     if not (np.isfinite(overhang) and overhang >= 0):
         raise ValueError(f"overhang must be >= 0, got {overhang}")
+    # sample the loop densely enough that the polygons' chords between samples (5 px at most) leave
+    # little sag (0.004 px on average on a radius of 400 px): at the 201 default samples a chord of B is ~10 px
+    # long at 3000 px per L and sags by ~0.02 px on average, which biased a fitted delta by -3e-5 and the
+    # overhang by +4e-5 L. Each piece costs the rasteriser about its bounding box, so finer is slower.
+    need = int(np.ceil(float(px_per_L) * max(solution.s1, solution.s2 - solution.s1, 1.0 - solution.s2) / RENDER_CHORD_PX)) + 1
+    if need > solution.samples:
+        solution = dataclasses.replace(solution, samples=min(need, MAX_SAMPLES))
     A, B, C = solution.A, solution.B, solution.C
     bands = [_faces(A.x, A.y, A.theta, t), _faces(B.x, B.y, B.theta, t), _faces(C.x, C.y, C.theta, t)]
     # short joint pieces across s1 and s2 so that no seam is left between bands
