@@ -225,14 +225,27 @@ def test_cli_render_and_track(tmp_path, capsys):
 # slow: coverage of the standard errors; a 30-frame opening
 
 
+def _binomial_bounds(p0, n, k=3.0):
+    """The rate of n draws of probability p0 lies within k binomial standard deviations of p0."""
+    sd = float(np.sqrt(p0 * (1 - p0) / n))
+    return p0 - k * sd, p0 + k * sd
+
+
 @pytest.mark.slow
 def test_standard_errors_cover_the_truth():
-    """Over 60 photographs delta and tau lie within 1 and 2 reported standard errors at about the normal rates."""
+    """delta, tau and the overhang lie within 1 and 2 reported standard errors at the normal rates.
+
+    75 photographs, 50 of them with an overhang (seeds not used for the calibration of
+    atl_ocp.images.residuals.SYSTEMATIC_PX). Each rate must lie within three binomial standard
+    deviations of the normal rate for its number of photographs.
+    """
+    from scipy.stats import norm
+
     rng = np.random.default_rng(2024)
     z = {"delta": [], "tau": [], "overhang": []}
-    for k in range(60):
+    for k in range(75):
         delta, tau = float(rng.uniform(0.1, 0.3)), float(rng.uniform(0.008, 0.02))
-        overhang = float(rng.uniform(0.05, 0.1)) if k % 2 else 0.0
+        overhang = float(rng.uniform(0.05, 0.1)) if k % 3 else 0.0
         _, r = _photo(delta, tau, overhang, 1000 + k)
         f = fit(extract_centreline(r.image), restarts=False)
         assert f.verdict == "good", f.reason
@@ -240,21 +253,18 @@ def test_standard_errors_cover_the_truth():
         z["delta"].append((f.delta - delta) / f.delta_std)
         z["tau"].append((f.tau - tau) / f.tau_std)
         if overhang:
-            assert f.has_overhang
+            assert f.has_overhang and abs(f.overhang - overhang) < 0.005
             z["overhang"].append((f.overhang - overhang) / f.overhang_std)
-    rates = {}
+    failures = []
     for name, values in z.items():
         a = np.abs(values)
-        rates[name] = (float(np.mean(a < 1)), float(np.mean(a < 2)))
-        print(f"{name}: {a.size} photographs, within 1 sigma {rates[name][0]:.2f}, within 2 sigma {rates[name][1]:.2f}")
-    # delta and tau: the normal rates 0.683 and 0.954, within the binomial spread over 60 photographs
-    # (about +-0.06 and +-0.03; the bounds below are about two spreads)
-    for name in ("delta", "tau"):
-        within1, within2 = rates[name]
-        assert within2 >= 0.88, (name, within2)
-        assert 0.55 <= within1 <= 0.82, (name, within1)
-    # the overhang's errors are biased (fitted long by ~2e-4 L, see atl_ocp.images.fit): its standard
-    # errors are not claimed to cover it at the normal rate; the accuracy above is asserted instead
+        for m in (1, 2):
+            rate, p0 = float(np.mean(a < m)), float(norm.cdf(m) - norm.cdf(-m))
+            lo, hi = _binomial_bounds(p0, a.size)
+            print(f"{name}: {a.size} photographs, within {m} sigma {rate:.2f} (normal {p0:.3f}, allowed {lo:.2f}-{hi:.2f})")
+            if not lo <= rate <= hi:
+                failures.append((name, m, rate, lo, hi))
+    assert not failures, failures
 
 
 @pytest.mark.slow

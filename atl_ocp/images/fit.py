@@ -13,7 +13,11 @@ Residuals (all in pixels)
 -------------------------
 * **midline**: the signed normal distance of each point of the photograph's
   centreline from the aligned model midline, over the points away from
-  changes of layer (as in ``compare``);
+  changes of layer (as in ``compare``). The model midline is smoothed as the
+  reader smoothed the photograph's (:func:`~atl_ocp.images.compare.smoothed_midline`):
+  the reader's moving average pulls a curve towards its centre of curvature
+  by ``kappa h^2 (w^2 - 1)/24``, about 0.2 px, and compared with the unsmoothed
+  model this made the fitted delta 2e-4 low and the overhang 2e-4 L long;
 * **thickness** (only when ``tau`` is fitted): the single-layer thickness
   measured at each single-layer point minus ``tau`` in pixels, ``tau * L_px``;
 * **tail** (only when the photograph has one): the signed distance of each
@@ -35,19 +39,17 @@ of the weighted residuals (central differences, each a solve) and
 ``Omega`` the Newey-West estimate of the covariance of the score ``J^T r``
 (Bartlett kernel, bandwidth a quarter of each block's points), which counts
 the measured noise with its correlations; ``S`` the reader's systematic
-error, which no residual can show: an error of :data:`SYSTEMATIC_PX` = 0.2 px
-in the placement of each face, common to runs of one thickness along the
-midline and the thickness and to the whole outline of the tail. 0.2 px is
-a calibration: twice the accuracy to which ``tests/test_image.py`` traces
-faces, the value at which the errors of ``delta`` and ``tau`` on 28
-rendered photographs fell within one and two standard errors at about the
-normal rates; the slow test in ``tests/test_fit.py`` checks it on 60 other
-photographs. On rendered photographs the noise alone gives standard errors
-3 to 15 times smaller than the errors found: the reader's errors are not
-noise. The overhang's standard error does not cover its error at the
-normal rate: the fitted overhang is long by about 2e-4 L (0.7 px at 3000 px
-per L, on clean photographs too), a bias of the reader or of the straight
-band of the model, not understood. The cost is ``sum_k w_k r_k^2``.
+error, which no residual can show: :data:`SYSTEMATIC_PX` pixels (root mean
+square) on each block's residuals, common to runs of one thickness along the
+midline and the thickness and to the whole outline of the tail (which places
+its end). The three values (0.03, 0.08 and 0.075 px) are a calibration:
+``scripts/calibrate_fit_errors.py`` picks them on 45 rendered photographs of
+other seeds than the slow test's, so that the rates within one and two
+standard errors come closest to the normal ones; the slow test in
+``tests/test_fit.py`` checks the rates of delta, tau and the overhang on 75
+other photographs. On the calibration photographs the noise alone gives
+standard errors too small: the errors are a median 1.7 (delta), 1.2 (tau)
+and 2.0 (overhang) of them. The cost is ``sum_k w_k r_k^2``.
 
 Verdict
 -------

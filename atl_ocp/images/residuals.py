@@ -22,15 +22,12 @@ if TYPE_CHECKING:  # pragma: no cover
 
 #: Outer-boundary points farther than this many thicknesses from the inner boundary are the tail's.
 TAIL_DISTANCE = 2.2
-#: The reader's systematic error of a face's placement, in pixels: twice the 0.1 px to which
-#: tests/test_image.py traces faces, the value at which delta's and tau's errors on 28 rendered
-#: photographs (seeds other than the slow test's) fell within one and two standard errors at
-#: about the normal rates (0.61, 1.0 and 0.68, 0.96); 0.1 px gave 0.21, 0.71 and 0.29, 0.68.
-SYSTEMATIC_PX = 0.2
-#: Variance of each block's systematic error in units of SYSTEMATIC_PX^2: the midline and the
-#: thickness combine two faces (half of their errors' sum or difference, with the faces' errors
-#: in part common), the tail's outline is one face.
-SYSTEMATIC_SHARE = {"midline": 0.5, "thickness": 0.5, "tail": 1.0}
+#: The reader's systematic error of each block of residuals, in pixels (root mean square): common
+#: to runs of one thickness along the midline and the thickness, and to the whole outline of the
+#: tail (the placement of its end). Calibrated by scripts/calibrate_fit_errors.py on 45 rendered
+#: photographs (seed 78, not the slow test's): the values whose rates within 1 and 2 standard errors
+#: come closest to the normal ones (there delta 0.71, 0.91; tau 0.73, 0.91; overhang 0.70, 0.97).
+SYSTEMATIC_PX = {"midline": 0.03, "thickness": 0.08, "tail": 0.075}
 #: Length of the runs over which the reader's systematic error is common, in thicknesses.
 SYSTEMATIC_RUN = 1.0
 #: Midline points whose thickness is not within this fraction of one or two layers are left out.
@@ -242,7 +239,7 @@ def _jacobian(prob: _Problem, p: np.ndarray) -> np.ndarray:
     return np.column_stack(cols)
 
 
-def _covariance(prob: _Problem, J: np.ndarray, r: np.ndarray, bandwidth: float, systematic: float | None = None,
+def _covariance(prob: _Problem, J: np.ndarray, r: np.ndarray, bandwidth: float, systematic: dict | None = None,
                 run_thicknesses: float | None = None) -> np.ndarray:
     """Covariance of the parameters: ``H^-1 (sum_k Omega_k + S_k) H^-1`` with ``H = J^T J``.
 
@@ -252,9 +249,9 @@ def _covariance(prob: _Problem, J: np.ndarray, r: np.ndarray, bandwidth: float, 
     photograph, with its correlation between neighbouring points.
 
     ``S_k`` is the reader's systematic error, which no residual shows: an
-    error of :data:`SYSTEMATIC_PX` pixels in each face's placement, common to
-    runs of one thickness along each block (the midline, the thickness and
-    the tail's outline).
+    error of :data:`SYSTEMATIC_PX` pixels (for each block, or ``systematic``)
+    common to runs of one thickness along the midline and the thickness and
+    to the whole outline of the tail.
     """
     H = J.T @ J
     try:
@@ -276,8 +273,7 @@ def _covariance(prob: _Problem, J: np.ndarray, r: np.ndarray, bandwidth: float, 
             gl = g[:-lag].T @ g[lag:]
             om += (1.0 - lag / b) * (gl + gl.T)
         omega += om
-        # faces err independently: the midline by half of it in variance, the thickness by twice
-        e2 = e_sys**2 * prob.weights[k] * SYSTEMATIC_SHARE[k]
+        e2 = e_sys[k] ** 2 * prob.weights[k]
         step = v if k == "tail" else run  # the tail's outline errs as one (its tip, its sides)
         for a in range(0, v, step):
             col = Jk[a:a + step].sum(axis=0)
