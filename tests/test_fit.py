@@ -70,6 +70,17 @@ def test_fit_recovers_the_rendered_loop(delta, tau, overhang, seed):
     assert f.solution.delta == pytest.approx(f.delta) and f.solution.tau == pytest.approx(f.tau)
 
 
+def test_no_bias_on_a_clean_photograph():
+    # noise-free, blur-free: the fit must land on the truth far within a pixel. Before the model's midline
+    # was smoothed as the reader smooths the photograph's, delta came out 2.1e-4 low and the overhang
+    # 2.3e-4 L (0.7 px) long here; now both errors are about 2e-5 (0.03 px)
+    sol = solve_loop(0.2, 0.015)
+    r = render_loop(sol, px_per_L=3000.0, overhang=0.07, rotation=30.0)
+    f = fit(extract_centreline(r.image), restarts=False)
+    assert abs(f.delta - 0.2) < 6e-5
+    assert abs(f.overhang - 0.07) < 6e-5
+
+
 def test_fit_with_tau_held_fixed():
     sol, r = _photo(0.2, 0.015, 0.07, 4)
     f = fit(extract_centreline(r.image), tau=0.015, restarts=False)
