@@ -79,8 +79,9 @@ def test_results_are_read_only():
 def test_no_solution_message_names_the_thickness_reached(capsys):
     # beyond the end of the tau = 0.2 family: a clear one-line error, exit status 1
     assert main(["solve", "--delta", "0.3", "--tau", "0.2"]) == 1
-    err = capsys.readouterr().err.strip()
-    assert "homotopy in thickness" in err and "\n" not in err
+    # the error is one line; a first use of a mesh may print its "building" notices before it (on purpose)
+    lines = [x for x in capsys.readouterr().err.strip().splitlines() if not x.startswith("atl_ocp: building")]
+    assert len(lines) == 1 and "homotopy in thickness" in lines[0]
 
 
 def test_gc_monte_carlo_refuses_too_few_or_truncated_samples(capsys):

@@ -7,6 +7,17 @@ import math
 __all__ = ["bending_stiffness", "check_positive", "check_std", "check_poisson_ratio"]
 
 
+def _checked(name: str, value: object, allowed: str, ok) -> float:
+    """``float(value)`` if it is a finite number with ``ok(v)``, else ValueError "name must be allowed"."""
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        v = math.nan
+    if not (math.isfinite(v) and ok(v)):
+        raise ValueError(f"{name} must be {allowed}, got {value!r}")
+    return v
+
+
 def check_positive(name: str, value: object) -> float:
     """A measured input that must be a positive finite number, as a float.
 
@@ -28,13 +39,7 @@ def check_positive(name: str, value: object) -> float:
         If it is not a number, not finite or not positive; the message names
         the input and what is allowed.
     """
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a positive finite number, got {value!r}") from None
-    if not (math.isfinite(v) and v > 0):
-        raise ValueError(f"{name} must be a positive finite number, got {value!r}")
-    return v
+    return _checked(name, value, "a positive finite number", lambda v: v > 0)
 
 
 def check_std(name: str, value: object) -> float:
@@ -57,13 +62,7 @@ def check_std(name: str, value: object) -> float:
     ValueError
         If it is not a number, not finite or negative.
     """
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a finite number >= 0, got {value!r}") from None
-    if not (math.isfinite(v) and v >= 0):
-        raise ValueError(f"{name} must be a finite number >= 0, got {value!r}")
-    return v
+    return _checked(name, value, "a finite number >= 0", lambda v: v >= 0)
 
 
 def check_poisson_ratio(value: object) -> float:
@@ -84,13 +83,7 @@ def check_poisson_ratio(value: object) -> float:
     ValueError
         If it is not a number or lies outside (-1, 0.5].
     """
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise ValueError(f"poisson_ratio must be a number in (-1, 0.5], got {value!r}") from None
-    if not (math.isfinite(v) and -1.0 < v <= 0.5):
-        raise ValueError(f"poisson_ratio must be a finite number in (-1, 0.5], got {value!r}")
-    return v
+    return _checked("poisson_ratio", value, "a finite number in (-1, 0.5]", lambda v: -1.0 < v <= 0.5)
 
 
 def bending_stiffness(youngs_modulus: float, width: float, thickness: float, poisson_ratio: float) -> float:
