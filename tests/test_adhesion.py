@@ -128,3 +128,12 @@ def test_energy_criterion_round_trip():
     assert r.criterion == "energy" and r.G_c == pytest.approx(G, rel=1e-9)
     # the two criteria give different adhesion energies from the same measurement
     assert adhesion_energy(L, T, W, E, NU, D).G_c > r.G_c
+
+
+def test_critical_overlap_on_the_scan_grid():
+    """An overlap on the scan's grid (delta = 0.04): the bracket's ends keep their signs when re-evaluated."""
+    from atl_ocp.statespace.adhesion import adhesion_energy, critical_overlap
+
+    strip = dict(length=0.1, thickness=0.0005, width=0.01, youngs_modulus=1e6, poisson_ratio=0.5)
+    r = adhesion_energy(min_overlap=0.004, **strip)
+    assert abs(critical_overlap(r.G_c, **strip) - 0.004) < 1e-12

@@ -400,10 +400,10 @@ def critical_overlap(
     sols: dict[float, LoopSolution] = {}
 
     def f(d: float) -> float:
-        near = min(sols, key=lambda k: abs(k - d)) if sols else None
-        s = solve_near(d, tau, sols.get(near), mesh, tol)
-        sols[d] = s
-        return s.gamma(criterion) - gamma
+        if d not in sols:  # once per overlap: brentq re-evaluates the bracket's ends, which must keep their signs
+            near = min(sols, key=lambda k: abs(k - d)) if sols else None
+            sols[d] = solve_near(d, tau, sols.get(near), mesh, tol)
+        return sols[d].gamma(criterion) - gamma
 
     d_prev = 1e-4
     if f(d_prev) >= 0:
