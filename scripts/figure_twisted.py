@@ -102,4 +102,5 @@ for tau in taus:
 
 plot_twisted_panels(panels, "docs/twisted.png", criteria=("paper", "energy"))
 plot_ribbon(solve_twisted(0.2, half_twists=1, beta=100.0, c=1.0), "docs/twisted_ribbon.png")
-print("wrote docs/twisted.png, docs/twisted_ribbon.png")
+plot_ribbon(solve_twisted(0.2, 0.03, half_twists=1, beta=100.0, c=1.0, writhe_points=8), "docs/twisted_ribbon_thick.png")
+print("wrote docs/twisted.png, docs/twisted_ribbon.png, docs/twisted_ribbon_thick.png")

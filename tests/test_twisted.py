@@ -416,3 +416,21 @@ def test_writhe_by_matrix_products_equals_the_direct_pair_sum():
         np.fill_diagonal(r2, np.inf)
         bound = 8 * np.finfo(float).eps * np.max(np.sum(M * M, axis=1)) / np.min(r2)
         assert abs(rod.writhe_polygon(P, chunk=97) - direct(P)) < bound * max(1.0, abs(direct(P)))
+
+
+def test_ribbon_with_thickness_draws_C_offset_by_tau_and_tilted(tmp_path):
+    from atl_ocp.plotting.twisted import plot_ribbon, ribbon_surface
+
+    sol = solve_twisted(0.2, 0.03, half_twists=1, beta=100.0, c=1.0, writhe_points=8)
+    parts = ribbon_surface(sol, width=0.04, samples=400)
+    (rA, eA), (rC, eC) = parts["A"], parts["C"]
+    assert np.allclose(np.linalg.norm(rC - rA, axis=1), 0.03, atol=1e-12)  # C rides tau above A's face
+    assert np.allclose(np.linalg.norm(eC, axis=1), 0.02, atol=1e-12)
+    tC = np.gradient(rC, axis=0)
+    tC /= np.linalg.norm(tC, axis=1)[:, None]
+    assert np.max(np.abs(np.sum(tC[1:-1] * eC[1:-1], axis=1))) / 0.02 < 1e-3  # width across C's own tangent
+    tA = np.gradient(rA, axis=0)
+    tA /= np.linalg.norm(tA, axis=1)[:, None]
+    assert np.max(np.abs(np.sum(tA[1:-1] * eC[1:-1], axis=1))) / 0.02 > 1e-3  # ... which A's is not (tilt)
+    plot_ribbon(sol, str(tmp_path / "thick.png"))
+    assert (tmp_path / "thick.png").stat().st_size > 1000

@@ -106,33 +106,50 @@ def plot_twisted_panels(panels: dict, path: str, criteria: tuple = ("paper",)) -
 
 
 def ribbon_surface(sol, width: float = 0.04, samples: int = 120) -> dict:
-    """Edges of the strip as a ribbon of ``width`` along d2 for each region: ``{name: (centre, d2)}`` arrays.
+    """Edges of the strip as a ribbon of ``width`` along d2 for each region: ``{name: (centre, half-width vector)}``.
 
-    At zero thickness C lies on A (same centreline; its frame is A's turned by n pi).
+    At zero thickness C lies on A (same centreline; its frame is A's turned by n pi). With thickness
+    ``tau > 0`` C's centreline is ``r_A - tau d1_A`` and its width direction A's d2 tilted in the face
+    plane by ``phi = atan(tau chi)``: ``cos(phi) d2_A + sin(phi) d3_A`` (the frame
+    ``R_A E1(phi) E3(n pi)`` of :mod:`atl_ocp.problems.twisted_thick`).
     """
-    tr = transcribe(decl.twisted_declaration(sol.half_twists), sol.mesh)
+    xi = np.linspace(0.0, 1.0, samples)
+    if sol.tau > 0.0:
+        from atl_ocp.problems import twisted_thick
+
+        tr = transcribe(twisted_thick.thick_declaration(sol.half_twists), sol.mesh)
+    else:
+        tr = transcribe(decl.twisted_declaration(sol.half_twists), sol.mesh)
     out = {}
     for name in ("A", "B"):
-        z, _ = tr.phases[name].interpolate(sol.w, np.linspace(0.0, 1.0, samples))
+        z, _ = tr.phases[name].interpolate(sol.w, xi)
         d2 = np.array([rod.rotation(q)[1] for q in z[:, 3:7]])
         out[name] = (z[:, :3], 0.5 * width * d2)
-    out["C"] = out["A"]
+    if sol.tau > 0.0:
+        z, _ = tr.phases["A"].interpolate(sol.w, xi)
+        frames = np.array([rod.rotation(q) for q in z[:, 3:7]])  # rows d1, d2, d3
+        phi = np.arctan(sol.tau * z[:, 13])  # chi, the scaled tilt
+        d2c = np.cos(phi)[:, None] * frames[:, 1] + np.sin(phi)[:, None] * frames[:, 2]
+        out["C"] = (z[:, :3] - sol.tau * frames[:, 0], 0.5 * width * d2c)
+    else:
+        out["C"] = out["A"]
     return out
 
 
 def plot_ribbon(sol, path: str, width: float = 0.04) -> None:
-    """The strip drawn as a ribbon coloured by region (A red, B grey; C coincides with A), from two views."""
+    """The strip drawn as a ribbon coloured by region (A red, B grey, C blue; at tau = 0 C lies on A), from two views."""
     parts = ribbon_surface(sol, width)
     fig = plt.figure(figsize=(10, 4.8))
     for k, (elev, azim) in enumerate(((25, -60), (85, -90))):
         ax = fig.add_subplot(1, 2, k + 1, projection="3d")
-        for name in ("B", "A"):
+        names = ("B", "A", "C") if sol.tau > 0.0 else ("B", "A")
+        for name in names:
             r, e = parts[name]
             X = np.stack([r[:, 0] - e[:, 0], r[:, 0] + e[:, 0]])
             Y = np.stack([r[:, 1] - e[:, 1], r[:, 1] + e[:, 1]])
             Z = np.stack([r[:, 2] - e[:, 2], r[:, 2] + e[:, 2]])
-            ax.plot_surface(X, Y, Z, color=REGION_COLOUR[name], shade=True, linewidth=0,
-                            label={"A": "A (and C on it)", "B": "B"}[name])
+            label = {"A": "A" if sol.tau > 0.0 else "A (and C on it)", "B": "B", "C": "C"}[name]
+            ax.plot_surface(X, Y, Z, color=REGION_COLOUR[name], shade=True, linewidth=0, label=label)
         ax.view_init(elev=elev, azim=azim)
         lim = 0.2
         ax.set_xlim(-0.05, 2 * lim)
@@ -141,7 +158,7 @@ def plot_ribbon(sol, path: str, width: float = 0.04) -> None:
         ax.set_box_aspect((1, 1, 1))
         ax.set_title(f"view elev={elev}, azim={azim}", fontsize=9)
     fig.suptitle(f"twisted loop n = {sol.half_twists}, delta = {sol.delta:g}, beta = {sol.beta:g}, c = {sol.c:g}, "
-                 f"tau = 0 (ribbon width {width:g} drawn for visibility)", fontsize=9)
+                 f"tau = {sol.tau:g} (ribbon width {width:g} drawn for visibility)", fontsize=9)
     try:
         atomic_save(path, lambda p: fig.savefig(p, dpi=130))
     finally:
