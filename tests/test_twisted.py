@@ -423,7 +423,7 @@ def test_ribbon_with_thickness_draws_C_offset_by_tau_and_tilted(tmp_path):
 
     sol = solve_twisted(0.2, 0.03, half_twists=1, beta=100.0, c=1.0, writhe_points=8)
     parts = ribbon_surface(sol, width=0.04, samples=400)
-    (rA, eA), (rC, eC) = parts["A"], parts["C"]
+    (rA, _), (rC, eC) = parts["A"], parts["C"]
     assert np.allclose(np.linalg.norm(rC - rA, axis=1), 0.03, atol=1e-12)  # C rides tau above A's face
     assert np.allclose(np.linalg.norm(eC, axis=1), 0.02, atol=1e-12)
     tC = np.gradient(rC, axis=0)
