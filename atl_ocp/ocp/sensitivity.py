@@ -10,7 +10,8 @@ derivative along the family
     dF/dp = F_p - lam^T g_p,    g_w^T lam = F_w,
 
 one sparse solve with the transposed Jacobian whatever the number of
-parameters (the adjoint method). An energy release rate, for example, is a
+parameters (the adjoint method; CSparse's LU inside CasADi with one step of
+iterative refinement while the residual halves, no SciPy). An energy release rate, for example, is a
 combination of such derivatives of a problem's total energy. Nothing here
 knows what the integrand means.
 """
@@ -27,6 +28,9 @@ from atl_ocp.ocp.declaration import Named
 from atl_ocp.ocp.transcription import Transcription
 
 __all__ = ["Integral", "integral_function", "integral_sensitivity"]
+
+#: Most steps of iterative refinement of the adjoint solve.
+_REFINE = 8
 
 #: ``integrand(z, q, p)``: the states of a phase at one point (a sequence of SX), the unknown scalars and
 #: parameters by name; returns the integrand per unit arc length (an SX scalar).
@@ -90,9 +94,10 @@ def integral_function(tr: Transcription, name: str, integrands: Mapping[str, Int
                     s = s + float(grid.weights[j - 1]) * integrands[ph.name]([z[i] for i in range(grid.nx)], q, pn)
             total = total + ph.length(q, pn) * s / N
         F = ca.SX(total)
-        return ca.Function(name, [w, p], [F, ca.gradient(F, w), ca.gradient(F, p)], ["w", "p"], ["F", "F_w", "F_p"])
+        return ca.Function(key, [w, p], [F, ca.gradient(F, w), ca.gradient(F, p)], ["w", "p"], ["F", "F_w", "F_p"])
 
-    return tr._function(f"integral_{name}", build)
+    key = f"integral_{name}"
+    return tr._function(key, build)
 
 
 def integral_sensitivity(tr: Transcription, fn: ca.Function, w: np.ndarray, p: Sequence[float]) -> Integral:
@@ -120,20 +125,26 @@ def integral_sensitivity(tr: Transcription, fn: ca.Function, w: np.ndarray, p: S
         If the Jacobian ``g_w`` is singular at ``w`` (a fold of the family
         in the parameters: the derivatives do not exist there).
     """
-    import scipy.sparse as sp
-    import scipy.sparse.linalg as spla
-
     pv = np.asarray(p, dtype=float)
     F, F_w, F_p = (np.asarray(x, dtype=float).ravel() for x in fn(w, pv))
-    J = tr.jac_w(w, pv)
-    sparsity = J.sparsity()
-    Jw = sp.csc_matrix((np.asarray(J.nonzeros(), dtype=float), np.asarray(sparsity.row()),
-                        np.asarray(sparsity.colind())), shape=J.shape)
+    Jw = tr.jac_w(w, pv)
     Jp = np.asarray(ca.densify(tr.jac_p(w, pv)), dtype=float)
-    try:  # natural order: the collocation Jacobian is block-banded in it (measured 18 ms against 100 ms with COLAMD
-        # on the transposed matrix, 3204 unknowns); g_w^T lam = F_w by the transposed solve of one LU of g_w
-        lam = spla.splu(Jw, permc_spec="NATURAL").solve(F_w, trans="T")
-    except RuntimeError as exc:  # SuperLU: "Factor is exactly singular"
+    try:  # g_w^T lam = F_w by CSparse's sparse LU inside CasADi, with iterative refinement (without it the
+        # ill-conditioned system loses digits: for the planar loop at tau = 0, where its energy release is
+        # u_A(s1)^2, 4.8e-10 relative at delta = 0.01 on Mesh(3, 8); refined 1.6e-14, SciPy's SuperLU 3.4e-14)
+        lu = ca.Linsol("adjoint", "csparse", Jw.sparsity())
+        lu.sfact(Jw)
+        lu.nfact(Jw)
+        lam = np.asarray(lu.solve(Jw, ca.DM(F_w), True), dtype=float).ravel()
+        size = np.inf
+        for _ in range(_REFINE):  # while the residual still halves (measured: three steps on the thick twisted
+            # loop's 3204 unknowns take gamma_energy from 6e-8 to 3e-14 of the planar package's at n = 0)
+            r = F_w - np.asarray(ca.mtimes(Jw.T, ca.DM(lam)), dtype=float).ravel()
+            if not np.max(np.abs(r)) < 0.5 * size:
+                break
+            size = np.max(np.abs(r))
+            lam = lam + np.asarray(lu.solve(Jw, ca.DM(r), True), dtype=float).ravel()
+    except RuntimeError as exc:  # a singular factor
         raise ValueError(f"the Jacobian of problem {tr.problem.name!r} is singular at p = {tuple(pv)}: "
                          f"no derivative along the family there ({exc})") from None
     if not np.all(np.isfinite(lam)):
