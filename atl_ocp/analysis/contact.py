@@ -282,7 +282,7 @@ def self_contact(sol: "LoopSolution", *, overhang: float = 0.0) -> Contact:
         worst = None
         has_partner = partner >= 0
         for face, sign in ((inner, 1.0), (outer, -1.0)):
-            bounds = segs._bounds(face)
+            bounds = segs.block_bounds(face)
             near = [segs.basin_ends(face, idx, bounds)]
             if has_partner.any():  # the basin about the glued partner too (empty where there is none)
                 sub = np.flatnonzero(has_partner)

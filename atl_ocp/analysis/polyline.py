@@ -136,7 +136,9 @@ class Segments:
         return kk, np.where(inside, value, np.inf), inside
 
     # --- block bounds --------------------------------------------------------------------------------
-    def _bounds(self, X: np.ndarray):
+    def block_bounds(self, X: np.ndarray):
+        """Per point of ``X`` and block: a lower bound of the distance, and whether the point lies behind the
+        start or ahead of the end of every segment of the block (``(lower, behind, ahead)``)."""
         dx = X[:, 0:1] - self.cx[None, :]
         dy = X[:, 1:2] - self.cy[None, :]
         r = np.hypot(dx, dy)
@@ -166,7 +168,7 @@ class Segments:
         feet : ndarray of int, shape (n_x,)
             Their foot segments.
         bounds : tuple, optional
-            ``self._bounds(X)`` if already computed.
+            ``self.block_bounds(X)`` if already computed.
 
         Returns
         -------
@@ -179,7 +181,7 @@ class Segments:
         left = np.zeros(nx, dtype=int)
         if m < 2 or nx == 0:
             return left, right
-        _, behind, ahead = bounds if bounds is not None else self._bounds(X)
+        _, behind, ahead = bounds if bounds is not None else self.block_bounds(X)
         nb = self.nb
         ar = np.arange(nb)
         # next block at or after b not proven behind; last block at or before b not proven ahead
@@ -270,7 +272,7 @@ class Segments:
         excluded : list of (lo, hi)
             Stretches of segments left out, per point (arrays of int, shape (n_x,)).
         bounds : tuple, optional
-            ``self._bounds(X)`` if already computed.
+            ``self.block_bounds(X)`` if already computed.
 
         Returns
         -------
@@ -278,7 +280,7 @@ class Segments:
             The smallest distance (``inf`` if none is finite) and its segment (0 then).
         """
         nx, nb = len(X), self.nb
-        lower, behind, ahead = bounds if bounds is not None else self._bounds(X)
+        lower, behind, ahead = bounds if bounds is not None else self.block_bounds(X)
         s, e = self.bstart[None, :], self.bend[None, :] - 1
         covered = np.zeros(lower.shape, dtype=bool)  # blocks inside the excluded stretches: never evaluated
         for lo, hi in excluded:
