@@ -81,7 +81,7 @@ def main() -> int:
     import matplotlib.pyplot as plt
 
     from atl_ocp.io import atomic_save
-    from atl_ocp.plotting.labels import DELTA, GAMMA, Once, legend_outside, tau_label
+    from atl_ocp.plotting.labels import DELTA, GAMMA, Once, legend_outside, log_axis, tau_label
 
     fig, ax = plt.subplots(figsize=(9.0, 4.6))
     once = Once()
@@ -102,7 +102,7 @@ def main() -> int:
         ax.annotate(txt, (0.5, val), xytext=(-5, 0), textcoords="offset points", fontsize=7, va="center",
                     ha="right")  # inside the axes: the legend is to the right of them
         ax.plot([0.5], [val], "k.", ms=4, clip_on=False, label=once(limits))
-    ax.set_yscale("log")
+    log_axis(ax, "y")
     ax.set_xlim(0, 0.5)
     ax.set_xlabel(f"overlap {DELTA}")
     ax.set_ylabel(f"critical adhesion {GAMMA}")

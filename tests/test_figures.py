@@ -166,3 +166,63 @@ def test_image_panels():
         assert_legend_outside(ax)
     assert any(DELTA in t.get_text() for t in axes[1].get_legend().get_texts())
     plt.close(fig)
+
+
+@pytest.mark.parametrize("lo, hi", [(10.0, 2e4), (15.0, 140.0), (0.2, 3.0)])
+def test_log_axis_labels_in_plain_text(lo, hi):
+    """A log axis (:func:`log_axis`) labels its ticks with plain numbers, no mathtext, where matplotlib would."""
+    from atl_ocp.plotting.labels import log_axis
+
+    fig, ax = plt.subplots()
+    ax.plot([0, 1], [lo, hi])
+    log_axis(ax, "y")
+    fig.canvas.draw()
+    labels = [t.get_text() for t in ax.get_yticklabels(which="both") if t.get_text()]
+    assert labels and not any("$" in s for s in labels), labels
+    y0, y1 = ax.get_ylim()
+    for s in labels:  # plain numbers (ticks just outside the view limits are labelled too)
+        v = float(s)
+        assert v > 0 and (y0 / 10 < v < y1 * 10), (s, y0, y1)
+    assert ax.get_yscale() == "log"
+    with pytest.raises(ValueError, match="'x' or 'y'"):
+        log_axis(ax, "z")
+    plt.close(fig)
+
+
+def test_twisted_figures_use_the_shared_labels(tmp_path, monkeypatch):
+    """The twisted loop's panels: the same axis labels, the legend outside every panel, plain log ticks."""
+    import atl_ocp.plotting.twisted as tw
+
+    class Sol:
+        def __init__(self, d):
+            self.delta, self.tau, self.gamma_paper, self.gamma_energy = d, 0.01, 20 + 100 * d, 25 + 90 * d
+
+        def gamma(self, criterion):
+            return self.gamma_paper if criterion == "paper" else self.gamma_energy
+
+    sols = [Sol(d) for d in (0.1, 0.2, 0.3)]
+    seen = {}
+    real_close = plt.close
+    monkeypatch.setattr(tw.plt, "close", lambda fig: seen.setdefault("fig", fig))
+    panel = {"curves": {"beta = 10": sols}, "planar": {"paper": ([0.1, 0.3], [25.0, 45.0])},
+             "folds": [(0.3, sols[-1])], "stability": {"beta = 10": [(0.2, sols[1], 1.0)]}}
+    tw.plot_twisted_panels({0.01: panel, 0.03: panel}, str(tmp_path / "p.png"))
+    fig = seen["fig"]
+    axes = fig.axes
+    assert [ax.get_xlabel() for ax in axes] == [DELTA, DELTA] and axes[0].get_ylabel() == GAMMA
+    assert all(TAU in ax.get_title() for ax in axes)
+    assert axes[0].get_legend() is None and axes[-1].get_legend() is not None
+    fig.canvas.draw()
+    lb = axes[-1].get_legend().get_window_extent()
+    assert not any(lb.overlaps(ax.get_window_extent()) for ax in axes)
+    for ax in axes:
+        assert_every_marker_in_legend_of(ax, axes[-1].get_legend())
+        assert not any("$" in t.get_text() for t in ax.get_yticklabels(which="both"))
+    real_close(fig)
+
+
+def assert_every_marker_in_legend_of(ax, legend) -> None:
+    listed = {_signature(h) for h in legend.legend_handles if isinstance(h, Line2D)}
+    for line in ax.get_lines():
+        if line.get_marker() not in (None, "None", "", " "):
+            assert _signature(line) in listed, line.get_label()

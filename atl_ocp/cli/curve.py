@@ -124,6 +124,15 @@ def run(args: argparse.Namespace) -> int:
         If ``--points`` is below 2, an overlap or thickness is out of range, or an
         output name or the experimental data is bad.
     """
+    if args.half_twists is not None:
+        return _run(args, None)
+    from atl_ocp.cli.figure_process import FigureProcess
+
+    with FigureProcess("state") as figure:  # matplotlib is imported in a second process while the curves are traced
+        return _run(args, figure)
+
+
+def _run(args: argparse.Namespace, figure) -> int:
     from tqdm import tqdm
 
     from atl_ocp.solving.continuation import trace_limit_curve, trace_limit_curves, write_curves_csv
@@ -176,18 +185,18 @@ def run(args: argparse.Namespace) -> int:
         fold = trace_fold_curve(0.021, mesh=mesh)
     wall = time.perf_counter() - t0
 
+    figure.draw("plot_state_space", curves, args.plot, experiments=experiments, fold_curve=fold)
     write_curves_csv(curves, args.out)
-    from atl_ocp.plotting.state import plot_state_space
-
-    plot_state_space(curves, args.plot, experiments=experiments, fold_curve=fold)
+    physical = [_first_unphysical(checked.get((c.tau, c.criterion))) for c in curves]  # while it is drawn
+    figure.wait()
 
     print(f"{'tau':>6} {'criterion':>9} {'points':>6} {'gamma(delta_min)':>17} {'gamma(delta_end)':>17} "
           f"{'delta_end':>10} {'time s':>7}")
     for c in curves:
         print(f"{c.tau:6.3g} {c.criterion:>9} {len(c):6d} {c.gamma[0]:17.10g} {c.gamma[-1]:17.10g} "
               f"{c.delta_end:10.8g} {c.elapsed:7.2f}")
-    for c in curves:
-        print(f"tau={c.tau:g} ({c.criterion}): physical: {_first_unphysical(checked.get((c.tau, c.criterion)))}")
+    for c, verdict in zip(curves, physical):
+        print(f"tau={c.tau:g} ({c.criterion}): physical: {verdict}")
     for c in curves:
         print(f"tau={c.tau:g} ({c.criterion}): end: {c.delta_end_reason}")
         print(f"tau={c.tau:g} ({c.criterion}): folds: {_fmt_folds(c)}")

@@ -5,7 +5,10 @@ Every figure labels the state space the same way: :data:`DELTA`
 (:math:`t/L`), as mathtext. Legends go outside the axes
 (:func:`legend_outside`), so that no legend hides data, and every marker
 drawn carries a legend entry (:class:`Once` gives a label to the first of a
-kind only).
+kind only). A logarithmic ``G_c L^2/K`` axis (:func:`log_axis`) labels its
+ticks in plain text ("10", "100"), so that the mathtext of a figure is its
+axis labels and legend entries only (matplotlib parses every distinct
+mathtext string once per process, about 10 ms each).
 """
 
 from __future__ import annotations
@@ -16,7 +19,7 @@ if TYPE_CHECKING:  # pragma: no cover
     from matplotlib.axes import Axes
     from matplotlib.legend import Legend
 
-__all__ = ["DELTA", "GAMMA", "TAU", "tau_label", "legend_outside", "Once"]
+__all__ = ["DELTA", "GAMMA", "TAU", "tau_label", "legend_outside", "log_axis", "Once"]
 
 #: The overlap axis.
 DELTA = r"$\Delta/L$"
@@ -68,6 +71,42 @@ def legend_outside(ax: Axes, *, where: str = "right", **kwargs: Any) -> Legend:
         raise ValueError(f"where must be 'right' or 'below', got {where!r}")
     place.update(kwargs)
     return ax.legend(**place)
+
+
+def _plain_tick(value: float, _pos=None) -> str:
+    """A log axis' tick label in plain text: ``0.5``, ``20``, ``1000``, ``2e+05``."""
+    if not value > 0:
+        return ""
+    return f"{value:.0f}" if 1.0 <= value < 1e5 and value == round(value) else f"{value:.3g}"
+
+
+def log_axis(ax: Axes, which: str = "y") -> None:
+    """Make an axis of ``ax`` logarithmic with plain-text tick labels.
+
+    The decades are labelled ``10``, ``100``, ...; the minor ticks (2 to 9
+    times a decade) are labelled where matplotlib's own log formatter would
+    label them (an axis of about a decade or less), in plain text too.
+
+    Parameters
+    ----------
+    ax : matplotlib.axes.Axes
+        The axes.
+    which : {"x", "y"}
+        The axis.
+    """
+    from matplotlib.ticker import FuncFormatter, LogFormatter
+
+    if which not in ("x", "y"):
+        raise ValueError(f"which must be 'x' or 'y', got {which!r}")
+    axis = ax.yaxis if which == "y" else ax.xaxis
+    (ax.set_yscale if which == "y" else ax.set_xscale)("log")
+    axis.set_major_formatter(FuncFormatter(_plain_tick))
+
+    class _Minor(LogFormatter):  # matplotlib's choice of which minor ticks to label, in plain text
+        def __call__(self, x, pos=None):
+            return _plain_tick(x) if super().__call__(x, pos) else ""
+
+    axis.set_minor_formatter(_Minor(labelOnlyBase=False))
 
 
 class Once:

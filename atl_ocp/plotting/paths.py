@@ -16,7 +16,7 @@ import numpy as np  # noqa: E402
 from atl_ocp.statespace.gamma_table import GammaTable  # noqa: E402
 from atl_ocp.io import atomic_save  # noqa: E402
 from atl_ocp.statespace.paths import bounding_curve, opening_path, scaling_relation  # noqa: E402
-from atl_ocp.plotting.labels import DELTA, GAMMA, Once, legend_outside, tau_label  # noqa: E402
+from atl_ocp.plotting.labels import DELTA, GAMMA, Once, legend_outside, log_axis, tau_label  # noqa: E402
 
 if TYPE_CHECKING:  # pragma: no cover
     from matplotlib.axes import Axes
@@ -90,7 +90,7 @@ def draw_paths(ax: Axes, experiments: Sequence[Experiment], outcomes: Sequence[O
             ax.plot(e.delta0, e.gamma0, "o", mfc="none", mec="green", ms=9, label=once("observed: equilibrium"))
         else:
             ax.plot(e.delta0, e.gamma0, "^", mfc="none", mec="red", ms=9, label=once("observed: unravel"))
-    ax.set_yscale("log")
+    log_axis(ax, "y")
     ax.set_xlim(0, 0.5)
     ax.set_xlabel(DELTA)
     ax.set_ylabel(GAMMA)

@@ -22,7 +22,7 @@ from atl_ocp.solving.continuation import LimitCurve  # noqa: E402
 from atl_ocp.statespace.experiments import Experiments  # noqa: E402
 from atl_ocp.io import atomic_save  # noqa: E402
 from atl_ocp.physics.loop import scaling_gamma  # noqa: E402
-from atl_ocp.plotting.labels import DELTA, GAMMA, TAU, legend_outside, tau_label  # noqa: E402
+from atl_ocp.plotting.labels import DELTA, GAMMA, TAU, legend_outside, log_axis, tau_label  # noqa: E402
 
 if TYPE_CHECKING:  # pragma: no cover
     from matplotlib.axes import Axes
@@ -75,7 +75,7 @@ def draw_state_space(ax: Axes, curves: Sequence[LimitCurve], *, experiments: Exp
             if m.any():
                 ax.scatter(experiments.delta[m], experiments.gamma[m], s=22, marker=style["marker"],
                            facecolors="none", edgecolors=style["color"], label=style["label"])
-    ax.set_yscale("log")
+    log_axis(ax, "y")
     ax.set_xlim(left=0.0)
     ax.set_xlabel(DELTA)
     ax.set_ylabel(GAMMA)
@@ -128,7 +128,8 @@ def plot_state_space(curves: Sequence[LimitCurve], path: str | os.PathLike, *,
             ax2.grid(True, alpha=0.25)
             ax2.legend(fontsize=8)
         ax.set_title(title or "State space of the adhesive tape loop: limiting equilibria", fontsize=10)
-        fig.tight_layout()
+        if fold_curve is not None:  # two panels: space them; one panel: the tight box alone (one layout pass less)
+            fig.tight_layout()
         atomic_save(path, lambda p: fig.savefig(p, dpi=130, bbox_inches="tight"))
     finally:
         plt.close(fig)

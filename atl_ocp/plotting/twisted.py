@@ -10,6 +10,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from atl_ocp.io import atomic_save  # noqa: E402
+from atl_ocp.plotting.labels import DELTA, GAMMA, TAU, legend_outside, log_axis  # noqa: E402
 from atl_ocp.ocp.transcription import transcribe  # noqa: E402
 from atl_ocp.physics import rod  # noqa: E402
 from atl_ocp.problems import twisted as decl  # noqa: E402
@@ -37,15 +38,15 @@ def plot_twisted_curves(curves: dict, planar: tuple, path: str, criterion: str =
     ax.semilogy(planar[0], planar[1], "k-", lw=2, label="planar loop (n = 0)")
     for label, sols in curves.items():
         ax.semilogy([s.delta for s in sols], [s.gamma(criterion) for s in sols], "-", label=label)
-    ax.set_xlabel(r"overlap $\delta = \Delta/L$")
-    ax.set_ylabel(r"$\gamma_c = G_c L^2/K$" + f"  ({criterion} criterion)")
+    log_axis(ax, "y")
+    ax.set_xlabel(DELTA)
+    ax.set_ylabel(f"{GAMMA}  ({criterion} criterion)")
     tau = next((s.tau for sols in curves.values() for s in sols), 0.0)
-    ax.set_title(rf"twisted loop, thickness $\tau = {tau:g}$")
-    ax.legend(fontsize=8)
+    ax.set_title(f"twisted loop, {TAU} = {tau:g}")
+    legend_outside(ax, fontsize=8)
     ax.grid(True, which="both", alpha=0.3)
-    fig.tight_layout()
     try:
-        atomic_save(path, lambda p: fig.savefig(p, dpi=130))
+        atomic_save(path, lambda p: fig.savefig(p, dpi=130, bbox_inches="tight"))
     finally:
         plt.close(fig)
 
@@ -93,14 +94,21 @@ def plot_twisted_panels(panels: dict, path: str, criteria: tuple = ("paper",)) -
                 ax.semilogy(*zip(*bad), "o", mfc="none", mec="r", ms=8, label="unstable (reduced Hessian)")
             if unknown:
                 ax.semilogy(*zip(*unknown), "s", mfc="none", mec="0.5", ms=7, label="stability not decided")
-            ax.set_xlabel(r"$\Delta/L$")
-            ax.set_title(rf"$t/L = {tau:g}$, {criterion} criterion")
+            log_axis(ax, "y")
+            ax.set_xlabel(DELTA)
+            ax.set_title(f"{TAU} = {tau:g}, {criterion} criterion")
             ax.grid(True, which="both", alpha=0.3)
-            ax.legend(fontsize=6, loc="upper left")
-        axes[row][0].set_ylabel(r"$G_c L^2/K$")
+        axes[row][0].set_ylabel(GAMMA)
+        # one legend per row, outside the last panel (no legend covers a curve); every panel's kinds listed once
+        handles: dict = {}
+        for ax in axes[row]:
+            for h, lab in zip(*ax.get_legend_handles_labels()):
+                handles.setdefault(lab, h)
+        axes[row][-1].legend(handles.values(), handles.keys(), loc="upper left", bbox_to_anchor=(1.02, 1.0),
+                             borderaxespad=0.0, fontsize=7)
     fig.tight_layout()
     try:
-        atomic_save(path, lambda p: fig.savefig(p, dpi=130))
+        atomic_save(path, lambda p: fig.savefig(p, dpi=130, bbox_inches="tight"))
     finally:
         plt.close(fig)
 

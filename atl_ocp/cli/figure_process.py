@@ -1,0 +1,184 @@
+"""A command's figure drawn in a second process, while the command computes.
+
+Importing matplotlib and building its mathtext parser cost about 0.7 s of
+CPU, about a third of ``atl curve``'s whole run. :class:`FigureProcess` starts
+``python -m atl_ocp.plotting.worker`` when the command starts; that process
+imports matplotlib while the command solves (on another core), and draws the
+figure when :meth:`FigureProcess.draw` hands it the data. :meth:`FigureProcess.wait`
+returns when the file is written, or raises the worker's error as the same
+kind of exception, so the command line reports it in one line as before.
+
+If the worker cannot start, or ends without an answer (it crashed, or
+matplotlib failed to import), the figure is drawn in this process instead,
+so that the outcome never depends on the worker. ``ATL_OCP_FIGURE_PROCESS=0``
+draws every figure in this process. The worker is killed when the command
+ends early (an error, the time limit, Ctrl-C).
+
+Examples
+--------
+::
+
+    with FigureProcess("state") as fig:
+        curves = ...                      # the work; matplotlib is imported meanwhile
+        fig.draw("plot_state_space", curves, "state_space.png")
+        ...                               # more work while the figure is drawn
+        fig.wait()                        # the file is written (or the error raised)
+"""
+
+from __future__ import annotations
+
+import importlib
+import json
+import os
+import pickle
+import subprocess
+import sys
+import threading
+from pathlib import Path
+from typing import Any
+
+__all__ = ["FigureProcess", "enabled"]
+
+#: Longest wait for the worker's answer after the data was sent (s); then the figure is drawn here.
+WAIT_LIMIT = 300.0
+
+
+def enabled() -> bool:
+    """Whether figures go to a second process (``ATL_OCP_FIGURE_PROCESS`` unset, or not ``0``).
+
+    Returns
+    -------
+    bool
+    """
+    return os.environ.get("ATL_OCP_FIGURE_PROCESS", "1").strip() not in ("0", "no", "false", "off")
+
+
+class FigureProcess:
+    """One figure of a command, drawn by ``atl_ocp.plotting.worker`` in a second process.
+
+    Parameters
+    ----------
+    module : str
+        The plotting module under :mod:`atl_ocp.plotting` (``"state"``, ``"paths"``, ...).
+    """
+
+    def __init__(self, module: str) -> None:
+        self.module = module
+        self._proc: subprocess.Popen | None = None
+        self._request: tuple | None = None
+        self._thread: threading.Thread | None = None
+        self._out: tuple[bytes, bytes] | None = None
+        self._failure: BaseException | None = None
+        #: where the figure was drawn: "worker", "here" (fallback or disabled), or None before :meth:`wait`
+        self.drawn_by: str | None = None
+        if enabled():
+            root = str(Path(__file__).resolve().parents[2])  # the directory holding this atl_ocp
+            env = dict(os.environ, PYTHONPATH=os.pathsep.join(p for p in (root, os.environ.get("PYTHONPATH", "")) if p))
+            try:
+                self._proc = subprocess.Popen([sys.executable, "-m", "atl_ocp.plotting.worker", module],
+                                              stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                                              env=env)
+            except OSError:
+                self._proc = None
+
+    def __enter__(self) -> FigureProcess:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def draw(self, name: str, *args: Any, **kwargs: Any) -> None:
+        """Hand the worker ``atl_ocp.plotting.<module>.<name>(*args, **kwargs)`` and return at once.
+
+        Parameters
+        ----------
+        name : str
+            A public function of the plotting module (it writes the figure).
+        *args, **kwargs
+            Its arguments (picklable).
+        """
+        if self._request is not None:
+            raise RuntimeError("FigureProcess draws one figure; draw() was already called")
+        self._request = (name, args, kwargs)
+        if self._proc is None:
+            return
+        try:
+            data = pickle.dumps(self._request, protocol=pickle.HIGHEST_PROTOCOL)
+        except Exception:  # not picklable: drawn here by wait()
+            self._stop()
+            return
+
+        def talk() -> None:  # the pipe may be full until the worker has imported matplotlib
+            try:
+                self._out = self._proc.communicate(data)
+            except BaseException as exc:  # noqa: BLE001 - reported by wait()
+                self._failure = exc
+
+        self._thread = threading.Thread(target=talk, name="atl-figure", daemon=True)
+        self._thread.start()
+
+    def wait(self) -> None:
+        """Return when the figure is written; raise the drawing's error if it failed.
+
+        Raises
+        ------
+        OSError, ValueError, RuntimeError, ...
+            The worker's exception, as the same built-in type with its message
+            (other types as RuntimeError), or the exception of drawing here.
+        """
+        if self._request is None:
+            raise RuntimeError("FigureProcess.wait() before draw()")
+        reply = None
+        if self._thread is not None:
+            self._thread.join(WAIT_LIMIT)
+            if not self._thread.is_alive() and self._failure is None and self._out is not None:
+                reply = _reply(self._out[0])
+        if reply is None:  # no worker, or it gave no answer: draw here
+            self._stop()
+            name, args, kwargs = self._request
+            getattr(importlib.import_module(f"atl_ocp.plotting.{self.module}"), name)(*args, **kwargs)
+            self.drawn_by = "here"
+            return
+        self.drawn_by = "worker"
+        if not reply.get("ok"):
+            raise _exception(reply)
+
+    def _stop(self) -> None:
+        proc, self._proc = self._proc, None
+        if proc is not None and proc.poll() is None:
+            proc.kill()
+            try:
+                proc.wait(5.0)
+            except subprocess.TimeoutExpired:  # pragma: no cover
+                pass
+
+    def close(self) -> None:
+        """End the worker if it still runs (nothing was drawn, or the command stopped early)."""
+        self._stop()
+
+
+def _reply(stdout: bytes) -> dict | None:
+    """The worker's JSON answer (its last line), or None if it gave none."""
+    lines = stdout.decode("utf-8", "replace").strip().splitlines()
+    if not lines:
+        return None
+    try:
+        reply = json.loads(lines[-1])
+    except ValueError:
+        return None
+    return reply if isinstance(reply, dict) and ("ok" in reply or "error" in reply) else None
+
+
+def _exception(reply: dict) -> BaseException:
+    """The worker's error as an exception of the same built-in type (RuntimeError for others)."""
+    import builtins
+
+    kind, message = str(reply.get("error", "RuntimeError")), str(reply.get("message", ""))
+    cls = getattr(builtins, kind, None)
+    if isinstance(cls, type) and issubclass(cls, OSError):
+        if reply.get("errno") is not None:
+            return cls(reply["errno"], reply.get("strerror") or message, reply.get("filename"))
+        return cls(message)
+    if isinstance(cls, type) and issubclass(cls, (ValueError, TypeError, RuntimeError, MemoryError)):
+        return cls(message)
+    return RuntimeError(f"drawing the figure failed: {kind}: {message}")

@@ -1,0 +1,131 @@
+"""The command line's figure drawn in a second process (atl_ocp.cli.figure_process): same file, same errors."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from atl_ocp.cli.figure_process import FigureProcess, _exception, _reply
+
+
+@pytest.fixture(scope="module")
+def curves():
+    from atl_ocp.solving.continuation import trace_limit_curve
+
+    return [trace_limit_curve(0.03, delta_min=0.05, delta_max=0.3, points=12)]
+
+
+def _pixels(path):
+    import matplotlib.image as mpimg
+
+    return mpimg.imread(str(path))
+
+
+def test_worker_draws_the_same_figure(curves, tmp_path, monkeypatch):
+    monkeypatch.delenv("ATL_OCP_FIGURE_PROCESS", raising=False)
+    with FigureProcess("state") as fig:
+        assert fig._proc is not None
+        fig.draw("plot_state_space", curves, str(tmp_path / "worker.png"))
+        fig.wait()
+    assert fig.drawn_by == "worker"
+    from atl_ocp.plotting.state import plot_state_space
+
+    plot_state_space(curves, str(tmp_path / "here.png"))
+    a, b = _pixels(tmp_path / "worker.png"), _pixels(tmp_path / "here.png")
+    assert a.shape == b.shape and np.array_equal(a, b)
+
+
+def test_worker_error_comes_back_as_the_same_exception(curves, tmp_path):
+    from atl_ocp.plotting.state import plot_state_space
+
+    missing = tmp_path / "no such dir" / "x.png"
+    with pytest.raises(Exception) as here:
+        plot_state_space(curves, str(missing))
+    with FigureProcess("state") as fig:
+        fig.draw("plot_state_space", curves, str(missing))
+        with pytest.raises(Exception) as there:
+            fig.wait()
+    assert fig.drawn_by == "worker"
+    assert type(there.value) is type(here.value) and str(there.value) == str(here.value)
+    assert "does not exist" in str(there.value)
+    assert not missing.parent.exists()
+
+
+def test_worker_os_error_keeps_its_fields(curves, tmp_path):
+    target = tmp_path / "a directory.png"
+    target.mkdir()
+    with FigureProcess("state") as fig:
+        fig.draw("plot_state_space", curves, str(target))
+        try:
+            fig.wait()
+        except OSError as exc:
+            assert exc.errno is not None and exc.strerror
+        except ValueError as exc:  # refused before writing, as here
+            assert "a directory.png" in str(exc)
+        else:
+            pytest.fail("writing a figure over a directory did not fail")
+
+
+def test_worker_refuses_a_private_or_unknown_function(curves, tmp_path):
+    with FigureProcess("state") as fig:
+        fig.draw("_not_public", curves, str(tmp_path / "x.png"))
+        with pytest.raises(ValueError, match="no public figure '_not_public'"):
+            fig.wait()
+
+
+@pytest.mark.parametrize("how", ["disabled", "cannot start", "dies"])
+def test_figure_drawn_here_when_the_worker_is_not_there(curves, tmp_path, monkeypatch, how):
+    if how == "disabled":
+        monkeypatch.setenv("ATL_OCP_FIGURE_PROCESS", "0")
+    elif how == "cannot start":
+        monkeypatch.setattr(sys, "executable", str(tmp_path / "no-python"))
+    fig = FigureProcess("state")
+    if how == "dies":
+        fig._proc.kill()
+        fig._proc.wait()
+    else:
+        assert fig._proc is None
+    fig.draw("plot_state_space", curves, str(tmp_path / "x.png"))
+    fig.wait()
+    fig.close()
+    assert fig.drawn_by == "here" and (tmp_path / "x.png").stat().st_size > 0
+
+
+def test_worker_ends_quietly_without_a_request():
+    r = subprocess.run([sys.executable, "-m", "atl_ocp.plotting.worker", "state"], input=b"",
+                       capture_output=True, timeout=120)
+    assert (r.returncode, r.stdout, r.stderr) == (0, b"", b"")
+    r = subprocess.run([sys.executable, "-m", "atl_ocp.plotting.worker", "not a module"], input=b"",
+                       capture_output=True, timeout=120)
+    assert r.returncode == 2 and _reply(r.stdout)["error"] == "ValueError"
+
+
+def test_close_ends_the_worker():
+    fig = FigureProcess("state")
+    proc = fig._proc
+    fig.close()
+    assert proc.poll() is not None
+
+
+def test_one_figure_per_process(curves, tmp_path):
+    with FigureProcess("state") as fig:
+        with pytest.raises(RuntimeError, match="before draw"):
+            fig.wait()
+        fig.draw("plot_state_space", curves, str(tmp_path / "x.png"))
+        with pytest.raises(RuntimeError, match="one figure"):
+            fig.draw("plot_state_space", curves, str(tmp_path / "y.png"))
+        fig.wait()
+
+
+def test_replies_and_exceptions():
+    assert _reply(b"") is None and _reply(b"noise\n") is None and _reply(b'{"x": 1}\n') is None
+    assert _reply(b'warning\n{"ok": true}\n') == {"ok": True}
+    e = _exception({"error": "FileNotFoundError", "message": "m", "errno": 2, "strerror": "No such file",
+                    "filename": "a.png"})
+    assert isinstance(e, FileNotFoundError) and e.filename == "a.png" and e.strerror == "No such file"
+    assert isinstance(_exception({"error": "ValueError", "message": "bad"}), ValueError)
+    e = _exception({"error": "KeyError", "message": "k"})
+    assert type(e) is RuntimeError and "KeyError: k" in str(e)
