@@ -8,7 +8,8 @@ Runs ``python -m atl_ocp.cli ...`` (this checkout's package, first on
 ``PYTHONPATH``) ``--runs`` times per command, in a scratch directory, and
 prints the best and median wall and CPU time of each, with the machine's load
 average (on a busy machine the CPU time is the steadier number).
-One untimed run of each command goes first (it warms the OS file cache and
+The commands take turns, run by run (a slow spell of the machine then
+affects them alike). One untimed run of each command goes first (it warms the OS file cache and
 any on-disk cache of the package, and writes the package's bytecode:
 ``PYTHONDONTWRITEBYTECODE`` is dropped from the commands' environment, as an
 installed package has its bytecode compiled).
@@ -62,10 +63,13 @@ def main() -> None:
           + " ".join(f"{x:.2f}" for x in os.getloadavg()))
     print(f"{'command':<84} {'status':>6} {'wall best':>9} {'median':>7} {'CPU best':>9} {'median':>7}  (s)")
     with tempfile.TemporaryDirectory() as cwd:
-        for args in COMMANDS:
-            rc = run_once(args, cwd, env)[2]  # untimed warm-up
-            runs = [run_once(args, cwd, env) for _ in range(opts.runs)]
-            wall, cpu = [r[0] for r in runs], [r[1] for r in runs]
+        status = [run_once(args, cwd, env)[2] for args in COMMANDS]  # untimed warm-up
+        runs: list[list] = [[] for _ in COMMANDS]
+        for _ in range(opts.runs):  # the commands in turn, so that a slow spell of the machine hits them alike
+            for k, args in enumerate(COMMANDS):
+                runs[k].append(run_once(args, cwd, env))
+        for args, rc, rs in zip(COMMANDS, status, runs):
+            wall, cpu = [r[0] for r in rs], [r[1] for r in rs]
             shown = "atl " + " ".join(args)
             print(f"{shown:<84} {rc:>6} {min(wall):9.3f} {statistics.median(wall):7.3f} "
                   f"{min(cpu):9.3f} {statistics.median(cpu):7.3f}")

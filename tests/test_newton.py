@@ -82,3 +82,21 @@ def test_tangent_never_uses_another_points_factorisation():
     r = nc.solve(a.w, 0.115, 0.03)  # a few steps from a: keeps an LU near delta = 0.115
     assert r.converged and r.factorisations >= 1
     np.testing.assert_allclose(nc.tangent(b.w, 0.4, 0.03), fresh, rtol=1e-10, atol=1e-10 * np.max(np.abs(fresh)))
+
+
+def test_step_without_tangent_is_bitwise_the_tangent_free_function():
+    """``certified_step(tangent=False)`` calls the tangent step and drops the tangent: the same numbers as the
+    tangent-free compiled step, bit for bit (so a process loads one compiled step)."""
+    import numpy as np
+
+    from atl_ocp.solving.solve import DEFAULT_MESH, loop_problem, solve_loop
+
+    problem = loop_problem(DEFAULT_MESH)
+    sol = solve_loop(0.2, 0.03)
+    w = sol.w + 1e-4 * np.random.default_rng(7).standard_normal(problem.n)
+    w_new, t, ode, viol = problem.certified_step(w, 0.2, 0.03, tangent=False)
+    assert t is None
+    plain = [np.asarray(x, dtype=float).ravel() for x in problem.step_function(0, False)(w, [0.2, 0.03])]
+    assert np.array_equal(w_new, plain[0]) and np.array_equal(ode, plain[1]) and viol == plain[2][0]
+    w_t, t, ode_t, viol_t = problem.certified_step(w, 0.2, 0.03, tangent=True, k=0)
+    assert np.array_equal(w_t, w_new) and t is not None and np.all(np.isfinite(t))

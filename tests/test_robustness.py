@@ -333,9 +333,43 @@ def test_family_trace_stopped_beyond_delta_answers_as_the_whole_trace():
     from atl_ocp.solving.solution import DEFAULT_MESH
 
     tol = Tolerance()
-    part = branch._trace_family(0.03, DEFAULT_MESH, tol, 0.2)
+    part = branch._trace_family(0.03, DEFAULT_MESH, tol, 0.2, natural=False)
     whole = branch._trace_family(0.03, DEFAULT_MESH, tol, None)
     assert not part.complete and whole.complete and part.covers(0.2) and len(part.delta) < len(whole.delta)
     k = len(part.delta)
     assert np.array_equal(part.delta, whole.delta[:k]) and np.array_equal(part.w, whole.w[:k])
     assert part.s1_at(0.2) == whole.s1_at(0.2)
+
+
+@pytest.mark.parametrize("tau, delta", [(0.03, 0.2), (0.05, 0.43), (0.1, 0.2)])
+def test_natural_family_trace_answers_as_the_pseudo_arclength_one(tau, delta):
+    """The branch check's natural trace (compiled steps, no SciPy) gives the family's s1 at delta as the
+    pseudo-arclength trace does (to its cubic interpolation), and passes through delta itself."""
+    from atl_ocp.solving import branch
+    from atl_ocp.solving.solution import DEFAULT_MESH
+
+    tol = Tolerance()
+    nat = branch._trace_natural(tau, DEFAULT_MESH, tol, delta)
+    arc = branch._trace_family(tau, DEFAULT_MESH, tol, None, natural=False)
+    assert nat is not None and not nat.complete and nat.covers(delta) and nat.fold is None
+    assert delta in nat.delta.tolist() and np.all(np.diff(nat.delta) > 0)
+    assert nat.s1_at(delta) == pytest.approx(arc.s1_at(delta), abs=1e-7)
+    i = nat.delta.tolist().index(delta)
+    assert nat.s1_at(delta) == pytest.approx(nat.s1[i], abs=1e-13)
+
+
+def test_natural_family_trace_gives_way_at_a_fold():
+    """Below a fold of the family the natural trace fails and the pseudo-arclength one decides (the same
+    refusal, naming the fold, as before)."""
+    from atl_ocp.solving import branch
+    from atl_ocp.solving.solution import DEFAULT_MESH
+
+    tol = Tolerance()
+    assert branch._trace_natural(0.1, DEFAULT_MESH, tol, 0.3) is None  # the family folds at 0.2401
+    assert branch._trace_natural(0.03, DEFAULT_MESH, tol, 0.47) is None  # beyond the cap
+    fam = branch._trace_family(0.1, DEFAULT_MESH, tol, 0.3)
+    arc = branch._trace_family(0.1, DEFAULT_MESH, tol, 0.3, natural=False)
+    assert (fam.delta_end, fam.reason, fam.fold) == (arc.delta_end, arc.reason, arc.fold)
+    assert np.array_equal(fam.s1, arc.s1)
+    with pytest.raises(SolveError, match="folds at delta=0.2401350"):
+        solve_loop(0.3, 0.1)

@@ -132,7 +132,58 @@ def principal_family(tau: float, mesh: "Mesh", tolerance: "Tolerance", until: fl
     return fam
 
 
-def _trace_family(tau: float, mesh: "Mesh", tolerance: "Tolerance", until: float | None) -> Family:
+#: Spacing of the points of a natural trace (:func:`_trace_natural`); s1 between them is a cubic's.
+NATURAL_SPACING = 0.02
+#: A natural step whose Newton correction exceeds this fraction of the step is refused (a jump to another branch).
+JUMP_GUARD = 0.5
+
+
+def _trace_natural(tau: float, mesh: "Mesh", tolerance: "Tolerance", until: float) -> Family | None:
+    """The family up to two points beyond ``until`` by natural continuation in delta, or None.
+
+    The compiled Newton steps of :func:`~atl_ocp.solving.continuation.trace_limit_curve` (no IPOPT
+    fallback, no SciPy), from :data:`DELTA_START` through points :data:`NATURAL_SPACING` apart, one of
+    them ``until`` itself, to ``until + NATURAL_SPACING``. A step whose correction is more than
+    :data:`JUMP_GUARD` times the step is refused, as a corrector that may have left the branch. None
+    when a step fails after the step control's halvings (a fold below or just beyond ``until``, or a
+    jump), or when the points beyond ``until`` pass the cap: the pseudo-arclength trace decides then.
+    """
+    from atl_ocp.ocp.continuation import ContinuationOptions
+    from atl_ocp.solving.continuation import _Natural
+    from atl_ocp.solving.solve import max_overlap, solve_loop
+
+    opts = replace(ContinuationOptions(), ipopt_fallback=False)
+    beyond = [until + NATURAL_SPACING / 2, until + NATURAL_SPACING]
+    if beyond[-1] > max_overlap(tau) - opts.end_margin:
+        return None
+    below = max(1, math.ceil((until - DELTA_START) / NATURAL_SPACING))
+    targets = [float(t) for t in np.linspace(DELTA_START, until, below + 1)[1:]]
+    targets[-1] = until
+    problem = loop_problem(mesh)
+    newton = problem.newton(replace(opts.newton, tol=min(opts.newton.tol, tolerance.constraints)))
+    sol = solve_loop(DELTA_START, tau, mesh=mesh, tolerance=tolerance, branch="any", refine=0)
+    nat = _Natural(problem, tau, opts, tolerance, newton, jump_guard=JUMP_GUARD)
+    points, dw = [sol], None
+    try:
+        for target in targets + beyond:
+            sol, dw, _it, _corr = nat.reach(sol, dw, target)
+            points.append(sol)
+    except (SolveError, RuntimeError):  # ContinuationError is a SolveError
+        return None
+    d = np.array([s.delta for s in points])
+    return Family(tau, mesh, float(d[-1]), f"stopped at delta={d[-1]:.6g}, two points beyond delta={until:.6g} "
+                  f"(natural continuation in delta)", None, d, np.array([s.s1 for s in points]),
+                  np.array([s.w for s in points]), complete=False)
+
+
+def _trace_family(tau: float, mesh: "Mesh", tolerance: "Tolerance", until: float | None,
+                  natural: bool = True) -> Family:
+    """The family at ``tau``: by :func:`_trace_natural` when it succeeds (``until`` given and ``natural``),
+    else by pseudo-arclength."""
+    if natural and until is not None and until > DELTA_START:
+        fam = _trace_natural(tau, mesh, tolerance, until)
+        if fam is not None:
+            return fam
     from atl_ocp.ocp.continuation import ContinuationOptions, explore
     from atl_ocp.solving.solve import solve_loop
 

@@ -145,8 +145,11 @@ class _Natural(Predictor):
     """Natural continuation in delta: the :class:`~atl_ocp.ocp.continuation.Predictor`, Newton (or IPOPT), step control."""
 
     def __init__(self, problem: LoopProblem, tau: float, opts: ContinuationOptions, tol: Tolerance,
-                 newton: NewtonCorrector) -> None:
+                 newton: NewtonCorrector, jump_guard: float | None = None) -> None:
         self.P, self.tau, self.opts, self.tol, self.nc = problem, tau, opts, tol, newton
+        # a Newton correction larger than jump_guard times the step from the last point counts as a failure
+        # (the corrector may have left the branch); None: no such check
+        self.jump_guard = jump_guard
         self.h = opts.initial_step
         self.failed = 0
         self.time_certify = 0.0
@@ -177,6 +180,12 @@ class _Natural(Predictor):
         if self.opts.corrector == "newton":
             pred = self.predict(sol, dw, delta)
             r = self.nc.solve_certified(pred, delta, self.tau, tangent=not self.tangent_free)
+            if r.converged and self.jump_guard is not None:
+                moved, corrected = float(np.max(np.abs(r.w - sol.w))), float(np.max(np.abs(r.w - pred)))
+                if not corrected <= self.jump_guard * moved:
+                    self.last_failure = (f"Newton's correction {corrected:.3g} exceeds {self.jump_guard:g} times the "
+                                         f"step {moved:.3g} from the last point (it may have left the branch)")
+                    return None, None, r.iterations, "newton"
             if r.converged:
                 try:
                     s = self._certify(r.w, delta, "Newton: converged", r.iterations, time.perf_counter() - t0,
