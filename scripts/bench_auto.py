@@ -420,6 +420,14 @@ def main() -> None:
         print(f"fastest AUTO run {label}: NTST={k[0]} NCOL={k[1]}: AUTO / atl curve, best to best: "
               f"wall {min(wall_auto[k]) / min(wall_atl):.2f}, CPU {min(cpu_auto[k]) / min(cpu_atl):.2f}; "
               f"AUTO / in-process trace (wall) {min(wall_auto[k]) / min(t_in):.1f}")
+    # AUTO's most accurate setting (the cheapest of those that reach it): the comparison at the accuracy
+    # closest to atl curve's when no AUTO run reaches that
+    best_err = min(runs[k][1] for k in wall_auto)
+    k = min((k for k in wall_auto if runs[k][1] <= best_err * (1 + 1e-6)), key=lambda k: min(cpu_auto[k]))
+    print(f"AUTO's most accurate run ({best_err:.2e}, {best_err / err_cmd:.0f} times atl curve's error): "
+          f"NTST={k[0]} NCOL={k[1]}: AUTO / atl curve, best to best: wall {min(wall_auto[k]) / min(wall_atl):.2f}, "
+          f"CPU {min(cpu_auto[k]) / min(cpu_atl):.2f}; median to median: wall "
+          f"{statistics.median(wall_auto[k]) / statistics.median(wall_atl):.2f}")
     print("load average at the end " + " ".join(f"{x:.2f}" for x in os.getloadavg()))
 
 

@@ -129,3 +129,13 @@ def test_replies_and_exceptions():
     assert isinstance(_exception({"error": "ValueError", "message": "bad"}), ValueError)
     e = _exception({"error": "KeyError", "message": "k"})
     assert type(e) is RuntimeError and "KeyError: k" in str(e)
+
+
+def test_worker_imports_no_pyplot_and_the_plotting_package_is_lazy():
+    """The state-space figure needs no pyplot (a Figure of its own); ``atl_ocp.plotting`` imports its loop
+    drawing on first use."""
+    code = ("import sys, atl_ocp.plotting.state as s, atl_ocp.plotting as p; "
+            "a = 'matplotlib.pyplot' in sys.modules; b = 'atl_ocp.plotting.loops' in sys.modules; "
+            "p.draw_loop; print(a, b, 'atl_ocp.plotting.loops' in sys.modules)")
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert r.stdout.split() == ["False", "False", "True"], r.stderr

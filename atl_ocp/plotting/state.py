@@ -13,21 +13,24 @@ import os
 from typing import TYPE_CHECKING, Sequence
 
 import matplotlib
+import numpy as np
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-from atl_ocp.solving.continuation import LimitCurve  # noqa: E402
-from atl_ocp.statespace.experiments import Experiments  # noqa: E402
-from atl_ocp.io import atomic_save  # noqa: E402
-from atl_ocp.physics.loop import scaling_gamma  # noqa: E402
-from atl_ocp.plotting.labels import DELTA, GAMMA, TAU, legend_outside, log_axis, tau_label  # noqa: E402
+from atl_ocp.io import atomic_save
+from atl_ocp.physics.loop import scaling_gamma
+from atl_ocp.plotting.labels import DELTA, GAMMA, TAU, legend_outside, log_axis, tau_label
 
 if TYPE_CHECKING:  # pragma: no cover
     from matplotlib.axes import Axes
 
-__all__ = ["draw_state_space", "plot_state_space", "OUTCOME_STYLE"]
+    from atl_ocp.solving.continuation import LimitCurve
+    from atl_ocp.statespace.experiments import Experiments
+
+__all__ = ["draw_state_space", "plot_state_space", "OUTCOME_STYLE", "DATA_MODULES"]
+
+#: Modules of the objects these figures draw (imported ahead by :mod:`atl_ocp.plotting.worker`, which unpickles them).
+DATA_MODULES = ("atl_ocp.solving.curves", "atl_ocp.statespace.experiments", "atl_ocp.solving.folds")
 
 #: Marker style of each experimental outcome (as in the paper).
 OUTCOME_STYLE: dict[str, dict] = {
@@ -53,7 +56,7 @@ def draw_state_space(ax: Axes, curves: Sequence[LimitCurve], *, experiments: Exp
         Draw the scaling model ``2 pi^2/(1 - delta)^2``.
     """
     styles = {"paper": "-", "energy": "--"}
-    colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    colours = matplotlib.rcParams["axes.prop_cycle"].by_key()["color"]
     for k, c in enumerate(curves):
         colour = colours[k % len(colours)]
         ax.plot(c.delta, c.gamma, styles.get(c.criterion, "-"), color=colour, lw=1.6,
@@ -105,31 +108,32 @@ def plot_state_space(curves: Sequence[LimitCurve], path: str | os.PathLike, *,
         its fold points drawn in the state space, and a second panel of the
         fold curve in the (delta, tau) plane.
     """
+    # a Figure of its own (not pyplot's): no global state, and no import of pyplot (about 0.1 s)
     if fold_curve is None:
-        fig, ax = plt.subplots(figsize=(8.6, 4.8))
+        fig = Figure(figsize=(8.6, 4.8))
+        ax = fig.subplots()
     else:
-        fig, (ax, ax2) = plt.subplots(1, 2, figsize=(14.5, 4.8), gridspec_kw={"width_ratios": [1.6, 1]})
-    try:
-        draw_state_space(ax, curves, experiments=experiments, scaling=scaling)
-        if fold_curve is not None:
-            fc = fold_curve
-            ax.plot(fc.delta, fc.gamma, "k--", lw=1.0,
-                    label=rf"fold points, $t/L$ = {fc.tau.min():.3g} to {fc.tau.max():.3g}")
-            legend_outside(ax, fontsize=8)
-            ax2.plot(fc.delta, fc.tau, "k-", lw=1.2, label="fold curve")
-            for t in fc.turning_tau:
-                i = int(abs(fc.tau - t).argmin())
-                ax2.plot(fc.delta[i], fc.tau[i], "ro", ms=5, label=rf"cusp at $t/L$ = {t:.4g}")
-            dd = sorted(fc.delta)
-            ax2.plot(dd, [1 - 2 * d for d in dd], ":", color="grey", label=r"cap $\Delta/L = (1 - t/L)/2$")
-            ax2.set_xlabel(DELTA)
-            ax2.set_ylabel(TAU)
-            ax2.set_title("Fold curve: the family turns back in the overlap", fontsize=10)
-            ax2.grid(True, alpha=0.25)
-            ax2.legend(fontsize=8)
-        ax.set_title(title or "State space of the adhesive tape loop: limiting equilibria", fontsize=10)
-        if fold_curve is not None:  # two panels: space them; one panel: the tight box alone (one layout pass less)
-            fig.tight_layout()
-        atomic_save(path, lambda p: fig.savefig(p, dpi=130, bbox_inches="tight"))
-    finally:
-        plt.close(fig)
+        fig = Figure(figsize=(14.5, 4.8))
+        ax, ax2 = fig.subplots(1, 2, gridspec_kw={"width_ratios": [1.6, 1]})
+    FigureCanvasAgg(fig)
+    draw_state_space(ax, curves, experiments=experiments, scaling=scaling)
+    if fold_curve is not None:
+        fc = fold_curve
+        ax.plot(fc.delta, fc.gamma, "k--", lw=1.0,
+                label=rf"fold points, $t/L$ = {fc.tau.min():.3g} to {fc.tau.max():.3g}")
+        legend_outside(ax, fontsize=8)
+        ax2.plot(fc.delta, fc.tau, "k-", lw=1.2, label="fold curve")
+        for t in fc.turning_tau:
+            i = int(abs(fc.tau - t).argmin())
+            ax2.plot(fc.delta[i], fc.tau[i], "ro", ms=5, label=rf"cusp at $t/L$ = {t:.4g}")
+        dd = sorted(fc.delta)
+        ax2.plot(dd, [1 - 2 * d for d in dd], ":", color="grey", label=r"cap $\Delta/L = (1 - t/L)/2$")
+        ax2.set_xlabel(DELTA)
+        ax2.set_ylabel(TAU)
+        ax2.set_title("Fold curve: the family turns back in the overlap", fontsize=10)
+        ax2.grid(True, alpha=0.25)
+        ax2.legend(fontsize=8)
+    ax.set_title(title or "State space of the adhesive tape loop: limiting equilibria", fontsize=10)
+    if fold_curve is not None:  # two panels: space them; one panel: the tight box alone (one layout pass less)
+        fig.tight_layout()
+    atomic_save(path, lambda p: fig.savefig(p, dpi=130, bbox_inches="tight"))

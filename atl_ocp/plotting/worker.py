@@ -1,7 +1,8 @@
 """The second process of :class:`atl_ocp.cli.figure_process.FigureProcess`: it draws one figure.
 
 Run as ``python -m atl_ocp.plotting.worker MODULE``. It imports matplotlib and
-the plotting module ``atl_ocp.plotting.MODULE`` and builds matplotlib's
+the plotting module ``atl_ocp.plotting.MODULE`` (and its ``DATA_MODULES``, the
+modules of the objects it unpickles) and builds matplotlib's
 mathtext parser (:func:`warm`; together about 0.8 s, the cost this process
 takes off the command's critical path), then reads one request from stdin: a pickle of
 ``(function name, args, kwargs)`` of a function of that module. It calls the
@@ -77,6 +78,8 @@ def main(argv: list[str] | None = None) -> int:
 
     matplotlib.use("Agg")
     module = importlib.import_module(PREFIX + argv[0])
+    for name in getattr(module, "DATA_MODULES", ()):  # what unpickling the request will need
+        importlib.import_module(name)
     warm()
     data = sys.stdin.buffer.read()
     if not data:
