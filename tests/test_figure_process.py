@@ -25,10 +25,13 @@ def _pixels(path):
 
 
 def test_worker_draws_the_same_figure(curves, tmp_path, monkeypatch):
+    """The worker, given the curves' views (as ``atl curve`` sends them), draws the figure of the curves."""
+    from atl_ocp.plotting.views import CurveView
+
     monkeypatch.delenv("ATL_OCP_FIGURE_PROCESS", raising=False)
     with FigureProcess("state") as fig:
         assert fig._proc is not None
-        fig.draw("plot_state_space", curves, str(tmp_path / "worker.png"))
+        fig.draw("plot_state_space", [CurveView.of(c) for c in curves], str(tmp_path / "worker.png"))
         fig.wait()
     assert fig.drawn_by == "worker"
     from atl_ocp.plotting.state import plot_state_space
@@ -139,3 +142,20 @@ def test_worker_imports_no_pyplot_and_the_plotting_package_is_lazy():
             "p.draw_loop; print(a, b, 'atl_ocp.plotting.loops' in sys.modules)")
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert r.stdout.split() == ["False", "False", "True"], r.stderr
+
+
+def test_views_pickle_without_the_solver(curves):
+    """A curve's view unpickles in a process that has imported no solver module (nor CasADi)."""
+    import pickle
+
+    from atl_ocp.plotting.views import CurveView, FoldCurveView
+
+    view = CurveView.of(curves[0])
+    assert np.array_equal(view.delta, curves[0].delta) and np.array_equal(view.gamma, curves[0].gamma)
+    assert view.tau == curves[0].tau and view.criterion == curves[0].criterion
+    fold = FoldCurveView.of(type("F", (), {"delta": [0.4], "tau": [0.03], "gamma": [90.0], "turning_tau": [0.1]})())
+    data = pickle.dumps((view, fold))
+    code = ("import pickle, sys; v, f = pickle.loads(sys.stdin.buffer.read()); "
+            "print(len(v.delta), f.turning_tau, any(m.startswith(('casadi', 'atl_ocp.solving')) for m in sys.modules))")
+    r = subprocess.run([sys.executable, "-c", code], input=data, capture_output=True, timeout=120)
+    assert r.stdout.decode().split() == [str(len(view.delta)), "(0.1,)", "False"], r.stderr

@@ -185,7 +185,10 @@ def _run(args: argparse.Namespace, figure) -> int:
         fold = trace_fold_curve(0.021, mesh=mesh)
     wall = time.perf_counter() - t0
 
-    figure.draw("plot_state_space", curves, args.plot, experiments=experiments, fold_curve=fold)
+    from atl_ocp.plotting.views import CurveView, FoldCurveView  # no matplotlib here: the worker imports it
+
+    figure.draw("plot_state_space", [CurveView.of(c) for c in curves], args.plot, experiments=experiments,
+                fold_curve=None if fold is None else FoldCurveView.of(fold))
     write_curves_csv(curves, args.out)
     physical = [_first_unphysical(checked.get((c.tau, c.criterion))) for c in curves]  # while it is drawn
     figure.wait()

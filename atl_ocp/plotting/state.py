@@ -18,6 +18,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from atl_ocp.io import atomic_save
+from atl_ocp.plotting.views import CurveView, FoldCurveView
 from atl_ocp.physics.loop import scaling_gamma
 from atl_ocp.plotting.labels import DELTA, GAMMA, TAU, legend_outside, log_axis, tau_label
 
@@ -27,10 +28,12 @@ if TYPE_CHECKING:  # pragma: no cover
     from atl_ocp.solving.continuation import LimitCurve
     from atl_ocp.statespace.experiments import Experiments
 
-__all__ = ["draw_state_space", "plot_state_space", "OUTCOME_STYLE", "DATA_MODULES"]
+__all__ = ["draw_state_space", "plot_state_space", "OUTCOME_STYLE", "CurveView", "FoldCurveView", "DATA_MODULES"]
 
-#: Modules of the objects these figures draw (imported ahead by :mod:`atl_ocp.plotting.worker`, which unpickles them).
-DATA_MODULES = ("atl_ocp.solving.curves", "atl_ocp.statespace.experiments", "atl_ocp.solving.folds")
+#: Modules of the objects these figures draw (imported ahead by :mod:`atl_ocp.plotting.worker`, which unpickles
+#: them): the experiments; curves go as :class:`~atl_ocp.plotting.views.CurveView` and :class:`~atl_ocp.plotting.views.FoldCurveView`.
+DATA_MODULES = ("atl_ocp.statespace.experiments",)
+
 
 #: Marker style of each experimental outcome (as in the paper).
 OUTCOME_STYLE: dict[str, dict] = {
@@ -93,7 +96,7 @@ def plot_state_space(curves: Sequence[LimitCurve], path: str | os.PathLike, *,
 
     Parameters
     ----------
-    curves : sequence of LimitCurve
+    curves : sequence of LimitCurve or CurveView
         Curves of limiting equilibria (any thicknesses and criteria).
     path : str or path-like
         Output file (PNG or any format matplotlib writes).
@@ -103,7 +106,7 @@ def plot_state_space(curves: Sequence[LimitCurve], path: str | os.PathLike, *,
         Draw the scaling model ``2 pi^2/(1 - delta)^2``.
     title : str, optional
         Figure title; a default one otherwise.
-    fold_curve : LoopFoldCurve, optional
+    fold_curve : LoopFoldCurve or FoldCurveView, optional
         The fold curve (:func:`atl_ocp.solving.folds.trace_fold_curve`):
         its fold points drawn in the state space, and a second panel of the
         fold curve in the (delta, tau) plane.
