@@ -29,13 +29,15 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 
-COMMANDS: tuple[tuple[str, ...], ...] = (
-    ("--help",),
-    ("solve", "--delta", "abc"),
-    ("solve", "--delta", "0.2", "--json"),
-    ("solve", "--delta", "0.2", "--tau", "0.03", "--json"),
-    ("curve", "--tau", "0.03", "--delta-min", "0.002", "--delta-max", "0.45", "--points", "225",
-     "--no-progress"),
+CURVE = ("curve", "--tau", "0.03", "--delta-min", "0.002", "--delta-max", "0.45", "--points", "225", "--no-progress")
+#: (environment variables set, arguments) of each timed command.
+COMMANDS: tuple[tuple[dict[str, str], tuple[str, ...]], ...] = (
+    ({}, ("--help",)),
+    ({}, ("solve", "--delta", "abc")),
+    ({}, ("solve", "--delta", "0.2", "--json")),
+    ({}, ("solve", "--delta", "0.2", "--tau", "0.03", "--json")),
+    ({}, CURVE),
+    ({"ATL_OCP_FIGURE_PROCESS": "0"}, CURVE),  # the figure drawn in the command's own process
 )
 
 
@@ -61,17 +63,17 @@ def main() -> None:
     env.pop("PYTHONDONTWRITEBYTECODE", None)
     print(f"python {sys.version.split()[0]}; {os.cpu_count()} cores; load average "
           + " ".join(f"{x:.2f}" for x in os.getloadavg()))
-    print(f"{'command':<84} {'status':>6} {'wall best':>9} {'median':>7} {'CPU best':>9} {'median':>7}  (s)")
+    print(f"{'command':<110} {'status':>6} {'wall best':>9} {'median':>7} {'CPU best':>9} {'median':>7}  (s)")
     with tempfile.TemporaryDirectory() as cwd:
-        status = [run_once(args, cwd, env)[2] for args in COMMANDS]  # untimed warm-up
+        status = [run_once(args, cwd, dict(env, **extra))[2] for extra, args in COMMANDS]  # untimed warm-up
         runs: list[list] = [[] for _ in COMMANDS]
         for _ in range(opts.runs):  # the commands in turn, so that a slow spell of the machine hits them alike
-            for k, args in enumerate(COMMANDS):
-                runs[k].append(run_once(args, cwd, env))
-        for args, rc, rs in zip(COMMANDS, status, runs):
+            for k, (extra, args) in enumerate(COMMANDS):
+                runs[k].append(run_once(args, cwd, dict(env, **extra)))
+        for (extra, args), rc, rs in zip(COMMANDS, status, runs):
             wall, cpu = [r[0] for r in rs], [r[1] for r in rs]
-            shown = "atl " + " ".join(args)
-            print(f"{shown:<84} {rc:>6} {min(wall):9.3f} {statistics.median(wall):7.3f} "
+            shown = "".join(f"{k}={v} " for k, v in extra.items()) + "atl " + " ".join(args)
+            print(f"{shown:<110} {rc:>6} {min(wall):9.3f} {statistics.median(wall):7.3f} "
                   f"{min(cpu):9.3f} {statistics.median(cpu):7.3f}")
     print("load average at the end " + " ".join(f"{x:.2f}" for x in os.getloadavg()))
 
