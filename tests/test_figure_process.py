@@ -159,3 +159,35 @@ def test_views_pickle_without_the_solver(curves):
             "print(len(v.delta), f.turning_tau, any(m.startswith(('casadi', 'atl_ocp.solving')) for m in sys.modules))")
     r = subprocess.run([sys.executable, "-c", code], input=data, capture_output=True, timeout=120)
     assert r.stdout.decode().split() == [str(len(view.delta)), "(0.1,)", "False"], r.stderr
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="the parent-death signal is Linux's")
+def test_worker_ends_with_the_command():
+    """A worker whose command's process has ended is killed (it writes no figure afterwards)."""
+    import os
+    import time
+
+    # the worker's stdin stays open after the command ends (another process holds the pipe's write end),
+    # so only the parent-death signal can end it
+    code = ("import os, subprocess, sys, time; r, w = os.pipe(); quiet = subprocess.DEVNULL; "
+            "holder = subprocess.Popen(['sleep', '60'], pass_fds=(w,), stdout=quiet, stderr=quiet); "
+            "p = subprocess.Popen([sys.executable, '-m', 'atl_ocp.plotting.worker', 'state'], stdin=r, "
+            "stdout=quiet, stderr=quiet); "
+            "os.close(w); print(p.pid, holder.pid, flush=True); time.sleep(1.5); os._exit(0)")
+    r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    pid, holder = (int(x) for x in r.stdout.split()[:2])
+    try:
+        for _ in range(100):
+            try:
+                os.kill(pid, 0)
+            except ProcessLookupError:
+                break
+            time.sleep(0.05)
+        else:
+            os.kill(pid, 9)
+            pytest.fail("the worker outlived its command")
+    finally:
+        try:
+            os.kill(holder, 9)
+        except ProcessLookupError:
+            pass

@@ -73,7 +73,8 @@ class FigureProcess:
         self.drawn_by: str | None = None
         if enabled():
             root = str(Path(__file__).resolve().parents[2])  # the directory holding this atl_ocp
-            env = dict(os.environ, PYTHONPATH=os.pathsep.join(p for p in (root, os.environ.get("PYTHONPATH", "")) if p))
+            env = dict(os.environ, PYTHONPATH=os.pathsep.join(p for p in (root, os.environ.get("PYTHONPATH", "")) if p),
+                       ATL_OCP_FIGURE_PARENT=str(os.getpid()))
             try:
                 self._proc = subprocess.Popen([sys.executable, "-m", "atl_ocp.plotting.worker", module],
                                               stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.PIPE,

@@ -9,7 +9,8 @@ takes off the command's critical path), then reads one request from stdin: a pic
 function and writes one line of JSON to stdout: ``{"ok": true}``, or
 ``{"error": TYPE, "message": MESSAGE, "filename": NAME}``. Empty stdin (the
 command had nothing to draw, or failed first) ends it with status 0. A Ctrl-C
-ends it at once, quietly (the command reports the interrupt).
+ends it at once, quietly (the command reports the interrupt); on Linux it is
+killed when the command's process ends, however that ends.
 """
 
 from __future__ import annotations
@@ -29,6 +30,24 @@ PREFIX = "atl_ocp.plotting."
 def _answer(reply: dict) -> None:
     sys.stdout.write(json.dumps(reply) + "\n")
     sys.stdout.flush()
+
+
+def _die_with_parent(parent: int) -> None:
+    """On Linux, be killed when the command's process ends (also by ``os._exit``), so that no figure is
+    written after the command has reported that it wrote nothing. Best effort elsewhere.
+
+    (Linux sends the signal when the thread that started this process ends: a
+    :class:`~atl_ocp.cli.figure_process.FigureProcess` is made in the command's main thread.)
+    """
+    if sys.platform.startswith("linux"):
+        try:
+            import ctypes
+
+            ctypes.CDLL(None, use_errno=True).prctl(1, int(signal.SIGKILL))  # PR_SET_PDEATHSIG
+        except (OSError, AttributeError):
+            pass
+    if os.getppid() != parent:  # the command ended before the line above
+        os._exit(0)
 
 
 def _text(value):
@@ -68,6 +87,7 @@ def main(argv: list[str] | None = None) -> int:
         none; 2 for a bad module name.
     """
     signal.signal(signal.SIGINT, lambda signum, frame: os._exit(130))
+    _die_with_parent(int(os.environ.get("ATL_OCP_FIGURE_PARENT", os.getppid())))
     argv = sys.argv[1:] if argv is None else argv
     if len(argv) != 1 or not argv[0].isidentifier():
         _answer({"error": "ValueError", "message": f"worker: expected one plotting module name, got {argv!r}"})
