@@ -2,8 +2,10 @@
 
 At a given thickness tau the loops that the curves of limiting equilibria
 follow form one family, connected to the circle at small delta
-(:func:`principal_family` traces it by pseudo-arclength from delta =
-:data:`DELTA_START`, as ``atl curve`` does). At some thicknesses it folds:
+(:func:`principal_family` traces it from delta = :data:`DELTA_START`: by
+natural continuation on the compiled Newton steps up to just beyond the
+overlap asked about, or, where that fails, by pseudo-arclength, as ``atl
+curve`` does to find the end of a family). At some thicknesses it folds:
 beyond the fold's delta the family returns with other shapes (for example
 region A coiled into a teardrop inside the loop), and a cold solve that
 reaches tau by homotopy in thickness can land there.
