@@ -38,7 +38,7 @@ from atl_ocp.images.reading import (
     moving_average,
     visible_midline,
 )
-from atl_ocp.images.render import render_bands, render_loop, render_ring
+from atl_ocp.images.render import drawn_solution, render_bands, render_loop, render_ring
 
 
 # ---------------------------------------------------------------------------
@@ -290,7 +290,8 @@ def _check_loop(sol, r, c, px_per_L, photo, common_offset=False):
     # is nearer than C's outer face, i.e. from sqrt(3) t before it: the midpoint is then half
     # that tangential offset off the curve, which bends away by (sqrt(3) t / 2)^2 k / 2.
     d_all, i_all, _ = _nearest_on_polyline(c.points_px, r.midline_px)
-    vm = visible_midline(sol)
+    vm = visible_midline(drawn_solution(sol, px_per_L))  # the midline the render drew, point for point
+    assert len(vm.x) == len(r.midline_px)
     hidden = (vm.region[i_all] == "B") & (vm.s_model[i_all] < sol.s1 + wedge + m0)
     corner = 0.375 * t**2 * kmax_px
     assert np.all(d_all[~hidden] <= 0.5 * t + bound + corner + W**2 * kmax_px / 24)

@@ -28,12 +28,36 @@ from atl_ocp.images.compare import visible_midline
 if TYPE_CHECKING:  # pragma: no cover
     from atl_ocp.solving.solve import LoopSolution
 
-__all__ = ["Rendered", "render_loop", "render_bands", "render_ring", "RENDER_CHORD_PX"]
+__all__ = ["Rendered", "render_loop", "render_bands", "render_ring", "drawn_solution", "RENDER_CHORD_PX"]
 
 #: Longest chord, in pixels, between the samples of a region drawn by :func:`render_loop`.
 RENDER_CHORD_PX = 5.0
 #: Most samples per region drawn.
 MAX_SAMPLES = 20001
+
+
+def drawn_solution(solution, px_per_L: float):
+    """``solution`` sampled as :func:`render_loop` draws it at ``px_per_L``: at least one sample per
+    :data:`RENDER_CHORD_PX` pixels of each region (at most :data:`MAX_SAMPLES`), or as it is if it is
+    sampled densely enough already. ``Rendered.midline_px`` is this solution's visible midline
+    (:func:`atl_ocp.images.compare.visible_midline`), point for point.
+
+    Parameters
+    ----------
+    solution : LoopSolution
+        The loop.
+    px_per_L : float
+        Pixels per L.
+
+    Returns
+    -------
+    LoopSolution
+    """
+    need = int(np.ceil(float(px_per_L) * max(solution.s1, solution.s2 - solution.s1, 1.0 - solution.s2)
+                       / RENDER_CHORD_PX)) + 1
+    if need > solution.samples:
+        return dataclasses.replace(solution, samples=min(need, MAX_SAMPLES))
+    return solution
 
 
 @dataclass(frozen=True)
@@ -341,9 +365,7 @@ def render_loop(
     # little sag (0.004 px on average on a radius of 400 px): at the 201 default samples a chord of B is ~10 px
     # long at 3000 px per L and sags by ~0.02 px on average, which biased a fitted delta by -3e-5 and the
     # overhang by +4e-5 L. Each piece costs the rasteriser about its bounding box, so finer is slower.
-    need = int(np.ceil(float(px_per_L) * max(solution.s1, solution.s2 - solution.s1, 1.0 - solution.s2) / RENDER_CHORD_PX)) + 1
-    if need > solution.samples:
-        solution = dataclasses.replace(solution, samples=min(need, MAX_SAMPLES))
+    solution = drawn_solution(solution, px_per_L)
     A, B, C = solution.A, solution.B, solution.C
     bands = [_faces(A.x, A.y, A.theta, t), _faces(B.x, B.y, B.theta, t), _faces(C.x, C.y, C.theta, t)]
     # short joint pieces across s1 and s2 so that no seam is left between bands
