@@ -191,3 +191,23 @@ def test_worker_ends_with_the_command():
             os.kill(holder, 9)
         except ProcessLookupError:
             pass
+
+
+def test_worker_path_is_set_for_a_checkout_only(monkeypatch):
+    """A checkout's package directory goes first on the worker's path; an installed one (a site directory)
+    does not (it would go before the standard library)."""
+    import site
+    from pathlib import Path
+
+    import atl_ocp
+    from atl_ocp.cli.figure_process import _package_root
+
+    root = Path(atl_ocp.__file__).resolve().parents[1]
+    monkeypatch.setattr(site, "getsitepackages", lambda: [])
+    import sysconfig
+
+    paths = dict(sysconfig.get_paths())
+    monkeypatch.setattr(sysconfig, "get_paths", lambda: {k: v for k, v in paths.items() if k not in ("purelib", "platlib")})
+    assert _package_root() == str(root)
+    monkeypatch.setattr(site, "getsitepackages", lambda: [str(root)])
+    assert _package_root() is None

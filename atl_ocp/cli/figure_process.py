@@ -72,9 +72,10 @@ class FigureProcess:
         #: where the figure was drawn: "worker", "here" (fallback or disabled), or None before :meth:`wait`
         self.drawn_by: str | None = None
         if enabled():
-            root = str(Path(__file__).resolve().parents[2])  # the directory holding this atl_ocp
-            env = dict(os.environ, PYTHONPATH=os.pathsep.join(p for p in (root, os.environ.get("PYTHONPATH", "")) if p),
-                       ATL_OCP_FIGURE_PARENT=str(os.getpid()))
+            env = dict(os.environ, ATL_OCP_FIGURE_PARENT=str(os.getpid()))
+            root = _package_root()
+            if root is not None:  # this atl_ocp came from a checkout the worker might not find by itself
+                env["PYTHONPATH"] = os.pathsep.join(p for p in (root, os.environ.get("PYTHONPATH", "")) if p)
             try:
                 self._proc = subprocess.Popen([sys.executable, "-m", "atl_ocp.plotting.worker", module],
                                               stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
@@ -156,6 +157,20 @@ class FigureProcess:
     def close(self) -> None:
         """End the worker if it still runs (nothing was drawn, or the command stopped early)."""
         self._stop()
+
+
+def _package_root() -> str | None:
+    """The directory holding this ``atl_ocp``, unless it is one of the interpreter's site directories
+    (an installed package: the worker finds it there, and putting a site directory first on its path
+    could shadow the standard library)."""
+    import site
+    import sysconfig
+
+    root = Path(__file__).resolve().parents[2]
+    sites = {Path(p).resolve() for p in [*getattr(site, "getsitepackages", lambda: [])(),
+                                         sysconfig.get_paths().get("purelib", ""),
+                                         sysconfig.get_paths().get("platlib", "")] if p}
+    return None if root in sites else str(root)
 
 
 def _reply(stdout: bytes) -> dict | None:
