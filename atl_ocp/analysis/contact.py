@@ -268,7 +268,14 @@ def self_contact(sol: "LoopSolution", *, overhang: float = 0.0) -> Contact:
         # the distances of every point to every segment, evaluated only where they can matter
         # (atl_ocp.analysis.polyline: the same numbers as the dense n x (n - 1) arrays)
         segs = Segments(P)
-        left, right = segs.basin_ends(P, idx)
+        # every query at once: the centreline's points and both faces' (rows of X), each about its own foot,
+        # and the faces' points about their glued partners
+        X = np.vstack([P, inner, outer])
+        bounds = segs.block_bounds(X)
+        sub = np.flatnonzero(partner >= 0)
+        ends = segs.basin_ends(X, np.r_[idx, idx, idx, partner[sub], partner[sub]], bounds,
+                               rows=np.r_[np.arange(3 * n), n + sub, 2 * n + sub])
+        left, right = ends[0][:n], ends[1][:n]
         if np.all(np.diff(seg_mid_s) >= 0):
             left_s, right_s = seg_mid_s[left], seg_mid_s[right]
         else:  # pragma: no cover  (S increases along the strip)
@@ -279,30 +286,28 @@ def self_contact(sol: "LoopSolution", *, overhang: float = 0.0) -> Contact:
         interior = (idx > 0) & (idx < n - 1)
         if interior.any():
             exclusion = float(np.min(np.minimum(S - left_s, right_s - S)[interior]))
-        worst = None
-        has_partner = partner >= 0
-        for face, sign in ((inner, 1.0), (outer, -1.0)):
-            bounds = segs.block_bounds(face)
-            near = [segs.basin_ends(face, idx, bounds)]
-            if has_partner.any():  # the basin about the glued partner too (empty where there is none)
-                sub = np.flatnonzero(has_partner)
-                lo2, hi2 = np.ones(n, dtype=int), np.zeros(n, dtype=int)
-                lo2[sub], hi2[sub] = segs.basin_ends(face[sub], partner[sub], tuple(b[sub] for b in bounds))
-                near.append((lo2, hi2))
-            dbody, j = segs.nearest_outside(face, near, bounds)
-            dmin = dbody + 0.5 * tau  # as a centreline distance: the layers need tau
-            fin = np.isfinite(dmin)
-            other = seg_region[j]
-            same = fin & (R == other)
-            with_b = (R == "B") | (other == "B") | (R == "D") | (other == "D")
-            if same.any():
-                clear_self = min(clear_self, float(dmin[same].min()))
-            if (fin & ~same & with_b).any():
-                clear_overlap = min(clear_overlap, float(dmin[fin & ~same & with_b].min()))
-            i = int(np.argmin(dmin))
-            if worst is None or dmin[i] < worst[0]:
-                worst = (float(dmin[i]), i, int(j[i]))
-        if worst is not None and worst[0] < tau - 2.0 * sag - 1e-12:
+        # both faces together (inner then outer), outside their basins and their partners' (empty if none)
+        near = [(ends[0][n:3 * n], ends[1][n:3 * n])]
+        if len(sub):
+            lo2, hi2 = np.ones(2 * n, dtype=int), np.zeros(2 * n, dtype=int)
+            lo2[np.r_[sub, n + sub]], hi2[np.r_[sub, n + sub]] = ends[0][3 * n:], ends[1][3 * n:]
+            near.append((lo2, hi2))
+        dbody, j = segs.nearest_outside(X[n:], near, tuple(b[n:] for b in bounds))
+        dmin = dbody + 0.5 * tau  # as a centreline distance: the layers need tau
+        RR = np.r_[R, R]
+        fin = np.isfinite(dmin)
+        other = seg_region[j]
+        same = fin & (RR == other)
+        with_b = (RR == "B") | (other == "B") | (RR == "D") | (other == "D")
+        if same.any():
+            clear_self = min(clear_self, float(dmin[same].min()))
+        if (fin & ~same & with_b).any():
+            clear_overlap = min(clear_overlap, float(dmin[fin & ~same & with_b].min()))
+        i = int(np.argmin(dmin[:n]))  # the inner face's worst, unless the outer face's is smaller
+        o = n + int(np.argmin(dmin[n:]))
+        i = o if dmin[o] < dmin[i] else i
+        worst = (float(dmin[i]), i % n, int(j[i]))
+        if worst[0] < tau - 2.0 * sag - 1e-12:
             dm, i, lo = worst
             violations.append(Violation("overlap", str(R[i]), float(S[i]), float(tau - dm),
                                         str(seg_region[lo]), float(seg_mid_s[lo])))

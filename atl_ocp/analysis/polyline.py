@@ -37,6 +37,10 @@ MARGIN = 1e-10
 SLACK = 1e-12
 #: Walks still open for this many points or fewer are finished on all their remaining steps at once.
 TAIL = 32
+#: Elements of a temporary array of the bounds (rows at a time times blocks; they stay in the cache).
+CHUNK = 16384
+#: Walks of the basins evaluated at a time.
+WALKS = 1024
 
 
 class Segments:
@@ -62,39 +66,41 @@ class Segments:
         self.bstart = np.arange(nb) * B
         self.bend = np.minimum(self.bstart + B, m)  # exclusive; the block's vertices are bstart..bend
         self.block_of = np.arange(m) // B
-        # centre (of the vertices' bounding box) and radius of each block's vertices
-        lo = np.minimum(np.minimum.reduceat(P[:m], self.bstart, axis=0), P[self.bend])
-        hi = np.maximum(np.maximum.reduceat(P[:m], self.bstart, axis=0), P[self.bend])
-        self.lo, self.hi = lo, hi
-        c = 0.5 * (lo + hi)
-        self.cx, self.cy = c[:, 0], c[:, 1]
-        rv = np.hypot(P[:m, 0] - self.cx[self.block_of], P[:m, 1] - self.cy[self.block_of])
-        self.rho = np.maximum(np.maximum.reduceat(rv, self.bstart), np.hypot(*(P[self.bend] - c).T))
-        # chord of each block (first to last vertex) and the largest distance of a vertex from it: every
-        # point of the block's segments lies within ``width`` of the chord (the distance to a segment is
-        # convex), so the distance from X to the block is at least dist(X, chord) - width
-        self.chord = Segments._chords(P, self.bstart, self.bend)
-        cx0, cy0, cdx, cdy, cL2 = self.chord
         b = self.block_of
-        tv = np.clip(((P[:m, 0] - cx0[b]) * cdx[b] + (P[:m, 1] - cy0[b]) * cdy[b]) / cL2[b], 0.0, 1.0)
-        dv = np.hypot(P[:m, 0] - cx0[b] - tv * cdx[b], P[:m, 1] - cy0[b] - tv * cdy[b])
+        # each block's chord (first to last vertex): its midpoint, unit direction and half length
+        x0, y0 = P[self.bstart, 0], P[self.bstart, 1]
+        cdx, cdy = P[self.bend, 0] - x0, P[self.bend, 1] - y0
+        clen = np.hypot(cdx, cdy)
+        flat = clen > 0
+        self.ux = np.where(flat, cdx / np.where(flat, clen, 1.0), 1.0)
+        self.uy = np.where(flat, cdy / np.where(flat, clen, 1.0), 0.0)
+        self.mx, self.my = x0 + 0.5 * cdx, y0 + 0.5 * cdy
+        self.half = 0.5 * clen
+        # radius of the vertices about the midpoint, and the largest distance of a vertex from the chord:
+        # every point of the block's segments lies within ``width`` of the chord (the distance to a segment
+        # is convex), so the distance from X to the block is at least dist(X, chord) - width
+        rv = np.hypot(P[:m, 0] - self.mx[b], P[:m, 1] - self.my[b])
+        self.rho = np.maximum(np.maximum.reduceat(rv, self.bstart), np.hypot(P[self.bend, 0] - self.mx,
+                                                                              P[self.bend, 1] - self.my))
+        cL2 = np.maximum(cdx * cdx + cdy * cdy, 1e-300)
+        tv = np.clip(((P[:m, 0] - x0[b]) * cdx[b] + (P[:m, 1] - y0[b]) * cdy[b]) / cL2[b], 0.0, 1.0)
+        dv = np.hypot(P[:m, 0] - x0[b] - tv * cdx[b], P[:m, 1] - y0[b] - tv * cdy[b])
         self.width = np.maximum.reduceat(dv, self.bstart)  # the end vertex lies on the chord
-        # mean unit direction of each block and the largest deviation of a segment's from it
+        # the largest deviation of a segment's unit direction from the chord's
         length = np.sqrt(self.abx * self.abx + self.aby * self.aby)
         with np.errstate(invalid="ignore", divide="ignore"):
-            ux, uy = self.abx / length, self.aby / length
-            sx, sy = np.add.reduceat(ux, self.bstart), np.add.reduceat(uy, self.bstart)
-            norm = np.hypot(sx, sy)
-            self.ex, self.ey = sx / norm, sy / norm
-            dev = np.hypot(ux - self.ex[self.block_of], uy - self.ey[self.block_of])
+            dev = np.hypot(self.abx / length - self.ux[b], self.aby / length - self.uy[b])
             alpha = np.maximum.reduceat(dev, self.bstart)
-        self.alpha = np.where(np.isfinite(alpha) & (norm > 0), alpha, np.inf)  # a zero-length segment: no bound
-
-    @staticmethod
-    def _chords(P, start, end):
-        x0, y0 = P[start, 0], P[start, 1]
-        dx, dy = P[end, 0] - x0, P[end, 1] - y0
-        return x0, y0, dx, dy, np.maximum(dx * dx + dy * dy, 1e-300)
+        self.alpha = np.where(np.isfinite(alpha) & flat, alpha, np.inf)  # a zero-length segment: no bound
+        # the walks' windows (B + 2 consecutive segments from a start, up or down, clipped to the ends) of
+        # the segments' fields, as rows of one array: window up from s at s, down from s at _down + m - 1 - s
+        fields = np.vstack([self.ax, self.ay, self.abx, self.aby, self.L2])
+        pad = B + 1
+        table = np.hstack([fields, np.repeat(fields[:, -1:], pad, axis=1),
+                           fields[:, ::-1], np.repeat(fields[:, :1], pad, axis=1)])
+        self._down = m + pad
+        self._windows = np.lib.stride_tricks.sliding_window_view(table, B + 2, axis=1)
+        self._cols = np.arange(B + 1)
 
     # --- exact evaluations (the dense formulas, pair by pair) ----------------------------------------
     def _project(self, X: np.ndarray, i: np.ndarray, k: np.ndarray):
@@ -138,24 +144,50 @@ class Segments:
     # --- block bounds --------------------------------------------------------------------------------
     def block_bounds(self, X: np.ndarray):
         """Per point of ``X`` and block: a lower bound of the distance, and whether the point lies behind the
-        start or ahead of the end of every segment of the block (``(lower, behind, ahead)``)."""
-        dx = X[:, 0:1] - self.cx[None, :]
-        dy = X[:, 1:2] - self.cy[None, :]
-        r = np.hypot(dx, dy)
-        proj = dx * self.ex[None, :] + dy * self.ey[None, :]
-        spread = r * self.alpha[None, :] + self.rho[None, :]
-        with np.errstate(invalid="ignore"):  # inf * 0 where a point is a block's centre
-            behind = proj + spread < -MARGIN  # X behind the start of every segment of the block
-            ahead = proj - spread > MARGIN  # X ahead of the end of every segment of the block
-        # lower bound of the distance from X to each block (to its chord, less the chord's width)
-        x0, y0, cdx, cdy, cL2 = self.chord
-        px, py = X[:, 0:1] - x0[None, :], X[:, 1:2] - y0[None, :]
-        t = np.clip((px * cdx[None, :] + py * cdy[None, :]) / cL2[None, :], 0.0, 1.0)
-        lower = np.hypot(px - t * cdx[None, :], py - t * cdy[None, :]) - self.width[None, :] - MARGIN
+        start or ahead of the end of every segment of the block (``(lower, behind, ahead)``).
+
+        With ``c`` the chord's midpoint, ``e`` its direction and ``rho``, ``alpha`` the block's radius about
+        ``c`` and largest deviation of a segment's direction ``d`` from ``e``, ``(X - a).d <= (X - c).e +
+        |X - c| alpha + rho`` for every segment start ``a`` (and the same below for the ends).
+        """
+        nx, nb = len(X), self.nb
+        lower = np.empty((nx, nb))
+        behind = np.empty((nx, nb), dtype=bool)
+        ahead = np.empty((nx, nb), dtype=bool)
+        rows = max(1, CHUNK // max(nb, 1))  # rows at a time: the temporaries stay in the cache
+        reach = self.width + MARGIN
+        for s in range(0, nx, rows):
+            sl = slice(s, s + rows)
+            px = X[sl, 0:1] - self.mx
+            py = X[sl, 1:2] - self.my
+            along = px * self.ux
+            along += py * self.uy
+            perp = px * self.uy
+            perp -= py * self.ux
+            perp *= perp
+            r = np.multiply(along, along, out=px)
+            r += perp
+            np.sqrt(r, out=r)
+            with np.errstate(invalid="ignore"):  # inf * 0 where a point is a block's centre
+                r *= self.alpha
+                r += self.rho  # the spread of (X - a).d about (X - c).e
+                np.add(along, r, out=py)
+                np.less(py, -MARGIN, out=behind[sl])  # X behind the start of every segment of the block
+                np.subtract(along, r, out=py)
+                np.greater(py, MARGIN, out=ahead[sl])  # X ahead of the end of every segment of the block
+            # the distance to the chord, less the width
+            np.abs(along, out=along)
+            along -= self.half
+            np.maximum(along, 0.0, out=along)
+            along *= along
+            along += perp
+            np.sqrt(along, out=along)
+            np.subtract(along, reach, out=lower[sl])
         return lower, behind, ahead
 
     # --- queries -------------------------------------------------------------------------------------
-    def basin_ends(self, X: np.ndarray, feet: np.ndarray, bounds=None) -> tuple[np.ndarray, np.ndarray]:
+    def basin_ends(self, X: np.ndarray, feet: np.ndarray, bounds=None,
+                   rows: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
         """First and last segment of the stretch about ``feet[i]`` over which the distance from ``X[i]`` grows.
 
         Exactly the dense ``_basin``'s mask ``left[i] <= k <= right[i]`` for
@@ -165,97 +197,106 @@ class Segments:
         ----------
         X : ndarray, shape (n_x, 2)
             The points.
-        feet : ndarray of int, shape (n_x,)
-            Their foot segments.
+        feet : ndarray of int, shape (n_q,)
+            The foot segments of the queries.
         bounds : tuple, optional
             ``self.block_bounds(X)`` if already computed.
+        rows : ndarray of int, shape (n_q,), optional
+            The point of each query (default: ``X[i]`` for ``feet[i]``, ``n_q = n_x``).
 
         Returns
         -------
-        left, right : ndarray of int
+        left, right : ndarray of int, shape (n_q,)
         """
-        m, B = self.m, self.B
-        nx = len(X)
+        m = self.m
         feet = np.asarray(feet)
-        right = np.full(nx, m - 1)
-        left = np.zeros(nx, dtype=int)
-        if m < 2 or nx == 0:
+        rows = np.arange(len(X)) if rows is None else np.asarray(rows)
+        nq = len(feet)
+        right = np.full(nq, m - 1)
+        left = np.zeros(nq, dtype=int)
+        if m < 2 or nq == 0:
             return left, right
         _, behind, ahead = bounds if bounds is not None else self.block_bounds(X)
         nb = self.nb
-        ar = np.arange(nb)
-        # next block at or after b not proven behind; last block at or before b not proven ahead
-        nxt = np.minimum.accumulate(np.where(~behind, ar, nb)[:, ::-1], axis=1)[:, ::-1]
-        prv = np.maximum.accumulate(np.where(~ahead, ar, -1), axis=1)
-        W = np.arange(B + 2)
-        # right end: first step c >= clip(foot) with D[c + 1] - D[c] < -slack
-        rows = np.arange(nx)
-        pos = np.clip(feet, 0, m - 1)
-        while len(rows):
-            live = pos <= m - 2
-            rows, pos = rows[live], pos[live]
-            if not len(rows):
+        # the blocks not proven behind (ahead) the point, as sorted flat indices row * nb + block: the next
+        # block at or after b not proven behind, the last at or before b not proven ahead, by bisection
+        open_up = np.flatnonzero(~behind.ravel())
+        open_down = np.flatnonzero(~ahead.ravel())
+        # In terms of the segment k a walk returns: the right walk the first k >= p with
+        # D[k + 1] - D[k] < -slack, the left walk the last k <= p with D[k - 1] - D[k] < -slack (the
+        # reference's step D[k] - D[k - 1] > slack: the negation is exact), from p at the foot (foot - 1).
+        qr, pr = np.arange(nq), np.clip(feet, 0, m - 1)
+        ql, pl = np.arange(nq), np.clip(feet - 1, 0, m - 1)
+        bstart, bend, block_of = self.bstart, self.bend, self.block_of
+        while True:
+            live = pr <= m - 2
+            qr, pr = qr[live], pr[live]
+            b, found = _next_open(open_up, rows[qr], block_of[pr], nb, up=True)
+            qr, pr, b = qr[found], pr[found], b[found]
+            lo_r, hi_r = np.maximum(pr, bstart[b] - 1), np.minimum(bend[b] - 1, m - 2)  # k's to test
+            live = pl >= 1
+            ql, pl = ql[live], pl[live]
+            b, found = _next_open(open_down, rows[ql], block_of[pl], nb, up=False)
+            ql, pl, b = ql[found], pl[found], b[found]
+            lo_l, hi_l = np.maximum(bstart[b], 1), np.minimum(bend[b], pl)
+            nr = len(qr)
+            if nr + len(ql) <= TAIL:  # the last few walks: every remaining step at once
+                self._tail(X, rows[qr], pr, right, qr, rows[ql], pl, left, ql)
                 break
-            b = nxt[rows, self.block_of[pos]]
-            found = b < nb
-            rows, pos, b = rows[found], pos[found], b[found]
-            if len(rows) <= TAIL:  # the last few rows: every remaining step at once
-                self._tail(X, rows, pos, right, rise=False)
-                break
-            lo = np.maximum(pos, self.bstart[b] - 1)
-            hi = np.minimum(self.bend[b] - 1, m - 2)  # last step of the window
-            k = lo[:, None] + W[None, :]  # segments lo .. lo + B + 1: steps lo .. lo + B
-            D = self.distance(X, rows[:, None], np.minimum(k, m - 1))
-            step = D[:, 1:] - D[:, :-1]
-            c = k[:, :-1]
-            fall = (step < -SLACK) & (c <= hi[:, None])
-            hit = fall.any(axis=1)
-            right[rows[hit]] = c[hit, fall[hit].argmax(axis=1)]
-            rows, pos = rows[~hit], hi[~hit] + 1
-        # left end: one past the last step c < clip(foot - 1) with D[c + 1] - D[c] > slack
-        rows = np.arange(nx)
-        pos = np.clip(feet - 1, 0, m - 1) - 1
-        while len(rows):
-            live = pos >= 0
-            rows, pos = rows[live], pos[live]
-            if not len(rows):
-                break
-            b = prv[rows, self.block_of[pos + 1]]
-            found = b >= 0
-            rows, pos, b = rows[found], pos[found], b[found]
-            if len(rows) <= TAIL:
-                self._tail(X, rows, pos, left, rise=True)
-                break
-            lo = np.maximum(self.bstart[b] - 1, 0)
-            hi = np.minimum(self.bend[b] - 1, pos)
-            k = hi[:, None] - B + W[None, :]  # segments hi - B .. hi + 1: steps hi - B .. hi
-            D = self.distance(X, rows[:, None], np.maximum(k, 0))
-            step = D[:, 1:] - D[:, :-1]
-            c = k[:, :-1]
-            rise = (step > SLACK) & (c >= lo[:, None])
-            hit = rise.any(axis=1)
-            last = B - rise[hit, ::-1].argmax(axis=1)  # index of the last rise in the window
-            left[rows[hit]] = c[hit, last] + 1
-            rows, pos = rows[~hit], lo[~hit] - 1
+            # one window of B + 2 segments per walk, up from lo (right) or down from hi (left)
+            win = np.r_[lo_r, self._down + m - 1 - hi_l]
+            count = np.r_[hi_r - lo_r, hi_l - lo_l] + 1
+            pts = rows[np.r_[qr, ql]]
+            hit, j = np.empty(len(pts), dtype=bool), np.empty(len(pts), dtype=int)
+            for s in range(0, len(pts), WALKS):  # walks at a time: the temporaries stay in the cache
+                sl = slice(s, s + WALKS)
+                hit[sl], j[sl] = self._falls(X, pts[sl], win[sl], count[sl])
+            h = hit[:nr]
+            right[qr[h]] = lo_r[h] + j[:nr][h]
+            h = hit[nr:]
+            left[ql[h]] = hi_l[h] - j[nr:][h]
+            h = ~hit[:nr]
+            qr, pr = qr[h], hi_r[h] + 1
+            h = ~hit[nr:]
+            ql, pl = ql[h], lo_l[h] - 1
         return left, right
 
-    def _tail(self, X, rows, pos, out, rise: bool) -> None:
-        """Finish the walks of ``rows`` from step ``pos`` on every remaining step (up, or down if ``rise``)."""
-        if not len(rows):
-            return
+    def _falls(self, X, pts, win, count):
+        """First j < count[w] with D[k_{j+1}] - D[k_j] < -slack in window ``win[w]`` (its segments k_j) from
+        ``X[pts[w]]``: (found, j)."""
+        G = self._windows[:, win]  # (5, walks, B + 2)
+        ax, ay, abx, aby, L2 = G
+        apx = X[pts, 0:1] - ax
+        apy = X[pts, 1:2] - ay
+        t = apx * abx
+        t += apy * aby
+        t /= L2
+        np.clip(t, 0.0, 1.0, out=t)
+        abx *= t
+        aby *= t
+        np.subtract(apx, abx, out=apx)
+        np.subtract(apy, aby, out=apy)
+        D = np.hypot(apx, apy, out=apx)
+        fall = np.subtract(D[:, 1:], D[:, :-1], out=apy[:, 1:])
+        fall = fall < -SLACK
+        fall &= self._cols[None, :] < count[:, None]
+        j = fall.argmax(axis=1)
+        return fall[np.arange(len(j)), j], j
+
+    def _tail(self, X, pts_r, pr, right, qr, pts_l, pl, left, ql) -> None:
+        """Finish the walks on every remaining step: right walks from ``pr`` up, left walks from ``pl`` down."""
         m = self.m
-        k = np.arange(m)[None, :]
-        D = self.distance(X, rows[:, None], k)
-        step = D[:, 1:] - D[:, :-1]
-        c = k[:, :-1]
-        if rise:
-            hit = (step > SLACK) & (c <= pos[:, None])
-            found = hit.any(axis=1)
-            out[rows[found]] = (m - 2 - hit[found, ::-1].argmax(axis=1)) + 1
-        else:
-            hit = (step < -SLACK) & (c >= pos[:, None])
-            found = hit.any(axis=1)
-            out[rows[found]] = hit[found].argmax(axis=1)
+        k = np.arange(m - 1)[None, :]  # step c: D[c + 1] - D[c]
+        if len(qr):
+            D = self.distance(X, pts_r[:, None], np.arange(m)[None, :])
+            fall = (D[:, 1:] - D[:, :-1] < -SLACK) & (k >= pr[:, None])
+            found = fall.any(axis=1)
+            right[qr[found]] = fall[found].argmax(axis=1)
+        if len(ql):
+            D = self.distance(X, pts_l[:, None], np.arange(m)[None, :])
+            rise = (D[:, 1:] - D[:, :-1] > SLACK) & (k < pl[:, None])
+            found = rise.any(axis=1)
+            left[ql[found]] = m - 1 - rise[found, ::-1].argmax(axis=1)
 
     def nearest_outside(self, X: np.ndarray, excluded: list[tuple[np.ndarray, np.ndarray]],
                         bounds=None) -> tuple[np.ndarray, np.ndarray]:
@@ -330,6 +371,21 @@ class Segments:
             first_k = np.minimum.reduceat(at, heads)
             j[rows] = np.where(np.isfinite(value[rows]), first_k, 0)
         return value, j
+
+
+def _next_open(flat, rows, blocks, nb, up: bool):
+    """The first entry of ``flat`` (sorted ``row * nb + block``) at or after (``up``) or at or before
+    ``(rows, blocks)`` in the same row: (block, found)."""
+    key = rows * nb + blocks
+    if up:
+        at = np.searchsorted(flat, key, side="left")
+        f = flat[np.minimum(at, len(flat) - 1)] if len(flat) else key
+        found = (at < len(flat)) & (f < (rows + 1) * nb)
+    else:
+        at = np.searchsorted(flat, key, side="right") - 1
+        f = flat[np.maximum(at, 0)] if len(flat) else key
+        found = (at >= 0) & (f >= rows * nb)
+    return f - rows * nb, found
 
 
 def _block_boxes(P: np.ndarray, B: int):
