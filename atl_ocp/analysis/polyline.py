@@ -41,6 +41,8 @@ TAIL = 32
 CHUNK = 16384
 #: Walks of the basins evaluated at a time.
 WALKS = 1024
+#: Points with this many open blocks or fewer have their nearest distance evaluated on all of them.
+FEW = 16
 
 
 class Segments:
@@ -92,15 +94,22 @@ class Segments:
             dev = np.hypot(self.abx / length - self.ux[b], self.aby / length - self.uy[b])
             alpha = np.maximum.reduceat(dev, self.bstart)
         self.alpha = np.where(np.isfinite(alpha) & flat, alpha, np.inf)  # a zero-length segment: no bound
-        # the walks' windows (B + 2 consecutive segments from a start, up or down, clipped to the ends) of
-        # the segments' fields, as rows of one array: window up from s at s, down from s at _down + m - 1 - s
+        # the windows (B + 2 consecutive segments from a start, up or down, clipped to the ends) of the
+        # segments' fields, as rows of one array: window up from s >= -1 at s + 1, down from s at
+        # _down + m - 1 - s
         fields = np.vstack([self.ax, self.ay, self.abx, self.aby, self.L2])
         pad = B + 1
-        table = np.hstack([fields, np.repeat(fields[:, -1:], pad, axis=1),
+        table = np.hstack([fields[:, :1], fields, np.repeat(fields[:, -1:], pad, axis=1),
                            fields[:, ::-1], np.repeat(fields[:, :1], pad, axis=1)])
-        self._down = m + pad
+        self._down = 1 + m + pad
         self._windows = np.lib.stride_tricks.sliding_window_view(table, B + 2, axis=1)
         self._cols = np.arange(B + 1)
+        # per block, of its segments k = bstart .. bstart + B - 1: which exist, which have an interior vertex
+        # at their start and at their end (the wedges of the body)
+        k = self.bstart[:, None] + np.arange(B)[None, :]
+        self._inside = k < self.bend[:, None]
+        self._starts = self._inside & (k >= 1)
+        self._ends = self._inside & (k <= m - 2)
 
     # --- exact evaluations (the dense formulas, pair by pair) ----------------------------------------
     def _project(self, X: np.ndarray, i: np.ndarray, k: np.ndarray):
@@ -120,26 +129,29 @@ class Segments:
 
         Value as the dense ``inside`` array: along the segment's normal where ``X`` projects onto it, at
         an interior vertex from within the wedge of its two normals, infinite otherwise (also for ``k``
-        beyond the block's end).
+        beyond the block's end). Each distance is evaluated only where it is the answer.
         """
-        B, m = self.B, self.m
-        k = self.bstart[blocks][:, None] + np.arange(-1, B + 1)[None, :]  # one segment either side
-        valid = (k >= 0) & (k <= m - 1)
-        kc = np.clip(k, 0, m - 1)
-        r = rows[:, None]
-        apx, apy, t_raw = self._project(X, r, kc)
-        t = np.clip(t_raw, 0.0, 1.0)
-        out = np.hypot(apx - t * self.abx[kc], apy - t * self.aby[kc])
-        along = np.where((t_raw >= 0) & (t_raw <= 1), out, np.inf)
-        vert = np.hypot(apx, apy)  # distance to segment k's start vertex k
-        mid = slice(1, B + 1)
-        kk = k[:, mid]
-        start_ok = (kk >= 1) & (t_raw[:, :B] > 1) & (t_raw[:, mid] < 0) & valid[:, :B]
-        end_ok = (kk <= m - 2) & (t_raw[:, mid] > 1) & (t_raw[:, 2:] < 0) & valid[:, 2:]
-        value = np.minimum(along[:, mid], np.where(start_ok, vert[:, mid], np.inf))
-        value = np.minimum(value, np.where(end_ok, vert[:, 2:], np.inf))
-        inside = valid[:, mid] & (kk < self.bend[blocks][:, None])
-        return kk, np.where(inside, value, np.inf), inside
+        B = self.B
+        ax, ay, abx, aby, L2 = self._windows[:, self.bstart[blocks]]  # segments bstart - 1 .. bstart + B
+        apx = X[rows, 0:1] - ax
+        apy = X[rows, 1:2] - ay
+        t = apx * abx
+        t += apy * aby
+        t /= L2
+        tm = t[:, 1:B + 1]
+        inside = self._inside[blocks]
+        value = np.full(tm.shape, np.inf)
+        i, j = np.nonzero((tm >= 0) & (tm <= 1) & inside)  # X projects onto the segment (t needs no clip)
+        c = j + 1
+        tc = t[i, c]
+        value[i, j] = np.hypot(apx[i, c] - tc * abx[i, c], apy[i, c] - tc * aby[i, c])
+        for wedge, v in (((t[:, :B] > 1) & (tm < 0) & self._starts[blocks], 1),  # at the start vertex
+                         ((tm > 1) & (t[:, 2:] < 0) & self._ends[blocks], 2)):  # at the end vertex
+            i, j = np.nonzero(wedge)
+            if len(i):
+                value[i, j] = np.minimum(value[i, j], np.hypot(apx[i, j + v], apy[i, j + v]))
+        kk = self.bstart[blocks][:, None] + self._cols[None, :B]
+        return kk, value, inside
 
     # --- block bounds --------------------------------------------------------------------------------
     def block_bounds(self, X: np.ndarray):
@@ -244,7 +256,7 @@ class Segments:
                 self._tail(X, rows[qr], pr, right, qr, rows[ql], pl, left, ql)
                 break
             # one window of B + 2 segments per walk, up from lo (right) or down from hi (left)
-            win = np.r_[lo_r, self._down + m - 1 - hi_l]
+            win = np.r_[lo_r + 1, self._down + m - 1 - hi_l]
             count = np.r_[hi_r - lo_r, hi_l - lo_l] + 1
             pts = rows[np.r_[qr, ql]]
             hit, j = np.empty(len(pts), dtype=bool), np.empty(len(pts), dtype=int)
@@ -320,26 +332,33 @@ class Segments:
         value, j : ndarray
             The smallest distance (``inf`` if none is finite) and its segment (0 then).
         """
-        nx, nb = len(X), self.nb
+        nx, B, m = len(X), self.B, self.m
         lower, behind, ahead = bounds if bounds is not None else self.block_bounds(X)
-        s, e = self.bstart[None, :], self.bend[None, :] - 1
-        covered = np.zeros(lower.shape, dtype=bool)  # blocks inside the excluded stretches: never evaluated
-        for lo, hi in excluded:
-            covered |= (lo[:, None] <= s) & (e <= hi[:, None])
-        if len(excluded) == 2:  # inside the union of two overlapping or adjacent stretches
-            (l1, h1), (l2, h2) = excluded
-            for (la, ha), (lb, hb) in (((l1, h1), (l2, h2)), ((l2, h2), (l1, h1))):
-                covered |= ((la[:, None] <= s) & (lb <= ha + 1)[:, None] & (la <= lb)[:, None]
-                            & (e <= hb[:, None]) & (lb <= hb)[:, None])
         # blocks beside no section of the body: X ahead of the ends of all their segments and of the next
         # block's (no segment projects X inside, no vertex wedge holds it), or behind the starts of all
         # their segments and of the previous block's
-        ahead_next = np.c_[ahead[:, 1:], np.ones((len(X), 1), dtype=bool)]
-        behind_prev = np.c_[np.ones((len(X), 1), dtype=bool), behind[:, :-1]]
-        lower = np.where(covered | (ahead & ahead_next) | (behind & behind_prev), np.inf, lower)
-        order = np.argsort(lower, axis=1, kind="stable")
-        first = order[:, 0]
-        rows_all = np.arange(nx)
+        beside = ahead.copy()
+        beside[:, :-1] &= ahead[:, 1:]
+        back = behind.copy()
+        back[:, 1:] &= behind[:, :-1]
+        beside |= back
+        r, b = np.nonzero(~beside)  # row by row
+        # blocks inside an excluded stretch, or inside the union of two overlapping or adjacent ones
+        stretches = list(excluded)
+        if len(excluded) == 2:
+            (l1, h1), (l2, h2) = excluded
+            for (la, ha), (lb, hb) in (((l1, h1), (l2, h2)), ((l2, h2), (l1, h1))):
+                joined = (lb <= ha + 1) & (la <= lb) & (lb <= hb)
+                stretches.append((np.where(joined, la, 1), np.where(joined, hb, 0)))
+        keep = np.ones(len(r), dtype=bool)
+        for lo, hi in stretches:
+            first = (lo + (B - 1)) // B  # the first block starting at lo or after, the last ending at hi or before
+            last = np.where(hi >= m - 1, self.nb - 1, (hi + 1) // B - 1)
+            keep &= (b < first[r]) | (b > last[r])
+        r, b = r[keep], b[keep]
+        low = lower[r, b]
+        fin = np.isfinite(low)
+        r, b, low = r[fin], b[fin], low[fin]
 
         def evaluate(rows, blocks):
             kk, val, _ = self._body_blocks(X, rows, blocks)
@@ -347,22 +366,30 @@ class Segments:
                 val = np.where((lo[rows, None] <= kk) & (kk <= hi[rows, None]), np.inf, val)
             return kk, val
 
-        # a distance found in the nearest block(s) bounds which blocks can hold the smallest one
-        has = np.isfinite(lower[rows_all, first])
-        kk, val = evaluate(rows_all[has], first[has])
+        # rows with many open blocks: a distance found in their nearest block(s) bounds which can hold the
+        # smallest one; the others are evaluated on all their open blocks
         best = np.full(nx, np.inf)
-        best[has] = val.min(axis=1)
-        for depth in range(1, min(4, nb)):
-            more = np.isinf(best) & np.isfinite(lower[rows_all, order[:, depth]])
-            if not more.any():
-                break
-            _, v = evaluate(rows_all[more], order[more, depth])
-            best[more] = np.minimum(best[more], v.min(axis=1))
-        cand_r, cand_b = np.nonzero(np.isfinite(lower) & (lower <= best[:, None]))
+        many = np.bincount(r, minlength=nx) > FEW
+        if many.any():
+            sel = np.flatnonzero(many[r])
+            sel = sel[np.lexsort((low[sel], r[sel]))]  # by row, then by bound
+            rs = r[sel]
+            heads = np.flatnonzero(np.r_[True, rs[1:] != rs[:-1]])
+            for depth in range(min(4, self.nb)):
+                at = heads + depth
+                at = at[(at < len(sel)) & (rs[np.minimum(at, len(sel) - 1)] == rs[heads])]
+                at = at[np.isinf(best[rs[at]])]
+                if not len(at):
+                    break
+                _, v = evaluate(rs[at], b[sel[at]])
+                best[rs[at]] = np.minimum(best[rs[at]], v.min(axis=1))
+                heads = heads[np.isinf(best[rs[heads]])]
+        cand = low <= best[r]
+        cand_r, cand_b = r[cand], b[cand]
         kk, val = evaluate(cand_r, cand_b)
         value = np.full(nx, np.inf)
         j = np.zeros(nx, dtype=int)
-        if len(cand_r):  # np.nonzero lists the pairs row by row
+        if len(cand_r):  # the pairs are listed row by row
             heads = np.flatnonzero(np.r_[True, cand_r[1:] != cand_r[:-1]])
             rows = cand_r[heads]
             value[rows] = np.minimum.reduceat(val.min(axis=1), heads)
@@ -397,6 +424,21 @@ def _block_boxes(P: np.ndarray, B: int):
     return start, end, lo, hi
 
 
+def _turning(P: np.ndarray, start: np.ndarray, end: np.ndarray):
+    """Per block: its chord's direction (angle) and the largest angle of a segment's direction from it
+    (inf where the chord or a segment has zero length)."""
+    d = P[1:] - P[:-1]
+    phi = np.arctan2(d[:, 1], d[:, 0])
+    c = P[end] - P[start]
+    psi = np.arctan2(c[:, 1], c[:, 0])
+    b = np.repeat(np.arange(len(start)), end - start)
+    dev = np.abs(np.remainder(phi - psi[b] + np.pi, 2.0 * np.pi) - np.pi)
+    dev[(d[:, 0] == 0) & (d[:, 1] == 0)] = np.inf
+    theta = np.maximum.reduceat(dev, start)
+    theta[(c[:, 0] == 0) & (c[:, 1] == 0)] = np.inf
+    return psi, theta
+
+
 def first_crossing(P: np.ndarray, Q: np.ndarray | None = None,
                    skip: Callable[[np.ndarray, np.ndarray], np.ndarray] | None = None, *,
                    tolerance: float, block: int = BLOCK) -> tuple[int, int, float] | None:
@@ -419,6 +461,14 @@ def first_crossing(P: np.ndarray, Q: np.ndarray | None = None,
             & (lop[:, None, 1] <= hiq[None, :, 1]) & (loq[None, :, 1] <= hip[:, None, 1]))
     if same:
         over = np.triu(over)
+        # a block, or two consecutive blocks, whose segments' directions all lie within less than a half
+        # turn is monotone along some direction: no two of its segments cross (the reference finds none)
+        psi, theta = _turning(P, sp, ep)
+        nb = len(sp)
+        ar = np.arange(nb)
+        over[ar, ar] &= ~(2.0 * theta < np.pi - 1e-6)
+        turn = np.abs(np.remainder(psi[1:] - psi[:-1] + np.pi, 2.0 * np.pi) - np.pi)
+        over[ar[:-1], ar[1:]] &= ~(theta[:-1] + theta[1:] + turn < np.pi - 1e-6)
     bp, bq = np.nonzero(over)
     if not len(bp):
         return None
