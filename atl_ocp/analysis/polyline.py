@@ -43,6 +43,8 @@ CHUNK = 16384
 WALKS = 1024
 #: Points with this many open blocks or fewer have their nearest distance evaluated on all of them.
 FEW = 16
+#: Largest magnitude of the coordinates for which the walks screen their windows (see ``_falls``).
+SCREEN = 64.0
 
 
 class Segments:
@@ -102,8 +104,9 @@ class Segments:
         table = np.hstack([fields[:, :1], fields, np.repeat(fields[:, -1:], pad, axis=1),
                            fields[:, ::-1], np.repeat(fields[:, :1], pad, axis=1)])
         self._down = 1 + m + pad
-        self._windows = np.lib.stride_tricks.sliding_window_view(table, B + 2, axis=1)
+        self._windows = np.ascontiguousarray(np.lib.stride_tricks.sliding_window_view(table, B + 2, axis=1))
         self._cols = np.arange(B + 1)
+        self._scale = float(np.abs(P).max())
         # per block, of its segments k = bstart .. bstart + B - 1: which exist, which have an interior vertex
         # at their start and at their end (the wedges of the body)
         k = self.bstart[:, None] + np.arange(B)[None, :]
@@ -132,7 +135,7 @@ class Segments:
         beyond the block's end). Each distance is evaluated only where it is the answer.
         """
         B = self.B
-        ax, ay, abx, aby, L2 = self._windows[:, self.bstart[blocks]]  # segments bstart - 1 .. bstart + B
+        ax, ay, abx, aby, L2 = np.take(self._windows, self.bstart[blocks], axis=1)  # segments bstart - 1 ..
         apx = X[rows, 0:1] - ax
         apy = X[rows, 1:2] - ay
         t = apx * abx
@@ -240,6 +243,7 @@ class Segments:
         qr, pr = np.arange(nq), np.clip(feet, 0, m - 1)
         ql, pl = np.arange(nq), np.clip(feet - 1, 0, m - 1)
         bstart, bend, block_of = self.bstart, self.bend, self.block_of
+        screen = bool(np.abs(X).max() <= SCREEN) and self._scale <= SCREEN
         while True:
             live = pr <= m - 2
             qr, pr = qr[live], pr[live]
@@ -262,7 +266,7 @@ class Segments:
             hit, j = np.empty(len(pts), dtype=bool), np.empty(len(pts), dtype=int)
             for s in range(0, len(pts), WALKS):  # walks at a time: the temporaries stay in the cache
                 sl = slice(s, s + WALKS)
-                hit[sl], j[sl] = self._falls(X, pts[sl], win[sl], count[sl])
+                hit[sl], j[sl] = self._falls(X, pts[sl], win[sl], count[sl], screen)
             h = hit[:nr]
             right[qr[h]] = lo_r[h] + j[:nr][h]
             h = hit[nr:]
@@ -273,15 +277,36 @@ class Segments:
             ql, pl = ql[h], lo_l[h] - 1
         return left, right
 
-    def _falls(self, X, pts, win, count):
+    def _falls(self, X, pts, win, count, screen: bool):
         """First j < count[w] with D[k_{j+1}] - D[k_j] < -slack in window ``win[w]`` (its segments k_j) from
-        ``X[pts[w]]``: (found, j)."""
-        G = self._windows[:, win]  # (5, walks, B + 2)
+        ``X[pts[w]]``: (found, j).
+
+        With ``screen``, the windows where no step can fall are found first and not evaluated: walking up,
+        a step cannot fall when X lies behind the start of segment k_{j+1} (its distance is X's from that
+        start, the end of segment k_j, which is no nearer), walking down when X lies ahead of the end of
+        segment k_{j+1}; the rounding of the distances (below 4e-15 times the coordinates' magnitude) stays
+        far below the slack for coordinates up to :data:`SCREEN`.
+        """
+        G = np.take(self._windows, win, axis=1)  # (5, walks, B + 2)
         ax, ay, abx, aby, L2 = G
         apx = X[pts, 0:1] - ax
         apy = X[pts, 1:2] - ay
         t = apx * abx
-        t += apy * aby
+        t += apy * aby  # the numerator of t, as the reference's
+        valid = self._cols[None, :] < count[:, None]
+        hit = np.zeros(len(pts), dtype=bool)
+        j = np.zeros(len(pts), dtype=int)
+        if screen:
+            up = (win < self._down)[:, None]
+            nxt = t[:, 1:]
+            may = np.where(up, nxt > 0, nxt < L2[:, 1:])  # num >= L2 implies t >= 1 (rounding is monotone)
+            may &= valid
+            rows = np.flatnonzero(may.any(axis=1))
+            if not len(rows):
+                return hit, j
+            apx, apy, t, abx, aby, L2, valid = apx[rows], apy[rows], t[rows], abx[rows], aby[rows], L2[rows], valid[rows]
+        else:
+            rows = slice(None)
         t /= L2
         np.clip(t, 0.0, 1.0, out=t)
         abx *= t
@@ -291,9 +316,10 @@ class Segments:
         D = np.hypot(apx, apy, out=apx)
         fall = np.subtract(D[:, 1:], D[:, :-1], out=apy[:, 1:])
         fall = fall < -SLACK
-        fall &= self._cols[None, :] < count[:, None]
-        j = fall.argmax(axis=1)
-        return fall[np.arange(len(j)), j], j
+        fall &= valid
+        jj = fall.argmax(axis=1)
+        hit[rows], j[rows] = fall[np.arange(len(jj)), jj], jj
+        return hit, j
 
     def _tail(self, X, pts_r, pr, right, qr, pts_l, pl, left, ql) -> None:
         """Finish the walks on every remaining step: right walks from ``pr`` up, left walks from ``pl`` down."""
