@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 
 from atl_ocp.analysis.contact import self_contact
+from atl_ocp.analysis import polyline
 from atl_ocp.analysis.polyline import Segments, first_crossing
 from atl_ocp.solving.solve import RegionFields, solve_loop
 from contact_reference import _basin, _crossings, _point_segment_distance, self_contact_dense
@@ -128,3 +129,54 @@ def test_primitives_agree_on_random_polylines():
         assert hit == _crossings(P)
         crossed += hit is not None
     assert crossed >= 5  # the sharply turning walks cross themselves
+
+
+@pytest.mark.parametrize("delta, tau", [(0.01, 0.01), (0.3, 0.01), (0.05, 0.05), (0.35, 0.05), (0.05, 0.1),
+                                        (0.15, 0.1)])
+def test_thick_loops_at_several_overlaps(delta, tau):
+    """Loops of t/L 0.01-0.1 across their family, without and with overhangs (one long enough to reach
+    the loop), and re-sampled twice as thick (unphysical)."""
+    sol = solve_loop(delta, tau)
+    for overhang in (0.0, 0.05, 0.4):
+        _check(sol, overhang=overhang)
+    _check(dataclasses.replace(sol, tau=2 * tau))
+
+
+def _walk(rng, n, spread, scale=1.0, shift=0.0):
+    th = np.cumsum(rng.normal(0.0, spread, n))
+    P = np.vstack([[0.0, 0.0], np.cumsum(0.01 * np.column_stack([np.cos(th), np.sin(th)]), axis=0)])[:n]
+    return shift + scale * P
+
+
+@pytest.mark.parametrize("knobs", [dict(), dict(FEW=0), dict(FEW=10**6), dict(TAIL=0, WALKS=7),
+                                   dict(TAIL=10**6), dict(SCREEN=0.0)])
+@pytest.mark.parametrize("scale, shift", [(1.0, 0.0), (1e3, 0.0), (1.0, 50.0)])
+def test_primitives_agree_on_every_path(monkeypatch, knobs, scale, shift):
+    """Basins and nearest distances against the dense arrays with each internal path forced: nearest blocks
+    pruned or all evaluated, walks finished in windows or at once, chunked, screened or not (large
+    coordinates turn the screen off by themselves); segments of zero length included."""
+    for name, value in knobs.items():
+        monkeypatch.setattr(polyline, name, value)
+    rng = np.random.default_rng(11)
+    for trial in range(12):
+        n = int(rng.integers(3, 120))
+        P = _walk(rng, n, [0.05, 0.4, 1.5][trial % 3], scale, shift)
+        if trial % 4 == 3 and n > 6:
+            P[3] = P[2]  # a zero-length segment
+        X = P + rng.normal(0.0, 0.004 * scale, P.shape) * (trial % 2)
+        feet = rng.integers(0, n, n)
+        segs = Segments(P, block=int(rng.integers(2, 9)))
+        D, Dbody = _point_segment_distance(X, P, body=True)
+        mask = _basin(D, feet)
+        left, right = segs.basin_ends(X, feet)
+        k = np.arange(n - 1)[None, :]
+        assert np.array_equal(mask, (left[:, None] <= k) & (k <= right[:, None]))
+        # the same queries through ``rows`` (each point asked twice, in another order)
+        rows = rng.permutation(np.r_[np.arange(n), np.arange(n)])
+        l2, r2 = segs.basin_ends(X, feet[rows], rows=rows)
+        assert np.array_equal(l2, left[rows]) and np.array_equal(r2, right[rows])
+        value, j = segs.nearest_outside(X, [(left, right)])
+        Dm = np.where(mask, np.inf, Dbody)
+        jd = np.argmin(Dm, axis=1)
+        assert np.array_equal(j, jd) and np.array_equal(value, Dm[np.arange(n), jd])
+        assert first_crossing(P, tolerance=1e-7, block=segs.B) == _crossings(P)
