@@ -6,19 +6,26 @@ test's former code, kept as the reference in ``tests/contact_reference.py``) ret
 floating-point formulas are evaluated, pair by pair, on the pairs that can matter, and a block of
 :data:`BLOCK` consecutive segments is skipped only when a bound proves that it cannot change the
 answer. ``tests/test_contact_fast.py`` checks every field of the two verdicts against each other.
-On the 601-point strip of a ``t/L = 0.03`` loop the test takes about a third of the dense one's time.
+On the 601-point strip of a ``t/L = 0.03`` loop the test takes about 12 ms
+(``scripts/bench_contact.py``).
 
 - :meth:`Segments.basin_ends`: the stretch about a foot segment over which the distance from a point
   grows (the reference's ``_basin``). A step from segment ``c`` to
   ``c + 1`` cannot fall when the point lies behind the starts of both segments (the nearest points are
   their starts, and ``|X - v_{c+1}|^2 >= |X - v_c|^2 + |v_{c+1} - v_c|^2``); a bound on the directions
   and extent of a block proves that for all its segments at once, so only the blocks where the strip
-  may turn back towards the point are evaluated. The same with "ahead of the ends" walking down.
+  may turn back towards the point are evaluated. The same with "ahead of the ends" walking down. All
+  queries walk together (both directions, any number of points and feet: ``rows``), one window of
+  ``B + 2`` segments per walk and step, and a window is evaluated only if a step in it can fall
+  (``_falls``).
 - :meth:`Segments.nearest_outside`: the smallest distance to the strip's body outside given
-  stretches and where it is attained (first index on ties); a block is evaluated only if its lower
-  bound ``|X - c| - rho`` (centre and radius of its vertices) does not exceed a distance already found.
+  stretches and where it is attained (first index on ties); only blocks beside a section of the body
+  and outside the stretches are open, and of a point with more than :data:`FEW` open blocks a block is
+  evaluated only if its lower bound (the distance to its chord less the chord's width) does not exceed
+  a distance already found.
 - :func:`first_crossing`: the first proper crossing in row-major order of candidate pairs; pairs of
-  blocks whose bounding boxes are disjoint are never expanded.
+  blocks whose bounding boxes are disjoint are never expanded, nor a block with itself or its
+  successor when their segments turn by less than a half turn (the polyline is monotone there).
 """
 
 from __future__ import annotations

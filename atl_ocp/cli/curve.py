@@ -75,7 +75,8 @@ CHECKED_POINTS = 25
 def _first_unphysical(sols) -> str:
     """Where the points of a curve stop being physical.
 
-    The body test (:func:`atl_ocp.analysis.contact.self_contact`) takes about 0.1 s per point at tau > 0,
+    The body test (:func:`atl_ocp.analysis.contact.self_contact`) takes about 11 ms per point at tau = 0.03
+    (``scripts/bench_contact.py``),
     so :data:`CHECKED_POINTS` evenly spaced points are tested first; between the last physical and the
     first unphysical of them every point is tested, so the first unphysical point found is exact unless a
     curve goes unphysical and back between two tested points. The line says how many were tested.
