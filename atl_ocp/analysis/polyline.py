@@ -6,19 +6,26 @@ test's former code, kept as the reference in ``tests/contact_reference.py``) ret
 floating-point formulas are evaluated, pair by pair, on the pairs that can matter, and a block of
 :data:`BLOCK` consecutive segments is skipped only when a bound proves that it cannot change the
 answer. ``tests/test_contact_fast.py`` checks every field of the two verdicts against each other.
-On the 601-point strip of a ``t/L = 0.03`` loop the test takes about a third of the dense one's time.
+On the 601-point strip of a ``t/L = 0.03`` loop the test takes about 12 ms
+(``scripts/bench_contact.py``).
 
 - :meth:`Segments.basin_ends`: the stretch about a foot segment over which the distance from a point
   grows (the reference's ``_basin``). A step from segment ``c`` to
   ``c + 1`` cannot fall when the point lies behind the starts of both segments (the nearest points are
   their starts, and ``|X - v_{c+1}|^2 >= |X - v_c|^2 + |v_{c+1} - v_c|^2``); a bound on the directions
   and extent of a block proves that for all its segments at once, so only the blocks where the strip
-  may turn back towards the point are evaluated. The same with "ahead of the ends" walking down.
+  may turn back towards the point are evaluated. The same with "ahead of the ends" walking down. All
+  queries walk together (both directions, any number of points and feet: ``rows``), one window of
+  ``B + 2`` segments per walk and step, and a window is evaluated only if a step in it can fall
+  (``_falls``).
 - :meth:`Segments.nearest_outside`: the smallest distance to the strip's body outside given
-  stretches and where it is attained (first index on ties); a block is evaluated only if its lower
-  bound ``|X - c| - rho`` (centre and radius of its vertices) does not exceed a distance already found.
+  stretches and where it is attained (first index on ties); only blocks beside a section of the body
+  and outside the stretches are open, and of a point with more than :data:`FEW` open blocks a block is
+  evaluated only if its lower bound (the distance to its chord less the chord's width) does not exceed
+  a distance already found.
 - :func:`first_crossing`: the first proper crossing in row-major order of candidate pairs; pairs of
-  blocks whose bounding boxes are disjoint are never expanded.
+  blocks whose bounding boxes are disjoint are never expanded, nor a block with itself or its
+  successor when their segments turn by less than a half turn (the polyline is monotone there).
 """
 
 from __future__ import annotations
@@ -37,6 +44,14 @@ MARGIN = 1e-10
 SLACK = 1e-12
 #: Walks still open for this many points or fewer are finished on all their remaining steps at once.
 TAIL = 32
+#: Elements of a temporary array of the bounds (rows at a time times blocks; they stay in the cache).
+CHUNK = 16384
+#: Walks of the basins evaluated at a time.
+WALKS = 1024
+#: Points with this many open blocks or fewer have their nearest distance evaluated on all of them.
+FEW = 16
+#: Largest magnitude of the coordinates for which the walks screen their windows (see ``_falls``).
+SCREEN = 64.0
 
 
 class Segments:
@@ -62,39 +77,49 @@ class Segments:
         self.bstart = np.arange(nb) * B
         self.bend = np.minimum(self.bstart + B, m)  # exclusive; the block's vertices are bstart..bend
         self.block_of = np.arange(m) // B
-        # centre (of the vertices' bounding box) and radius of each block's vertices
-        lo = np.minimum(np.minimum.reduceat(P[:m], self.bstart, axis=0), P[self.bend])
-        hi = np.maximum(np.maximum.reduceat(P[:m], self.bstart, axis=0), P[self.bend])
-        self.lo, self.hi = lo, hi
-        c = 0.5 * (lo + hi)
-        self.cx, self.cy = c[:, 0], c[:, 1]
-        rv = np.hypot(P[:m, 0] - self.cx[self.block_of], P[:m, 1] - self.cy[self.block_of])
-        self.rho = np.maximum(np.maximum.reduceat(rv, self.bstart), np.hypot(*(P[self.bend] - c).T))
-        # chord of each block (first to last vertex) and the largest distance of a vertex from it: every
-        # point of the block's segments lies within ``width`` of the chord (the distance to a segment is
-        # convex), so the distance from X to the block is at least dist(X, chord) - width
-        self.chord = Segments._chords(P, self.bstart, self.bend)
-        cx0, cy0, cdx, cdy, cL2 = self.chord
         b = self.block_of
-        tv = np.clip(((P[:m, 0] - cx0[b]) * cdx[b] + (P[:m, 1] - cy0[b]) * cdy[b]) / cL2[b], 0.0, 1.0)
-        dv = np.hypot(P[:m, 0] - cx0[b] - tv * cdx[b], P[:m, 1] - cy0[b] - tv * cdy[b])
+        # each block's chord (first to last vertex): its midpoint, unit direction and half length
+        x0, y0 = P[self.bstart, 0], P[self.bstart, 1]
+        cdx, cdy = P[self.bend, 0] - x0, P[self.bend, 1] - y0
+        clen = np.hypot(cdx, cdy)
+        flat = clen > 0
+        self.ux = np.where(flat, cdx / np.where(flat, clen, 1.0), 1.0)
+        self.uy = np.where(flat, cdy / np.where(flat, clen, 1.0), 0.0)
+        self.mx, self.my = x0 + 0.5 * cdx, y0 + 0.5 * cdy
+        self.half = 0.5 * clen
+        # radius of the vertices about the midpoint, and the largest distance of a vertex from the chord:
+        # every point of the block's segments lies within ``width`` of the chord (the distance to a segment
+        # is convex), so the distance from X to the block is at least dist(X, chord) - width
+        rv = np.hypot(P[:m, 0] - self.mx[b], P[:m, 1] - self.my[b])
+        self.rho = np.maximum(np.maximum.reduceat(rv, self.bstart), np.hypot(P[self.bend, 0] - self.mx,
+                                                                              P[self.bend, 1] - self.my))
+        cL2 = np.maximum(cdx * cdx + cdy * cdy, 1e-300)
+        tv = np.clip(((P[:m, 0] - x0[b]) * cdx[b] + (P[:m, 1] - y0[b]) * cdy[b]) / cL2[b], 0.0, 1.0)
+        dv = np.hypot(P[:m, 0] - x0[b] - tv * cdx[b], P[:m, 1] - y0[b] - tv * cdy[b])
         self.width = np.maximum.reduceat(dv, self.bstart)  # the end vertex lies on the chord
-        # mean unit direction of each block and the largest deviation of a segment's from it
+        # the largest deviation of a segment's unit direction from the chord's
         length = np.sqrt(self.abx * self.abx + self.aby * self.aby)
         with np.errstate(invalid="ignore", divide="ignore"):
-            ux, uy = self.abx / length, self.aby / length
-            sx, sy = np.add.reduceat(ux, self.bstart), np.add.reduceat(uy, self.bstart)
-            norm = np.hypot(sx, sy)
-            self.ex, self.ey = sx / norm, sy / norm
-            dev = np.hypot(ux - self.ex[self.block_of], uy - self.ey[self.block_of])
+            dev = np.hypot(self.abx / length - self.ux[b], self.aby / length - self.uy[b])
             alpha = np.maximum.reduceat(dev, self.bstart)
-        self.alpha = np.where(np.isfinite(alpha) & (norm > 0), alpha, np.inf)  # a zero-length segment: no bound
-
-    @staticmethod
-    def _chords(P, start, end):
-        x0, y0 = P[start, 0], P[start, 1]
-        dx, dy = P[end, 0] - x0, P[end, 1] - y0
-        return x0, y0, dx, dy, np.maximum(dx * dx + dy * dy, 1e-300)
+        self.alpha = np.where(np.isfinite(alpha) & flat, alpha, np.inf)  # a zero-length segment: no bound
+        # the windows (B + 2 consecutive segments from a start, up or down, clipped to the ends) of the
+        # segments' fields, as rows of one array: window up from s >= -1 at s + 1, down from s at
+        # _down + m - 1 - s
+        fields = np.vstack([self.ax, self.ay, self.abx, self.aby, self.L2])
+        pad = B + 1
+        table = np.hstack([fields[:, :1], fields, np.repeat(fields[:, -1:], pad, axis=1),
+                           fields[:, ::-1], np.repeat(fields[:, :1], pad, axis=1)])
+        self._down = 1 + m + pad
+        self._windows = np.ascontiguousarray(np.lib.stride_tricks.sliding_window_view(table, B + 2, axis=1))
+        self._cols = np.arange(B + 1)
+        self._scale = float(np.abs(P).max())
+        # per block, of its segments k = bstart .. bstart + B - 1: which exist, which have an interior vertex
+        # at their start and at their end (the wedges of the body)
+        k = self.bstart[:, None] + np.arange(B)[None, :]
+        self._inside = k < self.bend[:, None]
+        self._starts = self._inside & (k >= 1)
+        self._ends = self._inside & (k <= m - 2)
 
     # --- exact evaluations (the dense formulas, pair by pair) ----------------------------------------
     def _project(self, X: np.ndarray, i: np.ndarray, k: np.ndarray):
@@ -114,48 +139,77 @@ class Segments:
 
         Value as the dense ``inside`` array: along the segment's normal where ``X`` projects onto it, at
         an interior vertex from within the wedge of its two normals, infinite otherwise (also for ``k``
-        beyond the block's end).
+        beyond the block's end). Each distance is evaluated only where it is the answer.
         """
-        B, m = self.B, self.m
-        k = self.bstart[blocks][:, None] + np.arange(-1, B + 1)[None, :]  # one segment either side
-        valid = (k >= 0) & (k <= m - 1)
-        kc = np.clip(k, 0, m - 1)
-        r = rows[:, None]
-        apx, apy, t_raw = self._project(X, r, kc)
-        t = np.clip(t_raw, 0.0, 1.0)
-        out = np.hypot(apx - t * self.abx[kc], apy - t * self.aby[kc])
-        along = np.where((t_raw >= 0) & (t_raw <= 1), out, np.inf)
-        vert = np.hypot(apx, apy)  # distance to segment k's start vertex k
-        mid = slice(1, B + 1)
-        kk = k[:, mid]
-        start_ok = (kk >= 1) & (t_raw[:, :B] > 1) & (t_raw[:, mid] < 0) & valid[:, :B]
-        end_ok = (kk <= m - 2) & (t_raw[:, mid] > 1) & (t_raw[:, 2:] < 0) & valid[:, 2:]
-        value = np.minimum(along[:, mid], np.where(start_ok, vert[:, mid], np.inf))
-        value = np.minimum(value, np.where(end_ok, vert[:, 2:], np.inf))
-        inside = valid[:, mid] & (kk < self.bend[blocks][:, None])
-        return kk, np.where(inside, value, np.inf), inside
+        B = self.B
+        ax, ay, abx, aby, L2 = np.take(self._windows, self.bstart[blocks], axis=1)  # segments bstart - 1 ..
+        apx = X[rows, 0:1] - ax
+        apy = X[rows, 1:2] - ay
+        t = apx * abx
+        t += apy * aby
+        t /= L2
+        tm = t[:, 1:B + 1]
+        inside = self._inside[blocks]
+        value = np.full(tm.shape, np.inf)
+        i, j = np.nonzero((tm >= 0) & (tm <= 1) & inside)  # X projects onto the segment (t needs no clip)
+        c = j + 1
+        tc = t[i, c]
+        value[i, j] = np.hypot(apx[i, c] - tc * abx[i, c], apy[i, c] - tc * aby[i, c])
+        for wedge, v in (((t[:, :B] > 1) & (tm < 0) & self._starts[blocks], 1),  # at the start vertex
+                         ((tm > 1) & (t[:, 2:] < 0) & self._ends[blocks], 2)):  # at the end vertex
+            i, j = np.nonzero(wedge)
+            if len(i):
+                value[i, j] = np.minimum(value[i, j], np.hypot(apx[i, j + v], apy[i, j + v]))
+        kk = self.bstart[blocks][:, None] + self._cols[None, :B]
+        return kk, value, inside
 
     # --- block bounds --------------------------------------------------------------------------------
     def block_bounds(self, X: np.ndarray):
         """Per point of ``X`` and block: a lower bound of the distance, and whether the point lies behind the
-        start or ahead of the end of every segment of the block (``(lower, behind, ahead)``)."""
-        dx = X[:, 0:1] - self.cx[None, :]
-        dy = X[:, 1:2] - self.cy[None, :]
-        r = np.hypot(dx, dy)
-        proj = dx * self.ex[None, :] + dy * self.ey[None, :]
-        spread = r * self.alpha[None, :] + self.rho[None, :]
-        with np.errstate(invalid="ignore"):  # inf * 0 where a point is a block's centre
-            behind = proj + spread < -MARGIN  # X behind the start of every segment of the block
-            ahead = proj - spread > MARGIN  # X ahead of the end of every segment of the block
-        # lower bound of the distance from X to each block (to its chord, less the chord's width)
-        x0, y0, cdx, cdy, cL2 = self.chord
-        px, py = X[:, 0:1] - x0[None, :], X[:, 1:2] - y0[None, :]
-        t = np.clip((px * cdx[None, :] + py * cdy[None, :]) / cL2[None, :], 0.0, 1.0)
-        lower = np.hypot(px - t * cdx[None, :], py - t * cdy[None, :]) - self.width[None, :] - MARGIN
+        start or ahead of the end of every segment of the block (``(lower, behind, ahead)``).
+
+        With ``c`` the chord's midpoint, ``e`` its direction and ``rho``, ``alpha`` the block's radius about
+        ``c`` and largest deviation of a segment's direction ``d`` from ``e``, ``(X - a).d <= (X - c).e +
+        |X - c| alpha + rho`` for every segment start ``a`` (and the same below for the ends).
+        """
+        nx, nb = len(X), self.nb
+        lower = np.empty((nx, nb))
+        behind = np.empty((nx, nb), dtype=bool)
+        ahead = np.empty((nx, nb), dtype=bool)
+        rows = max(1, CHUNK // max(nb, 1))  # rows at a time: the temporaries stay in the cache
+        reach = self.width + MARGIN
+        for s in range(0, nx, rows):
+            sl = slice(s, s + rows)
+            px = X[sl, 0:1] - self.mx
+            py = X[sl, 1:2] - self.my
+            along = px * self.ux
+            along += py * self.uy
+            perp = px * self.uy
+            perp -= py * self.ux
+            perp *= perp
+            r = np.multiply(along, along, out=px)
+            r += perp
+            np.sqrt(r, out=r)
+            with np.errstate(invalid="ignore"):  # inf * 0 where a point is a block's centre
+                r *= self.alpha
+                r += self.rho  # the spread of (X - a).d about (X - c).e
+                np.add(along, r, out=py)
+                np.less(py, -MARGIN, out=behind[sl])  # X behind the start of every segment of the block
+                np.subtract(along, r, out=py)
+                np.greater(py, MARGIN, out=ahead[sl])  # X ahead of the end of every segment of the block
+            # the distance to the chord, less the width
+            np.abs(along, out=along)
+            along -= self.half
+            np.maximum(along, 0.0, out=along)
+            along *= along
+            along += perp
+            np.sqrt(along, out=along)
+            np.subtract(along, reach, out=lower[sl])
         return lower, behind, ahead
 
     # --- queries -------------------------------------------------------------------------------------
-    def basin_ends(self, X: np.ndarray, feet: np.ndarray, bounds=None) -> tuple[np.ndarray, np.ndarray]:
+    def basin_ends(self, X: np.ndarray, feet: np.ndarray, bounds=None,
+                   rows: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
         """First and last segment of the stretch about ``feet[i]`` over which the distance from ``X[i]`` grows.
 
         Exactly the dense ``_basin``'s mask ``left[i] <= k <= right[i]`` for
@@ -165,97 +219,129 @@ class Segments:
         ----------
         X : ndarray, shape (n_x, 2)
             The points.
-        feet : ndarray of int, shape (n_x,)
-            Their foot segments.
+        feet : ndarray of int, shape (n_q,)
+            The foot segments of the queries.
         bounds : tuple, optional
             ``self.block_bounds(X)`` if already computed.
+        rows : ndarray of int, shape (n_q,), optional
+            The point of each query (default: ``X[i]`` for ``feet[i]``, ``n_q = n_x``).
 
         Returns
         -------
-        left, right : ndarray of int
+        left, right : ndarray of int, shape (n_q,)
         """
-        m, B = self.m, self.B
-        nx = len(X)
+        m = self.m
         feet = np.asarray(feet)
-        right = np.full(nx, m - 1)
-        left = np.zeros(nx, dtype=int)
-        if m < 2 or nx == 0:
+        rows = np.arange(len(X)) if rows is None else np.asarray(rows)
+        nq = len(feet)
+        right = np.full(nq, m - 1)
+        left = np.zeros(nq, dtype=int)
+        if m < 2 or nq == 0:
             return left, right
         _, behind, ahead = bounds if bounds is not None else self.block_bounds(X)
         nb = self.nb
-        ar = np.arange(nb)
-        # next block at or after b not proven behind; last block at or before b not proven ahead
-        nxt = np.minimum.accumulate(np.where(~behind, ar, nb)[:, ::-1], axis=1)[:, ::-1]
-        prv = np.maximum.accumulate(np.where(~ahead, ar, -1), axis=1)
-        W = np.arange(B + 2)
-        # right end: first step c >= clip(foot) with D[c + 1] - D[c] < -slack
-        rows = np.arange(nx)
-        pos = np.clip(feet, 0, m - 1)
-        while len(rows):
-            live = pos <= m - 2
-            rows, pos = rows[live], pos[live]
-            if not len(rows):
+        # the blocks not proven behind (ahead) the point, as sorted flat indices row * nb + block: the next
+        # block at or after b not proven behind, the last at or before b not proven ahead, by bisection
+        open_up = np.flatnonzero(~behind.ravel())
+        open_down = np.flatnonzero(~ahead.ravel())
+        # In terms of the segment k a walk returns: the right walk the first k >= p with
+        # D[k + 1] - D[k] < -slack, the left walk the last k <= p with D[k - 1] - D[k] < -slack (the
+        # reference's step D[k] - D[k - 1] > slack: the negation is exact), from p at the foot (foot - 1).
+        qr, pr = np.arange(nq), np.clip(feet, 0, m - 1)
+        ql, pl = np.arange(nq), np.clip(feet - 1, 0, m - 1)
+        bstart, bend, block_of = self.bstart, self.bend, self.block_of
+        screen = bool(np.abs(X).max() <= SCREEN) and self._scale <= SCREEN
+        while True:
+            live = pr <= m - 2
+            qr, pr = qr[live], pr[live]
+            b, found = _next_open(open_up, rows[qr], block_of[pr], nb, up=True)
+            qr, pr, b = qr[found], pr[found], b[found]
+            lo_r, hi_r = np.maximum(pr, bstart[b] - 1), np.minimum(bend[b] - 1, m - 2)  # k's to test
+            live = pl >= 1
+            ql, pl = ql[live], pl[live]
+            b, found = _next_open(open_down, rows[ql], block_of[pl], nb, up=False)
+            ql, pl, b = ql[found], pl[found], b[found]
+            lo_l, hi_l = np.maximum(bstart[b], 1), np.minimum(bend[b], pl)
+            nr = len(qr)
+            if nr + len(ql) <= TAIL:  # the last few walks: every remaining step at once
+                self._tail(X, rows[qr], pr, right, qr, rows[ql], pl, left, ql)
                 break
-            b = nxt[rows, self.block_of[pos]]
-            found = b < nb
-            rows, pos, b = rows[found], pos[found], b[found]
-            if len(rows) <= TAIL:  # the last few rows: every remaining step at once
-                self._tail(X, rows, pos, right, rise=False)
-                break
-            lo = np.maximum(pos, self.bstart[b] - 1)
-            hi = np.minimum(self.bend[b] - 1, m - 2)  # last step of the window
-            k = lo[:, None] + W[None, :]  # segments lo .. lo + B + 1: steps lo .. lo + B
-            D = self.distance(X, rows[:, None], np.minimum(k, m - 1))
-            step = D[:, 1:] - D[:, :-1]
-            c = k[:, :-1]
-            fall = (step < -SLACK) & (c <= hi[:, None])
-            hit = fall.any(axis=1)
-            right[rows[hit]] = c[hit, fall[hit].argmax(axis=1)]
-            rows, pos = rows[~hit], hi[~hit] + 1
-        # left end: one past the last step c < clip(foot - 1) with D[c + 1] - D[c] > slack
-        rows = np.arange(nx)
-        pos = np.clip(feet - 1, 0, m - 1) - 1
-        while len(rows):
-            live = pos >= 0
-            rows, pos = rows[live], pos[live]
-            if not len(rows):
-                break
-            b = prv[rows, self.block_of[pos + 1]]
-            found = b >= 0
-            rows, pos, b = rows[found], pos[found], b[found]
-            if len(rows) <= TAIL:
-                self._tail(X, rows, pos, left, rise=True)
-                break
-            lo = np.maximum(self.bstart[b] - 1, 0)
-            hi = np.minimum(self.bend[b] - 1, pos)
-            k = hi[:, None] - B + W[None, :]  # segments hi - B .. hi + 1: steps hi - B .. hi
-            D = self.distance(X, rows[:, None], np.maximum(k, 0))
-            step = D[:, 1:] - D[:, :-1]
-            c = k[:, :-1]
-            rise = (step > SLACK) & (c >= lo[:, None])
-            hit = rise.any(axis=1)
-            last = B - rise[hit, ::-1].argmax(axis=1)  # index of the last rise in the window
-            left[rows[hit]] = c[hit, last] + 1
-            rows, pos = rows[~hit], lo[~hit] - 1
+            # one window of B + 2 segments per walk, up from lo (right) or down from hi (left)
+            win = np.r_[lo_r + 1, self._down + m - 1 - hi_l]
+            count = np.r_[hi_r - lo_r, hi_l - lo_l] + 1
+            pts = rows[np.r_[qr, ql]]
+            hit, j = np.empty(len(pts), dtype=bool), np.empty(len(pts), dtype=int)
+            for s in range(0, len(pts), WALKS):  # walks at a time: the temporaries stay in the cache
+                sl = slice(s, s + WALKS)
+                hit[sl], j[sl] = self._falls(X, pts[sl], win[sl], count[sl], screen)
+            h = hit[:nr]
+            right[qr[h]] = lo_r[h] + j[:nr][h]
+            h = hit[nr:]
+            left[ql[h]] = hi_l[h] - j[nr:][h]
+            h = ~hit[:nr]
+            qr, pr = qr[h], hi_r[h] + 1
+            h = ~hit[nr:]
+            ql, pl = ql[h], lo_l[h] - 1
         return left, right
 
-    def _tail(self, X, rows, pos, out, rise: bool) -> None:
-        """Finish the walks of ``rows`` from step ``pos`` on every remaining step (up, or down if ``rise``)."""
-        if not len(rows):
-            return
-        m = self.m
-        k = np.arange(m)[None, :]
-        D = self.distance(X, rows[:, None], k)
-        step = D[:, 1:] - D[:, :-1]
-        c = k[:, :-1]
-        if rise:
-            hit = (step > SLACK) & (c <= pos[:, None])
-            found = hit.any(axis=1)
-            out[rows[found]] = (m - 2 - hit[found, ::-1].argmax(axis=1)) + 1
+    def _falls(self, X, pts, win, count, screen: bool):
+        """First j < count[w] with D[k_{j+1}] - D[k_j] < -slack in window ``win[w]`` (its segments k_j) from
+        ``X[pts[w]]``: (found, j).
+
+        With ``screen``, the windows where no step can fall are found first and not evaluated: walking up,
+        a step cannot fall when X lies behind the start of segment k_{j+1} (its distance is X's from that
+        start, the end of segment k_j, which is no nearer), walking down when X lies ahead of the end of
+        segment k_{j+1}; the rounding of the distances (below 4e-15 times the coordinates' magnitude) stays
+        far below the slack for coordinates up to :data:`SCREEN`.
+        """
+        G = np.take(self._windows, win, axis=1)  # (5, walks, B + 2)
+        ax, ay, abx, aby, L2 = G
+        apx = X[pts, 0:1] - ax
+        apy = X[pts, 1:2] - ay
+        t = apx * abx
+        t += apy * aby  # the numerator of t, as the reference's
+        valid = self._cols[None, :] < count[:, None]
+        hit = np.zeros(len(pts), dtype=bool)
+        j = np.zeros(len(pts), dtype=int)
+        if screen:
+            up = (win < self._down)[:, None]
+            nxt = t[:, 1:]
+            may = np.where(up, nxt > 0, nxt < L2[:, 1:])  # num >= L2 implies t >= 1 (rounding is monotone)
+            may &= valid
+            rows = np.flatnonzero(may.any(axis=1))
+            if not len(rows):
+                return hit, j
+            apx, apy, t, abx, aby, L2, valid = apx[rows], apy[rows], t[rows], abx[rows], aby[rows], L2[rows], valid[rows]
         else:
-            hit = (step < -SLACK) & (c >= pos[:, None])
-            found = hit.any(axis=1)
-            out[rows[found]] = hit[found].argmax(axis=1)
+            rows = slice(None)
+        t /= L2
+        np.clip(t, 0.0, 1.0, out=t)
+        abx *= t
+        aby *= t
+        np.subtract(apx, abx, out=apx)
+        np.subtract(apy, aby, out=apy)
+        D = np.hypot(apx, apy, out=apx)
+        fall = np.subtract(D[:, 1:], D[:, :-1], out=apy[:, 1:])
+        fall = fall < -SLACK
+        fall &= valid
+        jj = fall.argmax(axis=1)
+        hit[rows], j[rows] = fall[np.arange(len(jj)), jj], jj
+        return hit, j
+
+    def _tail(self, X, pts_r, pr, right, qr, pts_l, pl, left, ql) -> None:
+        """Finish the walks on every remaining step: right walks from ``pr`` up, left walks from ``pl`` down."""
+        m = self.m
+        k = np.arange(m - 1)[None, :]  # step c: D[c + 1] - D[c]
+        if len(qr):
+            D = self.distance(X, pts_r[:, None], np.arange(m)[None, :])
+            fall = (D[:, 1:] - D[:, :-1] < -SLACK) & (k >= pr[:, None])
+            found = fall.any(axis=1)
+            right[qr[found]] = fall[found].argmax(axis=1)
+        if len(ql):
+            D = self.distance(X, pts_l[:, None], np.arange(m)[None, :])
+            rise = (D[:, 1:] - D[:, :-1] > SLACK) & (k < pl[:, None])
+            found = rise.any(axis=1)
+            left[ql[found]] = m - 1 - rise[found, ::-1].argmax(axis=1)
 
     def nearest_outside(self, X: np.ndarray, excluded: list[tuple[np.ndarray, np.ndarray]],
                         bounds=None) -> tuple[np.ndarray, np.ndarray]:
@@ -279,26 +365,33 @@ class Segments:
         value, j : ndarray
             The smallest distance (``inf`` if none is finite) and its segment (0 then).
         """
-        nx, nb = len(X), self.nb
+        nx, B, m = len(X), self.B, self.m
         lower, behind, ahead = bounds if bounds is not None else self.block_bounds(X)
-        s, e = self.bstart[None, :], self.bend[None, :] - 1
-        covered = np.zeros(lower.shape, dtype=bool)  # blocks inside the excluded stretches: never evaluated
-        for lo, hi in excluded:
-            covered |= (lo[:, None] <= s) & (e <= hi[:, None])
-        if len(excluded) == 2:  # inside the union of two overlapping or adjacent stretches
-            (l1, h1), (l2, h2) = excluded
-            for (la, ha), (lb, hb) in (((l1, h1), (l2, h2)), ((l2, h2), (l1, h1))):
-                covered |= ((la[:, None] <= s) & (lb <= ha + 1)[:, None] & (la <= lb)[:, None]
-                            & (e <= hb[:, None]) & (lb <= hb)[:, None])
         # blocks beside no section of the body: X ahead of the ends of all their segments and of the next
         # block's (no segment projects X inside, no vertex wedge holds it), or behind the starts of all
         # their segments and of the previous block's
-        ahead_next = np.c_[ahead[:, 1:], np.ones((len(X), 1), dtype=bool)]
-        behind_prev = np.c_[np.ones((len(X), 1), dtype=bool), behind[:, :-1]]
-        lower = np.where(covered | (ahead & ahead_next) | (behind & behind_prev), np.inf, lower)
-        order = np.argsort(lower, axis=1, kind="stable")
-        first = order[:, 0]
-        rows_all = np.arange(nx)
+        beside = ahead.copy()
+        beside[:, :-1] &= ahead[:, 1:]
+        back = behind.copy()
+        back[:, 1:] &= behind[:, :-1]
+        beside |= back
+        r, b = np.nonzero(~beside)  # row by row
+        # blocks inside an excluded stretch, or inside the union of two overlapping or adjacent ones
+        stretches = list(excluded)
+        if len(excluded) == 2:
+            (l1, h1), (l2, h2) = excluded
+            for (la, ha), (lb, hb) in (((l1, h1), (l2, h2)), ((l2, h2), (l1, h1))):
+                joined = (lb <= ha + 1) & (la <= lb) & (lb <= hb)
+                stretches.append((np.where(joined, la, 1), np.where(joined, hb, 0)))
+        keep = np.ones(len(r), dtype=bool)
+        for lo, hi in stretches:
+            first = (lo + (B - 1)) // B  # the first block starting at lo or after, the last ending at hi or before
+            last = np.where(hi >= m - 1, self.nb - 1, (hi + 1) // B - 1)
+            keep &= (b < first[r]) | (b > last[r])
+        r, b = r[keep], b[keep]
+        low = lower[r, b]
+        fin = np.isfinite(low)
+        r, b, low = r[fin], b[fin], low[fin]
 
         def evaluate(rows, blocks):
             kk, val, _ = self._body_blocks(X, rows, blocks)
@@ -306,22 +399,30 @@ class Segments:
                 val = np.where((lo[rows, None] <= kk) & (kk <= hi[rows, None]), np.inf, val)
             return kk, val
 
-        # a distance found in the nearest block(s) bounds which blocks can hold the smallest one
-        has = np.isfinite(lower[rows_all, first])
-        kk, val = evaluate(rows_all[has], first[has])
+        # rows with many open blocks: a distance found in their nearest block(s) bounds which can hold the
+        # smallest one; the others are evaluated on all their open blocks
         best = np.full(nx, np.inf)
-        best[has] = val.min(axis=1)
-        for depth in range(1, min(4, nb)):
-            more = np.isinf(best) & np.isfinite(lower[rows_all, order[:, depth]])
-            if not more.any():
-                break
-            _, v = evaluate(rows_all[more], order[more, depth])
-            best[more] = np.minimum(best[more], v.min(axis=1))
-        cand_r, cand_b = np.nonzero(np.isfinite(lower) & (lower <= best[:, None]))
+        many = np.bincount(r, minlength=nx) > FEW
+        if many.any():
+            sel = np.flatnonzero(many[r])
+            sel = sel[np.lexsort((low[sel], r[sel]))]  # by row, then by bound
+            rs = r[sel]
+            heads = np.flatnonzero(np.r_[True, rs[1:] != rs[:-1]])
+            for depth in range(min(4, self.nb)):
+                at = heads + depth
+                at = at[(at < len(sel)) & (rs[np.minimum(at, len(sel) - 1)] == rs[heads])]
+                at = at[np.isinf(best[rs[at]])]
+                if not len(at):
+                    break
+                _, v = evaluate(rs[at], b[sel[at]])
+                best[rs[at]] = np.minimum(best[rs[at]], v.min(axis=1))
+                heads = heads[np.isinf(best[rs[heads]])]
+        cand = low <= best[r]
+        cand_r, cand_b = r[cand], b[cand]
         kk, val = evaluate(cand_r, cand_b)
         value = np.full(nx, np.inf)
         j = np.zeros(nx, dtype=int)
-        if len(cand_r):  # np.nonzero lists the pairs row by row
+        if len(cand_r):  # the pairs are listed row by row
             heads = np.flatnonzero(np.r_[True, cand_r[1:] != cand_r[:-1]])
             rows = cand_r[heads]
             value[rows] = np.minimum.reduceat(val.min(axis=1), heads)
@@ -332,6 +433,21 @@ class Segments:
         return value, j
 
 
+def _next_open(flat, rows, blocks, nb, up: bool):
+    """The first entry of ``flat`` (sorted ``row * nb + block``) at or after (``up``) or at or before
+    ``(rows, blocks)`` in the same row: (block, found)."""
+    key = rows * nb + blocks
+    if up:
+        at = np.searchsorted(flat, key, side="left")
+        f = flat[np.minimum(at, len(flat) - 1)] if len(flat) else key
+        found = (at < len(flat)) & (f < (rows + 1) * nb)
+    else:
+        at = np.searchsorted(flat, key, side="right") - 1
+        f = flat[np.maximum(at, 0)] if len(flat) else key
+        found = (at >= 0) & (f >= rows * nb)
+    return f - rows * nb, found
+
+
 def _block_boxes(P: np.ndarray, B: int):
     m = len(P) - 1
     start = np.arange(0, m, B)
@@ -339,6 +455,21 @@ def _block_boxes(P: np.ndarray, B: int):
     lo = np.minimum(np.minimum.reduceat(P[:m], start, axis=0), P[end])
     hi = np.maximum(np.maximum.reduceat(P[:m], start, axis=0), P[end])
     return start, end, lo, hi
+
+
+def _turning(P: np.ndarray, start: np.ndarray, end: np.ndarray):
+    """Per block: its chord's direction (angle) and the largest angle of a segment's direction from it
+    (inf where the chord or a segment has zero length)."""
+    d = P[1:] - P[:-1]
+    phi = np.arctan2(d[:, 1], d[:, 0])
+    c = P[end] - P[start]
+    psi = np.arctan2(c[:, 1], c[:, 0])
+    b = np.repeat(np.arange(len(start)), end - start)
+    dev = np.abs(np.remainder(phi - psi[b] + np.pi, 2.0 * np.pi) - np.pi)
+    dev[(d[:, 0] == 0) & (d[:, 1] == 0)] = np.inf
+    theta = np.maximum.reduceat(dev, start)
+    theta[(c[:, 0] == 0) & (c[:, 1] == 0)] = np.inf
+    return psi, theta
 
 
 def first_crossing(P: np.ndarray, Q: np.ndarray | None = None,
@@ -363,6 +494,14 @@ def first_crossing(P: np.ndarray, Q: np.ndarray | None = None,
             & (lop[:, None, 1] <= hiq[None, :, 1]) & (loq[None, :, 1] <= hip[:, None, 1]))
     if same:
         over = np.triu(over)
+        # a block, or two consecutive blocks, whose segments' directions all lie within less than a half
+        # turn is monotone along some direction: no two of its segments cross (the reference finds none)
+        psi, theta = _turning(P, sp, ep)
+        nb = len(sp)
+        ar = np.arange(nb)
+        over[ar, ar] &= ~(2.0 * theta < np.pi - 1e-6)
+        turn = np.abs(np.remainder(psi[1:] - psi[:-1] + np.pi, 2.0 * np.pi) - np.pi)
+        over[ar[:-1], ar[1:]] &= ~(theta[:-1] + theta[1:] + turn < np.pi - 1e-6)
     bp, bq = np.nonzero(over)
     if not len(bp):
         return None
