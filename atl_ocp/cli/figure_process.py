@@ -1,7 +1,9 @@
 """A command's figure drawn in a second process, while the command computes.
 
-Importing matplotlib and building its mathtext parser cost about 0.7 s of
-CPU, about a third of ``atl curve``'s whole run. :class:`FigureProcess` starts
+Importing matplotlib (about 0.5 s of CPU here) and drawing the state space
+(about 0.3 s, its mathtext parser built on the way) were half of ``atl curve
+--points 225``'s run when the figure was drawn in the command's own process
+(``scripts/bench_startup.py``). :class:`FigureProcess` starts
 ``python -m atl_ocp.plotting.worker`` when the command starts; that process
 imports matplotlib while the command solves (on another core), and draws the
 figure when :meth:`FigureProcess.draw` hands it the data. :meth:`FigureProcess.wait`
