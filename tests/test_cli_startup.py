@@ -111,26 +111,3 @@ def test_table_progress_lines_when_piped(monkeypatch):
     monkeypatch.setattr(sys, "stderr", piped)
     TableProgress()("tau=0: 56 solves, delta up to 0.49")
     assert piped.getvalue() == "  building gamma_c table: tau=0: 56 solves, delta up to 0.49\n"
-
-
-def test_parser_of_one_command_parses_as_the_full_one():
-    """``build_parser(only)``: the command's arguments in full, the others listed by name and help line."""
-    import argparse
-
-    from atl_ocp.cli import COMMANDS, UsageError, _command_of, build_parser
-
-    full = build_parser()
-    for argv in (["solve", "--delta", "0.2", "--tau", "0.03", "--json"],
-                 ["--time-limit", "60", "curve", "--tau", "0.01", "0.03", "--points", "9"],
-                 ["check", "--delta", "0.1", "--tau", "0.02"]):
-        assert _command_of(argv) == argv[2 if argv[0] == "--time-limit" else 0]
-        a, b = full.parse_args(argv), build_parser(_command_of(argv)).parse_args(argv)
-        assert {k: v for k, v in vars(a).items() if k != "func"} == {k: v for k, v in vars(b).items() if k != "func"}
-        assert a.func is b.func
-    assert _command_of(["--help"]) is None and _command_of(["solv"]) is None and _command_of([]) is None
-    only = build_parser("solve")
-    listed = next(a for a in only._actions if isinstance(a, argparse._SubParsersAction))
-    assert list(listed.choices) == list(COMMANDS)
-    assert only.format_help() == full.format_help()
-    with pytest.raises(UsageError):  # another command's arguments are not built
-        only.parse_args(["check", "--delta", "0.1"])

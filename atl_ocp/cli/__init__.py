@@ -66,55 +66,8 @@ class _Parser(argparse.ArgumentParser):
         raise UsageError(f"{command}: {message}" if command else message)
 
 
-class _Unused:
-    """What a command's ``register`` gets for a command that is not run: every call is accepted and ignored."""
-
-    def __getattr__(self, name: str):
-        return lambda *args, **kwargs: self
-
-
-class _OnlyNamed:
-    """The sub-command parsers for :func:`build_parser` with ``only``: the other commands get their name and help line.
-
-    ``register(sub)`` of each command module calls ``sub.add_parser(name, help=...)`` and then adds its
-    arguments to the parser returned; for a command other than ``only`` the parser returned ignores them
-    (building every command's arguments costs about 50 ms of each command's start).
-    """
-
-    def __init__(self, sub: argparse._SubParsersAction, only: str) -> None:
-        self._sub, self._only = sub, only
-
-    def add_parser(self, name: str, **kwargs):
-        if name == self._only:
-            return self._sub.add_parser(name, **kwargs)
-        self._sub.add_parser(name, help=kwargs.get("help"), add_help=False)
-        return _Unused()
-
-
-def _command_of(argv: Sequence[str]) -> str | None:
-    """The command named in ``argv`` (the first word that is not an option or its value), or None."""
-    skip = False
-    for tok in argv:
-        if skip:
-            skip = False
-            continue
-        if tok == "--time-limit":
-            skip = True
-            continue
-        if tok.startswith("-"):
-            continue
-        return tok if tok in COMMANDS else None
-    return None
-
-
-def build_parser(only: str | None = None) -> argparse.ArgumentParser:
+def build_parser() -> argparse.ArgumentParser:
     """The ``atl`` argument parser with every command registered.
-
-    Parameters
-    ----------
-    only : str, optional
-        Build the arguments of this command only; the others are listed with
-        their help line (and fail to parse). Default: every command in full.
 
     Returns
     -------
@@ -130,9 +83,8 @@ def build_parser(only: str | None = None) -> argparse.ArgumentParser:
                              f"(default {TIME_LIMIT:g})")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     sub.required = True
-    target = sub if only is None else _OnlyNamed(sub, only)
     for name in COMMANDS:
-        importlib.import_module(f"atl_ocp.cli.{name}").register(target)
+        importlib.import_module(f"atl_ocp.cli.{name}").register(sub)
     return parser
 
 
@@ -186,7 +138,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     limit = _time_limit_of(argv)
     try:
         with _interrupt.armed(limit):
-            parser = build_parser(_command_of(argv))
+            parser = build_parser()
             args = parser.parse_args(argv)
             return int(args.func(args) or 0)
     except _interrupts.TimeLimitExceeded:
