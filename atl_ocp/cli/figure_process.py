@@ -1,9 +1,9 @@
 """A command's figure drawn in a second process, while the command computes.
 
-Importing matplotlib (about 0.5 s of CPU here) and drawing the state space
-(about 0.3 s, its mathtext parser built on the way) were half of ``atl curve
---points 225``'s run when the figure was drawn in the command's own process
-(``scripts/bench_startup.py``). :class:`FigureProcess` starts
+Importing matplotlib (0.47 s of CPU here) and drawing the state space (0.26
+s, its mathtext parser built on the way; ``scripts/bench_figure.py``) were
+half of ``atl curve --points 225``'s run when the figure was drawn in the
+command's own process (``scripts/bench_startup.py``). :class:`FigureProcess` starts
 ``python -m atl_ocp.plotting.worker`` when the command starts; that process
 imports matplotlib while the command solves (on another core), and draws the
 figure when :meth:`FigureProcess.draw` hands it the data. :meth:`FigureProcess.wait`

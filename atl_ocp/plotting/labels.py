@@ -8,7 +8,8 @@ drawn carries a legend entry (:class:`Once` gives a label to the first of a
 kind only). A logarithmic ``G_c L^2/K`` axis (:func:`log_axis`) labels its
 ticks in plain text ("10", "100"), so that the mathtext of a figure is its
 axis labels and legend entries only (matplotlib parses every distinct
-mathtext string once per process, about 10 ms each).
+mathtext string once per process, and a log axis' default tick labels are
+mathtext).
 """
 
 from __future__ import annotations

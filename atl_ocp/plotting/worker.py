@@ -3,7 +3,7 @@
 Run as ``python -m atl_ocp.plotting.worker MODULE``. It imports matplotlib and
 the plotting module ``atl_ocp.plotting.MODULE`` (and its ``DATA_MODULES``, the
 modules of the objects it unpickles) and builds matplotlib's
-mathtext parser (:func:`warm`; together about 0.65 s on this machine, the cost this process
+mathtext parser (:func:`warm`; together 0.63 s here, ``scripts/bench_figure.py``, the cost this process
 takes off the command's critical path), then reads one request from stdin: a pickle of
 ``(function name, args, kwargs)`` of a function of that module. It calls the
 function and writes one line of JSON to stdout: ``{"ok": true}``, or
