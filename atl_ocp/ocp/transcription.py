@@ -350,9 +350,9 @@ class Transcription:
             way: the tangent step's function is called and its tangent
             dropped (its iterate, certificate and violation are bitwise those
             of the tangent-free :meth:`step_function` ``(k, False)``, at about
-            0.1 ms more per step on the default mesh), so that a process
-            loads one compiled step, not two (each about 50 ms from the disk
-            cache).
+            17 us more per step on Mesh(3, 8), ``scripts/bench_curve.py``), so that
+            a process loads one compiled step, not two (``newton_step`` on the
+            default mesh: 0.041 s from the disk cache, ``scripts/bench_cache.py``).
         k : int, optional
             The parameter of the tangent.
 
