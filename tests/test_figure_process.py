@@ -57,19 +57,21 @@ def test_worker_error_comes_back_as_the_same_exception(curves, tmp_path):
     assert not missing.parent.exists()
 
 
-def test_worker_os_error_keeps_its_fields(curves, tmp_path):
+def test_worker_error_over_a_directory_is_the_same_as_here(curves, tmp_path):
+    """Writing the figure over a directory fails the same way in the worker as in this process."""
+    from atl_ocp.plotting.state import plot_state_space
+
     target = tmp_path / "a directory.png"
     target.mkdir()
+    with pytest.raises(Exception) as here:
+        plot_state_space(curves, str(target))
     with FigureProcess("state") as fig:
         fig.draw("plot_state_space", curves, str(target))
-        try:
+        with pytest.raises(Exception) as there:
             fig.wait()
-        except OSError as exc:
-            assert exc.errno is not None and exc.strerror
-        except ValueError as exc:  # refused before writing, as here
-            assert "a directory.png" in str(exc)
-        else:
-            pytest.fail("writing a figure over a directory did not fail")
+    assert fig.drawn_by == "worker"
+    assert type(there.value) is type(here.value) and str(there.value) == str(here.value)
+    assert isinstance(there.value, (OSError, ValueError)) and target.is_dir()
 
 
 def test_worker_refuses_a_private_or_unknown_function(curves, tmp_path):
