@@ -41,37 +41,24 @@ def test_worker_draws_the_same_figure(curves, tmp_path, monkeypatch):
     assert a.shape == b.shape and np.array_equal(a, b)
 
 
-def test_worker_error_comes_back_as_the_same_exception(curves, tmp_path):
+@pytest.mark.parametrize("target", ["no such dir/x.png", "a directory.png"])
+def test_worker_error_comes_back_as_the_same_exception(curves, tmp_path, target):
+    """A figure that cannot be written fails in the worker with the type and message it has here."""
     from atl_ocp.plotting.state import plot_state_space
 
-    missing = tmp_path / "no such dir" / "x.png"
+    path = tmp_path / target
+    if target.endswith("directory.png"):
+        path.mkdir()
     with pytest.raises(Exception) as here:
-        plot_state_space(curves, str(missing))
+        plot_state_space(curves, str(path))
     with FigureProcess("state") as fig:
-        fig.draw("plot_state_space", curves, str(missing))
+        fig.draw("plot_state_space", curves, str(path))
         with pytest.raises(Exception) as there:
             fig.wait()
     assert fig.drawn_by == "worker"
     assert type(there.value) is type(here.value) and str(there.value) == str(here.value)
-    assert "does not exist" in str(there.value)
-    assert not missing.parent.exists()
-
-
-def test_worker_error_over_a_directory_is_the_same_as_here(curves, tmp_path):
-    """Writing the figure over a directory fails the same way in the worker as in this process."""
-    from atl_ocp.plotting.state import plot_state_space
-
-    target = tmp_path / "a directory.png"
-    target.mkdir()
-    with pytest.raises(Exception) as here:
-        plot_state_space(curves, str(target))
-    with FigureProcess("state") as fig:
-        fig.draw("plot_state_space", curves, str(target))
-        with pytest.raises(Exception) as there:
-            fig.wait()
-    assert fig.drawn_by == "worker"
-    assert type(there.value) is type(here.value) and str(there.value) == str(here.value)
-    assert isinstance(there.value, (OSError, ValueError)) and target.is_dir()
+    assert isinstance(there.value, (OSError, ValueError))
+    assert path.is_dir() if target.endswith("directory.png") else not path.parent.exists()
 
 
 def test_worker_refuses_a_private_or_unknown_function(curves, tmp_path):
