@@ -70,14 +70,14 @@ for tau in taus:
                 reason = f"end of the range delta = {D_MAX}"
             else:
                 sols, found = explore_thick(D_MIN, tau, 1, beta, 1.0, upper=D_MAX, writhe_points=1200, step=0.2)
-                reason = found.reason
-                if "loss of" in reason:  # the tilt's boundary layer (width ~ tau sqrt(beta/c)): refine once
+                reason = found.end
+                if found.stopped_by == "loss":  # the tilt's boundary layer (width ~ tau sqrt(beta/c)): refine once
                     print(f"tau = {tau:g}, beta = {beta:g}: on Mesh(16, 5) the curve ends at delta = "
-                          f"{found.value_end:.6g}: {reason}; again on Mesh(32, 5)")
+                          f"{found.values[-1]:.6g}: {reason}; again on Mesh(32, 5)")
                     sols, found = explore_thick(D_MIN, tau, 1, beta, 1.0, upper=D_MAX, mesh=Mesh(32, 5),
                                                 writhe_points=1200, step=0.2)
-                    reason = found.reason + " (Mesh(32, 5))"
-                folds += [(x.delta, x) for x in sols[-1:] if "fold" in reason]
+                    reason = found.end + " (Mesh(32, 5))"
+                folds += [(found.folds[0].value, sols[-1]) for _ in found.folds[:1]]
         except TwistedSolveError as e:
             print(f"tau = {tau:g}, beta = {beta:g}: {e}")
             continue

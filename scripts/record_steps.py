@@ -54,6 +54,18 @@ def record(events: list):
 
     wrap(nw.NewtonCorrector, "solve_certified", certified)
     wrap(Transcription, "solver", ipopt)
+    from atl_ocp.ocp import arclength as arc
+
+    def correct_fn(orig):
+        def f(system, X0, t, h, *a, **kw):
+            out = orig(system, X0, t, h, *a, **kw)
+            X = out[0]
+            events.append(["arclength", [float(h)], X is not None, int(out[1]),
+                           None if X is None else float(X[system.follow])])
+            return out
+        return f
+
+    wrap(arc, "correct", correct_fn)
     arclength = getattr(sys.modules.get("atl_ocp.ocp.continuation"), "Arclength", None)
     if arclength is not None:
         def correct(orig):
@@ -73,8 +85,6 @@ def record(events: list):
 
 
 def main(out: str) -> None:
-    import atl_ocp.ocp.continuation  # noqa: F401  (so that the arclength corrector is recorded)
-
     rec = []
     for tau, dmin, dmax, n in CURVES:
         for crit in ("paper", "energy"):

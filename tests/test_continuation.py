@@ -274,33 +274,32 @@ def test_newton_respects_a_tighter_constraint_tolerance():
 
 
 def test_no_sliver_steps_and_hermite_only_for_short_extrapolation(monkeypatch):
-    from atl_ocp.solving.continuation import _Natural
+    from atl_ocp.ocp.newton import NewtonCorrector
+    from atl_ocp.ocp.predictor import Predictor
 
-    seen = []
-    orig = _Natural.step
+    tried = []
+    orig = NewtonCorrector.solve_certified
 
-    def step(self, sol, dw, delta):
-        seen.append(delta - sol.delta)
-        return orig(self, sol, dw, delta)
+    def solve_certified(self, w0, *p, **kw):
+        tried.append(p[0])
+        return orig(self, w0, *p, **kw)
 
-    monkeypatch.setattr(_Natural, "step", step)
-    trace_limit_curve(0.03, delta_min=0.05, delta_max=0.19, points=3, options=ContinuationOptions(max_step=0.1))
-    assert min(seen) > 1e-6, seen  # every sub-step lands on its target, none leaves a sliver behind
+    monkeypatch.setattr(NewtonCorrector, "solve_certified", solve_certified)
+    c = trace_limit_curve(0.03, delta_min=0.05, delta_max=0.19, points=3, options=ContinuationOptions(max_step=0.1))
+    natural = [d for d in tried if d > 0.05]  # the steps of the natural trace (the cold solve is at 0.05)
+    steps = np.diff(np.r_[0.05, natural])
+    assert np.min(np.abs(steps[steps != 0])) > 1e-6, steps  # every sub-step lands on its target, no sliver
+    assert list(c.delta) == list(np.linspace(0.05, 0.19, 3))  # the targets, hit exactly
     # a predictor built on an interval one rounding step wide falls back on the tangent, not a blown-up cubic
-    nat = _Natural.__new__(_Natural)
-
-    class Point:
-        delta, w = 0.12, np.zeros(3)
-
-    nat._reset_history()
-    nat._push(0.12 - 1e-17, np.ones(3), np.zeros(3))
-    nat._push(0.12, np.zeros(3), np.ones(3))
-    np.testing.assert_allclose(nat.predict(Point(), np.ones(3), 0.19), 0.07 * np.ones(3))
+    pred = Predictor()
+    pred.push(0.12 - 1e-17, np.ones(3), np.zeros(3))
+    pred.push(0.12, np.zeros(3), np.ones(3))
+    np.testing.assert_allclose(pred.predict_at(0.12, np.zeros(3), np.ones(3), 0.19, lambda: None), 0.07 * np.ones(3))
 
 
 def test_predictor_is_the_quintic_hermite_on_equal_steps_and_the_cubic_otherwise():
     from atl_ocp.ocp.collocation import lagrange_basis
-    from atl_ocp.solving.continuation import _Natural, _hermite_weights
+    from atl_ocp.ocp.predictor import Predictor, hermite_weights as _hermite_weights
 
     def cubic(d0, d1, d):  # the cubic Hermite through (d0, d1) of f, at d
         a, b = _hermite_weights([d0, d1], d)
@@ -317,35 +316,34 @@ def test_predictor_is_the_quintic_hermite_on_equal_steps_and_the_cubic_otherwise
     class Point:
         delta, w = 0.14, f(0.14)
 
-    nat = _Natural.__new__(_Natural)
-    nat._reset_history()
+    nat = Predictor()
     for x in (0.1, 0.12, 0.14):  # three points: the quintic Hermite through them
-        nat._push(x, f(x), df(x))
-    np.testing.assert_allclose(nat.predict(Point(), df(0.14), 0.16), f(0.16), rtol=1e-10, atol=1e-11)
+        nat.push(x, f(x), df(x))
+    np.testing.assert_allclose(nat.predict_at(Point.delta, Point.w, df(0.14), 0.16, lambda: None), f(0.16), rtol=1e-10, atol=1e-11)
     assert not nat.tangent_free
     # six points known: the quintic through them, no tangent needed (the tangents pushed are None); nine
     # pushed, so the ring of six has wrapped and its rows are out of order; two steps, each predicted twice
     # (the second time from the cached weights)
-    nat._reset_history()
+    nat = Predictor()
     for x in (-0.02, 0.0, 0.02, 0.04, 0.06, 0.08, 0.1, 0.12, 0.14):
-        nat._push(x, f(x), None)
+        nat.push(x, f(x), None)
     assert nat.slots != sorted(nat.slots)
     for target in (0.16, 0.15, 0.16, 0.15):
-        np.testing.assert_allclose(nat.predict(Point(), None, target), f(target), rtol=1e-10, atol=1e-11)
+        np.testing.assert_allclose(nat.predict_at(Point.delta, Point.w, None, target, lambda: None), f(target), rtol=1e-10, atol=1e-11)
         assert nat.tangent_free
     # six points so unevenly spaced that their extrapolation would amplify errors: Hermite instead
-    nat._reset_history()
+    nat = Predictor()
     xs = (0.1, 0.1001, 0.1002, 0.1003, 0.1004, 0.14)
     assert np.sum(np.abs(lagrange_basis(np.array(xs), 0.18)[0][0])) > 256
     for x in xs:
-        nat._push(x, f(x), df(x))
-    np.testing.assert_allclose(nat.predict(Point(), df(0.14), 0.18), cubic(0.1004, 0.14, 0.18), rtol=1e-13)
+        nat.push(x, f(x), df(x))
+    np.testing.assert_allclose(nat.predict_at(Point.delta, Point.w, df(0.14), 0.18, lambda: None), cubic(0.1004, 0.14, 0.18), rtol=1e-13)
     assert not nat.tangent_free
     # unequal steps: the cubic through the last two points
-    nat._reset_history()
+    nat = Predictor()
     for x in (0.05, 0.12, 0.14):
-        nat._push(x, f(x), df(x))
-    np.testing.assert_allclose(nat.predict(Point(), df(0.14), 0.16), cubic(0.12, 0.14, 0.16), rtol=1e-13)
+        nat.push(x, f(x), df(x))
+    np.testing.assert_allclose(nat.predict_at(Point.delta, Point.w, df(0.14), 0.16, lambda: None), cubic(0.12, 0.14, 0.16), rtol=1e-13)
 
 
 def test_arclength_and_natural_corrector_meet_the_constraint_tolerance():

@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 
 from atl_ocp import solve_loop
-from atl_ocp.ocp.continuation import ContinuationOptions, explore
+from atl_ocp.ocp.follow import follow
+from atl_ocp.solving.continuation import loop_start
 from atl_ocp.ocp.folds import fold_curve
 from atl_ocp.ocp.tolerance import Tolerance
 from atl_ocp.problems.loop import loop_problem
@@ -16,8 +17,8 @@ from atl_ocp.solving.solve import DEFAULT_MESH
 def _fold(tau):
     P = loop_problem(DEFAULT_MESH)
     s = solve_loop(0.3, tau)
-    ex = explore(P, P.newton(), s.w, (0.3, tau), 0, ContinuationOptions(), Tolerance(), upper=0.4999)
-    return P, ex.folds[0]
+    ex = follow(P, loop_start(s), "delta", method="arclength", bounds=(0.0, 0.4999), stop_at_fold=True)
+    return P, (ex.folds[0].value, ex.folds[0].w)
 
 
 def test_fold_curve_from_tau_003_reaches_the_fold_at_tau_005():

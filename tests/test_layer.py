@@ -18,7 +18,7 @@ import pytest
 from scipy.special import ellipk
 
 from atl_ocp.ocp import FreeBoundaryProblem, Mesh, Phase, transcribe
-from atl_ocp.ocp.continuation import ContinuationOptions, explore, natural
+from atl_ocp.ocp.follow import follow
 from atl_ocp.ocp.solve import ProblemSolveError, solve
 from atl_ocp.ocp.tolerance import Tolerance
 
@@ -91,18 +91,20 @@ def test_natural_continuation_in_the_parameter_of_a_new_problem():
     tr = transcribe(CANTILEVER, Mesh(8, 5))
     s = solve(tr, (0.5,))
     alphas = np.linspace(0.5, 3.0, 11)
-    res = natural(tr, s.w, (0.5,), "alpha", alphas)
-    P = res.w[:, tr.scalar["P"]]
+    res = follow(tr, s, "alpha", to=alphas)
+    P = res.w[1:, tr.scalar["P"]]
+    np.testing.assert_allclose(res.values[1:], alphas, rtol=0, atol=0)  # every target hit exactly
     np.testing.assert_allclose(P, [closed_form(a) for a in alphas], rtol=1e-10)
-    assert res.parameter == "alpha" and np.all(res.residual <= 1e-4)
+    assert res.parameter == "alpha" and res.success and np.all(res.residual <= 1e-4)
 
 
 def test_explore_stops_at_the_requested_bound_without_a_fold():
     tr = transcribe(CANTILEVER, Mesh(8, 5))
     s = solve(tr, (0.5,))
-    ex = explore(tr, tr.newton(), s.w, (0.5,), 0, ContinuationOptions(), Tolerance(), upper=2.0,
-                 upper_reason="requested")
-    assert ex.value_end == 2.0 and ex.reason == "requested" and not ex.folds
+    ex = follow(tr, s, "alpha", method="arclength", bounds=(0.0, 2.0))
+    assert ex.stopped_by == "bounds" and not ex.folds
+    assert ex.values[-1] == pytest.approx(2.0, abs=1e-12) and ex.corrector[-1] == "bound"  # landed on it
+    np.testing.assert_allclose(ex.w[:, tr.scalar["P"]], [closed_form(a) for a in ex.values], rtol=1e-10)
 
 
 def test_a_failed_solve_names_the_problem_and_parameters():

@@ -363,7 +363,7 @@ def test_thick_moebius_curve_folds_and_keeps_its_link():
     from atl_ocp.solving.twisted_thick import explore_thick
 
     sols, found = explore_thick(0.1, 0.01, 1, 100.0, 1.0, writhe_points=1200, step=0.2)
-    assert "fold" in found.reason and 0.44 < found.value_end < 0.46
+    assert found.stopped_by == "fold" and 0.44 < found.folds[0].value < 0.46
     assert max(abs(s.link - 0.5) for s in sols) < 1e-6
 
 
@@ -374,13 +374,13 @@ def test_thick_start_follows_the_family_from_zero_thickness():
     16.93, energy 37.636, measured); the homotopy in tau at 5 % steps and one at 1 % steps agree.
     """
     from atl_ocp.problems import twisted_thick as thick
-    from atl_ocp.solving.twisted import _continue
+    from atl_ocp.solving.twisted import homotopy
 
     delta, tau, beta = 0.02, 0.03, 10.0
     sol = solve_twisted(delta, tau, half_twists=1, beta=beta, c=1.0, writhe_points=8)
     tr = transcribe(thick.thick_declaration(1), sol.mesh)
     start = solve_twisted(delta, 0.002, half_twists=1, beta=beta, c=1.0, writhe_points=8)
-    w, why = _continue(tr, start.w, (delta, 0.002, beta, 1.0), (delta, tau, beta, 1.0), sol.tolerance,
+    w, why = homotopy(tr, start.w, (delta, 0.002, beta, 1.0), (delta, tau, beta, 1.0), sol.tolerance,
                        steps=int(math.log(tau / 0.002) / math.log(1.01)) + 1, log=True, grow=False)
     assert w is not None, why
     assert np.max(np.abs(w - sol.w)) < 1e-7

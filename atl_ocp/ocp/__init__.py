@@ -5,8 +5,10 @@ scalars, parameters, named conditions, a guess, an admissibility check);
 from the declaration alone the layer builds, once per mesh and cached
 (:func:`transcribe`), the collocation NLP and IPOPT, the reduced Newton
 system, the compiled certified Newton steps and the fine-grid certificate,
-and continues it in any parameter (:mod:`atl_ocp.ocp.continuation`), folds
-included, and a fold in two parameters (:mod:`atl_ocp.ocp.folds`).
+and follows it in any parameter with one path-following engine
+(:func:`follow`, :mod:`atl_ocp.ocp.follow`: natural or pseudo-arclength,
+folds passed and located), which also continues a fold in two parameters
+(:mod:`atl_ocp.ocp.folds`).
 The layer never names a problem; the loop (:mod:`atl_ocp.problems.loop`)
 and the racquet are declarations on it.
 """
@@ -15,12 +17,17 @@ from atl_ocp.ocp.collocation import Mesh
 from atl_ocp.ocp.declaration import FreeBoundaryProblem, Named, Phase
 from atl_ocp.ocp.tolerance import Tolerance
 
-__all__ = ["Mesh", "FreeBoundaryProblem", "Named", "Phase", "Tolerance", "transcribe", "Transcription"]
+__all__ = ["Mesh", "FreeBoundaryProblem", "Named", "Phase", "Tolerance", "transcribe", "Transcription", "solve",
+           "Solved", "follow", "Branch", "FollowError", "ContinuationOptions", "fold_curve"]
+
+_LAZY = {"transcribe": "transcription", "Transcription": "transcription", "solve": "solve", "Solved": "solve",
+         "follow": "follow", "Branch": "follow", "FollowError": "follow", "ContinuationOptions": "follow",
+         "fold_curve": "folds"}
 
 
 def __getattr__(name):  # casadi is imported with the transcription, not with the declarations
-    if name in ("transcribe", "Transcription"):
-        from atl_ocp.ocp import transcription
+    if name in _LAZY:
+        import importlib
 
-        return getattr(transcription, name)
+        return getattr(importlib.import_module(f"atl_ocp.ocp.{_LAZY[name]}"), name)
     raise AttributeError(f"module 'atl_ocp.ocp' has no attribute {name!r}")

@@ -12,8 +12,9 @@ defines a scalar ``G(w, p)`` that vanishes exactly where ``J`` is singular
 SIAM 2000, ch. 4; the same test function as MATCONT's and AUTO-07p's
 two-parameter fold continuation). The fold curve is the solution set of the
 ``n + 1`` equations ``g = 0, G = 0`` in the ``n + 2`` unknowns
-``(w, p_k, p_j)``; it is followed by pseudo-arclength continuation, so it
-passes turning points in either parameter. The derivative of ``G`` is
+``(w, p_k, p_j)`` (:class:`FoldSystem`); the engine's pseudo-arclength
+method (:mod:`atl_ocp.ocp.follow`, the one stepping loop and corrector)
+follows it, so it passes turning points in either parameter. The derivative of ``G`` is
 ``dG/dz = -psi^T (dJ/dz) v`` with ``psi`` from the transposed bordered
 system, one Hessian-vector product evaluated by CasADi. ``b`` and ``c`` are
 refreshed to the current null vectors after every accepted step.
@@ -30,10 +31,11 @@ import numpy as np
 import scipy.sparse as sps
 import scipy.sparse.linalg as spla
 
+from atl_ocp.ocp.arclength import scaled_weights, tangent as arc_tangent
 from atl_ocp.ocp.tolerance import Tolerance
 from atl_ocp.ocp.transcription import Transcription
 
-__all__ = ["FoldCurve", "fold_curve", "fold_test_function"]
+__all__ = ["FoldCurve", "FoldSystem", "fold_curve", "fold_test_function"]
 
 
 def _second_derivative(tr: Transcription) -> ca.Function:
@@ -123,18 +125,78 @@ class FoldCurve:
     tolerance: Tolerance
 
 
+class FoldSystem:
+    """The minimally extended system ``g = 0, G = 0`` in ``X = (w, p_k, p_j)`` (a :class:`~atl_ocp.ocp.arclength.System`).
+
+    The followed coordinate is ``p_j``. The bordering vectors ``b, c`` are
+    the null vectors at the last accepted point (:meth:`refresh`).
+    """
+
+    def __init__(self, tr: Transcription, p0: Sequence[float], k: int, j: int, theta: np.ndarray,
+                 tol: Tolerance, b: np.ndarray, c: np.ndarray) -> None:
+        self.tr, self.nc, self.p0, self.k, self.j, self.theta, self.tol = tr, tr.newton(), list(p0), k, j, theta, tol
+        self.n = tr.n
+        self.m, self.follow = tr.n + 1, tr.n + 1
+        self.b, self.c = b, c
+        self._at = None  # (X, F, A, v, psi) of the last evaluation
+
+    def params(self, X: np.ndarray) -> list:
+        """The parameter values at ``X``."""
+        p = list(self.p0)
+        p[self.k], p[self.j] = float(X[self.n]), float(X[self.n + 1])
+        return p
+
+    def _evaluate(self, X: np.ndarray):
+        if self._at is not None and np.array_equal(self._at[0], X):
+            return self._at
+        n, p = self.n, self.params(X)
+        F = self.nc.residual(X[:n], *p)
+        J = self.nc.jacobian(X[:n], *p)
+        G, v, psi, dG = fold_test_function(self.tr, X[:n], p, self.b, self.c, J)
+        Jp = self.nc.jacobian_p(X[:n], *p)
+        top = sps.hstack([J, sps.csc_matrix(Jp[:, [self.k]]), sps.csc_matrix(Jp[:, [self.j]])])
+        bottom = sps.csr_matrix(np.r_[dG[:n], dG[n + self.k], dG[n + self.j]].reshape(1, n + 2))
+        self._at = (X.copy(), np.r_[F, G], sps.vstack([top, bottom], format="csc"), v, psi)
+        return self._at
+
+    def residual(self, X: np.ndarray) -> np.ndarray:
+        """``(g, G)`` at ``X``."""
+        return self._evaluate(X)[1]
+
+    def factorise(self, X: np.ndarray, row: np.ndarray):
+        """LU of ``[[dg/dw, dg/dp_k, dg/dp_j], [dG], [row]]`` at ``X``."""
+        A = self._evaluate(X)[2]
+        return spla.splu(sps.vstack([A, sps.csr_matrix(row.reshape(1, self.n + 2))], format="csc"))
+
+    def accept(self, X: np.ndarray) -> tuple[str, float, float]:
+        """The transcription's acceptance test at ``X``."""
+        a = self.tr.accept(X[:self.n], self.params(X), self.tol)
+        return a.reason, a.residual, a.violation
+
+    def refresh(self, X: np.ndarray) -> None:
+        """Take the null vectors at ``X`` as the bordering vectors of the next steps."""
+        _, F, _, v, psi = self._evaluate(X)
+        self.last_G = abs(float(F[self.n]))
+        self.c, self.b = v / np.linalg.norm(v), psi / np.linalg.norm(psi)
+        self._at = None  # G depends on b and c
+
+
 def fold_curve(tr: Transcription, w0: np.ndarray, p0: Sequence[float], k: int | str, j: int | str, *,
                j_max: float, j_min: float = -math.inf, step: float = 0.02, max_step: float = 0.2,
-               max_points: int = 400, tolerance: Tolerance | None = None,
+               max_points: int = 400, tolerance: Tolerance | None = None, direction: int = 1,
                stop: Callable[[np.ndarray, tuple], str] | None = None) -> FoldCurve:
     """Continue a fold point ``(w0, p0)`` of the family in ``p_k`` along the second parameter ``p_j``.
+
+    The engine's pseudo-arclength method (:class:`~atl_ocp.ocp.follow.Arclength`
+    in the one loop :func:`~atl_ocp.ocp.follow.run`, the one corrector
+    :func:`~atl_ocp.ocp.arclength.correct`) on :class:`FoldSystem`.
 
     Parameters
     ----------
     tr : Transcription
         The transcribed problem.
     w0 : ndarray
-        A fold point (for instance from :func:`~atl_ocp.ocp.continuation.explore`).
+        A fold point (for instance from :func:`~atl_ocp.ocp.follow.follow` with ``stop_at_fold``).
     p0 : sequence of float
         Its parameter values.
     k, j : int or str
@@ -144,11 +206,13 @@ def fold_curve(tr: Transcription, w0: np.ndarray, p0: Sequence[float], k: int | 
         lands on the bound).
     step, max_step : float
         First and largest pseudo-arclength step (weighted norm, as in
-        :func:`~atl_ocp.ocp.continuation.scaled_weights`).
+        :func:`~atl_ocp.ocp.arclength.scaled_weights`).
     max_points : int
         Bound on the number of points (the curve ends there, and says so).
     tolerance : Tolerance, optional
         Convergence and certification.
+    direction : {1, -1}
+        Start towards increasing (1) or decreasing (-1) ``p_j``.
     stop : callable, optional
         ``stop(w, p) -> str``: a reason to end the curve at an admissible
         point (empty to go on).
@@ -160,129 +224,58 @@ def fold_curve(tr: Transcription, w0: np.ndarray, p0: Sequence[float], k: int | 
     Raises
     ------
     ValueError
-        If ``(w0, p0)`` is not a fold point to the tolerance.
+        If ``(w0, p0)`` is not a fold point to the tolerance, or an argument is out of range.
     """
+    from atl_ocp.ocp.follow import Arclength, ContinuationOptions, run
+
     tol = tolerance or Tolerance()
     k, j = tr.problem.parameter_index(k), tr.problem.parameter_index(j)
     if k == j:
         raise ValueError("the fold's two parameters must differ")
+    if direction not in (1, -1):
+        raise ValueError(f"direction must be 1 or -1, got {direction!r}")
+    if isinstance(max_points, bool) or not isinstance(max_points, int) or not 2 <= max_points <= 100_000:
+        raise ValueError(f"max_points must be an integer in [2, 100000], got {max_points!r}")
     n = tr.n
-    nc = tr.newton()
     p0 = [float(x) for x in p0]
-
-    def params(X):
-        p = list(p0)
-        p[k], p[j] = X[n], X[n + 1]
-        return p
-
     # bordering vectors from the null vectors at the start (random start vectors, fixed seed)
     rng = np.random.default_rng(0)
     b, c = rng.standard_normal(n), rng.standard_normal(n)
     for _ in range(2):
         _G, v, psi, _ = fold_test_function(tr, w0, p0, b, c)
         c, b = v / np.linalg.norm(v), psi / np.linalg.norm(psi)
-    scale = np.maximum(1.0, np.abs(w0))
-    theta = np.r_[1.0 / (n * scale * scale), 1.0, 1.0]
-    norm = lambda x: float(np.sqrt(np.sum(theta * x * x)))  # noqa: E731
+    theta = np.r_[scaled_weights(w0)[:n], 1.0, 1.0]
+    system = FoldSystem(tr, p0, k, j, theta, tol, b, c)
     conv = min(tol.ipopt, tol.constraints)
-
-    def system(X):
-        p = params(X)
-        F = nc.residual(X[:n], *p)
-        J = nc.jacobian(X[:n], *p)
-        G, v, psi, dG = fold_test_function(tr, X[:n], p, b, c, J)
-        Jp = nc.jacobian_p(X[:n], *p)
-        top = sps.hstack([J, sps.csc_matrix(Jp[:, [k]]), sps.csc_matrix(Jp[:, [j]])])
-        bottom = sps.csr_matrix(np.r_[dG[:n], dG[n + k], dG[n + j]].reshape(1, n + 2))
-        return np.r_[F, G], sps.vstack([top, bottom], format="csc"), v, psi
-
-    def tangent(X, t_prev):
-        _, A, _, _ = system(X)
-        M = sps.vstack([A, sps.csr_matrix((theta * t_prev).reshape(1, n + 2))], format="csc")
-        e = np.zeros(n + 2)
-        e[-1] = 1.0
-        t = spla.spsolve(M, e)
-        t /= norm(t)
-        return t if np.sum(theta * t * t_prev) >= 0 else -t
-
-    def correct(X0, t, h, fix=None):
-        # the last equation: the arclength condition, or p_j = fix (to land on a bound)
-        X = X0 + h * t
-        row = theta * t
-        if fix is not None:
-            row = np.zeros(n + 2)
-            row[n + 1] = 1.0
-        for it in range(10):
-            r, A, v, psi = system(X)
-            r = np.r_[r, (X[n + 1] - fix) if fix is not None else np.sum(theta * t * (X - X0)) - h]
-            if not np.all(np.isfinite(r)):
-                return None, None
-            if np.max(np.abs(r)) <= conv and it > 0:
-                return X, (v, psi, abs(float(r[n])))
-            M = sps.vstack([A, sps.csr_matrix(row.reshape(1, n + 2))], format="csc")
-            try:
-                X = X - spla.splu(M).solve(r)
-            except RuntimeError:
-                return None, None
-        return None, None
-
-    def certified(X):
-        p = params(X)
-        ode, viol = tr.certify(X[:n], *p)
-        res = max(float(np.max(ode)), viol)
-        bad = tr.admissible(X[:n], *p)
-        if bad or not (res <= tol.residual and viol <= tol.constraints):
-            return res, bad or f"certificate {res:.3g} above tolerance"
-        return res, ""
-
     X = np.r_[w0, p0[k], p0[j]]
-    r0, _, _, _ = system(X)
+    r0 = system.residual(X)
     if not np.max(np.abs(r0)) <= 1e3 * conv:
         raise ValueError(f"{tr.problem.name}: the start is not a fold point (max |g, G| = {np.max(np.abs(r0)):.3g})")
     t = np.zeros(n + 2)
-    t[n + 1] = 1.0
-    t = tangent(X, t)
-    if t[n + 1] < 0:
+    t[n + 1] = float(direction)
+    t = arc_tangent(system, X, t)
+    if t[n + 1] * direction < 0:
         t = -t
-    pts, res, Gs, turns = [X.copy()], [certified(X)[0]], [abs(float(r0[n]))], []
-    h, end = step, ""
-    name_j = tr.problem.parameters[j]
-    while not end:
-        if len(pts) >= max_points:
-            end = f"max_points={max_points} reached"
-            break
-        Y, nulls = correct(X, t, h)
-        res_Y, bad = (math.nan, "corrector did not converge") if Y is None else certified(Y)
-        if bad:
-            h /= 2
-            if h < 1e-8:
-                end = f"loss of {'certification' if 'certificate' in bad else 'convergence'} at {name_j}={X[n + 1]:.8g} ({bad})"
-            continue
-        if not j_min <= Y[n + 1] <= j_max:
-            # land on the bound: p_j fixed there, from the secant between X and Y
-            bound = j_max if Y[n + 1] > j_max else j_min
-            hb = h * (bound - X[n + 1]) / (Y[n + 1] - X[n + 1])
-            Yb, nulls_b = correct(X, t, hb, fix=bound)
-            if Yb is not None:
-                res_b, bad_b = certified(Yb)
-                if not bad_b:
-                    pts.append(Yb.copy())
-                    res.append(res_b)
-                    Gs.append(nulls_b[2])
-            end = f"{name_j} reached {bound:g}"
-            break
-        v, psi, G_Y = nulls
-        c, b = v / np.linalg.norm(v), psi / np.linalg.norm(psi)
-        tn = tangent(Y, t)
-        if tn[n + 1] * t[n + 1] < 0:
-            turns.append(len(pts))
+    pts, res, Gs = [X.copy()], [system.accept(X)[1]], [abs(float(r0[n]))]
+
+    def record(Y, corr, it, r, viol):
         pts.append(Y.copy())
-        res.append(res_Y)
-        Gs.append(G_Y)
-        X, t = Y, tn
-        if stop is not None:
-            end = stop(X[:n], tuple(params(X)))
-        h = min(1.5 * h, max_step)
+        res.append(r)
+        Gs.append(system.last_G)
+
+    def stop_X(Y):
+        if len(pts) >= max_points:
+            return f"max_points={max_points} reached"
+        return "" if stop is None else stop(Y[:n], tuple(system.params(Y)))
+
+    name_j = tr.problem.parameters[j]
+    opts = ContinuationOptions(arclength_step=step, arclength_max_step=max_step, arclength_min_step=min(step, 1e-8),
+                               arclength_iterations=10)
+    stepper = Arclength(system, X, t, opts, conv, (j_min, j_max), record, stop=stop_X, refine_folds=False,
+                        on_accept=system.refresh, describe=lambda v, digits=10: f"{name_j}={v:.{digits}g}")
+    end = run(stepper, opts.steps("arclength"), 100 * max_points)
+    if stepper.kind == "bounds":
+        end = f"{name_j} reached {stepper.bound:g}"
     P = np.array(pts)
     return FoldCurve((tr.problem.parameters[k], name_j), P[:, n:], P[:, :n], np.array(res), np.array(Gs), end,
-                     tuple(turns), tol)
+                     tuple(i + 1 for _, i in stepper.folds), tol)

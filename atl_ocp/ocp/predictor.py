@@ -42,7 +42,7 @@ class Predictor:
     """The last points of a family (a ring) and the predictor built on them.
 
     Call :meth:`_reset_history` before use (the constructor does), push the
-    solved points with :meth:`_push` and predict with :meth:`predict_at`.
+    solved points with :meth:`push` and predict with :meth:`predict_at`.
     """
 
     def __init__(self) -> None:
@@ -60,7 +60,7 @@ class Predictor:
         self._weights: dict = {}  # predictor weights by normalised node positions (equal steps repeat them)
         self.tangent_free = False  # whether the last prediction used no tangent
 
-    def _push(self, value: float, w: np.ndarray, dw: np.ndarray | None, reset: bool = False) -> None:
+    def push(self, value: float, w: np.ndarray, dw: np.ndarray | None, reset: bool = False) -> None:
         if self.HW is None:
             self.HW, self.HT = np.empty((HISTORY, len(w))), np.empty((HISTORY, len(w)))
         if reset:
@@ -107,7 +107,7 @@ class Predictor:
            corrector returned none, and kept for a retry).
         """
         if not self.pd or self.pd[-1] != value0:
-            self._push(value0, w0, dw, reset=True)
+            self.push(value0, w0, dw, reset=True)
         pd, k, slots = self.pd, len(self.pd), self.slots
         step = value - value0
         self.tangent_free = False

@@ -12,7 +12,7 @@ from atl_ocp.ocp.newton import NewtonOptions
 from atl_ocp.ocp.tolerance import Tolerance
 from atl_ocp.ocp.transcription import Transcription
 
-__all__ = ["Solved", "ProblemSolveError", "solve", "certificate_of"]
+__all__ = ["Solved", "ProblemSolveError", "solve", "certificate_of", "ipopt_correct", "solved"]
 
 
 class ProblemSolveError(RuntimeError):
@@ -74,6 +74,62 @@ def certificate_of(tr: Transcription, w: np.ndarray, p: Sequence[float]) -> tupl
     return max(float(ode[i]), viol), viol, tr.state_names()[i]
 
 
+def solved(tr: Transcription, w: np.ndarray, p: Sequence[float], tolerance: Tolerance | None = None,
+           status: str = "given") -> Solved:
+    """A vector already known to solve ``tr`` at ``p``, checked by the acceptance test and wrapped as :class:`Solved`.
+
+    Raises
+    ------
+    ProblemSolveError
+        If it is not accepted.
+    """
+    tol = tolerance or Tolerance()
+    p = tuple(float(v) for v in p)
+    w = np.asarray(w, dtype=float)
+    a = tr.accept(w, p, tol)
+    if not a.ok:
+        raise ProblemSolveError(tr.problem.name, dict(zip(tr.problem.parameters, p)), a.reason, a.residual)
+    return Solved(w.copy(), p, a.residual, a.worst, status, 0, tol)
+
+
+def ipopt_correct(tr: Transcription, w0: np.ndarray, p: Sequence[float], tol: Tolerance,
+                  lam0: np.ndarray | None = None) -> tuple[np.ndarray, str, int, bool]:
+    """IPOPT on ``g(w, p) = 0`` from ``w0``: first with every trial step accepted, then globalised.
+
+    On a square system IPOPT with every trial step accepted takes Newton's
+    steps, which converge from farther than its filter line search allows
+    (the filter rejects the long first steps of a homotopy); the globalised
+    default is the fallback. A Ctrl-C or time limit that CasADi swallowed
+    inside IPOPT is raised again here (:mod:`atl_ocp.interrupts`).
+
+    Returns
+    -------
+    (w, status, iterations, ok)
+        ``ok``: IPOPT reported success and ``max |g| <= tol.constraints``
+        (the acceptance test is the caller's).
+    """
+    from atl_ocp import interrupts
+
+    total, w, status = 0, np.asarray(w0, dtype=float), "not started"
+    for opts in ({"tol": tol.ipopt, "accept_every_trial_step": "yes", "max_iter": 30},
+                 {"tol": tol.ipopt, "max_iter": 100}):
+        solver = tr.solver(opts)
+        args = {"x0": w0, "p": list(p), "lbg": 0.0, "ubg": 0.0}
+        if lam0 is not None:
+            args["lam_g0"] = lam0
+        res = solver(**args)
+        st = solver.stats()
+        interrupts.check()
+        if st.get("return_status") in ("User_Requested_Stop", "User_Interrupt"):
+            raise KeyboardInterrupt
+        w = np.asarray(res["x"]).ravel()
+        status, total = f"IPOPT: {st.get('return_status', 'unknown')}", total + int(st.get("iter_count", 0))
+        viol = float(np.max(np.abs(tr.residual(w, *p)))) if np.all(np.isfinite(w)) else math.inf
+        if bool(st.get("success", False)) and viol <= tol.constraints:
+            return w, status, total, True
+    return w, status, total, False
+
+
 def solve(tr: Transcription, p: Sequence[float], w0: np.ndarray | None = None, *,
           tolerance: Tolerance | None = None, max_iter: int = 30, newton: NewtonOptions | None = None,
           ipopt: bool = True) -> Solved:
@@ -129,9 +185,8 @@ def solve(tr: Transcription, p: Sequence[float], w0: np.ndarray | None = None, *
         if not np.all(np.isfinite(w)):
             last = f"{status} (non-finite iterate)"
             continue
-        res, viol, worst = certificate_of(tr, w, p)
-        bad = tr.admissible(w, *p)
-        if viol <= tol.constraints and res <= tol.residual and not bad:
-            return Solved(w.copy(), p, res, worst, status, iters, tol)
-        last = f"{status}; {bad or f'certificate {res:.3g} (worst {worst}), max|g| {viol:.3g}'}"
+        a = tr.accept(w, p, tol)
+        if a.ok:
+            return Solved(w.copy(), p, a.residual, a.worst, status, iters, tol)
+        last = f"{status}; {a.reason}"
     raise ProblemSolveError(tr.problem.name, names, last, math.nan)

@@ -150,11 +150,11 @@ def _trace_natural(tau: float, mesh: "Mesh", tolerance: "Tolerance", until: floa
     when a step fails after the step control's halvings (a fold below or just beyond ``until``, or a
     jump), or when the points beyond ``until`` pass the cap: the pseudo-arclength trace decides then.
     """
-    from atl_ocp.ocp.continuation import ContinuationOptions
-    from atl_ocp.solving.continuation import _Natural
+    from atl_ocp.ocp.follow import ContinuationOptions, FollowError, follow
+    from atl_ocp.solving.continuation import loop_start
     from atl_ocp.solving.solve import max_overlap, solve_loop
 
-    opts = replace(ContinuationOptions(), ipopt_fallback=False)
+    opts = replace(ContinuationOptions(), ipopt_fallback=False, jump_guard=JUMP_GUARD)
     beyond = [until + NATURAL_SPACING / 2, until + NATURAL_SPACING]
     if beyond[-1] > max_overlap(tau) - opts.end_margin:
         return None
@@ -162,20 +162,15 @@ def _trace_natural(tau: float, mesh: "Mesh", tolerance: "Tolerance", until: floa
     targets = [float(t) for t in np.linspace(DELTA_START, until, below + 1)[1:]]
     targets[-1] = until
     problem = loop_problem(mesh)
-    newton = problem.newton(replace(opts.newton, tol=min(opts.newton.tol, tolerance.constraints)))
     sol = solve_loop(DELTA_START, tau, mesh=mesh, tolerance=tolerance, branch="any", refine=0)
-    nat = _Natural(problem, tau, opts, tolerance, newton, jump_guard=JUMP_GUARD)
-    points, dw = [sol], None
     try:
-        for target in targets + beyond:
-            sol, dw, _it, _corr = nat.reach(sol, dw, target)
-            points.append(sol)
-    except (SolveError, RuntimeError):  # ContinuationError is a SolveError
+        br = follow(problem, loop_start(sol), "delta", to=targets + beyond, options=opts, tolerance=tolerance)
+    except (FollowError, RuntimeError):
         return None
-    d = np.array([s.delta for s in points])
+    d = br.values
+    s1 = br.w[:, problem.index.s1]
     return Family(tau, mesh, float(d[-1]), f"stopped at delta={d[-1]:.6g}, two points beyond delta={until:.6g} "
-                  f"(natural continuation in delta)", None, d, np.array([s.s1 for s in points]),
-                  np.array([s.w for s in points]), complete=False)
+                  f"(natural continuation in delta)", None, d, s1, br.w, complete=False)
 
 
 def _trace_family(tau: float, mesh: "Mesh", tolerance: "Tolerance", until: float | None,
@@ -186,25 +181,37 @@ def _trace_family(tau: float, mesh: "Mesh", tolerance: "Tolerance", until: float
         fam = _trace_natural(tau, mesh, tolerance, until)
         if fam is not None:
             return fam
-    from atl_ocp.ocp.continuation import ContinuationOptions, explore
+    from atl_ocp.ocp.follow import ContinuationOptions, follow
+    from atl_ocp.solving.continuation import loop_start
     from atl_ocp.solving.solve import solve_loop
 
     problem = loop_problem(mesh)
     opts = ContinuationOptions()
-    newton = problem.newton(replace(opts.newton, tol=min(opts.newton.tol, tolerance.constraints)))
     sol0 = solve_loop(DELTA_START, tau, mesh=mesh, tolerance=tolerance, branch="any", refine=0)
-    path: list = [np.r_[sol0.w, sol0.delta]]
-    ex = explore(problem, newton, sol0.w, (sol0.delta, tau), 0, opts, tolerance, upper=0.5 - opts.end_margin,
-                 upper_reason="region B's length 1 - 2 delta tends to zero (delta -> 1/2)", path=path,
-                 passing=until)
-    X = np.array(path)
+    above = [0]
+
+    def passing(w, p):  # stop two points beyond the overlap asked about (all select_branch needs)
+        if until is not None and p[0] > until:
+            above[0] += 1
+            if above[0] == 2:
+                return f"stopped two points beyond delta={until:.8g}"
+        return ""
+
+    br = follow(problem, loop_start(sol0), "delta", method="arclength", bounds=(-math.inf, 0.5 - opts.end_margin),
+                options=opts, tolerance=tolerance, stop=passing, stop_at_fold=True, land=False)
     n = problem.n
-    d = X[:, n]
+    d = br.values
+    if br.stopped_by == "bounds":
+        end, reason = 0.5 - opts.end_margin, "region B's length 1 - 2 delta tends to zero (delta -> 1/2)"
+    elif br.stopped_by == "fold":
+        end, reason = br.folds[0].value, br.end
+    else:
+        end, reason = float(d[-1]), br.end
     keep = np.r_[True, np.diff(d) > 0]  # the trace runs upward in delta up to the fold
-    X, d = X[keep], d[keep]
-    fold = ex.value_end if ex.reason.startswith("fold") else None
-    complete = until is None or not ex.reason.startswith("stopped")
-    return Family(tau, mesh, float(ex.value_end), ex.reason, fold, d, X[:, problem.index.s1], X[:, :n], complete)
+    W, d = br.w[keep], d[keep]
+    fold = end if br.stopped_by == "fold" else None
+    complete = until is None or br.stopped_by != "stop"
+    return Family(tau, mesh, float(end), reason, fold, d, W[:, problem.index.s1], W[:, :n], complete)
 
 
 def _families(sol: "LoopSolution", mesh: "Mesh"):

@@ -47,13 +47,8 @@ from typing import Any, Callable, Sequence
 import numpy as np
 
 from atl_ocp.ocp.collocation import Mesh
-from atl_ocp.ocp.continuation import (  # noqa: F401  (hermite_weights: old name _hermite_weights)
-    ContinuationOptions,
-    Predictor,
-    explore,
-    hermite_weights as _hermite_weights,
-)
-from atl_ocp.ocp.newton import NewtonCorrector
+from atl_ocp.ocp.follow import ContinuationOptions, FollowError, follow
+from atl_ocp.ocp.solve import Solved
 from atl_ocp.solving.curves import (  # noqa: F401  (re-exported: their old home)
     CRITERIA,
     CSV_COLUMNS,
@@ -141,130 +136,6 @@ def _gamma(sol: LoopSolution, criterion: str, at_fold: bool = False) -> float:
     return float(sol.gamma(criterion))
 
 
-class _Natural(Predictor):
-    """Natural continuation in delta: the :class:`~atl_ocp.ocp.continuation.Predictor`, Newton (or IPOPT), step control."""
-
-    def __init__(self, problem: LoopProblem, tau: float, opts: ContinuationOptions, tol: Tolerance,
-                 newton: NewtonCorrector, jump_guard: float | None = None) -> None:
-        self.P, self.tau, self.opts, self.tol, self.nc = problem, tau, opts, tol, newton
-        # a Newton correction larger than jump_guard times the step from the last point counts as a failure
-        # (the corrector may have left the branch); None: no such check
-        self.jump_guard = jump_guard
-        self.h = opts.initial_step
-        self.failed = 0
-        self.time_certify = 0.0
-        self.time_ipopt = 0.0
-        self.last_failure = ""
-        self.effort = 0  # Newton steps of the last correction (step control)
-        self._reset_history()
-
-    def predict(self, sol: LoopSolution, dw: np.ndarray | None, delta: float) -> np.ndarray:
-        """Predictor at ``delta`` from the last points (:meth:`~atl_ocp.ocp.continuation.Predictor.predict_at`)."""
-        return self.predict_at(sol.delta, sol.w, dw, delta, lambda: self.tangent(sol))
-
-    def _certify(self, w, delta, status, iters, elapsed, certificate=None):
-        t = time.perf_counter()
-        try:
-            return build_solution(self.P, w, None, delta, self.tau, self.tol, status, iters, elapsed,
-                                  certificate=certificate)
-        finally:
-            self.time_certify += time.perf_counter() - t
-
-    def step(self, sol: LoopSolution, dw: np.ndarray | None, delta: float):
-        """One corrector solve at ``delta`` from ``sol`` (``dw``: its tangent, None if not known).
-
-        Returns (solution, tangent at the solution or None, iterations, corrector); solution None on failure.
-        """
-        t0 = time.perf_counter()
-        self.last_failure = ""
-        if self.opts.corrector == "newton":
-            pred = self.predict(sol, dw, delta)
-            r = self.nc.solve_certified(pred, delta, self.tau, tangent=not self.tangent_free)
-            if r.converged and self.jump_guard is not None:
-                moved, corrected = float(np.max(np.abs(r.w - sol.w))), float(np.max(np.abs(r.w - pred)))
-                if not corrected <= self.jump_guard * moved:
-                    self.last_failure = (f"Newton's correction {corrected:.3g} exceeds {self.jump_guard:g} times the "
-                                         f"step {moved:.3g} from the last point (it may have left the branch)")
-                    return None, None, r.iterations, "newton"
-            if r.converged:
-                try:
-                    s = self._certify(r.w, delta, "Newton: converged", r.iterations, time.perf_counter() - t0,
-                                      certificate=(r.ode, r.violation))
-                    if 0.0 < s.s1 < s.s2 < 1.0:
-                        self.effort = r.iterations
-                        return s, r.tangent, r.iterations, "newton"
-                    self.last_failure = f"Newton: free boundaries out of order (s1={s.s1:.6g}, s2={s.s2:.6g})"
-                except SolveError as exc:
-                    self.last_failure = f"Newton converged but not certified: {exc}"
-            else:
-                self.last_failure = f"Newton: {r.reason} after {r.iterations} steps, max|g|={r.violation:.3g}"
-            if not self.opts.ipopt_fallback:
-                return None, None, r.iterations, "newton"
-        t = time.perf_counter()
-        try:
-            if self.opts.corrector == "ipopt":
-                # IPOPT as the corrector, from the same predictor as Newton's
-                w, _lam, status, iters, ok, viol = _solve_on(self.P, self.predict(sol, dw, delta), sol.lam_g, delta,
-                                                             self.tau, self.tol, newton_first=False)
-                if not ok:
-                    raise SolveError(delta, self.tau, status, viol, "IPOPT corrector did not converge")
-                s = self._certify(w, delta, status, iters, time.perf_counter() - t0)
-            else:  # the fallback after Newton failed: IPOPT from the last solved loop
-                s = solve_loop(delta, self.tau, guess=sol, mesh=self.P.mesh, tolerance=self.tol, solver="ipopt")
-        except SolveError as exc:
-            self.last_failure += ("; " if self.last_failure else "") + f"IPOPT: {exc}"
-            return None, None, 0, "ipopt"
-        finally:
-            self.time_ipopt += time.perf_counter() - t
-        self.effort = s.iterations
-        return s, None, s.iterations, "ipopt"
-
-    def tangent(self, sol: LoopSolution) -> np.ndarray:
-        """``dw/d delta`` at ``sol`` from a fresh factorisation (the compiled step's sparse QR at ``sol``, the
-        function the corrector calls: no SuperLU, so a curve needs neither SciPy nor ``g``, ``jac_w``, ``jac_p``).
-
-        Raises
-        ------
-        RuntimeError
-            If the Jacobian is singular there (the tangent is not finite).
-        """
-        _w, dw, _ode, _viol = self.P.certified_step(sol.w, sol.delta, self.tau, tangent=True, k=0)
-        if not np.all(np.isfinite(dw)):
-            raise RuntimeError(f"singular Jacobian at delta={sol.delta:g}, tau={self.tau:g}: no tangent")
-        return dw
-
-    def reach(self, sol: LoopSolution, dw: np.ndarray | None, target: float):
-        """Continue from ``sol`` to exactly ``target``; returns (solution, tangent or None, iterations, corrector)."""
-        total = 0
-        corr = "newton"
-        while sol.delta != target:
-            rest = target - sol.delta
-            h = min(self.h, rest)
-            # land on the target rather than leave a sliver of a step (round-off in the sums of steps)
-            d_next = target if h >= rest - 1e-9 * max(1.0, abs(target)) else sol.delta + h
-            new, dw_new, it, corr = self.step(sol, dw, d_next)
-            total += it
-            if new is None:
-                self.failed += 1
-                self.h = h / 2
-                if self.h < self.opts.min_step:
-                    raise ContinuationError(sol.delta, self.tau, target,
-                                            f"step fell below {self.opts.min_step:g} after repeated corrector "
-                                            f"failures (last tried delta={d_next:.10g}: {self.last_failure}); the "
-                                            f"family may fold or end here, or the mesh may be too coarse")
-                continue
-            sol = new
-            # the corrector's tangent is that of its last factorisation, one Newton step from the solution;
-            # None if the predictor needed none (it factorises one if it does after all)
-            dw = dw_new
-            self._push(sol.delta, sol.w, dw)
-            if self.effort <= self.opts.easy_iterations:
-                self.h = min(max(self.h, h) * self.opts.grow, self.opts.max_step)
-            elif self.effort > self.opts.slow_iterations:
-                self.h = h / 2
-        return sol, dw, total, corr
-
-
 def trace_limit_curve(
     tau: float,
     *,
@@ -336,37 +207,45 @@ def trace_limit_curve(
 
     sol0 = solve_loop(delta_min, tau, mesh=mesh, tolerance=tol)  # cold: circle, then homotopy in tau
     timings = {"cold_start": time.perf_counter() - t_start}
+    start = loop_start(sol0)
     cap = max_overlap(tau)
     folds: list[Fold] = []
     fold_w = None
     if delta_max is None:
         t_ex = time.perf_counter()
-        ex = explore(problem, newton, sol0.w, (sol0.delta, tau), 0, opts, tol, upper=0.5 - opts.end_margin,
-                     upper_reason="region B's length 1 - 2 delta tends to zero (delta -> 1/2)")
+        ex = follow(problem, start, "delta", method="arclength", bounds=(-math.inf, 0.5 - opts.end_margin),
+                    options=opts, tolerance=tol, stop_at_fold=True, land=False)
         timings["explore"] = time.perf_counter() - t_ex
         newton.reset_timings()
         cap_end = cap - opts.end_margin
-        for d_f, w_f in ex.folds:
+        for f in ex.folds:
             try:
-                sf = build_solution(problem, w_f, np.zeros(problem.n), d_f, tau, tol, "fold (pseudo-arclength)", 0, 0.0)
+                sf = build_solution(problem, f.w, np.zeros(problem.n), f.value, tau, tol, "fold (pseudo-arclength)",
+                                    0, 0.0)
                 g_f = _gamma(sf, criterion, at_fold=True)
                 note = "the energy release rate diverges at a fold" if math.isnan(g_f) else ""
             except SolveError as exc:
                 g_f, note = math.nan, f"fold point not certified: {exc}"
-            folds.append(Fold(d_f, g_f, d_f >= cap, note))
-        if ex.value_end < cap_end:
-            delta_end, reason = ex.value_end, ex.reason
-            if ex.folds and ex.value_end == ex.folds[0][0]:
-                fold_w = ex.folds[0][1]
+            folds.append(Fold(f.value, g_f, f.value >= cap, note))
+        if ex.stopped_by == "bounds":
+            value_end, why = 0.5 - opts.end_margin, "region B's length 1 - 2 delta tends to zero (delta -> 1/2)"
+        elif ex.stopped_by == "fold":
+            value_end, why = ex.folds[0].value, ex.end
+        else:
+            value_end, why = float(ex.values[-1]), ex.end
+        if value_end < cap_end:
+            delta_end, reason = value_end, why
+            if ex.stopped_by == "fold":
+                fold_w = ex.folds[0].w
         else:
             delta_end = cap_end
             if tau > 0 and ex.folds:
                 reason = (f"cap (1 - tau)/2 = {cap:.6g} less {opts.end_margin:g}: region B, of length 1 - 2 delta, "
                           f"becomes shorter than the thickness; the family goes on to a fold at "
-                          f"delta={ex.folds[0][0]:.8g} {'beyond the cap' if ex.folds[0][0] >= cap else 'within the margin'}")
+                          f"delta={ex.folds[0].value:.8g} {'beyond the cap' if ex.folds[0].value >= cap else 'within the margin'}")
             elif tau > 0:
                 reason = (f"cap (1 - tau)/2 = {cap:.6g} less {opts.end_margin:g}: region B, of length 1 - 2 delta, "
-                          f"becomes shorter than the thickness; beyond it: {ex.reason}")
+                          f"becomes shorter than the thickness; beyond it: {why}")
             else:
                 reason = f"region B's length 1 - 2 delta tends to zero (delta -> 1/2); stopped {opts.end_margin:g} short"
     else:
@@ -378,33 +257,48 @@ def trace_limit_curve(
     targets = np.linspace(delta_min, delta_end, points)
     targets[0], targets[-1] = delta_min, delta_end
 
-    nat = _Natural(problem, tau, opts, tol, newton)
-    sols: list[LoopSolution] = []
-    iters: list[int] = []
-    corrs: list[str] = []
-    is_fold: list[bool] = []
-    sol, dw = sol0, nat.tangent(sol0)
-    for i, target in enumerate(targets):
+    sols: list[LoopSolution] = [sol0]
+    iters: list[int] = [sol0.iterations]
+    corrs: list[str] = ["ipopt"]
+    if callback is not None:
+        callback(0, sol0)
+
+    def solution(i, pt):
         if i == 0:
-            s, it, corr = sol0, sol0.iterations, "ipopt"
-        elif i == points - 1 and fold_w is not None:
-            s = build_solution(problem, fold_w, np.zeros(problem.n), float(target), tau, tol,
-                               "fold (pseudo-arclength)", 0, 0.0)
-            it, corr = 0, "newton"
-        else:
-            s, dw, it, corr = nat.reach(sol, dw, float(target))
-        sol = s
+            return
+        status = "Newton: converged" if pt.corrector.startswith("newton") else "IPOPT (warm start)"
+        s = build_solution(problem, pt.w, None, float(pt.p[0]), tau, tol, status, pt.iterations, 0.0,
+                           certificate=pt.certificate)
         sols.append(s)
-        iters.append(it)
-        corrs.append(corr)
-        is_fold.append(i == points - 1 and fold_w is not None)
+        iters.append(pt.iterations)
+        corrs.append("ipopt" if pt.corrector == "ipopt" else "newton")
         if callback is not None:
             callback(i, s)
 
+    natural_targets = targets[1:-1] if fold_w is not None else targets[1:]
+    br = None
+    if len(natural_targets):
+        try:
+            br = follow(problem, start, "delta", to=natural_targets, options=opts, tolerance=tol, callback=solution)
+        except FollowError as exc:
+            raise ContinuationError(float(exc.branch.values[-1]), tau, exc.target,
+                                    f"step fell below {opts.min_step:g} after repeated corrector failures (last: "
+                                    f"{exc.status}); the family may fold or end here, or the mesh may be too "
+                                    f"coarse") from None
+    if fold_w is not None:
+        s = build_solution(problem, fold_w, np.zeros(problem.n), float(targets[-1]), tau, tol,
+                           "fold (pseudo-arclength)", 0, 0.0)
+        sols.append(s)
+        iters.append(0)
+        corrs.append("newton")
+        if callback is not None:
+            callback(points - 1, s)
+    is_fold = [False] * (points - 1) + [fold_w is not None]
+
     for k, v in newton.timings.items():
         timings[f"newton_{k}"] = v
-    timings["certification"] = nat.time_certify
-    timings["ipopt"] = nat.time_ipopt
+    timings["certification"] = br.timings.get("certification", 0.0) if br is not None else 0.0
+    timings["ipopt"] = br.timings.get("ipopt", 0.0) if br is not None else 0.0
     arr = lambda f: np.array([f(s) for s in sols], dtype=float)  # noqa: E731
     return LimitCurve(
         tau=tau,
@@ -424,9 +318,15 @@ def trace_limit_curve(
         mesh=mesh,
         tolerance=tol,
         elapsed=time.perf_counter() - t_start,
-        failed_steps=nat.failed,
+        failed_steps=br.failed_steps if br is not None else 0,
         timings=timings,
     )
+
+
+def loop_start(sol: LoopSolution) -> Solved:
+    """A loop solution as the start of :func:`~atl_ocp.ocp.follow.follow` on the loop problem."""
+    return Solved(np.asarray(sol.w), (float(sol.delta), float(sol.tau)), float(sol.residual), "", sol.status,
+                  int(sol.iterations), sol.tolerance)
 
 
 def _trace_one(args: tuple) -> LimitCurve:

@@ -17,7 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from atl_ocp.ocp.collocation import Mesh
-from atl_ocp.ocp.continuation import ContinuationOptions, explore
+from atl_ocp.ocp.follow import follow
 from atl_ocp.ocp.folds import fold_curve
 from atl_ocp.ocp.tolerance import Tolerance
 from atl_ocp.physics import loop as model
@@ -118,12 +118,15 @@ def trace_fold_curve(tau_start: float = 0.021, tau_max: float = TAU_MAX, *, mesh
     tol = tolerance or Tolerance()
     P = loop_problem(mesh)
     sol = solve_loop(delta_start, tau_start, mesh=mesh, tolerance=tol)
-    ex = explore(P, P.newton(), sol.w, (sol.delta, tau_start), 0, ContinuationOptions(), tol, upper=0.5 - 1e-6,
-                 upper_reason="no fold before delta = 1/2")
+    from atl_ocp.solving.continuation import loop_start
+
+    ex = follow(P, loop_start(sol), "delta", method="arclength", bounds=(-math.inf, 0.5 - 1e-6), tolerance=tol,
+                stop_at_fold=True, land=False)
     if not ex.folds:
+        why = "no fold before delta = 1/2" if ex.stopped_by == "bounds" else ex.end
         raise SolveError(delta_start, tau_start, "no fold", math.nan,
-                         f"the family at tau={tau_start:g} has no fold before delta=1/2 ({ex.reason})")
-    d, w = ex.folds[0]
+                         f"the family at tau={tau_start:g} has no fold before delta=1/2 ({why})")
+    d, w = ex.folds[0].value, ex.folds[0].w
     p = (d, tau_start)
     rows, turns = [], []
     end = ""

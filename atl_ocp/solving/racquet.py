@@ -3,9 +3,9 @@
 Zero thickness is solved directly from the declaration's guess (the layer's
 :func:`~atl_ocp.ocp.solve.solve`: Newton, IPOPT if Newton fails, certified);
 a thickness by the layer's natural continuation in ``tau = t/ell`` from there
-(:func:`~atl_ocp.ocp.continuation.natural`), or by Newton's method from a
+(:func:`~atl_ocp.ocp.follow.follow`), or by Newton's method from a
 racquet at a nearby thickness. The fold of the family in ``tau`` is found by
-the layer's pseudo-arclength :func:`~atl_ocp.ocp.continuation.explore`.
+the layer's pseudo-arclength :func:`~atl_ocp.ocp.follow.follow`.
 All lengths are in units of ``ell = sqrt(K/G_c)``.
 """
 
@@ -18,8 +18,8 @@ from functools import lru_cache
 import numpy as np
 
 from atl_ocp.ocp.collocation import Mesh
-from atl_ocp.ocp.continuation import ContinuationFailed, ContinuationOptions, NaturalResult, explore, natural
-from atl_ocp.ocp.solve import ProblemSolveError, certificate_of, solve
+from atl_ocp.ocp.follow import FollowError, follow
+from atl_ocp.ocp.solve import ProblemSolveError, certificate_of, solve, solved
 from atl_ocp.ocp.tolerance import Tolerance
 from atl_ocp.ocp.transcription import Transcription, transcribe
 from atl_ocp.physics import racquet as model
@@ -168,12 +168,14 @@ def _zero_thickness(mesh: Mesh, criterion: str, tol: Tolerance) -> np.ndarray:
         raise RacquetSolveError("racquet", {"t_over_ell": 0.0}, f"criterion {criterion}: {exc.status}") from None
 
 
-def _continue(tr: Transcription, criterion: str, taus, tol: Tolerance, start=None) -> NaturalResult:
+def _continue(tr: Transcription, criterion: str, taus, tol: Tolerance, start=None) -> np.ndarray:
+    """The racquets at ``taus`` by the engine's natural continuation in tau (the start's point dropped)."""
     chi = float(ARMS_COUNTED[criterion])
     tau0, w0 = start if start is not None else (0.0, _zero_thickness(tr.mesh, criterion, tol))
     try:
-        return natural(tr, w0, (tau0, chi), "tau", [float(t) for t in taus], tolerance=tol)
-    except ContinuationFailed as exc:
+        br = follow(tr, solved(tr, w0, (tau0, chi), tol), "tau", to=[float(t) for t in taus], tolerance=tol)
+        return br.w[1:]
+    except (FollowError, ProblemSolveError) as exc:
         fold = racquet_fold(criterion, tr.mesh, tol)
         raise RacquetSolveError("racquet", {"t_over_ell": float(max(taus))},
                                 f"criterion {criterion}: {exc} (the family folds at t/ell = {fold:.8g})") from None
@@ -185,7 +187,7 @@ def solve_racquet(t_over_ell: float = 0.0, criterion: str = "paper", mesh: Mesh 
 
     Zero thickness is solved directly from :func:`racquet_guess`; a thickness
     by natural continuation in ``tau`` from there (the layer's
-    :func:`~atl_ocp.ocp.continuation.natural`), or by Newton's method from
+    :func:`~atl_ocp.ocp.follow.follow`), or by Newton's method from
     ``start`` (a racquet at a nearby thickness) with the continuation from
     ``start`` if that fails.
 
@@ -226,11 +228,11 @@ def solve_racquet(t_over_ell: float = 0.0, criterion: str = "paper", mesh: Mesh 
         try:
             w = solve(tr, (tau, float(ARMS_COUNTED[criterion])), start.w, tolerance=tol).w
         except ProblemSolveError:
-            w = _continue(tr, criterion, [tau], tol, start=(start.tau, start.w)).w[-1]
+            w = _continue(tr, criterion, [tau], tol, start=(start.tau, start.w))[-1]
     elif tau == 0.0:
         w = _zero_thickness(mesh, criterion, tol)
     else:
-        w = _continue(tr, criterion, [tau], tol).w[-1]
+        w = _continue(tr, criterion, [tau], tol)[-1]
     return _solution(tr, w, tau, criterion, tol)
 
 
@@ -291,7 +293,7 @@ def racquet_factor_curve(taus, criterion: str = "paper", mesh: Mesh | None = Non
     mesh = mesh or DEFAULT_MESH
     tol = tolerance or Tolerance()
     tr = transcribe(RACQUET, mesh)
-    ws = _continue(tr, criterion, taus, tol).w if taus[-1] > 0 else [_zero_thickness(mesh, criterion, tol)]
+    ws = _continue(tr, criterion, taus, tol) if taus[-1] > 0 else [_zero_thickness(mesh, criterion, tol)]
     sols = [_solution(tr, w, t, criterion, tol) for t, w in zip(taus, ws)]
     col = lambda name: np.array([getattr(s, name) for s in sols])  # noqa: E731
     return RacquetCurve(np.array(taus), col("c"), col("c_outer"), col("head_length"), col("strip_length"),
@@ -302,7 +304,7 @@ def racquet_factor_curve(taus, criterion: str = "paper", mesh: Mesh | None = Non
 def racquet_fold(criterion: str = "paper", mesh: Mesh | None = None, tolerance: Tolerance | None = None) -> float:
     """The thickness ``t/ell`` at which the family of racquets folds (no racquet beyond it).
 
-    Found by the layer's pseudo-arclength :func:`~atl_ocp.ocp.continuation.explore`
+    Found by the layer's pseudo-arclength :func:`~atl_ocp.ocp.follow.follow`
     from ``tau = 0``. By the scaling of :mod:`atl_ocp.physics.racquet` the
     paper's fold is the energy criterion's divided by ``sqrt(2)``.
 
@@ -327,7 +329,9 @@ def racquet_fold(criterion: str = "paper", mesh: Mesh | None = None, tolerance: 
     tr = transcribe(RACQUET, mesh)
     p0 = (0.0, float(ARMS_COUNTED[criterion]))
     w0 = _zero_thickness(mesh, criterion, tol)
-    ex = explore(tr, tr.newton(), w0, p0, 0, ContinuationOptions(), tol, upper=10.0)
+    ex = follow(tr, solved(tr, w0, p0, tol), "tau", method="arclength", bounds=(-math.inf, 10.0), tolerance=tol,
+                stop_at_fold=True, land=False)
     if not ex.folds:
-        raise RacquetSolveError("racquet", {"t_over_ell": ex.value_end}, f"criterion {criterion}: no fold ({ex.reason})")
-    return float(ex.folds[0][0])
+        raise RacquetSolveError("racquet", {"t_over_ell": float(ex.values[-1])},
+                                f"criterion {criterion}: no fold ({ex.end})")
+    return float(ex.folds[0].value)

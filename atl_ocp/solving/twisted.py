@@ -22,7 +22,8 @@ import numpy as np
 
 from atl_ocp.ocp.collocation import Mesh
 from atl_ocp.ocp.newton import NewtonOptions
-from atl_ocp.ocp.solve import ProblemSolveError, solve
+from atl_ocp.ocp.follow import ContinuationOptions, FollowError, follow
+from atl_ocp.ocp.solve import ProblemSolveError, solve, solved
 from atl_ocp.ocp.transcription import Transcription, transcribe
 from atl_ocp.physics import rod
 from atl_ocp.problems import twisted as decl
@@ -40,6 +41,10 @@ MAX_TAU = 0.1
 #: Overlap at which the twisted circle starts the homotopy for n >= 1.
 _DELTA_START = 0.02
 _NEWTON = NewtonOptions(tol=1e-10, max_iter=25, max_growth=10.0)
+#: Step control of the twisted loops' curves in delta: steps of at most 0.02 whatever the spacing of the points
+#: asked for (a longer Newton jump can land on another equilibrium), Newton with sparse LU, no IPOPT.
+CURVE_STEPS = ContinuationOptions(initial_step=0.01, max_step=0.02, min_step=1e-7, corrector="newton-lu",
+                                  ipopt_fallback=False, newton=_NEWTON)
 
 
 class TwistedSolveError(SolveError):
@@ -179,36 +184,43 @@ def _newton(tr: Transcription, w0: np.ndarray, p: tuple, tol: Tolerance) -> tupl
         return None, exc.status
 
 
-def _continue(tr: Transcription, w: np.ndarray, p0: tuple, p1: tuple, tol: Tolerance,
-              steps: int, log: bool = False, grow: bool = True) -> tuple[np.ndarray | None, str]:
-    """Newton continuation from ``p0`` (solved: ``w``) to ``p1``, secant predictor, step halving.
+def homotopy(tr: Transcription, w: np.ndarray, p0: tuple, p1: tuple, tol: Tolerance, steps: int,
+             log: bool = False, grow: bool = True) -> tuple[np.ndarray | None, str]:
+    """Continue the solution ``w`` at ``p0`` to ``p1`` (one parameter moves) by the engine's natural method.
 
-    ``grow=False`` never lets a step exceed ``1/steps`` of the way (a long
-    Newton jump can land on another branch of equilibria).
+    ``steps`` sets the first step (``1/steps`` of the way); ``log`` steps
+    through ``steps`` geometrically spaced values (a stiffness ratio over
+    decades); ``grow=False`` never lets a step exceed ``1/steps`` of the way
+    (a long Newton jump can land on another branch of equilibria). Newton
+    with SciPy's sparse LU, no IPOPT. Returns ``(w, "converged")`` or
+    ``(None, why)``.
     """
-    a0, a1 = np.asarray(p0, float), np.asarray(p1, float)
-    moving = a0 != a1
-
-    def at(t: float) -> tuple:
-        if log:  # geometric in the parameters that move (all positive then)
-            return tuple(np.where(moving, a0 * np.abs(a1 / np.where(moving, a0, 1.0)) ** t, a0))
-        return tuple(a0 + t * (a1 - a0))
-
-    t, h, w_prev, t_prev = 0.0, 1.0 / steps, None, None
-    why = ""
-    while t < 1.0 - 1e-14:
-        h = min(h, 1.0 - t)
-        pt = at(t + h)
-        pred = w if w_prev is None else w + (w - w_prev) * (h / (t - t_prev))
-        w_new, why = _newton(tr, pred, pt, tol)
-        if w_new is None:
-            h *= 0.5
-            if h < 1e-4 / steps:
-                return None, why
-            continue
-        w_prev, t_prev, w, t = w, t, w_new, t + h
-        h = h * 1.5 if grow else min(1.5 * h, 1.0 / steps)
-    return w, "converged"
+    moving = [i for i, (a, b) in enumerate(zip(p0, p1)) if a != b]
+    if not moving:
+        return w, "converged"
+    if len(moving) > 1:
+        raise ValueError("one parameter at a time")
+    k = moving[0]
+    a, b = float(p0[k]), float(p1[k])
+    span = abs(b - a)
+    if log:
+        targets = [float(v) for v in np.geomspace(a, b, steps + 1)[1:]]
+        first = largest = span
+    elif grow:
+        targets, first, largest = [b], span / steps, span
+    else:
+        targets = [float(v) for v in np.linspace(a, b, steps + 1)[1:]]
+        first = largest = span / steps
+    targets[-1] = b
+    opts = ContinuationOptions(initial_step=first, max_step=largest, min_step=min(first, 1e-4 * span / steps),
+                               grow=1.5, corrector="newton-lu", ipopt_fallback=False, newton=_NEWTON)
+    try:
+        br = follow(tr, solved(tr, w, p0, tol), k, to=targets, options=opts, tolerance=tol)
+    except ProblemSolveError as exc:
+        return None, f"the start is not a solution: {exc.status}"
+    except FollowError as exc:
+        return None, exc.status
+    return br.w[-1].copy(), "converged"
 
 
 def _planar_start(tr: Transcription, delta: float, beta: float, c: float, tol: Tolerance):
@@ -280,7 +292,7 @@ def solve_twisted(delta: float, tau: float = 0.0, half_twists: int = 1, beta: fl
         b0 = 1.0 if beta == 1.0 else (1.05 if beta > 1.0 else 0.95)
         w, why = _newton(tr, tr.guess(0.0, 1.0, c), (0.0, b0, c), tol)
         if w is not None and beta != b0:
-            w, why = _continue(tr, w, (0.0, b0, c), (0.0, beta, c), tol, steps=max(2, int(abs(math.log(beta)) * 2)),
+            w, why = homotopy(tr, w, (0.0, b0, c), (0.0, beta, c), tol, steps=max(2, int(abs(math.log(beta)) * 2)),
                                log=True)
         if w is None:
             raise fail(f"ring without overlap: {why}")
@@ -296,12 +308,12 @@ def solve_twisted(delta: float, tau: float = 0.0, half_twists: int = 1, beta: fl
         if w is None:
             raise fail(f"twisted circle at beta=1, delta={d0:.3g}: {why}")
         if beta != 1.0:
-            w, why = _continue(tr, w, (d0, 1.0, c), (d0, beta, c), tol, steps=max(2, int(abs(math.log(beta)) * 2)),
+            w, why = homotopy(tr, w, (d0, 1.0, c), (d0, beta, c), tol, steps=max(2, int(abs(math.log(beta)) * 2)),
                                log=True)
             if w is None:
                 raise fail(f"homotopy in beta at delta={d0:.3g}: {why}")
         if delta != d0:
-            w, why = _continue(tr, w, (d0, beta, c), (delta, beta, c), tol, steps=max(2, int(delta / 0.03)))
+            w, why = homotopy(tr, w, (d0, beta, c), (delta, beta, c), tol, steps=max(2, int(delta / 0.03)))
             if w is None:
                 raise fail(f"homotopy in delta: {why}")
         status = "twisted circle, homotopy in beta then delta, Newton"
@@ -381,20 +393,22 @@ def twisted_curve(deltas, half_twists: int = 1, beta: float = 100.0, c: float = 
                           writhe_points=writhe_points)
     out = [first]
     tol = first.tolerance
-    tr = transcribe(decl.twisted_declaration(int(half_twists)), first.mesh)
-    w = first.w
-    for d_prev, d in zip(deltas, deltas[1:]):
+    for d in deltas[1:]:
         check_twisted_inputs(d, 0.0, half_twists, beta, c)
-        if d_prev == 0.0:  # the ring has its own declaration: restart
-            sol = solve_twisted(d, 0.0, half_twists, beta, c, mesh=first.mesh, tolerance=tol,
-                                writhe_points=writhe_points)
-            w = sol.w
-        else:
-            w_new, why = _continue(tr, w, (d_prev, beta, c), (d, beta, c), tol, steps=1)
-            if w_new is None:
-                raise TwistedSolveError(d, half_twists, beta, c, f"continuation from delta={d_prev:.6g}: {why}",
-                                        float("nan"))
-            w = w_new
-            sol = build_solution(tr, w, d, half_twists, beta, c, tol, "continuation in delta, Newton", writhe_points)
-        out.append(sol)
+    if deltas[0] == 0.0 and len(deltas) > 1:  # the ring has its own declaration: the curve starts after it
+        return out + twisted_curve(deltas[1:], half_twists, beta, c, mesh=first.mesh, tolerance=tol,
+                                   writhe_points=writhe_points)
+    if len(deltas) == 1:
+        return out
+    tr = transcribe(decl.twisted_declaration(int(half_twists)), first.mesh)
+    try:
+        br = follow(tr, solved(tr, first.w, (deltas[0], beta, c), tol), "delta", to=deltas[1:], options=CURVE_STEPS,
+                    tolerance=tol)
+    except FollowError as exc:
+        raise TwistedSolveError(exc.target, half_twists, beta, c,
+                                f"continuation from delta={exc.branch.values[-1]:.6g}: {exc.status}",
+                                float("nan")) from None
+    for w, p in zip(br.w[1:], br.p[1:]):
+        out.append(build_solution(tr, w, float(p[0]), half_twists, beta, c, tol, "continuation in delta, Newton",
+                                  writhe_points))
     return out

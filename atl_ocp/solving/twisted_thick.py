@@ -37,8 +37,10 @@ from atl_ocp.physics import rod
 from atl_ocp.problems import twisted as thin
 from atl_ocp.problems import twisted_thick as decl
 from atl_ocp.solving.solve import Tolerance
-from atl_ocp.solving.twisted import (DEFAULT_MESH, MAX_TAU, TwistedSolution, TwistedSolveError, _continue, _newton,
-                                     check_twisted_inputs)
+from atl_ocp.ocp.follow import Branch, ContinuationOptions, FollowError, follow
+from atl_ocp.ocp.solve import solved
+from atl_ocp.solving.twisted import (CURVE_STEPS, DEFAULT_MESH, MAX_TAU, TwistedSolution, TwistedSolveError,
+                                     _newton, check_twisted_inputs, homotopy)
 
 __all__ = ["solve_twisted_thick", "build_thick_solution", "ribbon_twist", "MAX_TAU", "thick_curve", "energy_release",
            "peeling_ratio"]
@@ -274,7 +276,7 @@ def solve_twisted_thick(delta: float, tau: float, half_twists: int = 1, beta: fl
         t0 = min(tau, _TAU_START)
         w, why = _newton(tr, w0, (delta, t0, beta, c), path_tol)
         if w is not None and t0 < tau:
-            w, why = _continue(tr, w, (delta, t0, beta, c), (delta, tau, beta, c), path_tol,
+            w, why = homotopy(tr, w, (delta, t0, beta, c), (delta, tau, beta, c), path_tol,
                                steps=max(2, math.ceil(math.log(tau / t0) / math.log(1.05))), log=True, grow=False)
         if w is not None:
             w, why = _newton(tr, w, (delta, tau, beta, c), tol)
@@ -297,39 +299,41 @@ def thick_curve(deltas, tau: float, half_twists: int = 1, beta: float = 100.0, c
     first = solve_twisted_thick(deltas[0], tau, half_twists, beta, c, mesh=mesh, tolerance=tolerance,
                                 writhe_points=writhe_points)
     out, tol = [first], first.tolerance
-    tr = transcribe(decl.thick_declaration(int(half_twists)), first.mesh)
-    w = first.w
-    for d_prev, d in zip(deltas, deltas[1:]):
+    for d in deltas[1:]:
         check_twisted_inputs(d, tau, half_twists, beta, c)
-        w_new, why = _continue(tr, w, (d_prev, tau, beta, c), (d, tau, beta, c), tol, steps=1)
-        if w_new is None:
-            err = TwistedSolveError(d, half_twists, beta, c,
-                                    f"tau={tau:.10g}: continuation from delta={d_prev:.6g}: {why}", float("nan"))
-            err.tau = tau
-            raise err
-        w = w_new
-        out.append(build_thick_solution(tr, w, d, tau, half_twists, beta, c, tol, "continuation in delta, Newton",
-                                        writhe_points))
+    if len(deltas) == 1:
+        return out
+    tr = transcribe(decl.thick_declaration(int(half_twists)), first.mesh)
+    try:
+        br = follow(tr, solved(tr, first.w, (deltas[0], tau, beta, c), tol), "delta", to=deltas[1:],
+                    options=CURVE_STEPS, tolerance=tol)
+    except FollowError as exc:
+        err = TwistedSolveError(exc.target, half_twists, beta, c, f"tau={tau:.10g}: continuation from "
+                                f"delta={exc.branch.values[-1]:.6g}: {exc.status}", float("nan"))
+        err.tau = tau
+        raise err from None
+    for w, p in zip(br.w[1:], br.p[1:]):
+        out.append(build_thick_solution(tr, w, float(p[0]), tau, half_twists, beta, c, tol,
+                                        "continuation in delta, Newton", writhe_points))
     return out
 
 
 def explore_thick(delta0: float, tau: float, half_twists: int = 1, beta: float = 100.0, c: float = 1.0,
                   upper: float = 0.46, mesh: Mesh | None = None, tolerance: Tolerance | None = None,
-                  writhe_points: int = 400, step: float = 0.05):
-    """Pseudo-arclength continuation in delta (:func:`atl_ocp.ocp.continuation.explore`) from ``delta0`` to ``upper``.
+                  writhe_points: int = 400, step: float = 0.05) -> tuple[list, Branch]:
+    """Pseudo-arclength continuation in delta (:func:`atl_ocp.ocp.follow.follow`) from ``delta0`` to ``upper``.
 
-    Passes and reports folds in delta (the first fold ends it), or says where
-    the family ends. Returns ``(solutions along the path, Explored)``.
+    Reports the first fold in delta (which ends it), or says where the
+    family ends. Returns ``(solutions along the path, the Branch)``.
     """
-    from atl_ocp.ocp.continuation import ContinuationOptions, explore
-
     first = solve_twisted_thick(delta0, tau, half_twists, beta, c, mesh=mesh, tolerance=tolerance,
                                 writhe_points=writhe_points)
     tr = transcribe(decl.thick_declaration(int(half_twists)), first.mesh)
     tol = first.tolerance
-    path: list = []
     opts = ContinuationOptions(arclength_step=step, arclength_max_step=step)
-    found = explore(tr, tr.newton(), first.w, (delta0, tau, beta, c), 0, opts, tol, upper=upper, path=path)
-    sols = [first] + [build_thick_solution(tr, X[:tr.n], float(X[tr.n]), tau, half_twists, beta, c, tol,
-                                           "pseudo-arclength in delta", writhe_points) for X in path]
+    found = follow(tr, solved(tr, first.w, (delta0, tau, beta, c), tol), "delta", method="arclength",
+                   bounds=(-math.inf, upper), options=opts, tolerance=tol, stop_at_fold=True, land=False)
+    sols = [first] + [build_thick_solution(tr, w, float(p[0]), tau, half_twists, beta, c, tol,
+                                           "pseudo-arclength in delta", writhe_points)
+                      for w, p in zip(found.w[1:], found.p[1:])]
     return sols, found

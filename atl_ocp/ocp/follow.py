@@ -1,0 +1,692 @@
+"""The path-following engine: one stepping loop for every homotopy, curve, fold and start.
+
+:func:`follow` continues a solution of a transcribed problem in one of its
+parameters and returns a :class:`Branch`. Two methods supply a step to the
+one loop (:func:`run`), which owns the step control (halve on failure, grow
+after an easy correction, halve after a slow one):
+
+* ``"natural"``: the parameter itself is stepped towards each requested
+  value (every target hit exactly); predictor :class:`~atl_ocp.ocp.predictor.Predictor`
+  (quintic through the last six points, Hermite through the last points and
+  their tangents, the tangent); corrector chain: certified compiled Newton
+  steps, then IPOPT warm from the last point, then halving.
+* ``"arclength"``: pseudo-arclength in ``(w, p_k)`` (:mod:`atl_ocp.ocp.arclength`):
+  passes folds, locates each (zero of the tangent's ``p_k`` component), and
+  goes on until ``p_k`` leaves ``bounds``, the family ends, a ``stop``
+  callback says so, or ``max_steps``.
+
+A point is accepted only by :meth:`~atl_ocp.ocp.transcription.Transcription.accept`.
+The fold curve in two parameters (:mod:`atl_ocp.ocp.folds`) runs through the
+same loop and the same corrector. Nothing here knows which problem it follows.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field, replace
+from typing import Callable, Literal, Sequence
+
+import numpy as np
+
+from atl_ocp.ocp import arclength as arc
+from atl_ocp.ocp.arclength import FamilySystem, scaled_weights, with_value
+from atl_ocp.ocp.newton import NewtonOptions
+from atl_ocp.ocp.predictor import Predictor
+from atl_ocp.ocp.solve import Solved, ipopt_correct
+from atl_ocp.ocp.tolerance import Tolerance
+from atl_ocp.ocp.transcription import Transcription
+
+__all__ = ["ContinuationOptions", "Branch", "BranchFold", "FollowError", "Point", "follow", "run", "Steps"]
+
+#: Largest number of steps any call may take (``max_steps`` is bounded by it).
+MAX_STEPS = 100_000
+
+
+@dataclass(frozen=True)
+class ContinuationOptions:
+    """Step control and correctors of :func:`follow`.
+
+    Parameters
+    ----------
+    initial_step, max_step, min_step : float
+        First, largest and smallest natural step in the parameter (below
+        ``min_step`` the natural method gives up).
+    grow : float
+        Natural step growth after an easy correction.
+    easy_iterations, slow_iterations : int
+        A correction with at most ``easy_iterations`` Newton steps grows the
+        step; one with more than ``slow_iterations`` halves the next step.
+    ipopt_fallback : bool
+        Try IPOPT (warm, from the last point) when Newton fails, before halving.
+    corrector : {"newton", "newton-lu", "ipopt"}
+        First corrector of the natural steps. ``"newton"``: compiled Newton
+        steps that certify each iterate (sparse QR inside CasADi);
+        ``"newton-lu"``: Newton with SciPy's sparse LU, certified once
+        converged (cheaper per step on large systems); ``"ipopt"``: IPOPT
+        from the same predictor (for comparison).
+    end_margin : float
+        Distance kept from the end of a parameter's range when the end of a
+        family is searched for (used by the problems' clients).
+    arclength_step, arclength_max_step, arclength_min_step : float
+        First, largest and smallest pseudo-arclength step (weighted norm,
+        :func:`~atl_ocp.ocp.arclength.scaled_weights`).
+    arclength_grow : float
+        Arclength step growth after an easy correction.
+    arclength_iterations : int
+        Newton steps allowed per arclength correction.
+    jump_guard : float or None
+        A natural step whose Newton correction exceeds ``jump_guard`` times
+        the step from the last point is refused (the corrector may have left
+        the branch); None: no such check.
+    newton : NewtonOptions
+        Stopping rules of the Newton corrector.
+
+    Raises
+    ------
+    ValueError
+        If ``corrector`` is not one of the three, or the steps are not
+        ``0 < min_step <= initial_step <= max_step`` (likewise for the arclength steps).
+    """
+
+    initial_step: float = 0.01
+    max_step: float = 0.05
+    min_step: float = 1e-7
+    grow: float = 2.0
+    easy_iterations: int = 3
+    slow_iterations: int = 6
+    ipopt_fallback: bool = True
+    corrector: Literal["newton", "newton-lu", "ipopt"] = "newton"
+    end_margin: float = 1e-4
+    arclength_step: float = 0.05
+    arclength_max_step: float = 0.5
+    arclength_min_step: float = 1e-9
+    arclength_grow: float = 1.5
+    arclength_iterations: int = 8
+    jump_guard: float | None = None
+    newton: NewtonOptions = field(default_factory=NewtonOptions)
+
+    def __post_init__(self) -> None:
+        if self.corrector not in ("newton", "newton-lu", "ipopt"):
+            raise ValueError(f"corrector must be 'newton', 'newton-lu' or 'ipopt', got {self.corrector!r}")
+        if not (0 < self.min_step <= self.initial_step <= self.max_step):
+            raise ValueError("steps must satisfy 0 < min_step <= initial_step <= max_step")
+        if not (0 < self.arclength_min_step <= self.arclength_step <= self.arclength_max_step):
+            raise ValueError("arclength steps must satisfy 0 < arclength_min_step <= arclength_step <= "
+                             "arclength_max_step")
+        if not (self.grow >= 1.0 and self.arclength_grow >= 1.0):
+            raise ValueError("grow and arclength_grow must be at least 1")
+
+    def steps(self, method: str) -> "Steps":
+        """The step control of ``method`` ("natural" or "arclength")."""
+        if method == "natural":
+            return Steps(self.initial_step, self.max_step, self.min_step, self.grow, self.easy_iterations,
+                         self.slow_iterations)
+        return Steps(self.arclength_step, self.arclength_max_step, self.arclength_min_step, self.arclength_grow,
+                     self.easy_iterations, self.slow_iterations)
+
+
+@dataclass(frozen=True)
+class Steps:
+    """One step control: first, largest, smallest step, growth, and the iteration counts that grow or halve it."""
+
+    initial: float
+    largest: float
+    smallest: float
+    grow: float
+    easy: int
+    slow: int
+
+
+@dataclass(frozen=True)
+class BranchFold:
+    """A fold of a branch: where the followed parameter turns back.
+
+    Attributes
+    ----------
+    value : float
+        The parameter at the fold (refined: the tangent's component vanishes there).
+    w : ndarray
+        The decision vector there.
+    p : tuple of float
+        All parameter values there.
+    index : int
+        The branch point after which the fold lies.
+    """
+
+    value: float
+    w: np.ndarray = field(repr=False)
+    p: tuple
+    index: int
+
+
+@dataclass(frozen=True)
+class Branch:
+    """A followed branch of solutions (the result of :func:`follow`).
+
+    Attributes
+    ----------
+    parameter : str
+        Name of the followed parameter.
+    k : int
+        Its index.
+    method : str
+        ``"natural"`` or ``"arclength"``.
+    w : ndarray, shape (m, n)
+        The accepted points' decision vectors; the start first. The natural
+        method returns the start and one point per target; the arclength
+        method every accepted step.
+    p : ndarray, shape (m, n_p)
+        Their parameter values.
+    residual, violation : ndarray, shape (m,)
+        Each point's certificate (``max(fine-grid ODE residual, max |g|)``) and ``max |g|``.
+    corrector : tuple of str
+        Which corrector accepted each point (``"start"``, ``"newton"``,
+        ``"newton-lu"``, ``"ipopt"``, ``"arclength"``, ``"bound"``).
+    iterations : ndarray of int, shape (m,)
+        Corrector iterations spent on each point (failed tries included).
+    folds : tuple of BranchFold
+        Folds passed (arclength method).
+    end : str
+        Why the branch ends.
+    stopped_by : str
+        The kind of end: ``"targets"``, ``"bounds"``, ``"fold"``, ``"stop"``
+        (the callback), ``"loss"`` (the corrector failed at the smallest
+        step), ``"max_steps"``, ``"start"``.
+    success : bool
+        Whether it reached what was asked (every target; for the arclength
+        method, any end but a failure of the corrector).
+    failed_steps : int
+        Corrections that failed and halved the step.
+    tolerance : Tolerance
+        What every point satisfies.
+    timings : dict
+        Wall time (s) by kind of work.
+    certificates : tuple
+        ``(ode, violation)`` of each point as the corrector evaluated it (for clients that build solutions).
+    """
+
+    parameter: str
+    k: int
+    method: str
+    w: np.ndarray = field(repr=False)
+    p: np.ndarray = field(repr=False)
+    residual: np.ndarray = field(repr=False)
+    violation: np.ndarray = field(repr=False)
+    corrector: tuple = field(repr=False)
+    iterations: np.ndarray = field(repr=False)
+    folds: tuple
+    end: str
+    stopped_by: str
+    success: bool
+    failed_steps: int
+    tolerance: Tolerance
+    timings: dict = field(default_factory=dict, compare=False, repr=False)
+    certificates: tuple = field(default=(), compare=False, repr=False)
+
+    def __len__(self) -> int:
+        return len(self.w)
+
+    @property
+    def values(self) -> np.ndarray:
+        """The followed parameter at each point."""
+        return self.p[:, self.k]
+
+
+class FollowError(RuntimeError):
+    """A branch could not be followed as asked; :attr:`branch` holds what was reached.
+
+    Attributes
+    ----------
+    branch : Branch
+        The partial branch (its ``end`` says where and why it stopped).
+    status : str
+        The corrector's last failure.
+    target : float
+        The value that could not be reached (NaN for the arclength method).
+    """
+
+    def __init__(self, message: str, branch: Branch, status: str, target: float = math.nan) -> None:
+        super().__init__(message)
+        self.branch, self.status, self.target = branch, status, target
+
+
+@dataclass(frozen=True)
+class Point:
+    """One accepted point, as :func:`follow`'s callback receives it.
+
+    Attributes
+    ----------
+    w : ndarray
+        Decision vector.
+    p : tuple of float
+        Parameter values.
+    residual, violation : float
+        Its certificate and ``max |g|``.
+    corrector : str
+        Which corrector accepted it.
+    iterations : int
+        Corrector iterations spent on it.
+    certificate : (ndarray, float) or None
+        ``(ode, violation)`` as the corrector evaluated it, if it did.
+    """
+
+    w: np.ndarray = field(repr=False)
+    p: tuple
+    residual: float
+    violation: float
+    corrector: str
+    iterations: int
+    certificate: tuple | None = field(default=None, repr=False)
+
+
+class _Points:
+    """The accepted points of a branch as they come."""
+
+    def __init__(self) -> None:
+        self.w, self.p, self.res, self.viol, self.corr, self.its, self.certs = [], [], [], [], [], [], []
+
+    def add(self, w, p, res, viol, corr, its, cert=None) -> None:
+        self.w.append(np.array(w, dtype=float, copy=True))
+        self.p.append(tuple(float(x) for x in p))
+        self.res.append(float(res))
+        self.viol.append(float(viol))
+        self.corr.append(corr)
+        self.its.append(int(its))
+        self.certs.append(cert)
+
+    def point(self, i: int) -> Point:
+        return Point(self.w[i], self.p[i], self.res[i], self.viol[i], self.corr[i], self.its[i], self.certs[i])
+
+    def branch(self, parameter, k, method, folds, end, success, failed, tol, timings, kind="") -> Branch:
+        if not kind:
+            kind = "max_steps" if end.startswith("max_steps=") else "stop"
+        return Branch(parameter, k, method, np.array(self.w), np.array(self.p), np.array(self.res),
+                      np.array(self.viol), tuple(self.corr), np.array(self.its, dtype=int), tuple(folds), end,
+                      kind, success, failed, tol, dict(timings), tuple(self.certs))
+
+
+def run(method, steps: Steps, max_steps: int) -> str:
+    """The one stepping loop: ask ``method`` for a correction of size ``h``, accept or halve, grow.
+
+    ``method.attempt(h)`` returns ``(accepted, step_used, iterations)``;
+    ``method.advance()`` records the accepted point and returns a reason to
+    end (empty to go on); ``method.exhausted(h)`` is called when the step
+    falls below ``steps.smallest`` and returns the reason (or raises);
+    ``method.done()`` says before each step whether it has ended.
+
+    Returns
+    -------
+    str
+        Why the loop ended.
+    """
+    h, taken = steps.initial, 0
+    while True:
+        end = method.done()
+        if end:
+            return end
+        if taken >= max_steps:
+            return f"max_steps={max_steps} reached"
+        ok, used, iterations = method.attempt(h)
+        taken += 1
+        if not ok:
+            method.failed += 1
+            h = used / 2
+            if h < steps.smallest:
+                return method.exhausted(h)
+            continue
+        end = method.advance()
+        if end:
+            return end
+        if iterations <= steps.easy:
+            h = min(max(h, used) * steps.grow, steps.largest)
+        elif iterations > steps.slow:
+            h = used / 2
+
+
+class _Natural:
+    """Natural steps towards each target in turn (the predictor and the corrector chain)."""
+
+    def __init__(self, tr, w0, p0, k, targets, opts, tol, nc, points: _Points, callback=None) -> None:
+        self.tr, self.k, self.targets, self.opts, self.tol, self.nc, self.points = tr, k, targets, opts, tol, nc, points
+        self.callback = callback
+        self.p = tuple(p0)
+        self.value, self.w, self.dw = float(p0[k]), np.asarray(w0, dtype=float), None
+        self.pred = Predictor()
+        self.i, self.total, self.failed = 0, 0, 0
+        self.last_failure, self.new = "", None
+        self.name = tr.problem.parameters[k]
+        self.timings = {"certification": 0.0, "ipopt": 0.0}
+
+    def done(self) -> str:
+        while self.i < len(self.targets) and self.value == self.targets[self.i]:
+            self._record()
+        return "every target reached" if self.i == len(self.targets) else ""
+
+    def _record(self) -> None:
+        c = self.cert
+        self.points.add(self.w, with_value(self.p, self.k, self.value), c[0], c[1], self.corr, self.total, c[2])
+        self.i, self.total = self.i + 1, 0
+        if self.callback is not None:
+            self.callback(len(self.points.w) - 1, self.points.point(-1))
+
+    def tangent(self) -> np.ndarray:
+        """``dw/dp_k`` at the last point from a fresh factorisation (the compiled step's, or SuperLU's)."""
+        p = with_value(self.p, self.k, self.value)
+        if self.opts.corrector == "newton-lu":
+            return self.nc.tangent(self.w, *p, refactor=True)[:, self.k]
+        dw = self.tr.certified_step(self.w, *p, tangent=True, k=self.k)[1]
+        if not np.all(np.isfinite(dw)):
+            raise RuntimeError(f"singular Jacobian at {self.name}={self.value:g}: no tangent")
+        return dw
+
+    def attempt(self, h: float):
+        target = self.targets[self.i]
+        rest = target - self.value
+        step = math.copysign(min(h, abs(rest)), rest)
+        # land on the target rather than leave a sliver of a step (round-off in the sums of steps)
+        nxt = target if abs(step) >= abs(rest) - 1e-9 * max(1.0, abs(target)) else self.value + step
+        pn = with_value(self.p, self.k, nxt)
+        self.last_failure = ""
+        guess = self.pred.predict_at(self.value, self.w, self.dw, nxt, self.tangent)
+        its = 0
+        if self.opts.corrector != "ipopt":
+            w, dw, its, cert, why = self._newton(guess, pn)
+            self.total += its
+            if w is not None:
+                return self._accepted(nxt, w, dw, cert, self.opts.corrector, its, abs(step))
+            self.last_failure = why
+            if not self.opts.ipopt_fallback:
+                return False, abs(step), its
+        t = time.perf_counter()
+        # IPOPT from the predictor when it is the corrector, else (the fallback) from the last point
+        w, status, iters, ok = ipopt_correct(self.tr, guess if self.opts.corrector == "ipopt" else self.w, pn,
+                                             self.tol)
+        self.timings["ipopt"] += time.perf_counter() - t
+        self.total += iters
+        if ok:
+            a = self.tr.accept(w, pn, self.tol)
+            if a.ok:
+                return self._accepted(nxt, w, None, (a.residual, a.violation, None), "ipopt", iters, abs(step))
+            status = f"{status}; {a.reason}"
+        self.last_failure += ("; " if self.last_failure else "") + f"IPOPT: {status}"
+        return False, abs(step), its
+
+    def _newton(self, guess, pn):
+        """The Newton corrector: (w, tangent, iterations, (residual, violation, certificate), why) or w None."""
+        if self.opts.corrector == "newton-lu":
+            r = self.nc.solve(guess, *pn)
+            cert, tan = None, None
+        else:
+            r = self.nc.solve_certified(guess, *pn, tangent=not self.pred.tangent_free, k=self.k)
+            cert, tan = (r.ode, r.violation), r.tangent
+        if not r.converged:
+            return None, None, r.iterations, None, f"Newton: {r.reason} after {r.iterations} steps, " \
+                                                    f"max|g|={r.violation:.3g}"
+        if self.opts.jump_guard is not None:
+            moved, corrected = float(np.max(np.abs(r.w - self.w))), float(np.max(np.abs(r.w - guess)))
+            if not corrected <= self.opts.jump_guard * moved:
+                return None, None, r.iterations, None, (
+                    f"Newton's correction {corrected:.3g} exceeds {self.opts.jump_guard:g} times the step "
+                    f"{moved:.3g} from the last point (it may have left the branch)")
+        t = time.perf_counter()
+        a = self.tr.accept(r.w, pn, self.tol, cert)
+        self.timings["certification"] += time.perf_counter() - t
+        if not a.ok:
+            return None, None, r.iterations, None, f"Newton converged but not accepted: {a.reason}"
+        return r.w, tan, r.iterations, (a.residual, a.violation, cert), ""
+
+    def _accepted(self, nxt, w, dw, cert, corr, its, used):
+        self.new = (nxt, w, dw, cert, corr)
+        return True, used, its
+
+    def advance(self) -> str:
+        nxt, w, dw, cert, corr = self.new
+        self.value, self.w, self.dw, self.cert, self.corr = nxt, w, dw, cert, corr
+        self.pred.push(nxt, w, dw)
+        return ""
+
+    def exhausted(self, h: float) -> str:
+        raise _Exhausted(self.targets[self.i], self.last_failure)
+
+
+class _Exhausted(Exception):
+    def __init__(self, target: float, why: str) -> None:
+        self.target, self.why = target, why
+
+
+class Arclength:
+    """Pseudo-arclength steps on a system (:mod:`atl_ocp.ocp.arclength`), folds located and passed.
+
+    Parameters
+    ----------
+    system : System
+        What is followed.
+    X0, t0 : ndarray
+        The start (accepted) and the unit tangent there, oriented the way to go.
+    opts : ContinuationOptions
+        Iteration counts.
+    conv : float
+        The corrector's convergence threshold (``max |r|``).
+    bounds : (float, float)
+        Range of the followed coordinate.
+    record : callable
+        ``record(X, corrector, iterations, residual, violation)`` for each accepted point.
+    stop : callable, optional
+        ``stop(X) -> str``: a reason to end at an accepted point.
+    stop_at_fold : bool
+        End at the first fold (at the refined fold point) instead of passing it.
+    refine_folds : bool
+        Locate each fold (else only its index is recorded).
+    land : bool
+        When a step leaves ``bounds``, land on the bound (the followed
+        coordinate pinned there) and end; else end without that point.
+    on_accept : callable, optional
+        Called with each accepted ``X`` before its tangent (a system may refresh its data).
+    """
+
+    def __init__(self, system, X0, t0, opts, conv, bounds, record, stop=None, stop_at_fold=False,
+                 refine_folds=True, land=True, on_accept=None, describe=None) -> None:
+        self.s, self.X, self.t, self.opts, self.conv = system, X0, t0, opts, conv
+        self.lo, self.hi = bounds
+        self.record, self.stop, self.stop_at_fold, self.refine, self.land = record, stop, stop_at_fold, refine_folds, land
+        self.on_accept = on_accept
+        self.describe = describe or (lambda v, digits=10: f"{v:.{digits}g}")
+        self.folds: list = []  # (X at the fold or None, index of the point after which it lies)
+        self.failed, self.why, self.count = 0, "", 0
+        self.new, self.kind, self.bound = None, "", math.nan
+
+    def done(self) -> str:
+        return ""
+
+    def attempt(self, h: float):
+        Y, it, lu = arc.correct(self.s, self.X, self.t, h, self.conv, self.opts.arclength_iterations)
+        if Y is None:
+            self.why = "corrector did not converge"
+            return False, h, it
+        bad, res, viol = self.s.accept(Y)
+        if bad:
+            self.why = bad
+            return False, h, it
+        self.new = (Y, it, lu, res, viol, h)
+        return True, h, it
+
+    def exhausted(self, h: float) -> str:
+        j = self.s.follow
+        kind = "certification" if ("residual" in self.why or "certificate" in self.why) else "convergence"
+        self.kind = "loss"
+        return f"loss of {kind} at {self.describe(self.X[j], 8)} ({self.why})"
+
+    def advance(self) -> str:
+        Y, it, lu, res, viol, h = self.new
+        j = self.s.follow
+        if not self.lo <= Y[j] <= self.hi:
+            bound = self.bound = self.hi if Y[j] > self.hi else self.lo
+            if self.land:
+                hb = h * (bound - self.X[j]) / (Y[j] - self.X[j])
+                Yb, itb, _ = arc.correct(self.s, self.X, self.t, hb, self.conv, self.opts.arclength_iterations,
+                                         fix=bound)
+                if Yb is not None:
+                    bad, rb, vb = self.s.accept(Yb)
+                    if not bad:
+                        if self.on_accept is not None:
+                            self.on_accept(Yb)
+                        self.record(Yb, "bound", itb, rb, vb)
+            self.kind = "bounds"
+            return f"left the bounds at {self.describe(bound)}"
+        if self.on_accept is not None:
+            self.on_accept(Y)
+        tn = arc.tangent(self.s, Y, self.t, lu)  # from the corrector's last factorisation: enough for a predictor
+        if tn[j] * self.t[j] < 0 or abs(tn[j]) < 0.1 * abs(self.t[j]):
+            # near a turn (the component changes sign or falls fast) decide on the tangent factorised at Y
+            tn = arc.tangent(self.s, Y, self.t)
+        if tn[j] * self.t[j] < 0:
+            if self.refine:
+                Xf = arc.refine_fold(self.s, self.X, self.t, h, self.conv, self.opts.arclength_iterations)
+                self.folds.append((Xf, self.count))
+                if self.stop_at_fold:
+                    self.kind = "fold"
+                    return f"fold of the family at {self.describe(Xf[j])}"
+            else:
+                self.folds.append((None, self.count))
+        self.X, self.t = Y, tn
+        self.count += 1
+        self.record(Y, "arclength", it, res, viol)
+        if self.stop is not None:
+            self.kind = "stop"
+            return self.stop(Y)
+        return ""
+
+
+def _start_tangent(tr, nc, w0, p0, k, system, direction: float) -> np.ndarray:
+    dw = nc.tangent(w0, *p0, refactor=True)[:, k]
+    t = direction * np.r_[dw, 1.0]
+    t /= arc.norm(system, t)
+    return arc.tangent(system, np.r_[w0, p0[k]], t)
+
+
+def follow(tr: Transcription, start: Solved, parameter: int | str, *, to: float | Sequence[float] | None = None,
+           method: Literal["natural", "arclength"] = "natural", bounds: tuple[float, float] | None = None,
+           max_steps: int | None = None, options: ContinuationOptions | None = None,
+           tolerance: Tolerance | None = None, callback: Callable[[int, Point], None] | None = None,
+           direction: int = 1, stop: Callable[[np.ndarray, tuple], str] | None = None,
+           stop_at_fold: bool = False, land: bool = True) -> Branch:
+    """Follow a solution of ``tr`` in one parameter.
+
+    Parameters
+    ----------
+    tr : Transcription
+        The transcribed problem.
+    start : Solved
+        A solution (what :func:`~atl_ocp.ocp.solve.solve` returns); it is
+        accepted again as the branch's first point.
+    parameter : int or str
+        The followed parameter (index or name).
+    to : float or sequence of float, optional
+        Natural method: the value(s) to reach, in order (each hit exactly).
+        Arclength method: not used (see ``bounds``).
+    method : {"natural", "arclength"}
+        Natural continuation in the parameter, or pseudo-arclength (passes folds).
+    bounds : (float, float), optional
+        Arclength method: the range of the parameter; the branch ends where
+        it leaves it (landing on the bound unless ``land`` is False).
+        Default: unbounded.
+    max_steps : int, optional
+        Largest number of corrector tries (default: 10000 for the arclength
+        method, unbounded up to :data:`MAX_STEPS` for the natural one).
+    options : ContinuationOptions, optional
+        Step control and correctors.
+    tolerance : Tolerance, optional
+        The acceptance test's tolerances.
+    callback : callable, optional
+        ``callback(i, point)`` after point ``i`` of the branch is accepted (a :class:`Point`).
+    direction : {1, -1}
+        Arclength method: start towards increasing (1) or decreasing (-1) parameter.
+    stop : callable, optional
+        Arclength method: ``stop(w, p) -> str``, a reason to end at an accepted point (empty to go on).
+    stop_at_fold : bool
+        Arclength method: end at the first fold (at the fold point) instead of passing it.
+    land : bool
+        Arclength method: land on a bound the branch leaves.
+
+    Returns
+    -------
+    Branch
+
+    Raises
+    ------
+    ValueError
+        On a bad parameter, method, target or bound.
+    FollowError
+        If the start is not accepted, or (natural) a target cannot be reached; it carries the partial branch.
+    """
+    k = tr.problem.parameter_index(parameter)
+    opts = options or ContinuationOptions()
+    tol = tolerance or Tolerance()
+    if method not in ("natural", "arclength"):
+        raise ValueError(f"method must be 'natural' or 'arclength', got {method!r}")
+    if max_steps is None:
+        max_steps = MAX_STEPS if method == "natural" else 10_000
+    if isinstance(max_steps, bool) or not isinstance(max_steps, (int, np.integer)) or not 1 <= max_steps <= MAX_STEPS:
+        raise ValueError(f"max_steps must be an integer in [1, {MAX_STEPS}], got {max_steps!r}")
+    name = tr.problem.parameters[k]
+    p0 = tuple(float(v) for v in start.p)
+    w0 = np.asarray(start.w, dtype=float)
+    nc = tr.newton(replace(opts.newton, tol=min(opts.newton.tol, tol.constraints)))
+    points = _Points()
+    a0 = tr.accept(w0, p0, tol)
+    if not a0.ok:
+        raise FollowError(f"{tr.problem.name}: the start at {name}={p0[k]:g} is not a solution ({a0.reason})",
+                          points.branch(name, k, method, (), "the start is not a solution", False, 0, tol, {}, "start"),
+                          a0.reason)
+    points.add(w0, p0, a0.residual, a0.violation, "start", getattr(start, "iterations", 0))
+    if callback is not None:
+        callback(0, points.point(0))
+    t0 = time.perf_counter()
+    if method == "natural":
+        targets = [float(v) for v in np.atleast_1d(np.asarray(to if to is not None else [], dtype=float))]
+        if not targets or not all(math.isfinite(v) for v in targets):
+            raise ValueError("the natural method needs finite target values (to=)")
+        stepper = _Natural(tr, w0, p0, k, targets, opts, tol, nc, points, callback)
+        stepper.cert, stepper.corr = (a0.residual, a0.violation, None), "start"
+        try:
+            end = run(stepper, opts.steps("natural"), max_steps)
+        except _Exhausted as exc:
+            timings = dict(stepper.timings, total=time.perf_counter() - t0)
+            br = points.branch(name, k, method, (), f"could not reach {name}={exc.target:.10g}", False,
+                               stepper.failed, tol, timings, "loss")
+            raise FollowError(f"{tr.problem.name}: could not reach {name}={exc.target:.10g} from "
+                              f"{name}={stepper.value:.10g}: step fell below {opts.min_step:g} after repeated "
+                              f"corrector failures (last: {exc.why})", br, exc.why, exc.target) from None
+        timings = dict(stepper.timings, total=time.perf_counter() - t0)
+        success = stepper.i == len(targets)
+        br = points.branch(name, k, method, (), end, success, stepper.failed, tol, timings,
+                           "targets" if success else "")
+        if not success:
+            raise FollowError(f"{tr.problem.name}: {end} before {name}={targets[stepper.i]:.10g}", br, end,
+                              targets[stepper.i])
+        return br
+    lo, hi = bounds if bounds is not None else (-math.inf, math.inf)
+    if not lo < hi:
+        raise ValueError(f"bounds must satisfy lower < upper, got {bounds!r}")
+    if direction not in (1, -1):
+        raise ValueError(f"direction must be 1 or -1, got {direction!r}")
+    system = FamilySystem(tr, nc, p0, k, scaled_weights(w0), tol)
+    t = _start_tangent(tr, nc, w0, p0, k, system, float(direction))
+    folds: list = []
+
+    def record(X, corr, it, res, viol):
+        points.add(X[:tr.n], system.params(X), res, viol, corr, it)
+        if callback is not None:
+            callback(len(points.w) - 1, points.point(-1))
+
+    stop_X = None if stop is None else (lambda X: stop(X[:tr.n], system.params(X)))
+    stepper = Arclength(system, np.r_[w0, p0[k]], t, opts, min(tol.ipopt, tol.constraints), (lo, hi), record,
+                        stop=stop_X, stop_at_fold=stop_at_fold, land=land,
+                        describe=lambda v, digits=10: f"{name}={v:.{digits}g}")
+    end = run(stepper, opts.steps("arclength"), max_steps)
+    for Xf, i in stepper.folds:
+        folds.append(BranchFold(float(Xf[tr.n]), Xf[:tr.n].copy(), system.params(Xf), i))
+    timings = {"total": time.perf_counter() - t0}
+    kind = stepper.kind if stepper.kind and end != f"max_steps={max_steps} reached" else ""
+    return points.branch(name, k, method, folds, end, kind != "loss", stepper.failed, tol, timings, kind)
