@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from atl_ocp import solve_loop
-from atl_ocp.ocp.follow import follow
+from atl_ocp.ocp.engine import follow
 from atl_ocp.solving.continuation import loop_start
 from atl_ocp.ocp.folds import fold_curve
 from atl_ocp.ocp.tolerance import Tolerance

@@ -18,7 +18,7 @@ import pytest
 from scipy.special import ellipk
 
 from atl_ocp.ocp import FreeBoundaryProblem, Mesh, Phase, transcribe
-from atl_ocp.ocp.follow import follow
+from atl_ocp.ocp import follow
 from atl_ocp.ocp.solve import ProblemSolveError, solve
 from atl_ocp.ocp.tolerance import Tolerance
 
@@ -119,3 +119,43 @@ def test_a_problem_that_is_not_square_is_refused():
                                 conditions=lambda ends, q, p: _conditions(ends, q, p)[:4])
     with pytest.raises(ValueError, match="not square"):
         transcribe(wrong, Mesh(2, 3))
+
+
+# ---------------------------------------------------------------------------
+# the Bratu problem, followed through its fold and back (docs/layer.md)
+
+BRATU = FreeBoundaryProblem(
+    name="bratu",
+    phases=(Phase("u", ("u", "v"), lambda z, q, p: [z.v, -p.lam * ca.exp(z.u)], lambda q, p: 1.0),),
+    unknowns=(), parameters=("lam",),
+    conditions=lambda ends, q, p: [("u(0) = 0", ends.u.start.u), ("u(1) = 0", ends.u.end.u)],
+    guess=lambda tr, p: np.zeros(tr.n))
+
+
+def bratu_exact(theta: float, x: np.ndarray) -> np.ndarray:
+    """u(x) = -2 ln(cosh((x - 1/2) theta/2) / cosh(theta/4)), the solution at lam = theta^2 / (2 cosh^2(theta/4))."""
+    return -2.0 * np.log(np.cosh((x - 0.5) * theta / 2) / np.cosh(theta / 4))
+
+
+def test_bratu_followed_through_its_fold_and_back_against_the_closed_form():
+    from scipy.optimize import brentq
+
+    tr = transcribe(BRATU, Mesh(16, 5))
+    branch = follow(tr, solve(tr, (1.0,)), "lam", method="arclength", bounds=(0.5, 4.0))
+    # the fold: lam_c = 8 x^2 / cosh^2 x with x tanh x = 1
+    x = brentq(lambda x: x * math.tanh(x) - 1.0, 1.0, 1.5)
+    assert len(branch.folds) == 1
+    assert abs(branch.folds[0].value - 8 * x**2 / math.cosh(x) ** 2) < 1e-10
+    # through it and back: up from lam = 1 on the lower branch, down to lam = 0.5 on the upper one
+    lam = branch.values
+    i = int(np.argmax(lam))
+    assert np.all(np.diff(lam[:i + 1]) > 0) and np.all(np.diff(lam[i:]) < 0)
+    assert branch.stopped_by == "bounds" and lam[-1] == pytest.approx(0.5, abs=1e-12)
+    xs = np.linspace(0.0, 1.0, 11)
+    for w, lam_k in zip(branch.w, lam):
+        u = tr.phases["u"].interpolate(w, xs)[0][:, 0]
+        theta = 4.0 * math.acosh(math.exp(u[5] / 2))  # from u(1/2) = 2 ln cosh(theta/4)
+        assert abs(theta**2 / (2 * math.cosh(theta / 4) ** 2) - lam_k) < 1e-9 * max(1.0, theta)
+        np.testing.assert_allclose(u, bratu_exact(theta, xs), atol=1e-9)
+    assert u[5] > 4.0  # the last point is far up the upper branch
+    assert np.all(branch.residual <= 1e-4) and branch.corrector[0] == "start"

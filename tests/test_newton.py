@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from atl_ocp import Mesh, solve_loop
-from atl_ocp.solving.continuation import _hermite_weights
+from atl_ocp.ocp.predictor import hermite_weights as _hermite_weights
 from atl_ocp.ocp.newton import NewtonCorrector, NewtonOptions
 from atl_ocp.problems.loop import loop_problem
 

@@ -1,7 +1,7 @@
 """The reference curves take the same steps as before the path-following engine.
 
 ``tests/data/reference_steps.json`` was written by ``scripts/record_steps.py``
-on main before the stepping loops became one (:mod:`atl_ocp.ocp.follow`): for
+on main before the stepping loops became one (:mod:`atl_ocp.ocp.engine`): for
 each reference curve, every corrector call in order (compiled Newton, IPOPT,
 the arclength corrector), its parameter values, whether it converged and its
 iterations. The engine must try the same values with the same correctors.

@@ -306,7 +306,7 @@ def test_thick_energy_criterion_is_the_derivative_along_the_family():
     """
     from atl_ocp.ocp.transcription import transcribe
     from atl_ocp.problems import twisted_thick as decl
-    from atl_ocp.solving.twisted import _newton
+    from atl_ocp.solving.twisted_thin import newton_at as _newton
     from atl_ocp.solving.twisted_thick import build_thick_solution, peeling_ratio
 
     delta, tau, beta, c, h = 0.2, 0.03, 100.0, 1.0, 1e-4
@@ -374,7 +374,7 @@ def test_thick_start_follows_the_family_from_zero_thickness():
     16.93, energy 37.636, measured); the homotopy in tau at 5 % steps and one at 1 % steps agree.
     """
     from atl_ocp.problems import twisted_thick as thick
-    from atl_ocp.solving.twisted import homotopy
+    from atl_ocp.solving.twisted_thin import homotopy
 
     delta, tau, beta = 0.02, 0.03, 10.0
     sol = solve_twisted(delta, tau, half_twists=1, beta=beta, c=1.0, writhe_points=8)

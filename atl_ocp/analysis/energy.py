@@ -51,7 +51,7 @@ from atl_ocp.analysis.energy_problem import (  # noqa: F401  (re-exported: their
     _trapezoid_increments,
     energy_problem,
 )
-from atl_ocp.solving.solve import SolveError, check_inputs
+from atl_ocp.solving.checks import SolveError, check_inputs
 
 __all__ = [
     "CONSTRAINT_NAMES",

@@ -158,7 +158,7 @@ def run(args: argparse.Namespace) -> int:
     """
     from atl_ocp.statespace.paths import classify
 
-    from atl_ocp.analysis.contact import admissibility_warning
+    from atl_ocp.statespace.admissibility import admissibility_warning
 
     o = classify(args.delta0, args.gamma0, args.tau0, args.criterion, mesh=mesh_from_args(args),
                  cache_dir=args.cache_dir, progress=TableProgress())

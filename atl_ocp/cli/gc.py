@@ -89,7 +89,7 @@ def run(args: argparse.Namespace) -> int:
     """
     from atl_ocp.statespace.adhesion import adhesion_energy, racquet_measurement
 
-    from atl_ocp.analysis.contact import admissibility_warning
+    from atl_ocp.statespace.admissibility import admissibility_warning
 
     kw = {name: getattr(args, flag.replace("-", "_")) for flag, name, _, _ in _INPUTS}
     std = {f"{name}_std": getattr(args, flag.replace("-", "_") + "_std") for flag, name, _, _ in _INPUTS}

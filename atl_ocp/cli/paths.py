@@ -311,7 +311,7 @@ def _warning(o, args) -> str:
     """Why the loop behind a predicted final state is not admissible ("" if it is, or there is none)."""
     if isinstance(o, str) or o.kind == "unravel" or o.delta is None:
         return ""
-    from atl_ocp.analysis.contact import admissibility_warning
+    from atl_ocp.statespace.admissibility import admissibility_warning
 
     x = o.overhang or 0.0
     return admissibility_warning(o.delta, o.tau, overhang=x / (1.0 - x) if x > 0 else 0.0,

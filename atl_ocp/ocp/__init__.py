@@ -6,7 +6,7 @@ from the declaration alone the layer builds, once per mesh and cached
 (:func:`transcribe`), the collocation NLP and IPOPT, the reduced Newton
 system, the compiled certified Newton steps and the fine-grid certificate,
 and follows it in any parameter with one path-following engine
-(:func:`follow`, :mod:`atl_ocp.ocp.follow`: natural or pseudo-arclength,
+(:func:`follow`, :mod:`atl_ocp.ocp.engine`: natural or pseudo-arclength,
 folds passed and located), which also continues a fold in two parameters
 (:mod:`atl_ocp.ocp.folds`).
 The layer never names a problem; the loop (:mod:`atl_ocp.problems.loop`)
@@ -17,11 +17,11 @@ from atl_ocp.ocp.collocation import Mesh
 from atl_ocp.ocp.declaration import FreeBoundaryProblem, Named, Phase
 from atl_ocp.ocp.tolerance import Tolerance
 
-__all__ = ["Mesh", "FreeBoundaryProblem", "Named", "Phase", "Tolerance", "transcribe", "Transcription", "solve",
+__all__ = ["Mesh", "FreeBoundaryProblem", "Named", "Phase", "Tolerance", "transcribe", "Transcription",
            "Solved", "follow", "Branch", "FollowError", "ContinuationOptions", "fold_curve"]
 
-_LAZY = {"transcribe": "transcription", "Transcription": "transcription", "solve": "solve", "Solved": "solve",
-         "follow": "follow", "Branch": "follow", "FollowError": "follow", "ContinuationOptions": "follow",
+_LAZY = {"transcribe": "transcription", "Transcription": "transcription", "Solved": "solve",
+         "follow": "engine", "Branch": "engine", "FollowError": "engine", "ContinuationOptions": "engine",
          "fold_curve": "folds"}
 
 

@@ -10,7 +10,7 @@ phases' end states, ``q`` and ``p``. Nothing here knows a mesh: the
 :class:`~atl_ocp.ocp.transcription.Transcription` of a mesh builds the NLP,
 IPOPT, the reduced Newton system, the compiled certified steps and the
 fine-grid certificate from the declaration alone, and
-:func:`atl_ocp.ocp.follow.follow` continues any problem in any one parameter.
+:func:`atl_ocp.ocp.engine.follow` continues any problem in any one parameter.
 
 Example: the clamped-free elastica under a follower-free tip load (a toy
 problem with a closed form; see ``tests/test_layer.py``)::

@@ -13,7 +13,7 @@ SIAM 2000, ch. 4; the same test function as MATCONT's and AUTO-07p's
 two-parameter fold continuation). The fold curve is the solution set of the
 ``n + 1`` equations ``g = 0, G = 0`` in the ``n + 2`` unknowns
 ``(w, p_k, p_j)`` (:class:`FoldSystem`); the engine's pseudo-arclength
-method (:mod:`atl_ocp.ocp.follow`, the one stepping loop and corrector)
+method (:mod:`atl_ocp.ocp.engine`, the one stepping loop and corrector)
 follows it, so it passes turning points in either parameter. The derivative of ``G`` is
 ``dG/dz = -psi^T (dJ/dz) v`` with ``psi`` from the transposed bordered
 system, one Hessian-vector product evaluated by CasADi. ``b`` and ``c`` are
@@ -187,8 +187,8 @@ def fold_curve(tr: Transcription, w0: np.ndarray, p0: Sequence[float], k: int | 
                stop: Callable[[np.ndarray, tuple], str] | None = None) -> FoldCurve:
     """Continue a fold point ``(w0, p0)`` of the family in ``p_k`` along the second parameter ``p_j``.
 
-    The engine's pseudo-arclength method (:class:`~atl_ocp.ocp.follow.Arclength`
-    in the one loop :func:`~atl_ocp.ocp.follow.run`, the one corrector
+    The engine's pseudo-arclength method (:class:`~atl_ocp.ocp.engine.Arclength`
+    in the one loop :func:`~atl_ocp.ocp.engine.run`, the one corrector
     :func:`~atl_ocp.ocp.arclength.correct`) on :class:`FoldSystem`.
 
     Parameters
@@ -196,7 +196,7 @@ def fold_curve(tr: Transcription, w0: np.ndarray, p0: Sequence[float], k: int | 
     tr : Transcription
         The transcribed problem.
     w0 : ndarray
-        A fold point (for instance from :func:`~atl_ocp.ocp.follow.follow` with ``stop_at_fold``).
+        A fold point (for instance from :func:`~atl_ocp.ocp.engine.follow` with ``stop_at_fold``).
     p0 : sequence of float
         Its parameter values.
     k, j : int or str
@@ -226,7 +226,7 @@ def fold_curve(tr: Transcription, w0: np.ndarray, p0: Sequence[float], k: int | 
     ValueError
         If ``(w0, p0)`` is not a fold point to the tolerance, or an argument is out of range.
     """
-    from atl_ocp.ocp.follow import Arclength, ContinuationOptions, run
+    from atl_ocp.ocp.engine import Arclength, ContinuationOptions, run
 
     tol = tolerance or Tolerance()
     k, j = tr.problem.parameter_index(k), tr.problem.parameter_index(j)

@@ -34,10 +34,11 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from atl_ocp.ocp.evaluate import BufferedEvaluator
-from atl_ocp.ocp.transcription import Transcription
 
 if TYPE_CHECKING:  # pragma: no cover  (SciPy is imported where the SuperLU path runs)
     import scipy.sparse as sps
+
+    from atl_ocp.ocp.transcription import Transcription
     import scipy.sparse.linalg as spla
 
 __all__ = ["NewtonOptions", "NewtonResult", "CertifiedResult", "NewtonCorrector", "newton_corrector"]

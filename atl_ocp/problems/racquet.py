@@ -37,11 +37,8 @@ from atl_ocp.ocp.transcription import Transcription
 from atl_ocp.physics import racquet as model
 
 #: Names of :mod:`atl_ocp.solving.racquet` offered here too (imported on first use: no import cycle).
-_SOLVING = ("DEFAULT_MESH", "RacquetSolution", "RacquetCurve", "RacquetSolveError", "solve_racquet",
-            "racquet_factor_curve", "racquet_fold")
 
-__all__ = ["RACQUET", "head_energy", "head_conditions", "front_condition", "racquet_guess", "racquet_phases",
-           *_SOLVING]
+__all__ = ["RACQUET", "head_energy", "head_conditions", "front_condition", "racquet_guess", "racquet_phases"]
 
 
 def head_conditions(ends, q, p) -> list:
@@ -219,11 +216,3 @@ RACQUET = FreeBoundaryProblem(
     guess=racquet_guess,
     admissible=_admissible,
 )
-
-
-def __getattr__(name: str):
-    if name in _SOLVING:
-        from atl_ocp.solving import racquet as solving
-
-        return getattr(solving, name)
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

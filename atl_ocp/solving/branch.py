@@ -28,7 +28,11 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from atl_ocp.solving.solve import SolveError, loop_problem
+from atl_ocp.problems.loop import loop_problem
+from atl_ocp.solving.certificate import build_solution
+from atl_ocp.solving.checks import BRANCHES, SolveError, max_overlap
+from atl_ocp.solving.plain import solve_unlabelled
+from atl_ocp.solving.solution import loop_start
 
 if TYPE_CHECKING:  # pragma: no cover
     from atl_ocp.ocp.collocation import Mesh
@@ -36,8 +40,6 @@ if TYPE_CHECKING:  # pragma: no cover
 
 __all__ = ["Family", "principal_family", "select_branch", "label_solution", "from_family", "BRANCHES", "DELTA_START", "S1_MATCH"]
 
-#: Values of ``solve_loop(..., branch=)``.
-BRANCHES = ("principal", "other", "any")
 #: Overlap the family is traced from (a circle-like loop at every tau).
 DELTA_START = 0.01
 #: Largest difference in s1 between a solution and the traced family for the same branch.
@@ -150,9 +152,7 @@ def _trace_natural(tau: float, mesh: "Mesh", tolerance: "Tolerance", until: floa
     when a step fails after the step control's halvings (a fold below or just beyond ``until``, or a
     jump), or when the points beyond ``until`` pass the cap: the pseudo-arclength trace decides then.
     """
-    from atl_ocp.ocp.follow import ContinuationOptions, FollowError, follow
-    from atl_ocp.solving.continuation import loop_start
-    from atl_ocp.solving.solve import max_overlap, solve_loop
+    from atl_ocp.ocp.engine import ContinuationOptions, FollowError, follow
 
     opts = replace(ContinuationOptions(), ipopt_fallback=False, jump_guard=JUMP_GUARD)
     beyond = [until + NATURAL_SPACING / 2, until + NATURAL_SPACING]
@@ -162,7 +162,7 @@ def _trace_natural(tau: float, mesh: "Mesh", tolerance: "Tolerance", until: floa
     targets = [float(t) for t in np.linspace(DELTA_START, until, below + 1)[1:]]
     targets[-1] = until
     problem = loop_problem(mesh)
-    sol = solve_loop(DELTA_START, tau, mesh=mesh, tolerance=tolerance, branch="any", refine=0)
+    sol = solve_unlabelled(DELTA_START, tau, mesh=mesh, tolerance=tolerance, refine=0)
     try:
         br = follow(problem, loop_start(sol), "delta", to=targets + beyond, options=opts, tolerance=tolerance)
     except (FollowError, RuntimeError):
@@ -181,13 +181,11 @@ def _trace_family(tau: float, mesh: "Mesh", tolerance: "Tolerance", until: float
         fam = _trace_natural(tau, mesh, tolerance, until)
         if fam is not None:
             return fam
-    from atl_ocp.ocp.follow import ContinuationOptions, follow
-    from atl_ocp.solving.continuation import loop_start
-    from atl_ocp.solving.solve import solve_loop
+    from atl_ocp.ocp.engine import ContinuationOptions, follow
 
     problem = loop_problem(mesh)
     opts = ContinuationOptions()
-    sol0 = solve_loop(DELTA_START, tau, mesh=mesh, tolerance=tolerance, branch="any", refine=0)
+    sol0 = solve_unlabelled(DELTA_START, tau, mesh=mesh, tolerance=tolerance, refine=0)
     above = [0]
 
     def passing(w, p):  # stop two points beyond the overlap asked about (all select_branch needs)
@@ -254,8 +252,6 @@ def select_branch(sol: "LoopSolution", branch: str, mesh: "Mesh", samples: int =
         ``"principal"``, or ``branch`` is ``"other"`` and the solution is on
         the principal branch.
     """
-    from atl_ocp.solving.solve import solve_loop
-
     if branch == "any" or sol.tau == 0.0:
         return replace(sol, branch="principal" if sol.tau == 0.0 else "unchecked")
     delta, tau = sol.delta, sol.tau
@@ -291,13 +287,10 @@ def select_branch(sol: "LoopSolution", branch: str, mesh: "Mesh", samples: int =
     if branch == "other":
         return replace(sol, branch=f"other (s1={sol.s1:.6g}; the principal loop has s1={s1_family:.6g})")
     # another branch below the fold: re-solve from the family's nearest point, on the solution's mesh
-    from atl_ocp.solving.solve import build_solution
-
     problem = loop_problem(fam.mesh)
     guess = build_solution(problem, fam.nearest_below(delta), None, float(fam.delta[max(
         0, int(np.searchsorted(fam.delta, delta)) - 1)]), tau, sol.tolerance, "family point", 0, 0.0)
-    again = solve_loop(delta, tau, guess=guess, mesh=sol.mesh, tolerance=sol.tolerance, samples=samples,
-                       branch="any")
+    again = solve_unlabelled(delta, tau, guess=guess, mesh=sol.mesh, tolerance=sol.tolerance, samples=samples)
     if abs(again.s1 - s1_family) > 10 * S1_MATCH:
         raise SolveError(delta, tau, "other branch", math.nan,
                          f"the cold solve reached another branch (s1={sol.s1:.6g}) and the solve from the "
@@ -364,7 +357,6 @@ def from_family(delta: float, tau: float, mesh: "Mesh", tolerance: "Tolerance", 
         ``delta``; ``"family ended"`` if its trace ended before ``delta``.
     """
     from atl_ocp.solving.inputs import MAX_INTERVALS
-    from atl_ocp.solving.solve import build_solution, solve_loop
 
     for m in (mesh, mesh.refined(2)):  # a trace that lost its certificate on a coarse mesh may fold on a finer one
         fam = principal_family(tau, m, tolerance)
@@ -383,8 +375,8 @@ def from_family(delta: float, tau: float, mesh: "Mesh", tolerance: "Tolerance", 
     problem = loop_problem(fam.mesh)
     guess = build_solution(problem, fam.w[i], None, float(fam.delta[i]), tau, tolerance, "family point", 0, 0.0)
     guess = replace(guess, branch="principal")
-    sol = solve_loop(delta, tau, guess=guess, mesh=fam.mesh, tolerance=tolerance, samples=samples)
+    sol = solve_unlabelled(delta, tau, guess=guess, mesh=fam.mesh, tolerance=tolerance, samples=samples)
     if fam.mesh != mesh:  # traced on the refined mesh: the result is on the mesh asked for
-        sol = solve_loop(delta, tau, guess=sol, mesh=mesh, tolerance=tolerance, samples=samples)
+        sol = solve_unlabelled(delta, tau, guess=sol, mesh=mesh, tolerance=tolerance, samples=samples)
     return replace(sol, status=sol.status + f" (from the principal family at delta={fam.delta[i]:.6g}: the "
                                             f"homotopy in thickness at this overlap failed)")

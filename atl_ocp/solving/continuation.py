@@ -47,8 +47,7 @@ from typing import Any, Callable, Sequence
 import numpy as np
 
 from atl_ocp.ocp.collocation import Mesh
-from atl_ocp.ocp.follow import ContinuationOptions, FollowError, follow
-from atl_ocp.ocp.solve import Solved
+from atl_ocp.ocp.engine import ContinuationOptions, FollowError, follow
 from atl_ocp.solving.curves import (  # noqa: F401  (re-exported: their old home)
     CRITERIA,
     CSV_COLUMNS,
@@ -60,6 +59,7 @@ from atl_ocp.solving.curves import (  # noqa: F401  (re-exported: their old home
     write_curves_csv,
 )
 from atl_ocp.problems.loop import LoopProblem, loop_problem
+from atl_ocp.solving.solution import loop_start
 from atl_ocp.solving.solve import (
     DEFAULT_MESH,
     LoopSolution,
@@ -321,12 +321,6 @@ def trace_limit_curve(
         failed_steps=br.failed_steps if br is not None else 0,
         timings=timings,
     )
-
-
-def loop_start(sol: LoopSolution) -> Solved:
-    """A loop solution as the start of :func:`~atl_ocp.ocp.follow.follow` on the loop problem."""
-    return Solved(np.asarray(sol.w), (float(sol.delta), float(sol.tau)), float(sol.residual), "", sol.status,
-                  int(sol.iterations), sol.tolerance)
 
 
 def _trace_one(args: tuple) -> LimitCurve:

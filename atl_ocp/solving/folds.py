@@ -17,7 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from atl_ocp.ocp.collocation import Mesh
-from atl_ocp.ocp.follow import follow
+from atl_ocp.ocp.engine import follow
 from atl_ocp.ocp.folds import fold_curve
 from atl_ocp.ocp.tolerance import Tolerance
 from atl_ocp.physics import loop as model

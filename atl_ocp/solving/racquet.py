@@ -3,9 +3,9 @@
 Zero thickness is solved directly from the declaration's guess (the layer's
 :func:`~atl_ocp.ocp.solve.solve`: Newton, IPOPT if Newton fails, certified);
 a thickness by the layer's natural continuation in ``tau = t/ell`` from there
-(:func:`~atl_ocp.ocp.follow.follow`), or by Newton's method from a
+(:func:`~atl_ocp.ocp.engine.follow`), or by Newton's method from a
 racquet at a nearby thickness. The fold of the family in ``tau`` is found by
-the layer's pseudo-arclength :func:`~atl_ocp.ocp.follow.follow`.
+the layer's pseudo-arclength :func:`~atl_ocp.ocp.engine.follow`.
 All lengths are in units of ``ell = sqrt(K/G_c)``.
 """
 
@@ -18,7 +18,7 @@ from functools import lru_cache
 import numpy as np
 
 from atl_ocp.ocp.collocation import Mesh
-from atl_ocp.ocp.follow import FollowError, follow
+from atl_ocp.ocp.engine import FollowError, follow
 from atl_ocp.ocp.solve import ProblemSolveError, certificate_of, solve, solved
 from atl_ocp.ocp.tolerance import Tolerance
 from atl_ocp.ocp.transcription import Transcription, transcribe
@@ -187,7 +187,7 @@ def solve_racquet(t_over_ell: float = 0.0, criterion: str = "paper", mesh: Mesh 
 
     Zero thickness is solved directly from :func:`racquet_guess`; a thickness
     by natural continuation in ``tau`` from there (the layer's
-    :func:`~atl_ocp.ocp.follow.follow`), or by Newton's method from
+    :func:`~atl_ocp.ocp.engine.follow`), or by Newton's method from
     ``start`` (a racquet at a nearby thickness) with the continuation from
     ``start`` if that fails.
 
@@ -304,7 +304,7 @@ def racquet_factor_curve(taus, criterion: str = "paper", mesh: Mesh | None = Non
 def racquet_fold(criterion: str = "paper", mesh: Mesh | None = None, tolerance: Tolerance | None = None) -> float:
     """The thickness ``t/ell`` at which the family of racquets folds (no racquet beyond it).
 
-    Found by the layer's pseudo-arclength :func:`~atl_ocp.ocp.follow.follow`
+    Found by the layer's pseudo-arclength :func:`~atl_ocp.ocp.engine.follow`
     from ``tau = 0``. By the scaling of :mod:`atl_ocp.physics.racquet` the
     paper's fold is the energy criterion's divided by ``sqrt(2)``.
 

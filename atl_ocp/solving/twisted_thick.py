@@ -37,10 +37,10 @@ from atl_ocp.physics import rod
 from atl_ocp.problems import twisted as thin
 from atl_ocp.problems import twisted_thick as decl
 from atl_ocp.solving.solve import Tolerance
-from atl_ocp.ocp.follow import Branch, ContinuationOptions, FollowError, follow
+from atl_ocp.ocp.engine import Branch, ContinuationOptions, FollowError, follow
 from atl_ocp.ocp.solve import solved
-from atl_ocp.solving.twisted import (CURVE_STEPS, DEFAULT_MESH, MAX_TAU, TwistedSolution, TwistedSolveError,
-                                     _newton, check_twisted_inputs, homotopy)
+from atl_ocp.solving.twisted_thin import (CURVE_STEPS, DEFAULT_MESH, MAX_TAU, TwistedSolution, TwistedSolveError,
+                                          check_twisted_inputs, homotopy, newton_at, solve_twisted_thin)
 
 __all__ = ["solve_twisted_thick", "build_thick_solution", "ribbon_twist", "MAX_TAU", "thick_curve", "energy_release",
            "peeling_ratio"]
@@ -256,14 +256,12 @@ def solve_twisted_thick(delta: float, tau: float, half_twists: int = 1, beta: fl
         from atl_ocp.solving.solve import solve_loop
 
         planar = solve_loop(delta, tau, mesh=mesh)
-        w, why = _newton(tr, decl.planar_thick_guess(tr, planar, loop_problem(mesh)), (delta, tau, beta, c), tol)
+        w, why = newton_at(tr, decl.planar_thick_guess(tr, planar, loop_problem(mesh)), (delta, tau, beta, c), tol)
         if w is None:
             raise fail(f"planar start: {why}")
         status = "planar loop with thickness embedded, Newton"
     else:
-        from atl_ocp.solving.twisted import solve_twisted
-
-        sol0 = solve_twisted(delta, 0.0, half_twists, beta, c, mesh=mesh, tolerance=tol, writhe_points=8)
+        sol0 = solve_twisted_thin(delta, 0.0, half_twists, beta, c, mesh=mesh, tolerance=tol, writhe_points=8)
         thin_tr = transcribe(thin.twisted_declaration(int(half_twists)), mesh)
         w0 = decl.thin_to_thick_guess(tr, thin_tr, sol0.w, beta, c)
         # A homotopy in tau from a thin loop, each step at most 5 % in tau: a direct Newton jump from the
@@ -274,12 +272,12 @@ def solve_twisted_thick(delta: float, tau: float, half_twists: int = 1, beta: fl
         # that the mesh does not resolve at the thinnest tau, and the loop returned is certified in full.
         path_tol = dataclasses.replace(tol, residual=max(tol.residual, _PATH_RESIDUAL))
         t0 = min(tau, _TAU_START)
-        w, why = _newton(tr, w0, (delta, t0, beta, c), path_tol)
+        w, why = newton_at(tr, w0, (delta, t0, beta, c), path_tol)
         if w is not None and t0 < tau:
             w, why = homotopy(tr, w, (delta, t0, beta, c), (delta, tau, beta, c), path_tol,
                                steps=max(2, math.ceil(math.log(tau / t0) / math.log(1.05))), log=True, grow=False)
         if w is not None:
-            w, why = _newton(tr, w, (delta, tau, beta, c), tol)
+            w, why = newton_at(tr, w, (delta, tau, beta, c), tol)
         if w is None:
             raise fail(f"start from the zero-thickness loop: {why}")
         status = "zero-thickness twisted loop as the start, Newton homotopy in tau"
@@ -321,7 +319,7 @@ def thick_curve(deltas, tau: float, half_twists: int = 1, beta: float = 100.0, c
 def explore_thick(delta0: float, tau: float, half_twists: int = 1, beta: float = 100.0, c: float = 1.0,
                   upper: float = 0.46, mesh: Mesh | None = None, tolerance: Tolerance | None = None,
                   writhe_points: int = 400, step: float = 0.05) -> tuple[list, Branch]:
-    """Pseudo-arclength continuation in delta (:func:`atl_ocp.ocp.follow.follow`) from ``delta0`` to ``upper``.
+    """Pseudo-arclength continuation in delta (:func:`atl_ocp.ocp.engine.follow`) from ``delta0`` to ``upper``.
 
     Reports the first fold in delta (which ends it), or says where the
     family ends. Returns ``(solutions along the path, the Branch)``.
