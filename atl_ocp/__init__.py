@@ -44,8 +44,6 @@ if _sys.argv and (_os.path.basename(_sys.argv[0]) == "atl"
 import importlib  # noqa: E402
 from typing import Any  # noqa: E402
 
-from atl_ocp import _compat  # noqa: E402
-
 __version__ = "0.2.0"
 
 #: Public name -> module that defines it (imported on first access).
@@ -75,7 +73,6 @@ _LAZY: dict[str, str] = {
 
 __all__ = [*_LAZY, "__version__"]
 
-_compat.install()
 
 
 def __getattr__(name: str) -> Any:

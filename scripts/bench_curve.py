@@ -48,7 +48,7 @@ from scipy.integrate import solve_bvp
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from atl_ocp import Mesh, solve_loop  # noqa: E402
-from atl_ocp import model  # noqa: E402
+from atl_ocp.physics import loop as model  # noqa: E402
 from atl_ocp.ocp.collocation import lagrange_basis  # noqa: E402
 from atl_ocp.solving.continuation import ContinuationOptions, trace_limit_curve  # noqa: E402
 from atl_ocp.problems.loop import loop_problem  # noqa: E402
@@ -280,7 +280,7 @@ def step_breakdown(P, curve, tau):
     combines their outputs)."""
     import casadi as ca
 
-    from atl_ocp.problems.loop import BufferedEvaluator
+    from atl_ocp.ocp.evaluate import BufferedEvaluator
 
     i = len(curve.delta) // 2
     s = solve_loop(float(curve.delta[i]), tau, mesh=P.mesh)

@@ -9,7 +9,6 @@ from atl_ocp import solve_loop
 from atl_ocp.ocp.engine import follow
 from atl_ocp.solving.continuation import loop_start
 from atl_ocp.ocp.folds import fold_curve
-from atl_ocp.ocp.tolerance import Tolerance
 from atl_ocp.problems.loop import loop_problem
 from atl_ocp.solving.solve import DEFAULT_MESH
 

@@ -6,7 +6,7 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from atl_ocp import model
+from atl_ocp.physics import loop as model
 
 
 def test_mbar_derivative_matches_finite_difference():

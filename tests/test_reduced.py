@@ -3,7 +3,8 @@
 import numpy as np
 import pytest
 
-from atl_ocp import Mesh, model, solve_loop
+from atl_ocp import Mesh, solve_loop
+from atl_ocp.physics import loop as model
 from atl_ocp.problems.loop import loop_problem
 from atl_ocp.ocp.reduced import quadrature_states
 

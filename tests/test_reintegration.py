@@ -12,7 +12,8 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from atl_ocp import model, solve_loop
+from atl_ocp import solve_loop
+from atl_ocp.physics import loop as model
 from atl_ocp.problems.loop import loop_problem
 
 

@@ -24,7 +24,8 @@ from typing import Sequence
 import numpy as np
 
 from atl_ocp.ocp.collocation import Mesh
-from atl_ocp.analysis.energy import DEFAULT_ELEMENTS, FRONTS, EnergySolution, energy_problem, minimise_energy, solution_from
+from atl_ocp.analysis.energy import EnergySolution, minimise_energy, solution_from
+from atl_ocp.analysis.energy_problem import DEFAULT_ELEMENTS, FRONTS, energy_problem
 from atl_ocp.analysis.energy_release import energy_sensitivity
 from atl_ocp.problems.loop import loop_problem
 from atl_ocp.solving.solve import LoopSolution, SolveError, solve_loop

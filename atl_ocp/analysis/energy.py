@@ -40,28 +40,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from atl_ocp.analysis.energy_problem import (  # noqa: F401  (re-exported: their old home)
-    CONSTRAINT_NAMES,
-    DEFAULT_ELEMENTS,
-    FRONTS,
-    IPOPT_OPTIONS,
-    EnergyLayout,
-    EnergyProblem,
-    _energy_terms,
-    _trapezoid_increments,
-    energy_problem,
-)
+from atl_ocp.analysis.energy_problem import DEFAULT_ELEMENTS, EnergyProblem, energy_problem
 from atl_ocp.solving.checks import SolveError, check_inputs
 
-__all__ = [
-    "CONSTRAINT_NAMES",
-    "EnergyLayout",
-    "EnergyProblem",
-    "EnergySolution",
-    "energy_problem",
-    "minimise_energy",
-    "DEFAULT_ELEMENTS",
-]
+__all__ = ["EnergySolution", "minimise_energy", "solution_from"]
+
 
 @dataclass(frozen=True)
 class EnergySolution:

@@ -23,7 +23,8 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from atl_ocp.analysis.energy import EnergyProblem, EnergySolution, energy_problem
+from atl_ocp.analysis.energy import EnergySolution
+from atl_ocp.analysis.energy_problem import EnergyProblem, energy_problem
 
 if TYPE_CHECKING:  # pragma: no cover
     from typing import Sequence

@@ -20,7 +20,7 @@ import numpy as np
 from atl_ocp.ocp.tolerance import Tolerance
 from atl_ocp.ocp.transcription import Transcription
 
-__all__ = ["System", "FamilySystem", "scaled_weights", "correct", "tangent", "refine_fold", "with_value"]
+__all__ = ["System", "FamilySystem", "Arclength", "scaled_weights", "correct", "tangent", "refine_fold", "with_value"]
 
 
 def with_value(p: Sequence[float], k: int, value: float) -> tuple[float, ...]:
@@ -128,7 +128,8 @@ def correct(system: System, X0: np.ndarray, t: np.ndarray, h: float, conv: float
     With ``fix``, the last equation pins the followed coordinate to ``fix``
     instead (from the same predictor). A factorisation is kept for the next
     step while each step cuts the residual at least tenfold (chord steps).
-    Converged at ``max |r| <= conv`` after at least one step. Returns
+    Converged at ``max |r| <= conv`` after at least one step (``r`` divided
+    by the system's ``residual_scale(X0)`` where it has one). Returns
     ``(X, iterations, lu)`` with the last factorisation (of an iterate a few
     chord steps from ``X`` at most), or ``(None, iterations, None)``.
     """
@@ -138,11 +139,12 @@ def correct(system: System, X0: np.ndarray, t: np.ndarray, h: float, conv: float
         row = np.zeros(m + 1)
         row[system.follow] = 1.0
     X = X0 + h * t
+    scale = system.residual_scale(X0) if hasattr(system, "residual_scale") else 1.0
     lu, prev = None, math.inf
     for it in range(max_iter + 1):
         last = (X[system.follow] - fix) if fix is not None else np.sum(row * (X - X0)) - h
         r = np.r_[system.residual(X), last]
-        viol = float(np.max(np.abs(r))) if np.all(np.isfinite(r)) else math.inf
+        viol = float(np.max(np.abs(r) / scale)) if np.all(np.isfinite(r)) else math.inf
         if not math.isfinite(viol):
             return None, it, None
         if viol <= conv and it > 0:
@@ -197,3 +199,106 @@ def refine_fold(system: System, X0: np.ndarray, t0: np.ndarray, h: float, conv: 
         if hi - lo < 1e-13 * h:
             break
     return best
+
+
+class Arclength:
+    """The engine's pseudo-arclength method on a system: steps for :func:`~atl_ocp.ocp.engine.run`, folds located and passed.
+
+    Parameters
+    ----------
+    system : System
+        What is followed.
+    X0, t0 : ndarray
+        The start (accepted) and the unit tangent there, oriented the way to go.
+    opts : ContinuationOptions
+        Iteration counts.
+    conv : float
+        The corrector's convergence threshold (``max |r|``).
+    bounds : (float, float)
+        Range of the followed coordinate.
+    record : callable
+        ``record(X, corrector, iterations, residual, violation)`` for each accepted point.
+    stop : callable, optional
+        ``stop(X) -> str``: a reason to end at an accepted point.
+    stop_at_fold : bool
+        End at the first fold (at the refined fold point) instead of passing it.
+    refine_folds : bool
+        Locate each fold (else only its index is recorded).
+    land : bool
+        When a step leaves ``bounds``, land on the bound (the followed
+        coordinate pinned there) and end; else end without that point.
+    on_accept : callable, optional
+        Called with each accepted ``X`` before its tangent (a system may refresh its data).
+    """
+
+    def __init__(self, system, X0, t0, opts, conv, bounds, record, stop=None, stop_at_fold=False,
+                 refine_folds=True, land=True, on_accept=None, describe=None) -> None:
+        self.s, self.X, self.t, self.opts, self.conv = system, X0, t0, opts, conv
+        self.lo, self.hi = bounds
+        self.record, self.stop, self.stop_at_fold, self.refine, self.land = record, stop, stop_at_fold, refine_folds, land
+        self.on_accept = on_accept
+        self.describe = describe or (lambda v, digits=10: f"{v:.{digits}g}")
+        self.folds: list = []  # (X at the fold or None, index of the point after which it lies)
+        self.failed, self.why, self.count = 0, "", 0
+        self.new, self.kind, self.bound = None, "", math.nan
+
+    def done(self) -> str:
+        return ""
+
+    def attempt(self, h: float):
+        Y, it, lu = correct(self.s, self.X, self.t, h, self.conv, self.opts.arclength_iterations)
+        if Y is None:
+            self.why = "corrector did not converge"
+            return False, h, it
+        bad, res, viol = self.s.accept(Y)
+        if bad:
+            self.why = bad
+            return False, h, it
+        self.new = (Y, it, lu, res, viol, h)
+        return True, h, it
+
+    def exhausted(self, h: float) -> str:
+        j = self.s.follow
+        kind = "certification" if ("residual" in self.why or "certificate" in self.why) else "convergence"
+        self.kind = "loss"
+        return f"loss of {kind} at {self.describe(self.X[j], 8)} ({self.why})"
+
+    def advance(self) -> str:
+        Y, it, lu, res, viol, h = self.new
+        j = self.s.follow
+        if not self.lo <= Y[j] <= self.hi:
+            bound = self.bound = self.hi if Y[j] > self.hi else self.lo
+            if self.land:
+                hb = h * (bound - self.X[j]) / (Y[j] - self.X[j])
+                Yb, itb, _ = correct(self.s, self.X, self.t, hb, self.conv, self.opts.arclength_iterations,
+                                         fix=bound)
+                if Yb is not None:
+                    bad, rb, vb = self.s.accept(Yb)
+                    if not bad:
+                        if self.on_accept is not None:
+                            self.on_accept(Yb)
+                        self.record(Yb, "bound", itb, rb, vb)
+            self.kind = "bounds"
+            return f"left the bounds at {self.describe(bound)}"
+        if self.on_accept is not None:
+            self.on_accept(Y)
+        tn = tangent(self.s, Y, self.t, lu)  # from the corrector's last factorisation: enough for a predictor
+        if tn[j] * self.t[j] < 0 or abs(tn[j]) < 0.1 * abs(self.t[j]):
+            # near a turn (the component changes sign or falls fast) decide on the tangent factorised at Y
+            tn = tangent(self.s, Y, self.t)
+        if tn[j] * self.t[j] < 0:
+            if self.refine:
+                Xf = refine_fold(self.s, self.X, self.t, h, self.conv, self.opts.arclength_iterations)
+                self.folds.append((Xf, self.count))
+                if self.stop_at_fold:
+                    self.kind = "fold"
+                    return f"fold of the family at {self.describe(Xf[j])}"
+            else:
+                self.folds.append((None, self.count))
+        self.X, self.t = Y, tn
+        self.count += 1
+        self.record(Y, "arclength", it, res, viol)
+        if self.stop is not None:
+            self.kind = "stop"
+            return self.stop(Y)
+        return ""

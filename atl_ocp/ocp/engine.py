@@ -30,14 +30,16 @@ from typing import Callable, Literal, Sequence
 import numpy as np
 
 from atl_ocp.ocp import arclength as arc
-from atl_ocp.ocp.arclength import FamilySystem, scaled_weights, with_value
+from atl_ocp.ocp.arclength import Arclength, FamilySystem, scaled_weights, with_value
+from atl_ocp.ocp.branch import Branch, BranchFold, FollowError, Point, Points as _Points
 from atl_ocp.ocp.newton import NewtonOptions
 from atl_ocp.ocp.predictor import Predictor
 from atl_ocp.ocp.solve import Solved, ipopt_correct
 from atl_ocp.ocp.tolerance import Tolerance
 from atl_ocp.ocp.transcription import Transcription
 
-__all__ = ["ContinuationOptions", "Branch", "BranchFold", "FollowError", "Point", "follow", "run", "Steps"]
+__all__ = ["ContinuationOptions", "Branch", "BranchFold", "FollowError", "Point", "follow", "run", "Steps",
+           "Arclength"]
 
 #: Largest number of steps any call may take (``max_steps`` is bounded by it).
 MAX_STEPS = 100_000
@@ -136,174 +138,6 @@ class Steps:
     grow: float
     easy: int
     slow: int
-
-
-@dataclass(frozen=True)
-class BranchFold:
-    """A fold of a branch: where the followed parameter turns back.
-
-    Attributes
-    ----------
-    value : float
-        The parameter at the fold (refined: the tangent's component vanishes there).
-    w : ndarray
-        The decision vector there.
-    p : tuple of float
-        All parameter values there.
-    index : int
-        The branch point after which the fold lies.
-    """
-
-    value: float
-    w: np.ndarray = field(repr=False)
-    p: tuple
-    index: int
-
-
-@dataclass(frozen=True)
-class Branch:
-    """A followed branch of solutions (the result of :func:`follow`).
-
-    Attributes
-    ----------
-    parameter : str
-        Name of the followed parameter.
-    k : int
-        Its index.
-    method : str
-        ``"natural"`` or ``"arclength"``.
-    w : ndarray, shape (m, n)
-        The accepted points' decision vectors; the start first. The natural
-        method returns the start and one point per target; the arclength
-        method every accepted step.
-    p : ndarray, shape (m, n_p)
-        Their parameter values.
-    residual, violation : ndarray, shape (m,)
-        Each point's certificate (``max(fine-grid ODE residual, max |g|)``) and ``max |g|``.
-    corrector : tuple of str
-        Which corrector accepted each point (``"start"``, ``"newton"``,
-        ``"newton-lu"``, ``"ipopt"``, ``"arclength"``, ``"bound"``).
-    iterations : ndarray of int, shape (m,)
-        Corrector iterations spent on each point (failed tries included).
-    folds : tuple of BranchFold
-        Folds passed (arclength method).
-    end : str
-        Why the branch ends.
-    stopped_by : str
-        The kind of end: ``"targets"``, ``"bounds"``, ``"fold"``, ``"stop"``
-        (the callback), ``"loss"`` (the corrector failed at the smallest
-        step), ``"max_steps"``, ``"start"``.
-    success : bool
-        Whether it reached what was asked (every target; for the arclength
-        method, any end but a failure of the corrector).
-    failed_steps : int
-        Corrections that failed and halved the step.
-    tolerance : Tolerance
-        What every point satisfies.
-    timings : dict
-        Wall time (s) by kind of work.
-    certificates : tuple
-        ``(ode, violation)`` of each point as the corrector evaluated it (for clients that build solutions).
-    """
-
-    parameter: str
-    k: int
-    method: str
-    w: np.ndarray = field(repr=False)
-    p: np.ndarray = field(repr=False)
-    residual: np.ndarray = field(repr=False)
-    violation: np.ndarray = field(repr=False)
-    corrector: tuple = field(repr=False)
-    iterations: np.ndarray = field(repr=False)
-    folds: tuple
-    end: str
-    stopped_by: str
-    success: bool
-    failed_steps: int
-    tolerance: Tolerance
-    timings: dict = field(default_factory=dict, compare=False, repr=False)
-    certificates: tuple = field(default=(), compare=False, repr=False)
-
-    def __len__(self) -> int:
-        return len(self.w)
-
-    @property
-    def values(self) -> np.ndarray:
-        """The followed parameter at each point."""
-        return self.p[:, self.k]
-
-
-class FollowError(RuntimeError):
-    """A branch could not be followed as asked; :attr:`branch` holds what was reached.
-
-    Attributes
-    ----------
-    branch : Branch
-        The partial branch (its ``end`` says where and why it stopped).
-    status : str
-        The corrector's last failure.
-    target : float
-        The value that could not be reached (NaN for the arclength method).
-    """
-
-    def __init__(self, message: str, branch: Branch, status: str, target: float = math.nan) -> None:
-        super().__init__(message)
-        self.branch, self.status, self.target = branch, status, target
-
-
-@dataclass(frozen=True)
-class Point:
-    """One accepted point, as :func:`follow`'s callback receives it.
-
-    Attributes
-    ----------
-    w : ndarray
-        Decision vector.
-    p : tuple of float
-        Parameter values.
-    residual, violation : float
-        Its certificate and ``max |g|``.
-    corrector : str
-        Which corrector accepted it.
-    iterations : int
-        Corrector iterations spent on it.
-    certificate : (ndarray, float) or None
-        ``(ode, violation)`` as the corrector evaluated it, if it did.
-    """
-
-    w: np.ndarray = field(repr=False)
-    p: tuple
-    residual: float
-    violation: float
-    corrector: str
-    iterations: int
-    certificate: tuple | None = field(default=None, repr=False)
-
-
-class _Points:
-    """The accepted points of a branch as they come."""
-
-    def __init__(self) -> None:
-        self.w, self.p, self.res, self.viol, self.corr, self.its, self.certs = [], [], [], [], [], [], []
-
-    def add(self, w, p, res, viol, corr, its, cert=None) -> None:
-        self.w.append(np.array(w, dtype=float, copy=True))
-        self.p.append(tuple(float(x) for x in p))
-        self.res.append(float(res))
-        self.viol.append(float(viol))
-        self.corr.append(corr)
-        self.its.append(int(its))
-        self.certs.append(cert)
-
-    def point(self, i: int) -> Point:
-        return Point(self.w[i], self.p[i], self.res[i], self.viol[i], self.corr[i], self.its[i], self.certs[i])
-
-    def branch(self, parameter, k, method, folds, end, success, failed, tol, timings, kind="") -> Branch:
-        if not kind:
-            kind = "max_steps" if end.startswith("max_steps=") else "stop"
-        return Branch(parameter, k, method, np.array(self.w), np.array(self.p), np.array(self.res),
-                      np.array(self.viol), tuple(self.corr), np.array(self.its, dtype=int), tuple(folds), end,
-                      kind, success, failed, tol, dict(timings), tuple(self.certs))
 
 
 def run(method, steps: Steps, max_steps: int) -> str:
@@ -453,109 +287,6 @@ class _Natural:
 class _Exhausted(Exception):
     def __init__(self, target: float, why: str) -> None:
         self.target, self.why = target, why
-
-
-class Arclength:
-    """Pseudo-arclength steps on a system (:mod:`atl_ocp.ocp.arclength`), folds located and passed.
-
-    Parameters
-    ----------
-    system : System
-        What is followed.
-    X0, t0 : ndarray
-        The start (accepted) and the unit tangent there, oriented the way to go.
-    opts : ContinuationOptions
-        Iteration counts.
-    conv : float
-        The corrector's convergence threshold (``max |r|``).
-    bounds : (float, float)
-        Range of the followed coordinate.
-    record : callable
-        ``record(X, corrector, iterations, residual, violation)`` for each accepted point.
-    stop : callable, optional
-        ``stop(X) -> str``: a reason to end at an accepted point.
-    stop_at_fold : bool
-        End at the first fold (at the refined fold point) instead of passing it.
-    refine_folds : bool
-        Locate each fold (else only its index is recorded).
-    land : bool
-        When a step leaves ``bounds``, land on the bound (the followed
-        coordinate pinned there) and end; else end without that point.
-    on_accept : callable, optional
-        Called with each accepted ``X`` before its tangent (a system may refresh its data).
-    """
-
-    def __init__(self, system, X0, t0, opts, conv, bounds, record, stop=None, stop_at_fold=False,
-                 refine_folds=True, land=True, on_accept=None, describe=None) -> None:
-        self.s, self.X, self.t, self.opts, self.conv = system, X0, t0, opts, conv
-        self.lo, self.hi = bounds
-        self.record, self.stop, self.stop_at_fold, self.refine, self.land = record, stop, stop_at_fold, refine_folds, land
-        self.on_accept = on_accept
-        self.describe = describe or (lambda v, digits=10: f"{v:.{digits}g}")
-        self.folds: list = []  # (X at the fold or None, index of the point after which it lies)
-        self.failed, self.why, self.count = 0, "", 0
-        self.new, self.kind, self.bound = None, "", math.nan
-
-    def done(self) -> str:
-        return ""
-
-    def attempt(self, h: float):
-        Y, it, lu = arc.correct(self.s, self.X, self.t, h, self.conv, self.opts.arclength_iterations)
-        if Y is None:
-            self.why = "corrector did not converge"
-            return False, h, it
-        bad, res, viol = self.s.accept(Y)
-        if bad:
-            self.why = bad
-            return False, h, it
-        self.new = (Y, it, lu, res, viol, h)
-        return True, h, it
-
-    def exhausted(self, h: float) -> str:
-        j = self.s.follow
-        kind = "certification" if ("residual" in self.why or "certificate" in self.why) else "convergence"
-        self.kind = "loss"
-        return f"loss of {kind} at {self.describe(self.X[j], 8)} ({self.why})"
-
-    def advance(self) -> str:
-        Y, it, lu, res, viol, h = self.new
-        j = self.s.follow
-        if not self.lo <= Y[j] <= self.hi:
-            bound = self.bound = self.hi if Y[j] > self.hi else self.lo
-            if self.land:
-                hb = h * (bound - self.X[j]) / (Y[j] - self.X[j])
-                Yb, itb, _ = arc.correct(self.s, self.X, self.t, hb, self.conv, self.opts.arclength_iterations,
-                                         fix=bound)
-                if Yb is not None:
-                    bad, rb, vb = self.s.accept(Yb)
-                    if not bad:
-                        if self.on_accept is not None:
-                            self.on_accept(Yb)
-                        self.record(Yb, "bound", itb, rb, vb)
-            self.kind = "bounds"
-            return f"left the bounds at {self.describe(bound)}"
-        if self.on_accept is not None:
-            self.on_accept(Y)
-        tn = arc.tangent(self.s, Y, self.t, lu)  # from the corrector's last factorisation: enough for a predictor
-        if tn[j] * self.t[j] < 0 or abs(tn[j]) < 0.1 * abs(self.t[j]):
-            # near a turn (the component changes sign or falls fast) decide on the tangent factorised at Y
-            tn = arc.tangent(self.s, Y, self.t)
-        if tn[j] * self.t[j] < 0:
-            if self.refine:
-                Xf = arc.refine_fold(self.s, self.X, self.t, h, self.conv, self.opts.arclength_iterations)
-                self.folds.append((Xf, self.count))
-                if self.stop_at_fold:
-                    self.kind = "fold"
-                    return f"fold of the family at {self.describe(Xf[j])}"
-            else:
-                self.folds.append((None, self.count))
-        self.X, self.t = Y, tn
-        self.count += 1
-        self.record(Y, "arclength", it, res, viol)
-        if self.stop is not None:
-            self.kind = "stop"
-            return self.stop(Y)
-        return ""
 
 
 def _start_tangent(tr, nc, w0, p0, k, system, direction: float) -> np.ndarray:

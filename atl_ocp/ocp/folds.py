@@ -31,7 +31,8 @@ import numpy as np
 import scipy.sparse as sps
 import scipy.sparse.linalg as spla
 
-from atl_ocp.ocp.arclength import scaled_weights, tangent as arc_tangent
+from atl_ocp.ocp.arclength import Arclength, correct, scaled_weights, tangent as arc_tangent
+from atl_ocp.ocp.engine import ContinuationOptions, run
 from atl_ocp.ocp.tolerance import Tolerance
 from atl_ocp.ocp.transcription import Transcription
 
@@ -49,9 +50,56 @@ def _second_derivative(tr: Transcription) -> ca.Function:
     return tr._function("fold_second_derivative", build)
 
 
-def _bordered(J: sps.csc_matrix, b: np.ndarray, c: np.ndarray) -> sps.csc_matrix:
-    n = J.shape[0]
-    return sps.bmat([[J, sps.csc_matrix(b.reshape(n, 1))], [sps.csr_matrix(c.reshape(1, n)), None]], format="csc")
+class Border:
+    """``[[J, C], [R, D]]`` in CSC for one sparsity pattern of ``J`` (n x n), dense ``C`` (n x q), ``R`` (r x n), ``D``.
+
+    The positions of every entry are laid out once; each matrix then costs
+    one fill of its data array (SciPy's block constructors cost as much as the
+    factorisation at this size).
+    """
+
+    def __init__(self, J: sps.csc_matrix, q: int, r: int) -> None:
+        n = J.shape[0]
+        self.n, self.q, self.r = n, q, r
+        self.pattern = (J.indptr.copy(), J.indices.copy())
+        nnz = np.diff(J.indptr)
+        starts = J.indptr[:-1] + r * np.arange(n)
+        tail = J.indptr[-1] + r * n
+        self.indptr = np.r_[starts, tail + (n + r) * np.arange(q + 1)].astype(np.int32)
+        total = int(self.indptr[-1])
+        self.indices = np.empty(total, dtype=np.int32)
+        self.pos_J = np.arange(J.indptr[-1]) + np.repeat(r * np.arange(n), nnz)
+        self.indices[self.pos_J] = J.indices
+        self.pos_R = (J.indptr[1:] + r * np.arange(n))[None, :] + np.arange(r)[:, None]  # (r, n)
+        self.indices[self.pos_R.ravel()] = np.repeat(n + np.arange(r), n)
+        self.pos_C = tail + (n + r) * np.arange(q)[:, None] + np.arange(n + r)[None, :]  # (q, n + r)
+        self.indices[self.pos_C.ravel()] = np.tile(np.arange(n + r), q)
+
+    def fits(self, J: sps.csc_matrix) -> bool:
+        """Whether ``J`` has the pattern this layout was made for."""
+        return np.array_equal(J.indptr, self.pattern[0]) and np.array_equal(J.indices, self.pattern[1])
+
+    def matrix(self, J: sps.csc_matrix, C: np.ndarray, R: np.ndarray, D: np.ndarray) -> sps.csc_matrix:
+        """The bordered matrix with these blocks."""
+        data = np.empty(len(self.indices))
+        data[self.pos_J] = J.data
+        data[self.pos_R] = R
+        data[self.pos_C] = np.vstack([C, np.asarray(D, dtype=float).reshape(self.r, self.q)]).T
+        N = self.n + self.r
+        return sps.csc_matrix((data, self.indices, self.indptr), shape=(N, self.n + self.q))
+
+
+_BORDERS: dict = {}
+
+
+def bordered(J: sps.csc_matrix, C: np.ndarray, R: np.ndarray, D: np.ndarray) -> sps.csc_matrix:
+    """``[[J, C], [R, D]]`` as CSC (layouts cached by ``J``'s pattern and the border's size)."""
+    C, R = np.asarray(C, dtype=float).reshape(J.shape[0], -1), np.asarray(R, dtype=float).reshape(-1, J.shape[0])
+    key = (J.shape[0], J.nnz, C.shape[1], R.shape[0])
+    lay = _BORDERS.get(key)
+    if lay is None or not lay.fits(J):
+        lay = _BORDERS[key] = Border(J, C.shape[1], R.shape[0])
+    return lay.matrix(J, C, R, D)
 
 
 def fold_test_function(tr: Transcription, w: np.ndarray, p: Sequence[float], b: np.ndarray, c: np.ndarray,
@@ -79,8 +127,8 @@ def fold_test_function(tr: Transcription, w: np.ndarray, p: Sequence[float], b: 
     """
     nc = tr.newton()
     n = tr.n
-    M = _bordered(nc.jacobian(w, *p) if J is None else J, b, c)
-    lu = spla.splu(M)
+    M = bordered(nc.jacobian(w, *p) if J is None else J, b, c, [[0.0]])
+    lu = nc.factorise(M)
     e = np.zeros(n + 1)
     e[n] = 1.0
     x = lu.solve(e)
@@ -154,9 +202,9 @@ class FoldSystem:
         J = self.nc.jacobian(X[:n], *p)
         G, v, psi, dG = fold_test_function(self.tr, X[:n], p, self.b, self.c, J)
         Jp = self.nc.jacobian_p(X[:n], *p)
-        top = sps.hstack([J, sps.csc_matrix(Jp[:, [self.k]]), sps.csc_matrix(Jp[:, [self.j]])])
-        bottom = sps.csr_matrix(np.r_[dG[:n], dG[n + self.k], dG[n + self.j]].reshape(1, n + 2))
-        self._at = (X.copy(), np.r_[F, G], sps.vstack([top, bottom], format="csc"), v, psi)
+        # the extended Jacobian [[J, g_k, g_j], [dG]], its border completed by the corrector's last row
+        self._at = (X.copy(), np.r_[F, G], (J, Jp[:, [self.k, self.j]], np.r_[dG[:n]],
+                                            np.r_[dG[n + self.k], dG[n + self.j]]), v, psi)
         return self._at
 
     def residual(self, X: np.ndarray) -> np.ndarray:
@@ -165,12 +213,25 @@ class FoldSystem:
 
     def factorise(self, X: np.ndarray, row: np.ndarray):
         """LU of ``[[dg/dw, dg/dp_k, dg/dp_j], [dG], [row]]`` at ``X``."""
-        A = self._evaluate(X)[2]
-        return spla.splu(sps.vstack([A, sps.csr_matrix(row.reshape(1, self.n + 2))], format="csc"))
+        J, C, dGw, dGp = self._evaluate(X)[2]
+        n = self.n
+        return self.nc.factorise(bordered(J, C, np.vstack([dGw, row[:n]]), np.vstack([dGp, row[n:]])))
+
+    def size(self, X: np.ndarray) -> float:
+        """The size of the solution, ``max(1, max |w|)``: its conditions' round-off grows with it."""
+        return max(1.0, float(np.max(np.abs(X[:self.n]))))
+
+    def residual_scale(self, X: np.ndarray) -> np.ndarray:
+        """Scales of the equations for the corrector's convergence: ``g`` by :meth:`size`, ``G`` and the last row by 1.
+
+        Near the cusp of the loop's fold curve ``gamma`` reaches ~2400 and
+        the Hamiltonian ~1e3, and an absolute 1e-10 on ``g`` is round-off.
+        """
+        return np.r_[np.full(self.n, self.size(X)), 1.0, 1.0]
 
     def accept(self, X: np.ndarray) -> tuple[str, float, float]:
-        """The transcription's acceptance test at ``X``."""
-        a = self.tr.accept(X[:self.n], self.params(X), self.tol)
+        """The transcription's acceptance test at ``X``, the violation measured against :meth:`size`."""
+        a = self.tr.accept(X[:self.n], self.params(X), self.tol, scale=self.size(X))
         return a.reason, a.residual, a.violation
 
     def refresh(self, X: np.ndarray) -> None:
@@ -226,8 +287,6 @@ def fold_curve(tr: Transcription, w0: np.ndarray, p0: Sequence[float], k: int | 
     ValueError
         If ``(w0, p0)`` is not a fold point to the tolerance, or an argument is out of range.
     """
-    from atl_ocp.ocp.engine import Arclength, ContinuationOptions, run
-
     tol = tolerance or Tolerance()
     k, j = tr.problem.parameter_index(k), tr.problem.parameter_index(j)
     if k == j:
@@ -249,8 +308,15 @@ def fold_curve(tr: Transcription, w0: np.ndarray, p0: Sequence[float], k: int | 
     conv = min(tol.ipopt, tol.constraints)
     X = np.r_[w0, p0[k], p0[j]]
     r0 = system.residual(X)
-    if not np.max(np.abs(r0)) <= 1e3 * conv:
+    if not np.max(np.abs(r0)) <= 1e3 * conv * system.size(X):
         raise ValueError(f"{tr.problem.name}: the start is not a fold point (max |g, G| = {np.max(np.abs(r0)):.3g})")
+    # the fold to the tolerance at this p_j (a fold point carried from another mesh is one to its accuracy only)
+    Xc, _, _ = correct(system, X, np.zeros(n + 2), 0.0, conv, 10, fix=float(X[n + 1]))
+    if Xc is None:
+        raise ValueError(f"{tr.problem.name}: the start does not converge to a fold point at {tr.problem.parameters[j]}"
+                         f"={X[n + 1]:g}")
+    X = Xc
+    r0 = system.residual(X)
     t = np.zeros(n + 2)
     t[n + 1] = float(direction)
     t = arc_tangent(system, X, t)

@@ -28,12 +28,12 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
 
 from atl_ocp.ocp.evaluate import BufferedEvaluator
+from atl_ocp.ocp.newton_options import CertifiedResult, NewtonOptions, NewtonResult
 
 if TYPE_CHECKING:  # pragma: no cover  (SciPy is imported where the SuperLU path runs)
     import scipy.sparse as sps
@@ -41,102 +41,7 @@ if TYPE_CHECKING:  # pragma: no cover  (SciPy is imported where the SuperLU path
     from atl_ocp.ocp.transcription import Transcription
     import scipy.sparse.linalg as spla
 
-__all__ = ["NewtonOptions", "NewtonResult", "CertifiedResult", "NewtonCorrector", "newton_corrector"]
-
-
-@dataclass(frozen=True)
-class NewtonOptions:
-    """Stopping rules of the Newton corrector.
-
-    Parameters
-    ----------
-    tol : float
-        Converged when the largest absolute condition violation ``max |g|`` is
-        at most ``tol``. The round-off floor of ``g`` is about 1e-11 (forces
-        reach O(10^3)); the default equals IPOPT's tolerance in
-        :class:`~atl_ocp.solving.solve.Tolerance`.
-    max_iter : int
-        Largest number of Newton steps.
-    max_growth : float
-        The iteration is abandoned as diverging when ``max |g|`` grows by more
-        than this factor in one step (after the first step).
-    chord_rate : float
-        In :meth:`NewtonCorrector.solve`, a factorisation is kept for the
-        next step only while each step cuts ``max |g|`` by at least this
-        factor.
-    """
-
-    tol: float = 1e-10
-    max_iter: int = 12
-    max_growth: float = 2.0
-    chord_rate: float = 0.1
-
-
-@dataclass(frozen=True)
-class NewtonResult:
-    """Outcome of one Newton solve.
-
-    Parameters
-    ----------
-    w : ndarray
-        Last iterate.
-    converged : bool
-        Whether ``max |g| <= tol`` was reached.
-    iterations : int
-        Newton steps taken.
-    violation : float
-        ``max |g|`` at ``w``.
-    reason : str
-        Why the iteration stopped.
-    elapsed : float
-        Wall time in seconds.
-    factorisations : int
-        LU factorisations done (0: every step reused a kept LU).
-    """
-
-    w: np.ndarray
-    converged: bool
-    iterations: int
-    violation: float
-    reason: str
-    elapsed: float
-    factorisations: int = 0
-
-
-@dataclass(frozen=True)
-class CertifiedResult:
-    """Outcome of :meth:`NewtonCorrector.solve_certified`.
-
-    Parameters
-    ----------
-    w : ndarray
-        Last iterate.
-    tangent : ndarray or None
-        ``dw/dp_k`` at the iterate before the last one (from the
-        factorisation of the last step; a predictor for the next point);
-        None when the solve was asked for none.
-    ode : ndarray
-        Fine-grid ODE residuals of ``w`` (:meth:`~atl_ocp.ocp.transcription.Transcription.certify`).
-    violation : float
-        ``max |g|`` at ``w``.
-    converged : bool
-        Whether ``violation <= tol`` was reached.
-    iterations : int
-        Newton steps taken.
-    reason : str
-        Why the iteration stopped.
-    elapsed : float
-        Wall time in seconds.
-    """
-
-    w: np.ndarray
-    tangent: np.ndarray | None
-    ode: np.ndarray
-    violation: float
-    converged: bool
-    iterations: int
-    reason: str
-    elapsed: float
+__all__ = ["NewtonOptions", "NewtonResult", "CertifiedResult", "NewtonCorrector"]
 
 
 class NewtonCorrector:
@@ -167,7 +72,7 @@ class NewtonCorrector:
     Notes
     -----
     The object keeps evaluation buffers and the last LU factorisation; it is
-    not thread-safe (one per process, see :func:`newton_corrector`).
+    not thread-safe (:meth:`~atl_ocp.ocp.transcription.Transcription.newton` keeps one per option set).
     """
 
     def __init__(self, problem: Transcription, options: NewtonOptions | None = None) -> None:
@@ -539,21 +444,3 @@ class NewtonCorrector:
             self._lu, self._lu_at = lu, (np.array(w, dtype=float, copy=True), p)
         Jp = self.jacobian_p(w, *p)
         return -self._solve(lu, Jp)
-
-
-def newton_corrector(problem: Transcription, options: NewtonOptions | None = None) -> NewtonCorrector:
-    """A :class:`NewtonCorrector` for ``problem`` (a new one each call: it holds buffers).
-
-    Parameters
-    ----------
-    problem : Transcription
-        The transcribed problem (one mesh).
-    options : NewtonOptions, optional
-        Stopping rules.
-
-    Returns
-    -------
-    NewtonCorrector
-        A new corrector.
-    """
-    return NewtonCorrector(problem, options)

@@ -490,11 +490,12 @@ class Transcription:
             return ""
         return self.problem.admissible(self, w, p)
 
-    def accept(self, w: np.ndarray, p: Sequence[float], tol, certificate: tuple | None = None) -> Acceptance:
+    def accept(self, w: np.ndarray, p: Sequence[float], tol, certificate: tuple | None = None,
+               scale: float = 1.0) -> Acceptance:
         """The one acceptance test of a solution: certificate within ``tol`` and the declaration's check.
 
         Accepted when the fine-grid ODE residual and ``max |g|`` are at most
-        ``tol.residual``, ``max |g|`` at most ``tol.constraints``, and
+        ``tol.residual``, ``max |g|`` at most ``scale * tol.constraints``, and
         :meth:`admissible` passes. Every solve and every continuation step of
         the layer accepts a point through this test.
 
@@ -509,6 +510,10 @@ class Transcription:
         certificate : (ndarray, float), optional
             ``(ode, violation)`` of exactly this ``w`` and ``p`` if already
             evaluated (a compiled Newton step returns it); evaluated here otherwise.
+        scale : float, optional
+            The size of the solution the violation is measured against (1:
+            absolute). Where the unknowns reach O(10^3), the conditions'
+            round-off is that much larger than 1e-16.
 
         Returns
         -------
@@ -519,7 +524,7 @@ class Transcription:
         res = max(float(ode[i]), viol)
         worst = self.state_names()[i]
         bad = self.admissible(w, *p)
-        if not (res <= tol.residual and viol <= tol.constraints) or bad:
+        if not (res <= tol.residual and viol <= scale * tol.constraints) or bad:
             return Acceptance(False, res, viol, worst, bad or f"certificate {res:.3g} above tolerance (worst {worst}, "
                               f"max|g| {viol:.3g})")
         return Acceptance(True, res, viol, worst, "")

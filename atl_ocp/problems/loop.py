@@ -22,7 +22,6 @@ import numpy as np
 
 from atl_ocp.ocp.collocation import Mesh
 from atl_ocp.ocp.declaration import FreeBoundaryProblem, Phase
-from atl_ocp.ocp.evaluate import BufferedEvaluator, bound_evaluator  # noqa: F401  (old import path)
 from atl_ocp.ocp.transcription import IPOPT_DEFAULTS, Transcription
 from atl_ocp.physics import loop as model
 
@@ -156,11 +155,6 @@ class LoopProblem(Transcription):
     def newton_step(self) -> ca.Function:
         """One certified Newton step with the tangent ``dw/d delta`` (:meth:`~atl_ocp.ocp.transcription.Transcription.step_function`)."""
         return self.step_function(0, tangent=True)
-
-    @property
-    def newton_step_plain(self) -> ca.Function:
-        """The same step without the tangent (for predictors that need none; about 10 % cheaper)."""
-        return self.step_function(0, tangent=False)
 
     @property
     def newton_step_full(self) -> ca.Function:

@@ -48,7 +48,7 @@ import numpy as np
 
 from atl_ocp.ocp.collocation import Mesh
 from atl_ocp.ocp.engine import ContinuationOptions, FollowError, follow
-from atl_ocp.solving.curves import (  # noqa: F401  (re-exported: their old home)
+from atl_ocp.solving.curves import (  # noqa: F401  (the curve types, public beside the function that makes them)
     CRITERIA,
     CSV_COLUMNS,
     CSV_UNITS,
@@ -58,7 +58,7 @@ from atl_ocp.solving.curves import (  # noqa: F401  (re-exported: their old home
     read_curves_csv,
     write_curves_csv,
 )
-from atl_ocp.problems.loop import LoopProblem, loop_problem
+from atl_ocp.problems.loop import loop_problem
 from atl_ocp.solving.solution import loop_start
 from atl_ocp.solving.solve import (
     DEFAULT_MESH,
@@ -67,7 +67,6 @@ from atl_ocp.solving.solve import (
     Tolerance,
     build_solution,
     check_inputs,
-    _solve_on,
     max_overlap,
     solve_loop,
 )

@@ -50,6 +50,9 @@ class LoopFoldCurve:
         Why the curve ends.
     turning_tau : tuple of float
         Thicknesses where the curve turns back in tau (cusps).
+    start : int
+        Index of the fold found at ``tau_start``; the curve was followed both
+        ways from it (the points before it are towards thinner strips).
     mesh : Mesh
         The starting mesh.
     tolerance : Tolerance
@@ -69,6 +72,7 @@ class LoopFoldCurve:
     intervals: np.ndarray
     end: str
     turning_tau: tuple
+    start: int
     mesh: Mesh
     tolerance: Tolerance
     elapsed: float
@@ -77,9 +81,41 @@ class LoopFoldCurve:
         return len(self.delta)
 
 
+def _one_way(P, w, p, tol, tau_max, refine, direction):
+    """The fold curve from the fold point ``(w, p)`` in one direction of tau, refining the mesh where it is lost.
+
+    Returns ``(rows, turning taus, why it ends)``; each row ``(delta, tau, w, residual, problem)``.
+    """
+    from atl_ocp.ocp.solve import solve as solve_point
+
+    rows, turns, end = [], [], ""
+    for level in range(refine + 1):
+        fc = fold_curve(P, w, p, "delta", "tau", j_max=tau_max, j_min=0.0, tolerance=tol, direction=direction)
+        first = 1 if rows else 0  # the restart point repeats the last point of the coarser mesh
+        for i in range(first, len(fc.values)):
+            rows.append((fc.values[i, 0], fc.values[i, 1], fc.w[i], fc.residual[i], P))
+        turns += [float(fc.values[i, 1]) for i in fc.turning_points]
+        end = fc.end
+        # a loss of certification or of convergence may be the mesh's: go on from the last point on a finer one
+        if not fc.end.startswith("loss of") or level == refine:
+            break
+        finer = loop_problem(P.mesh.refined(2))
+        w = finer.transfer(P, fc.w[-1])
+        p = tuple(fc.values[-1])
+        try:
+            w = solve_point(finer, p, w, tolerance=tol).w
+        except Exception as exc:  # noqa: BLE001  the curve ends where the finer mesh cannot carry it
+            end += f"; the refined mesh {finer.mesh.intervals} x {finer.mesh.degree} failed: {exc}"
+            break
+        P = finer
+        if len(fc.values) >= 2:  # go on the way the curve was going
+            direction = 1 if fc.values[-1, 1] >= fc.values[-2, 1] else -1
+    return rows, turns, end
+
+
 def trace_fold_curve(tau_start: float = 0.021, tau_max: float = TAU_MAX, *, mesh: Mesh | None = None,
                      tolerance: Tolerance | None = None, refine: int = 2, delta_start: float = 0.3) -> LoopFoldCurve:
-    """Trace the loop's fold curve in (delta, tau) from ``tau_start`` until it ends.
+    """Trace the loop's fold curve in (delta, tau) both ways from the fold at ``tau_start`` until it ends.
 
     Parameters
     ----------
@@ -127,29 +163,11 @@ def trace_fold_curve(tau_start: float = 0.021, tau_max: float = TAU_MAX, *, mesh
         raise SolveError(delta_start, tau_start, "no fold", math.nan,
                          f"the family at tau={tau_start:g} has no fold before delta=1/2 ({why})")
     d, w = ex.folds[0].value, ex.folds[0].w
-    p = (d, tau_start)
-    rows, turns = [], []
-    end = ""
-    for level in range(refine + 1):
-        fc = fold_curve(P, w, p, "delta", "tau", j_max=tau_max, tolerance=tol)
-        first = 1 if rows else 0  # the restart point repeats the last point of the coarser mesh
-        for i in range(first, len(fc.values)):
-            rows.append((fc.values[i, 0], fc.values[i, 1], fc.w[i], fc.residual[i], P))
-        turns += [float(fc.values[i, 1]) for i in fc.turning_points]
-        end = fc.end
-        if "certification" not in fc.end or level == refine:
-            break
-        finer = loop_problem(P.mesh.refined(2))
-        w = finer.transfer(P, fc.w[-1])
-        from atl_ocp.ocp.solve import solve as solve_point
-
-        p = tuple(fc.values[-1])
-        try:
-            w = solve_point(finer, p, w, tolerance=tol).w
-        except Exception as exc:  # noqa: BLE001  the curve ends where the finer mesh cannot carry it
-            end += f"; the refined mesh {finer.mesh.intervals} x {finer.mesh.degree} failed: {exc}"
-            break
-        P = finer
+    # both ways from the start: down in tau (towards delta -> 1/2) and up (through the cusp and on)
+    down, _, end_down = _one_way(P, w, (d, tau_start), tol, tau_max, refine, -1)
+    up, turns, end = _one_way(P, w, (d, tau_start), tol, tau_max, refine, 1)
+    rows = down[:0:-1] + up
+    end = f"{end}; towards thinner strips: {end_down}"
     d_arr = np.array([r[0] for r in rows])
     t_arr = np.array([r[1] for r in rows])
 
@@ -164,4 +182,4 @@ def trace_fold_curve(tau_start: float = 0.021, tau_max: float = TAU_MAX, *, mesh
         H_C=field(lambda Q, wv: wv[Q.index.H_C]),
         beyond_cap=np.array([dd >= max_overlap(tt) for dd, tt in zip(d_arr, t_arr)]),
         residual=np.array([r[3] for r in rows]), intervals=np.array([r[4].mesh.intervals for r in rows]),
-        end=end, turning_tau=tuple(turns), mesh=mesh, tolerance=tol, elapsed=time.perf_counter() - t0)
+        end=end, start=len(down) - 1, turning_tau=tuple(turns), mesh=mesh, tolerance=tol, elapsed=time.perf_counter() - t0)

@@ -14,7 +14,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["NotANumberError", "as_real", "as_int", "check_tolerance", "check_solve_arguments", "MAX_SAMPLES", "MAX_REFINE",
+__all__ = ["NotANumberError", "as_real", "as_int", "check_tolerance", "MAX_SAMPLES", "MAX_REFINE",
            "MAX_INTERVALS"]
 
 #: Largest number of field samples per region.

@@ -14,9 +14,9 @@ from typing import TYPE_CHECKING, Literal
 import numpy as np
 
 from atl_ocp.physics import loop as model
-from atl_ocp.ocp.collocation import Mesh, check_grid
+from atl_ocp.ocp.collocation import Mesh
 from atl_ocp.ocp.tolerance import Tolerance
-from atl_ocp.problems.loop import BC_NAMES, LoopProblem, loop_problem
+from atl_ocp.problems.loop import LoopProblem, loop_problem
 from atl_ocp.solving.checks import TAU_MAX, SolveError, check_inputs, max_overlap  # noqa: F401  (their home)
 
 if TYPE_CHECKING:  # pragma: no cover

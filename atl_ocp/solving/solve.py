@@ -13,9 +13,8 @@ from __future__ import annotations
 
 import time
 from dataclasses import replace
-from typing import Literal
+from typing import Any, Literal
 
-import numpy as np
 
 from atl_ocp.ocp.collocation import Mesh
 from atl_ocp.ocp.tolerance import Tolerance
@@ -26,7 +25,7 @@ from atl_ocp.solving.checks import BRANCHES
 from atl_ocp.solving.inputs import MAX_INTERVALS, MAX_REFINE, MAX_SAMPLES, as_int
 from atl_ocp.solving.plain import (_certificate_of, _cold_failure, _finer_than_default, _solve_on,  # noqa: F401
                                    certify_refining, transfer, transfer_vector, via_default_mesh, warm_or_cold)
-from atl_ocp.solving.solution import (  # noqa: F401  (re-exported: the old home of these names)
+from atl_ocp.solving.solution import (  # noqa: F401  (the loop's types, public beside solve_loop)
     DEFAULT_MESH,
     TAU_MAX,
     LoopSolution,
@@ -38,6 +37,7 @@ from atl_ocp.solving.solution import (  # noqa: F401  (re-exported: the old home
 )
 
 __all__ = [
+    "check_solve_arguments",
     "LoopSolution",
     "RegionFields",
     "SolveError",
