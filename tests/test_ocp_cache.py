@@ -101,7 +101,7 @@ def test_versions_and_source_are_part_of_the_key(tmp_path, monkeypatch):
     monkeypatch.setattr(ca, "__version__", "0.0.0")
     assert cache_path("square", {}, tmp_path) != before
     monkeypatch.undo()
-    monkeypatch.setattr(cache, "source_fingerprint", lambda: "0" * 16)
+    monkeypatch.setattr(cache, "source_fingerprint", lambda modules=(): "0" * 16)
     assert cache_path("square", {}, tmp_path) != before
 
 

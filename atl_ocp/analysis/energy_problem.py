@@ -175,13 +175,14 @@ class EnergyProblem:
     def __init__(self, n_A: int, n_B: int, front: str = "interface") -> None:
         if front not in FRONTS:
             raise ValueError(f"front must be one of {FRONTS}, got {front!r}")
-        from atl_ocp.ocp.cache import FunctionSet
+        from atl_ocp.ocp.cache import FunctionSet, source_fingerprint
 
         self.front = front
         self.layout = EnergyLayout(n_A, n_B)
         self._graph = None
         self._set = FunctionSet(f"the energy minimisation with {n_A} + {n_B} elements",
-                                {"energy": [n_A, n_B, front]})
+                                {"energy": [n_A, n_B, front],
+                                 "sources": source_fingerprint((__name__,))})
 
     def _symbolic(self) -> dict:
         """The SX graph of the energy, constraints and Lagrangian (built once, only when a function is built)."""

@@ -219,9 +219,9 @@ def kkt_floor(prob: EnergyProblem, x: np.ndarray, lam: np.ndarray, p: Sequence[f
 
     Near the cap ``delta -> (1 - tau)/2`` region B's elements have length
     ``h_B = (s2 - s1)/n -> 0``; the KKT Jacobian's entries grow like ``1/h_B``
-    and Newton's method stalls at a residual of about a tenth of this level
-    (measured: 7.6e-10 against 4.4e-9 at delta = 0.4999, 4.4e-7 against
-    4.4e-6 at delta = 0.4999999, tau = 0), however many steps it takes.
+    and Newton's method stalls at a residual of about a tenth of this level,
+    however many steps it takes (``docs/benchmarks.rst``, measurements behind
+    the design).
 
     Parameters
     ----------

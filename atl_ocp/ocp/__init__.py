@@ -9,8 +9,8 @@ and follows it in any parameter with one path-following engine
 (:func:`follow`, :mod:`atl_ocp.ocp.engine`: natural or pseudo-arclength,
 folds passed and located), which also continues a fold in two parameters
 (:mod:`atl_ocp.ocp.folds`).
-The layer never names a problem; the loop (:mod:`atl_ocp.problems.loop`)
-and the racquet are declarations on it.
+The layer never names a problem: the problems are declarations on it
+(:mod:`atl_ocp.problems`).
 """
 
 from atl_ocp.ocp.collocation import Mesh

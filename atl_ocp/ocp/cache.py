@@ -50,12 +50,6 @@ __all__ = ["cached", "cache_directory", "cache_path", "CacheEntry", "read_entry"
 
 #: Version of the file layout (header line + serialisation); part of every key.
 FORMAT = 1
-#: Subpackages whose source code defines the cached functions; a change to any
-#: of their files changes every key (so a development checkout never loads a
-#: function built by other code under the same version number).
-SOURCE_PACKAGES: tuple[str, ...] = ("physics", "ocp", "problems", "analysis")
-
-
 def cache_directory() -> Path:
     """The directory of the cached CasADi functions (not created here).
 
@@ -73,21 +67,42 @@ def cache_directory() -> Path:
     return root / "atl_ocp" / "casadi"
 
 
-@functools.lru_cache(maxsize=1)
-def source_fingerprint() -> str:
-    """SHA-256 (16 hex digits) of the source files of :data:`SOURCE_PACKAGES`.
+@functools.lru_cache(maxsize=32)
+def source_fingerprint(modules: tuple[str, ...] = ()) -> str:
+    """SHA-256 (16 hex digits) of the layer's own source files and of the files of ``modules``.
+
+    A cached function is built by this layer from a declaration; its key
+    names the declaration's modules (``FreeBoundaryProblem.sources``), so a
+    development checkout never loads a function built by other code under
+    the same version number. The modules are found, not imported.
+
+    Parameters
+    ----------
+    modules : tuple of str
+        Dotted names of the modules whose code defines the cached functions.
 
     Returns
     -------
     str
-        Changes whenever a ``.py`` file of those subpackages changes.
+        Changes whenever one of those files or a ``.py`` file of the layer changes.
+
+    Raises
+    ------
+    ValueError
+        If a module cannot be found.
     """
-    root = Path(__file__).resolve().parents[1]
+    import importlib.util
+
     h = hashlib.sha256()
-    for package in SOURCE_PACKAGES:
-        for path in sorted((root / package).glob("*.py")):
-            h.update(path.name.encode())
-            h.update(path.read_bytes())
+    for path in sorted(Path(__file__).resolve().parent.glob("*.py")):
+        h.update(path.name.encode())
+        h.update(path.read_bytes())
+    for name in modules:
+        spec = importlib.util.find_spec(name)
+        if spec is None or not spec.origin:
+            raise ValueError(f"cache key: module {name!r} not found")
+        h.update(name.encode())
+        h.update(Path(spec.origin).read_bytes())
     return h.hexdigest()[:16]
 
 

@@ -178,6 +178,10 @@ class FreeBoundaryProblem:
         Name of this declaration in the on-disk cache of compiled functions
         (:mod:`atl_ocp.ocp.cache`); None (the default) builds them in every
         process. Two declarations that differ in anything must not share one.
+    sources : tuple of str, optional
+        Dotted names of the modules whose code defines the declaration (its
+        right-hand sides, conditions, the physics they call); their contents
+        are part of the cache key, so a change to them rebuilds the functions.
     """
 
     name: str
@@ -189,6 +193,7 @@ class FreeBoundaryProblem:
     admissible: Callable | None = None
     scales: dict = field(default_factory=dict)
     cache_key: str | None = None
+    sources: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
         names = [ph.name for ph in self.phases]

@@ -224,8 +224,8 @@ class FoldSystem:
     def residual_scale(self, X: np.ndarray) -> np.ndarray:
         """Scales of the equations for the corrector's convergence: ``g`` by :meth:`size`, ``G`` and the last row by 1.
 
-        Near the cusp of the loop's fold curve ``gamma`` reaches ~2400 and
-        the Hamiltonian ~1e3, and an absolute 1e-10 on ``g`` is round-off.
+        Where the unknowns reach O(10^3) an absolute 1e-10 on ``g`` is
+        round-off (``docs/layer.md``: the fold curve near its cusp).
         """
         return np.r_[np.full(self.n, self.size(X)), 1.0, 1.0]
 

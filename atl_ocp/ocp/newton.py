@@ -8,8 +8,8 @@ with its sparse Jacobian ``jac_w``, in two ways:
 
 * :meth:`NewtonCorrector.solve_certified` (the continuation's corrector): every step is one call of the
   compiled :meth:`~atl_ocp.ocp.transcription.Transcription.step_function`, which evaluates the Jacobian
-  of the system with the quadrature states eliminated (:mod:`atl_ocp.ocp.reduced`; for the loop 251
-  unknowns instead of 395 on ``Mesh(3, 8)``, the same solutions), factorises it by CasADi's sparse QR
+  of the system with the quadrature states eliminated (:mod:`atl_ocp.ocp.reduced`: fewer
+  unknowns, the same solutions), factorises it by CasADi's sparse QR
   (structure analysed once), takes the step, returns the tangent ``dw/dp_k`` from the same factorisation
   and certifies the new iterate on the fine grid. From the continuation's predictor nearly every point
   converges in one step, so a point costs about one call (without the tangent once the predictor needs
@@ -20,8 +20,9 @@ with its sparse Jacobian ``jac_w``, in two ways:
   writes straight into NumPy arrays; a factorisation is kept for the next step while the residual falls
   fast, and the kept LU gives the tangent ``dw/dp`` at one back-substitution.
 
-A converged vector is certified by the problem's client (for the loop
-:func:`atl_ocp.solving.solve.build_solution`) before it becomes a solution.
+A converged vector is accepted only by
+:meth:`~atl_ocp.ocp.transcription.Transcription.accept` (the certificate and the
+declaration's check) before it becomes a solution.
 """
 
 from __future__ import annotations

@@ -13,10 +13,10 @@ known: with ``C_r`` the rows of the differentiation matrix for the roots,
 ``X_{k+1} = X_k + h L sum_j b_j F_j`` with ``b = D_r (C_r^T)^-1`` (the
 quadrature weights of the roots). :class:`ReducedSystem` keeps as unknowns
 the other states at every point, the quadrature states at the interval
-boundaries only, and ``s1, s2, H_C``; its conditions are the other states'
-defects and continuity, the quadrature states' continuity in that form, and
-the 17 conditions of :data:`~atl_ocp.problems.loop.BC_NAMES` (which involve
-boundary values only). On ``Mesh(3, 8)`` that is 251 unknowns instead of 395.
+boundaries only, and the unknown scalars; its conditions are the other
+states' defects and continuity, the quadrature states' continuity in that
+form, and the declared conditions (which involve boundary values only). The
+size of the reduction for each problem is in ``docs/benchmarks.rst``.
 
 The elimination is exact: :meth:`ReducedSystem.expand` maps a reduced vector
 to a full decision vector that satisfies every eliminated defect (to

@@ -130,15 +130,13 @@ def integral_sensitivity(tr: Transcription, fn: ca.Function, w: np.ndarray, p: S
     Jw = tr.jac_w(w, pv)
     Jp = np.asarray(ca.densify(tr.jac_p(w, pv)), dtype=float)
     try:  # g_w^T lam = F_w by CSparse's sparse LU inside CasADi, with iterative refinement (without it the
-        # ill-conditioned system loses digits: for the planar loop at tau = 0, where its energy release is
-        # u_A(s1)^2, 4.8e-10 relative at delta = 0.01 on Mesh(3, 8); refined 1.6e-14, SciPy's SuperLU 3.4e-14)
+        # ill-conditioned system loses digits; docs/benchmarks.rst has the measured errors)
         lu = ca.Linsol("adjoint", "csparse", Jw.sparsity())
         lu.sfact(Jw)
         lu.nfact(Jw)
         lam = np.asarray(lu.solve(Jw, ca.DM(F_w), True), dtype=float).ravel()
         size = np.inf
-        for _ in range(_REFINE):  # while the residual still halves (measured: three steps on the thick twisted
-            # loop's 3204 unknowns take gamma_energy from 6e-8 to 3e-14 of the planar package's at n = 0)
+        for _ in range(_REFINE):  # while the residual still halves
             r = F_w - np.asarray(ca.mtimes(Jw.T, ca.DM(lam)), dtype=float).ravel()
             if not np.max(np.abs(r)) < 0.5 * size:
                 break

@@ -26,7 +26,7 @@ class Tolerance:
         condition at the solver's solution.
     residual : float
         Largest admissible scaled residual of the ODEs on the fine check grid
-        (see :attr:`LoopSolution.residual`).
+        (:meth:`~atl_ocp.ocp.transcription.Transcription.certify`).
     """
 
     ipopt: float = 1e-10

@@ -182,11 +182,12 @@ class Transcription:
     def _function(self, name: str, build, **extra) -> ca.Function:
         """The compiled function ``name``: from memory, the on-disk cache (:mod:`atl_ocp.ocp.cache`), or built."""
         if self._function_set is None:
-            from atl_ocp.ocp.cache import FunctionSet
+            from atl_ocp.ocp.cache import FunctionSet, source_fingerprint
 
             m = self.mesh
             key = None if self.problem.cache_key is None else {
-                "problem": self.problem.cache_key, "mesh": [m.intervals, m.degree, m.scheme]}
+                "problem": self.problem.cache_key, "mesh": [m.intervals, m.degree, m.scheme],
+                "sources": source_fingerprint(tuple(self.problem.sources))}
             self._function_set = FunctionSet(f"the {self.problem.name} problem on the {m.intervals} x {m.degree} "
                                              f"mesh", key)
         return self._function_set.get(name, build, **extra)
@@ -375,10 +376,9 @@ class Transcription:
             Also return the tangent ``dw/dp_k``. The step is the same either
             way: the tangent step's function is called and its tangent
             dropped (its iterate, certificate and violation are bitwise those
-            of the tangent-free :meth:`step_function` ``(k, False)``, at about
-            17 us more per step on Mesh(3, 8), ``scripts/bench_curve.py``), so that
-            a process loads one compiled step, not two (``newton_step`` on the
-            default mesh: 0.041 s from the disk cache, ``scripts/bench_cache.py``).
+            of the tangent-free :meth:`step_function` ``(k, False)``, at a
+            small cost per step, ``scripts/bench_curve.py``), so that a
+            process loads one compiled step, not two (``scripts/bench_cache.py``).
         k : int, optional
             The parameter of the tangent.
 

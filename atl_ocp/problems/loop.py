@@ -100,6 +100,7 @@ LOOP = FreeBoundaryProblem(
     guess=_guess,
     admissible=_admissible,
     cache_key="loop",
+    sources=("atl_ocp.problems.loop", "atl_ocp.physics.loop"),
 )
 
 

@@ -126,9 +126,8 @@ def _gamma(sol: LoopSolution, criterion: str, at_fold: bool = False) -> float:
     """gamma of ``sol`` under ``criterion``; NaN for the energy criterion at a fold, where it diverges.
 
     The energy release rate uses ``dE/d delta`` along the family, which is
-    infinite at a fold (measured at tau = 0.05: it grows like
-    ``(delta_fold - delta)^(-1/2)`` towards the fold), and the implicit
-    differentiation behind it is singular there.
+    infinite at a fold (it grows like ``(delta_fold - delta)^(-1/2)``
+    towards it), and the implicit differentiation behind it is singular there.
     """
     if at_fold and criterion == "energy":
         return math.nan

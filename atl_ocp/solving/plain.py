@@ -116,8 +116,8 @@ def _solve_on(problem, w0, lam0, delta, tau, tol, newton_first=True, ipopt=True)
     at several times the cost per step). Then, or without it (cold solves),
     IPOPT in that Newton mode, then the globalised IPOPT; with ``ipopt``
     False, Newton only (a continuation step on a fine mesh, where an IPOPT
-    iteration costs a hundred Newton steps: measured 0.3-0.4 s against 2 ms
-    on 48 x 5; halving the step is the cheaper remedy).
+    iteration costs about a hundred Newton steps; halving the step is the
+    cheaper remedy).
 
     On a mesh finer than :data:`DEFAULT_MESH` (or with ``ipopt`` False)
     Newton's iterate is accepted when its violation is within
@@ -125,9 +125,8 @@ def _solve_on(problem, w0, lam0, delta, tau, tol, newton_first=True, ipopt=True)
     ``min(tol.ipopt, tol.constraints)`` (on the default mesh and coarser ones
     IPOPT polishes such an iterate, which keeps the recorded reference
     numbers of ``tests/test_reference.py`` to 1e-12): on fine meshes the violation stalls
-    at its rounding level between the two (measured 1.9e-10 on 48 x 5 and
-    3.5e-10 on 48 x 7 from a loop of the 24 x 5 mesh), which once sent every
-    such warm start on to IPOPT.
+    at its rounding level between the two, which once sent every such warm
+    start on to IPOPT.
 
     Returns (w, lam, status, iters, ok, violation).
     """
@@ -182,8 +181,8 @@ def _cold_newton_options(tol: Tolerance):
 
 
 #: Mesh of the cold solve from the circle in the ``"auto"`` mode (see :func:`_cold_path`): one interval of
-#: degree 4 (87 unknowns). Measured from delta = 0.001 to 0.499 at tau = 0, Newton on Mesh(3, 8), Mesh(12, 5)
-#: and Mesh(36, 6) converges from its loop in 3 steps to the loop IPOPT finds on those meshes from the circle.
+#: degree 4 (87 unknowns): Newton on the meshes used converges from its loop in a few steps to the loop IPOPT
+#: finds there from the circle (docs/benchmarks.rst).
 COLD_MESH = Mesh(1, 4)
 
 

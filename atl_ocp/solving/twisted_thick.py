@@ -265,8 +265,7 @@ def solve_twisted_thick(delta: float, tau: float, half_twists: int = 1, beta: fl
         thin_tr = transcribe(thin.twisted_declaration(int(half_twists)), mesh)
         w0 = decl.thin_to_thick_guess(tr, thin_tr, sol0.w, beta, c)
         # A homotopy in tau from a thin loop, each step at most 5 % in tau: a direct Newton jump from the
-        # zero-thickness loop to tau can land on another branch (measured: delta = 0.02, tau = 0.03,
-        # beta = 10 gave gamma_paper 16.93 at energy 37.636, the homotopy 24.01 at 37.475).
+        # zero-thickness loop to tau can land on another branch (tests/test_twisted.py has the case).
         # The path's points are solutions of the collocation system (max |g| as tight as ever); the fine-grid
         # check is loosened on the way only, where A's tilt has a boundary layer of width ~ tau sqrt(beta/c)
         # that the mesh does not resolve at the thinnest tau, and the loop returned is certified in full.
