@@ -159,3 +159,48 @@ def test_bratu_followed_through_its_fold_and_back_against_the_closed_form():
         np.testing.assert_allclose(u, bratu_exact(theta, xs), atol=1e-9)
     assert u[5] > 4.0  # the last point is far up the upper branch
     assert np.all(branch.residual <= 1e-4) and branch.corrector[0] == "start"
+
+
+# ---------------------------------------------------------------------------
+# one solution base, one error base
+
+
+def test_every_solver_error_is_a_not_solved_error():
+    from atl_ocp.ocp import NotSolvedError
+    from atl_ocp.ocp.engine import FollowError
+    from atl_ocp.solving.continuation import ContinuationError
+    from atl_ocp.solving.racquet import RacquetSolveError
+    from atl_ocp.solving.solve import SolveError
+    from atl_ocp.solving.twisted import TwistedSolveError
+
+    for cls in (ProblemSolveError, FollowError, SolveError, ContinuationError, TwistedSolveError, RacquetSolveError):
+        assert issubclass(cls, NotSolvedError), cls
+    assert not issubclass(ValueError, NotSolvedError)
+
+
+def test_solutions_answer_in_their_problems_own_names():
+    from atl_ocp import solve_loop
+    from atl_ocp.ocp.solution import Solution
+    from atl_ocp.solving.racquet import solve_racquet
+
+    loop = solve_loop(0.2, 0.03)
+    assert isinstance(loop, Solution)
+    assert loop.value("s1") == loop.s1 and loop.value("H_C") == loop.H_C and loop.value("tau") == 0.03
+    # the state u along A then B, the same as the sampled region fields
+    np.testing.assert_allclose(loop.value("u", loop.A.s), loop.A.u, rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(loop.value("u", loop.B.s[1:]), loop.B.u[1:], rtol=1e-12, atol=1e-12)
+    s, u = loop.sample("u", 7)
+    assert s[0] == 0.0 and s[-1] == pytest.approx(loop.s2) and len(u) == 7
+    s, sC = loop.sample("s_C", 3)  # a state of A only: sampled over A
+    assert s[-1] == pytest.approx(loop.s1) and sC[-1] == pytest.approx(1.0, abs=1e-10)
+    with pytest.raises(ValueError, match="no state"):
+        loop.value("gamma", 0.1)
+    with pytest.raises(ValueError, match="give the arc length"):
+        loop.value("u")
+    with pytest.raises(ValueError, match="must lie in"):
+        loop.value("u", 2.0)
+    with pytest.raises(ValueError, match="has no state 's_C'"):
+        loop.value("s_C", 0.5 * (loop.s1 + loop.s2))
+    racquet = solve_racquet(0.0)
+    assert isinstance(racquet, Solution) and racquet.value("tau") == 0.0
+    assert racquet.length() == pytest.approx(sum(racquet.transcription().lengths(racquet.w, racquet.parameter_values()).values()))

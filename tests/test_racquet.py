@@ -152,13 +152,12 @@ def test_thickness_continuation_is_smooth_and_tends_to_zero_thickness():
     assert np.all(cv.residual < 1e-6)
 
 
-def test_solving_names_are_offered_by_the_declaration_module_too():
+def test_the_declaration_module_offers_no_solver():
+    """The declaration names no solver (the old re-exports of solving.racquet are gone: no import cycle)."""
     import atl_ocp.problems.racquet as declaration
-    import atl_ocp.solving.racquet as solving
 
-    assert declaration.solve_racquet is solving.solve_racquet and declaration.DEFAULT_MESH == solving.DEFAULT_MESH
     with pytest.raises(AttributeError):
-        declaration.no_such_name
+        declaration.solve_racquet
 
 
 def test_bad_inputs_and_the_fold():

@@ -18,11 +18,12 @@ from atl_ocp.ocp.declaration import FreeBoundaryProblem, Named, Phase
 from atl_ocp.ocp.tolerance import Tolerance
 
 __all__ = ["Mesh", "FreeBoundaryProblem", "Named", "Phase", "Tolerance", "transcribe", "Transcription",
-           "Solved", "follow", "Branch", "FollowError", "ContinuationOptions", "fold_curve"]
+           "Solved", "follow", "Branch", "FollowError", "ContinuationOptions", "fold_curve",
+           "NotSolvedError"]
 
 _LAZY = {"transcribe": "transcription", "Transcription": "transcription", "Solved": "solve",
          "follow": "engine", "Branch": "engine", "FollowError": "engine", "ContinuationOptions": "engine",
-         "fold_curve": "folds"}
+         "fold_curve": "folds", "NotSolvedError": "errors"}
 
 
 def __getattr__(name):  # casadi is imported with the transcription, not with the declarations

@@ -7,6 +7,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from atl_ocp.ocp.errors import NotSolvedError
 from atl_ocp.ocp.tolerance import Tolerance
 
 __all__ = ["Branch", "BranchFold", "FollowError", "Point", "Points"]
@@ -78,6 +79,8 @@ class Branch:
         Wall time (s) by kind of work.
     certificates : tuple
         ``(ode, violation)`` of each point as the corrector evaluated it (for clients that build solutions).
+    status : tuple of str
+        The corrector's status at each point.
     """
 
     parameter: str
@@ -97,6 +100,7 @@ class Branch:
     tolerance: Tolerance
     timings: dict = field(default_factory=dict, compare=False, repr=False)
     certificates: tuple = field(default=(), compare=False, repr=False)
+    status: tuple = field(default=(), compare=False, repr=False)
 
     def __len__(self) -> int:
         return len(self.w)
@@ -107,7 +111,7 @@ class Branch:
         return self.p[:, self.k]
 
 
-class FollowError(RuntimeError):
+class FollowError(NotSolvedError):
     """A branch could not be followed as asked; :attr:`branch` holds what was reached.
 
     Attributes
@@ -143,6 +147,8 @@ class Point:
         Corrector iterations spent on it.
     certificate : (ndarray, float) or None
         ``(ode, violation)`` as the corrector evaluated it, if it did.
+    status : str
+        The corrector's status (``"Newton: converged"``, IPOPT's return status, ...).
     """
 
     w: np.ndarray = field(repr=False)
@@ -152,6 +158,7 @@ class Point:
     corrector: str
     iterations: int
     certificate: tuple | None = field(default=None, repr=False)
+    status: str = ""
 
 
 class Points:
@@ -159,8 +166,9 @@ class Points:
 
     def __init__(self) -> None:
         self.w, self.p, self.res, self.viol, self.corr, self.its, self.certs = [], [], [], [], [], [], []
+        self.status: list[str] = []
 
-    def add(self, w, p, res, viol, corr, its, cert=None) -> None:
+    def add(self, w, p, res, viol, corr, its, cert=None, status="") -> None:
         self.w.append(np.array(w, dtype=float, copy=True))
         self.p.append(tuple(float(x) for x in p))
         self.res.append(float(res))
@@ -168,13 +176,15 @@ class Points:
         self.corr.append(corr)
         self.its.append(int(its))
         self.certs.append(cert)
+        self.status.append(status)
 
     def point(self, i: int) -> Point:
-        return Point(self.w[i], self.p[i], self.res[i], self.viol[i], self.corr[i], self.its[i], self.certs[i])
+        return Point(self.w[i], self.p[i], self.res[i], self.viol[i], self.corr[i], self.its[i], self.certs[i],
+                     self.status[i])
 
     def branch(self, parameter, k, method, folds, end, success, failed, tol, timings, kind="") -> Branch:
         if not kind:
             kind = "max_steps" if end.startswith("max_steps=") else "stop"
         return Branch(parameter, k, method, np.array(self.w), np.array(self.p), np.array(self.res),
                       np.array(self.viol), tuple(self.corr), np.array(self.its, dtype=int), tuple(folds), end,
-                      kind, success, failed, tol, dict(timings), tuple(self.certs))
+                      kind, success, failed, tol, dict(timings), tuple(self.certs), tuple(self.status))

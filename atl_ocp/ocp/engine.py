@@ -67,6 +67,19 @@ class ContinuationOptions:
         ``"newton-lu"``: Newton with SciPy's sparse LU, certified once
         converged (cheaper per step on large systems); ``"ipopt"``: IPOPT
         from the same predictor (for comparison).
+    predictor : {"hermite", "lagrange"}
+        Natural predictor: ``"hermite"``, the quintic through the last six
+        points, else Hermite through the last points and their tangents, else
+        the tangent (:meth:`~atl_ocp.ocp.predictor.Predictor.predict_at`);
+        ``"lagrange"``, the same polynomials through the points' values alone,
+        no tangent (:meth:`~atl_ocp.ocp.predictor.Predictor.extrapolate`), for
+        a family whose Jacobian is nearly singular at its start; ``"last"``,
+        the last point itself (a homotopy from a guess whose history says
+        nothing of the path).
+    accept_stalled : bool
+        Accept Newton's iterate when it stopped above its own stopping
+        tolerance but within ``tolerance.constraints`` (on fine meshes the
+        violation stalls at its rounding level between the two).
     end_margin : float
         Distance kept from the end of a parameter's range when the end of a
         family is searched for (used by the problems' clients).
@@ -99,6 +112,7 @@ class ContinuationOptions:
     slow_iterations: int = 6
     ipopt_fallback: bool = True
     corrector: Literal["newton", "newton-lu", "ipopt"] = "newton"
+    predictor: Literal["hermite", "lagrange", "last"] = "hermite"
     end_margin: float = 1e-4
     arclength_step: float = 0.05
     arclength_max_step: float = 0.5
@@ -106,9 +120,12 @@ class ContinuationOptions:
     arclength_grow: float = 1.5
     arclength_iterations: int = 8
     jump_guard: float | None = None
+    accept_stalled: bool = False
     newton: NewtonOptions = field(default_factory=NewtonOptions)
 
     def __post_init__(self) -> None:
+        if self.predictor not in ("hermite", "lagrange", "last"):
+            raise ValueError(f"predictor must be 'hermite', 'lagrange' or 'last', got {self.predictor!r}")
         if self.corrector not in ("newton", "newton-lu", "ipopt"):
             raise ValueError(f"corrector must be 'newton', 'newton-lu' or 'ipopt', got {self.corrector!r}")
         if not (0 < self.min_step <= self.initial_step <= self.max_step):
@@ -199,7 +216,8 @@ class _Natural:
 
     def _record(self) -> None:
         c = self.cert
-        self.points.add(self.w, with_value(self.p, self.k, self.value), c[0], c[1], self.corr, self.total, c[2])
+        self.points.add(self.w, with_value(self.p, self.k, self.value), c[0], c[1], self.corr, self.total, c[2],
+                        self.status)
         self.i, self.total = self.i + 1, 0
         if self.callback is not None:
             self.callback(len(self.points.w) - 1, self.points.point(-1))
@@ -222,13 +240,18 @@ class _Natural:
         nxt = target if abs(step) >= abs(rest) - 1e-9 * max(1.0, abs(target)) else self.value + step
         pn = with_value(self.p, self.k, nxt)
         self.last_failure = ""
-        guess = self.pred.predict_at(self.value, self.w, self.dw, nxt, self.tangent)
+        if self.opts.predictor == "last":
+            guess, self.pred.tangent_free = self.w, True
+        elif self.opts.predictor == "lagrange":
+            guess = self.pred.extrapolate(self.value, self.w, nxt)
+        else:
+            guess = self.pred.predict_at(self.value, self.w, self.dw, nxt, self.tangent)
         its = 0
         if self.opts.corrector != "ipopt":
             w, dw, its, cert, why = self._newton(guess, pn)
             self.total += its
             if w is not None:
-                return self._accepted(nxt, w, dw, cert, self.opts.corrector, its, abs(step))
+                return self._accepted(nxt, w, dw, cert, self.opts.corrector, its, abs(step), why)
             self.last_failure = why
             if not self.opts.ipopt_fallback:
                 return False, abs(step), its
@@ -241,20 +264,25 @@ class _Natural:
         if ok:
             a = self.tr.accept(w, pn, self.tol)
             if a.ok:
-                return self._accepted(nxt, w, None, (a.residual, a.violation, None), "ipopt", iters, abs(step))
+                return self._accepted(nxt, w, None, (a.residual, a.violation, None), "ipopt", iters, abs(step),
+                                      status)
             status = f"{status}; {a.reason}"
         self.last_failure += ("; " if self.last_failure else "") + f"IPOPT: {status}"
         return False, abs(step), its
 
     def _newton(self, guess, pn):
-        """The Newton corrector: (w, tangent, iterations, (residual, violation, certificate), why) or w None."""
+        """The Newton corrector: ``(w, tangent, iterations, (residual, violation, certificate), status)``, or
+        ``w`` None and why."""
         if self.opts.corrector == "newton-lu":
             r = self.nc.solve(guess, *pn)
             cert, tan = None, None
         else:
             r = self.nc.solve_certified(guess, *pn, tangent=not self.pred.tangent_free, k=self.k)
             cert, tan = (r.ode, r.violation), r.tangent
-        if not r.converged:
+        status = "Newton: converged"
+        if not r.converged and self.opts.accept_stalled and r.violation <= self.tol.constraints:
+            status = f"Newton: at its rounding level (violation {r.violation:.2g} <= {self.tol.constraints:g})"
+        elif not r.converged:
             return None, None, r.iterations, None, f"Newton: {r.reason} after {r.iterations} steps, " \
                                                     f"max|g|={r.violation:.3g}"
         if self.opts.jump_guard is not None:
@@ -268,15 +296,15 @@ class _Natural:
         self.timings["certification"] += time.perf_counter() - t
         if not a.ok:
             return None, None, r.iterations, None, f"Newton converged but not accepted: {a.reason}"
-        return r.w, tan, r.iterations, (a.residual, a.violation, cert), ""
+        return r.w, tan, r.iterations, (a.residual, a.violation, cert), status
 
-    def _accepted(self, nxt, w, dw, cert, corr, its, used):
-        self.new = (nxt, w, dw, cert, corr)
+    def _accepted(self, nxt, w, dw, cert, corr, its, used, status):
+        self.new = (nxt, w, dw, cert, corr, status)
         return True, used, its
 
     def advance(self) -> str:
-        nxt, w, dw, cert, corr = self.new
-        self.value, self.w, self.dw, self.cert, self.corr = nxt, w, dw, cert, corr
+        nxt, w, dw, cert, corr, status = self.new
+        self.value, self.w, self.dw, self.cert, self.corr, self.status = nxt, w, dw, cert, corr, status
         self.pred.push(nxt, w, dw)
         return ""
 
@@ -379,7 +407,7 @@ def follow(tr: Transcription, start: Solved, parameter: int | str, *, to: float 
         if not targets or not all(math.isfinite(v) for v in targets):
             raise ValueError("the natural method needs finite target values (to=)")
         stepper = _Natural(tr, w0, p0, k, targets, opts, tol, nc, points, callback)
-        stepper.cert, stepper.corr = (a0.residual, a0.violation, None), "start"
+        stepper.cert, stepper.corr, stepper.status = (a0.residual, a0.violation, None), "start", start.status
         try:
             end = run(stepper, opts.steps("natural"), max_steps)
         except _Exhausted as exc:

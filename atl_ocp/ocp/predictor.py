@@ -85,6 +85,25 @@ class Predictor:
             out = self._weights[key] = make()
         return out
 
+    def extrapolate(self, value0: float, w0: np.ndarray, value: float) -> np.ndarray:
+        """Predictor at ``value`` from the last points' values alone (no tangents): Lagrange extrapolation.
+
+        The polynomial through as many of the last points as keep the
+        extrapolation weights usable (:func:`lagrange_checked`), down to the
+        secant through two; the last point itself when it is the only one.
+        For families whose tangent is not to be trusted (near a singular
+        Jacobian, as at a symmetry).
+        """
+        if not self.pd or self.pd[-1] != value0:
+            self.push(value0, w0, None, reset=True)
+        self.tangent_free = True
+        for m in range(len(self.pd), 1, -1):
+            nodes = self.pd[-m:]
+            c, ok = lagrange_checked(nodes, value)
+            if ok:
+                return np.dot(c, self.HW[self.slots[-m:]])
+        return np.array(w0, dtype=float, copy=True)
+
     def predict_at(self, value0: float, w0: np.ndarray, dw: np.ndarray | None, value: float,
                    tangent: Callable[[], np.ndarray]) -> np.ndarray:
         """Predictor at ``value`` from the last points, the last being ``(value0, w0)`` with tangent ``dw``.

@@ -8,6 +8,7 @@ from typing import Sequence
 
 import numpy as np
 
+from atl_ocp.ocp.errors import NotSolvedError
 from atl_ocp.ocp.newton import NewtonOptions
 from atl_ocp.ocp.tolerance import Tolerance
 from atl_ocp.ocp.transcription import Transcription
@@ -15,7 +16,7 @@ from atl_ocp.ocp.transcription import Transcription
 __all__ = ["Solved", "ProblemSolveError", "solve", "certificate_of", "ipopt_correct", "solved"]
 
 
-class ProblemSolveError(RuntimeError):
+class ProblemSolveError(NotSolvedError):
     """A problem of the layer was not solved: the message names the problem, the parameters and the status.
 
     Attributes
@@ -105,8 +106,9 @@ def ipopt_correct(tr: Transcription, w0: np.ndarray, p: Sequence[float], tol: To
     Returns
     -------
     (w, status, iterations, ok)
-        ``ok``: IPOPT reported success and ``max |g| <= tol.constraints``
-        (the acceptance test is the caller's).
+        ``status``: IPOPT's return status of the last try; ``ok``: IPOPT
+        reported success and ``max |g| <= tol.constraints`` (the acceptance
+        test is the caller's).
     """
     from atl_ocp import interrupts
 
@@ -123,7 +125,7 @@ def ipopt_correct(tr: Transcription, w0: np.ndarray, p: Sequence[float], tol: To
         if st.get("return_status") in ("User_Requested_Stop", "User_Interrupt"):
             raise KeyboardInterrupt
         w = np.asarray(res["x"]).ravel()
-        status, total = f"IPOPT: {st.get('return_status', 'unknown')}", total + int(st.get("iter_count", 0))
+        status, total = str(st.get("return_status", "unknown")), total + int(st.get("iter_count", 0))
         viol = float(np.max(np.abs(tr.residual(w, *p)))) if np.all(np.isfinite(w)) else math.inf
         if bool(st.get("success", False)) and viol <= tol.constraints:
             return w, status, total, True

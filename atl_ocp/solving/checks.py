@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 
+from atl_ocp.ocp.errors import NotSolvedError
 from atl_ocp.ocp.collocation import Mesh
 from atl_ocp.solving.inputs import as_real
 
@@ -21,7 +22,7 @@ TAU_MAX = 0.2
 BRANCHES = ("principal", "other", "any")
 
 
-class SolveError(RuntimeError):
+class SolveError(NotSolvedError):
     """The solver did not return a certified solution.
 
     Attributes

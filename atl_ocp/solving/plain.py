@@ -232,20 +232,59 @@ def _cold_path(problem, delta, tau, tol, newton_first=True, ipopt=True):
     if tau == 0.0:
         return w, lam, status, total, ok, viol, None
     cold_status = status
-    # homotopy in thickness, halving the step on failure
-    t_done, step = 0.0, min(tau, 0.01)
-    while t_done < tau:
-        t_next = min(tau, t_done + step)
-        w1, lam1, st1, it1, ok1, v1 = _solve_on(problem, w, lam, delta, t_next, tol, newton_first, ipopt=ipopt)
-        total += it1
-        if ok1:
-            w, lam, status, viol, t_done = w1, lam1, st1, v1, t_next
-            step = min(2 * step, tau)
-        else:
-            step /= 2
-            if step < 1e-3 * tau:  # bounded effort: about ten halvings
-                return w1, lam1, st1, total, False, v1, t_done
+    w, lam, status, n, ok, viol, reached = _homotopy(problem, w, (delta, 0.0), "tau", tau, tol, first=min(tau, 0.01),
+                                                     grow=2.0, smallest=1e-3 * tau, newton_first=newton_first,
+                                                     ipopt=ipopt)
+    total += n
+    if not ok:
+        return w, lam, status, total, False, viol, reached
     return w, lam, f"{status} (homotopy in tau from the loop at tau=0: {cold_status})", total, True, viol, None
+
+
+#: Fine-grid residual allowed on a homotopy's way: any finite one (the path's points solve the collocation
+#: system; the loop returned is certified in full by the caller).
+_PATH_RESIDUAL = 1e300
+
+
+def _homotopy(problem, w, p0, parameter, target, tol, *, first, grow, smallest, newton_first=True, ipopt=True):
+    """From the loop ``w`` at ``p0`` to ``parameter = target`` by the engine's natural method.
+
+    Each step starts from the last loop (no extrapolation: the start is a
+    guess's solution, not a point of a traced family), Newton's compiled steps
+    first (IPOPT from the same loop if they fail, unless ``ipopt`` is False;
+    IPOPT only without ``newton_first``); the step doubles (``grow``) after
+    every success and halves after a failure, down to ``smallest``. The path's
+    points are solutions of the collocation system (``max |g|`` within
+    ``tol.constraints``, the free boundaries in order); the fine-grid
+    certificate is the returned loop's, checked by the caller.
+
+    Returns ``(w, lam, status, iterations, ok, violation, reached)``:
+    ``reached`` the parameter's last value solved when it stops short.
+    """
+    from atl_ocp.ocp.engine import ContinuationOptions, FollowError, follow
+    from atl_ocp.ocp.solve import Solved
+
+    k = problem.problem.parameter_index(parameter)
+    span = abs(target - p0[k])
+    opts = ContinuationOptions(initial_step=first, max_step=max(first, span), min_step=smallest, grow=grow,
+                               easy_iterations=10**6, slow_iterations=10**6, predictor="last",
+                               corrector="newton" if newton_first else "ipopt", ipopt_fallback=ipopt,
+                               accept_stalled=not ipopt or _finer_than_default(problem.mesh),
+                               newton=_cold_newton_options(tol))
+    path_tol = Tolerance(ipopt=tol.ipopt, constraints=tol.constraints, residual=_PATH_RESIDUAL)
+    start = Solved(np.asarray(w, dtype=float), tuple(float(v) for v in p0), 0.0, "", "start", 0, path_tol)
+    try:
+        br = follow(problem, start, k, to=[target], options=opts, tolerance=path_tol)
+    except FollowError as exc:
+        last = exc.branch
+        if not len(last):  # the start itself was refused
+            return w, np.zeros(problem.n), exc.status, 0, False, math.nan, float(p0[k])
+        return (last.w[-1], np.zeros(problem.n), exc.status, int(np.sum(last.iterations)), False, math.nan,
+                float(last.values[-1]))
+    w_end = br.w[-1].copy()
+    if br.certificates[-1] is not None:  # the compiled step's certificate of exactly this vector
+        _CERTIFIED[problem.mesh] = (w_end, float(br.p[-1][0]), float(br.p[-1][1]), br.certificates[-1])
+    return w_end, np.zeros(problem.n), br.status[-1], int(np.sum(br.iterations)), True, float(br.violation[-1]), None
 
 
 def _delta_homotopy(problem, delta, tol, newton_first=True):
@@ -256,23 +295,11 @@ def _delta_homotopy(problem, delta, tol, newton_first=True):
     start = 0.2
     w0 = circle_guess(problem, start, 0.0)
     w, lam, status, total, ok, viol = _solve_on(problem, w0, None, start, 0.0, tol, newton_first=False)
-    if not ok:
+    if not ok or delta == start:
         return w, lam, status, total, ok, viol
-    d_done, step = start, 0.05 * (1 if delta > start else -1)
-    while d_done != delta:
-        d_next = d_done + step
-        if (step > 0 and d_next > delta) or (step < 0 and d_next < delta):
-            d_next = delta
-        w1, lam1, st1, it1, ok1, v1 = _solve_on(problem, w, lam, d_next, 0.0, tol, newton_first)
-        total += it1
-        if ok1:
-            w, lam, status, viol, d_done = w1, lam1, st1, v1, d_next
-            step *= 1.5
-        else:
-            step /= 2
-            if abs(step) < 1e-4:
-                return w1, lam1, st1, total, False, v1
-    return w, lam, status, total, True, viol
+    w, lam, status, n, ok, viol, _ = _homotopy(problem, w, (start, 0.0), "delta", delta, tol, first=0.05, grow=1.5,
+                                               smallest=1e-4, newton_first=newton_first)
+    return w, lam, status, total + n, ok, viol
 
 
 def _finer_than_default(mesh: Mesh) -> bool:

@@ -18,6 +18,7 @@ from functools import lru_cache
 import numpy as np
 
 from atl_ocp.ocp.collocation import Mesh
+from atl_ocp.ocp.solution import Solution
 from atl_ocp.ocp.engine import FollowError, follow
 from atl_ocp.ocp.solve import ProblemSolveError, certificate_of, solve, solved
 from atl_ocp.ocp.tolerance import Tolerance
@@ -39,7 +40,7 @@ class RacquetSolveError(ProblemSolveError):
 
 
 @dataclass(frozen=True, eq=False)
-class RacquetSolution:
+class RacquetSolution(Solution):
     """A certified racquet; every length in units of ``ell = sqrt(K/G_c)``.
 
     Attributes
@@ -92,6 +93,14 @@ class RacquetSolution:
     tolerance: Tolerance
     residual: float
     w: np.ndarray = field(repr=False)
+
+    def transcription(self) -> Transcription:
+        """The racquet problem on this solution's mesh."""
+        return transcribe(RACQUET, self.mesh)
+
+    def parameter_values(self) -> tuple[float, float]:
+        """``(tau, chi)``: the thickness and the number of arms the criterion counts."""
+        return (self.tau, float(ARMS_COUNTED[self.criterion]))
 
     def arm(self, n: int = 200) -> dict[str, np.ndarray]:
         """The right arm sampled from the front to the apex: ``s, x, y, theta, u`` (``n`` points a phase).

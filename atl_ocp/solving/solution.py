@@ -15,6 +15,7 @@ import numpy as np
 
 from atl_ocp.physics import loop as model
 from atl_ocp.ocp.collocation import Mesh
+from atl_ocp.ocp.solution import Solution
 from atl_ocp.ocp.tolerance import Tolerance
 from atl_ocp.problems.loop import LoopProblem, loop_problem
 from atl_ocp.solving.checks import TAU_MAX, SolveError, check_inputs, max_overlap  # noqa: F401  (their home)
@@ -72,7 +73,7 @@ class RegionFields:
 
 
 @dataclass(frozen=True)
-class LoopSolution:
+class LoopSolution(Solution):
     """A solved, checked equilibrium of an adhesive tape loop.
 
     Attributes
@@ -173,6 +174,14 @@ class LoopSolution:
     def C(self) -> RegionFields:
         """Fields of region C (the outer layer of the overlap), sampled on first use."""
         return self._fields[2]
+
+    def transcription(self) -> LoopProblem:
+        """The loop problem on this solution's mesh (:meth:`~atl_ocp.ocp.solution.Solution.value` reads it)."""
+        return loop_problem(self.mesh)
+
+    def parameter_values(self) -> tuple[float, float]:
+        """``(delta, tau)``."""
+        return (self.delta, self.tau)
 
     def gamma(self, criterion: Criterion = "paper") -> float:
         """Critical adhesion strength under ``criterion``.

@@ -22,6 +22,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from atl_ocp.ocp.collocation import Mesh
+from atl_ocp.ocp.solution import Solution
 from atl_ocp.ocp.newton import NewtonOptions
 from atl_ocp.ocp.engine import ContinuationOptions, FollowError, follow
 from atl_ocp.ocp.solve import ProblemSolveError, solve, solved
@@ -45,7 +46,7 @@ _NEWTON = NewtonOptions(tol=1e-10, max_iter=25, max_growth=10.0)
 #: Step control of the twisted loops' curves in delta: steps of at most 0.02 whatever the spacing of the points
 #: asked for (a longer Newton jump can land on another equilibrium), Newton with sparse LU, no IPOPT.
 CURVE_STEPS = ContinuationOptions(initial_step=0.01, max_step=0.02, min_step=1e-7, corrector="newton-lu",
-                                  ipopt_fallback=False, newton=_NEWTON)
+                                  predictor="lagrange", ipopt_fallback=False, newton=_NEWTON)
 
 
 class TwistedSolveError(SolveError):
@@ -63,7 +64,7 @@ class TwistedSolveError(SolveError):
 
 
 @dataclass(frozen=True)
-class TwistedSolution:
+class TwistedSolution(Solution):
     """An equilibrium of the twisted loop (zero thickness, or ``tau > 0`` from :mod:`atl_ocp.solving.twisted_thick`).
 
     Attributes
@@ -140,6 +141,22 @@ class TwistedSolution:
     H_C: float = float("nan")
     stationarity: float = 0.0
 
+    def transcription(self) -> Transcription:
+        """The twisted problem this solution solves (the ring, the zero-thickness or the thick loop)."""
+        if self.tau > 0.0:
+            from atl_ocp.problems import twisted_thick
+
+            return transcribe(twisted_thick.thick_declaration(self.half_twists), self.mesh)
+        if self.delta == 0.0:
+            return transcribe(decl.ring_declaration(self.half_twists), self.mesh)
+        return transcribe(decl.twisted_declaration(self.half_twists), self.mesh)
+
+    def parameter_values(self) -> tuple[float, ...]:
+        """``(delta, beta, c)``, or ``(delta, tau, beta, c)`` with thickness."""
+        if self.tau > 0.0:
+            return (self.delta, self.tau, self.beta, self.c)
+        return (self.delta, self.beta, self.c)
+
     def gamma(self, criterion: str = "paper") -> float:
         """Limiting adhesion strength ``G_c L^2 / K`` under ``criterion`` ("paper" or "energy")."""
         if criterion == "paper":
@@ -193,7 +210,9 @@ def homotopy(tr: Transcription, w: np.ndarray, p0: tuple, p1: tuple, tol: Tolera
     through ``steps`` geometrically spaced values (a stiffness ratio over
     decades); ``grow=False`` never lets a step exceed ``1/steps`` of the way
     (a long Newton jump can land on another branch of equilibria). Newton
-    with SciPy's sparse LU, no IPOPT. Returns ``(w, "converged")`` or
+    with SciPy's sparse LU, no IPOPT, predictors from the points' values
+    (at ``beta = 1`` the isotropic rod's Jacobian is nearly singular, and a
+    tangent there is not to be trusted). Returns ``(w, "converged")`` or
     ``(None, why)``.
     """
     moving = [i for i, (a, b) in enumerate(zip(p0, p1)) if a != b]
@@ -214,7 +233,8 @@ def homotopy(tr: Transcription, w: np.ndarray, p0: tuple, p1: tuple, tol: Tolera
         first = largest = span / steps
     targets[-1] = b
     opts = ContinuationOptions(initial_step=first, max_step=largest, min_step=min(first, 1e-4 * span / steps),
-                               grow=1.5, corrector="newton-lu", ipopt_fallback=False, newton=_NEWTON)
+                               grow=1.5, corrector="newton-lu", predictor="lagrange", ipopt_fallback=False,
+                               newton=_NEWTON)
     try:
         br = follow(tr, solved(tr, w, p0, tol), k, to=targets, options=opts, tolerance=tol)
     except ProblemSolveError as exc:
