@@ -183,6 +183,9 @@ def _run(args: argparse.Namespace, figure) -> int:
     if args.folds:
         from atl_ocp.solving.folds import trace_fold_curve
 
+        if not args.no_progress:
+            print("atl curve: tracing the fold curve in (delta, tau) from tau=0.021, both ways ...", file=sys.stderr,
+                  flush=True)
         fold = trace_fold_curve(0.021, mesh=mesh)
     wall = time.perf_counter() - t0
 
@@ -190,7 +193,7 @@ def _run(args: argparse.Namespace, figure) -> int:
 
     figure.draw("plot_state_space", [CurveView.of(c) for c in curves], args.plot, experiments=experiments,
                 fold_curve=None if fold is None else FoldCurveView.of(fold))
-    write_curves_csv(curves, args.out)
+    write_curves_csv(curves, args.out, fold_curve=fold)
     physical = [_first_unphysical(checked.get((c.tau, c.criterion))) for c in curves]  # while it is drawn
     figure.wait()
 

@@ -16,7 +16,7 @@ from atl_ocp.ocp.collocation import Mesh
 from atl_ocp.ocp.tolerance import Tolerance
 from atl_ocp.solving.solve import DEFAULT_MESH
 
-__all__ = ["LimitCurve", "Fold", "write_curves_csv", "read_curves_csv", "CSV_COLUMNS", "CSV_UNITS", "CRITERIA"]
+__all__ = ["LimitCurve", "Fold", "write_curves_csv", "read_curves_csv", "read_fold_curve_csv", "CSV_COLUMNS", "CSV_UNITS", "CRITERIA"]
 
 Criterion = Literal["paper", "energy"]
 CRITERIA: tuple[str, ...] = ("paper", "energy")
@@ -28,7 +28,7 @@ CSV_COLUMNS: tuple[str, ...] = (
 #: Units of the CSV columns (written in the header).
 CSV_UNITS: dict[str, str] = {
     "tau": "t/L",
-    "criterion": "paper|energy",
+    "criterion": "paper|energy|fold (a point of the fold curve in (delta, tau); gamma the paper's)",
     "delta": "Delta/L",
     "gamma": "G_c L^2/K",
     "s1": "L",
@@ -202,14 +202,19 @@ class LimitCurve:
 
 
 _META_PREFIX = "# curve "
+_FOLD_PREFIX = "# fold curve "
 
 
-def write_curves_csv(curves: Sequence[LimitCurve], path: str | os.PathLike) -> None:
-    """Write curves to one CSV file (atomically).
+def write_curves_csv(curves: Sequence[LimitCurve], path: str | os.PathLike, fold_curve=None) -> None:
+    """Write curves to one CSV file (atomically), and the fold curve in (delta, tau) if given.
 
     The header comment names the criterion, units and, per curve, its
     metadata as JSON; floats are written with ``repr`` so that
-    :func:`read_curves_csv` gives back exactly the same numbers.
+    :func:`read_curves_csv` gives back exactly the same numbers. The fold
+    curve's points follow as rows of criterion ``fold`` (one fold of the
+    family in delta at each tau; ``gamma`` the paper's there, ``iterations``
+    the mesh intervals of the point), with a ``# fold curve`` metadata line;
+    :func:`read_fold_curve_csv` reads them back.
 
     Parameters
     ----------
@@ -217,6 +222,8 @@ def write_curves_csv(curves: Sequence[LimitCurve], path: str | os.PathLike) -> N
         Curves to write, in this order.
     path : str or path-like
         Output CSV file (replaced atomically).
+    fold_curve : LoopFoldCurve, optional
+        :func:`~atl_ocp.solving.folds.trace_fold_curve`'s result.
     """
     from atl_ocp.io import atomic_write_text
 
@@ -227,6 +234,9 @@ def write_curves_csv(curves: Sequence[LimitCurve], path: str | os.PathLike) -> N
     buf.write("# units: " + "; ".join(f"{k} [{v}]" for k, v in CSV_UNITS.items()) + "\n")
     for c in curves:
         buf.write(_META_PREFIX + json.dumps(c.metadata()) + "\n")
+    if fold_curve is not None:
+        buf.write(_FOLD_PREFIX + json.dumps({"end": fold_curve.end, "turning_tau": list(fold_curve.turning_tau),
+                                             "start": fold_curve.start, "elapsed": fold_curve.elapsed}) + "\n")
     writer = csv.writer(buf, lineterminator="\n")
     writer.writerow(CSV_COLUMNS)
     for c in curves:
@@ -236,7 +246,50 @@ def write_curves_csv(curves: Sequence[LimitCurve], path: str | os.PathLike) -> N
                 repr(float(c.s2[i])), repr(float(c.H_C[i])), repr(float(c.residual[i])), int(c.iterations[i]),
                 c.corrector[i], int(bool(c.fold[i])),
             ])
+    if fold_curve is not None:
+        f = fold_curve
+        for i in range(len(f)):
+            writer.writerow([repr(float(f.tau[i])), "fold", repr(float(f.delta[i])), repr(float(f.gamma[i])),
+                             repr(float(f.s1[i])), repr(float(f.s2[i])), repr(float(f.H_C[i])),
+                             repr(float(f.residual[i])), int(f.intervals[i]), "newton", 1])
     atomic_write_text(path, buf.getvalue())
+
+
+def read_fold_curve_csv(path: str | os.PathLike) -> dict:
+    """The fold curve of a CSV written by :func:`write_curves_csv` (``atl curve --folds``).
+
+    Returns
+    -------
+    dict
+        Arrays ``tau, delta, gamma, s1, s2, H_C, residual, intervals`` and
+        the metadata ``end, turning_tau, start``; empty arrays if the file
+        has no fold curve.
+
+    Raises
+    ------
+    ValueError
+        If a fold row is malformed (the message names the line).
+    """
+    text = open(path, encoding="utf-8").read()
+    meta: dict = {}
+    rows = []
+    for lineno, line in enumerate(text.splitlines(), start=1):
+        if line.startswith(_FOLD_PREFIX):
+            meta = json.loads(line[len(_FOLD_PREFIX):])
+            continue
+        if line.startswith("#") or not line.strip():
+            continue
+        f = next(csv.reader([line]))
+        if len(f) == len(CSV_COLUMNS) and f[1] == "fold":
+            try:
+                rows.append([float(x) for x in (f[0], *f[2:8])] + [int(f[8])])
+            except ValueError:
+                raise ValueError(f"{path}, line {lineno}: malformed number in {line!r}") from None
+    cols = np.array(rows, dtype=float).reshape(-1, 8)
+    out = {k: cols[:, i] for i, k in enumerate(("tau", "delta", "gamma", "s1", "s2", "H_C", "residual"))}
+    out["intervals"] = cols[:, 7].astype(int)
+    out.update(end=meta.get("end", ""), turning_tau=tuple(meta.get("turning_tau", ())), start=meta.get("start", 0))
+    return out
 
 
 def read_curves_csv(path: str | os.PathLike) -> tuple[LimitCurve, ...]:
@@ -271,6 +324,8 @@ def read_curves_csv(path: str | os.PathLike) -> tuple[LimitCurve, ...]:
         if line.startswith("#") or not line.strip():
             continue
         fields = next(csv.reader([line]))
+        if header is not None and len(fields) == len(CSV_COLUMNS) and fields[1] == "fold":
+            continue  # a point of the fold curve (read_fold_curve_csv)
         if header is None:
             header = fields
             if tuple(header) != CSV_COLUMNS:
