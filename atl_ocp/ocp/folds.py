@@ -128,7 +128,7 @@ def fold_test_function(tr: Transcription, w: np.ndarray, p: Sequence[float], b: 
     nc = tr.newton()
     n = tr.n
     M = bordered(nc.jacobian(w, *p) if J is None else J, b, c, [[0.0]])
-    lu = nc.factorise(M)
+    lu = _factorise(M)
     e = np.zeros(n + 1)
     e[n] = 1.0
     x = lu.solve(e)
@@ -173,6 +173,17 @@ class FoldCurve:
     tolerance: Tolerance
 
 
+def _factorise(A: sps.csc_matrix):
+    """SuperLU of a bordered matrix: natural order, threshold pivoting at 0.1 (raises on a singular matrix).
+
+    The dense border rows would otherwise be chosen as pivots and fill the
+    factors: about twice the nonzeros and the time with the default full
+    partial pivoting (``docs/benchmarks.rst``); a threshold of 0.1 is the
+    usual trade of stability for sparsity.
+    """
+    return spla.splu(A, permc_spec="NATURAL", relax=1, panel_size=1, diag_pivot_thresh=0.1, options={"Equil": False})
+
+
 class FoldSystem:
     """The minimally extended system ``g = 0, G = 0`` in ``X = (w, p_k, p_j)`` (a :class:`~atl_ocp.ocp.arclength.System`).
 
@@ -186,7 +197,7 @@ class FoldSystem:
         self.n = tr.n
         self.m, self.follow = tr.n + 1, tr.n + 1
         self.b, self.c = b, c
-        self._at = None  # (X, F, A, v, psi) of the last evaluation
+        self._at: dict | None = None  # what was evaluated at the last X
 
     def params(self, X: np.ndarray) -> list:
         """The parameter values at ``X``."""
@@ -194,28 +205,42 @@ class FoldSystem:
         p[self.k], p[self.j] = float(X[self.n]), float(X[self.n + 1])
         return p
 
-    def _evaluate(self, X: np.ndarray):
-        if self._at is not None and np.array_equal(self._at[0], X):
-            return self._at
+    def _point(self, X: np.ndarray) -> dict:
+        """``g``, ``J`` and the bordered LU at ``X`` with the right null vector and ``G`` (what a residual needs)."""
+        at = self._at
+        if at is not None and np.array_equal(at["X"], X):
+            return at
         n, p = self.n, self.params(X)
-        F = self.nc.residual(X[:n], *p)
         J = self.nc.jacobian(X[:n], *p)
-        G, v, psi, dG = fold_test_function(self.tr, X[:n], p, self.b, self.c, J)
-        Jp = self.nc.jacobian_p(X[:n], *p)
-        # the extended Jacobian [[J, g_k, g_j], [dG]], its border completed by the corrector's last row
-        self._at = (X.copy(), np.r_[F, G], (J, Jp[:, [self.k, self.j]], np.r_[dG[:n]],
-                                            np.r_[dG[n + self.k], dG[n + self.j]]), v, psi)
+        lu = _factorise(bordered(J, self.b, self.c, [[0.0]]))
+        e = np.zeros(n + 1)
+        e[n] = 1.0
+        x = lu.solve(e)
+        self._at = {"X": X.copy(), "p": p, "F": self.nc.residual(X[:n], *p), "J": J, "lu": lu, "e": e,
+                    "v": x[:n], "G": float(x[n])}
         return self._at
+
+    def _jacobian(self, X: np.ndarray) -> dict:
+        """:meth:`_point` with the left null vector, ``dG`` and ``dg/dp`` (what a factorisation needs)."""
+        at = self._point(X)
+        if "dG" not in at:
+            n = self.n
+            psi = at["lu"].solve(at["e"], trans="T")[:n]
+            dG = -np.asarray(_second_derivative(self.tr)(X[:n], at["p"], at["v"], psi)).ravel()
+            at.update(psi=psi, dG=dG, Jp=self.nc.jacobian_p(X[:n], *at["p"]))
+        return at
 
     def residual(self, X: np.ndarray) -> np.ndarray:
         """``(g, G)`` at ``X``."""
-        return self._evaluate(X)[1]
+        at = self._point(X)
+        return np.r_[at["F"], at["G"]]
 
     def factorise(self, X: np.ndarray, row: np.ndarray):
         """LU of ``[[dg/dw, dg/dp_k, dg/dp_j], [dG], [row]]`` at ``X``."""
-        J, C, dGw, dGp = self._evaluate(X)[2]
-        n = self.n
-        return self.nc.factorise(bordered(J, C, np.vstack([dGw, row[:n]]), np.vstack([dGp, row[n:]])))
+        at = self._jacobian(X)
+        n, k, j, dG = self.n, self.k, self.j, at["dG"]
+        return _factorise(bordered(at["J"], at["Jp"][:, [k, j]], np.vstack([dG[:n], row[:n]]),
+                                   np.vstack([[dG[n + k], dG[n + j]], row[n:]])))
 
     def size(self, X: np.ndarray) -> float:
         """The size of the solution, ``max(1, max |w|)``: its conditions' round-off grows with it."""
@@ -236,9 +261,9 @@ class FoldSystem:
 
     def refresh(self, X: np.ndarray) -> None:
         """Take the null vectors at ``X`` as the bordering vectors of the next steps."""
-        _, F, _, v, psi = self._evaluate(X)
-        self.last_G = abs(float(F[self.n]))
-        self.c, self.b = v / np.linalg.norm(v), psi / np.linalg.norm(psi)
+        at = self._jacobian(X)
+        self.last_G = abs(at["G"])
+        self.c, self.b = at["v"] / np.linalg.norm(at["v"]), at["psi"] / np.linalg.norm(at["psi"])
         self._at = None  # G depends on b and c
 
 
