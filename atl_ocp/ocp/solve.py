@@ -94,7 +94,8 @@ def solved(tr: Transcription, w: np.ndarray, p: Sequence[float], tolerance: Tole
 
 
 def ipopt_correct(tr: Transcription, w0: np.ndarray, p: Sequence[float], tol: Tolerance,
-                  lam0: np.ndarray | None = None) -> tuple[np.ndarray, str, int, bool]:
+                  lam0: np.ndarray | None = None,
+                  check=None) -> tuple[np.ndarray, np.ndarray, str, int, bool]:
     """IPOPT on ``g(w, p) = 0`` from ``w0``: first with every trial step accepted, then globalised.
 
     On a square system IPOPT with every trial step accepted takes Newton's
@@ -103,16 +104,19 @@ def ipopt_correct(tr: Transcription, w0: np.ndarray, p: Sequence[float], tol: To
     default is the fallback. A Ctrl-C or time limit that CasADi swallowed
     inside IPOPT is raised again here (:mod:`atl_ocp.interrupts`).
 
+    ``check(w) -> bool``, if given, must also hold for a try to count
+    (else the next try runs).
+
     Returns
     -------
-    (w, status, iterations, ok)
-        ``status``: IPOPT's return status of the last try; ``ok``: IPOPT
-        reported success and ``max |g| <= tol.constraints`` (the acceptance
-        test is the caller's).
+    (w, lam, status, iterations, ok)
+        The last try's vector and multipliers; ``status``: IPOPT's return
+        status of the last try; ``ok``: IPOPT reported success, ``max |g| <=
+        tol.constraints`` and ``check`` held.
     """
     from atl_ocp import interrupts
 
-    total, w, status = 0, np.asarray(w0, dtype=float), "not started"
+    total, w, lam, status = 0, np.asarray(w0, dtype=float), np.zeros(tr.n), "not started"
     for opts in ({"tol": tol.ipopt, "accept_every_trial_step": "yes", "max_iter": 30},
                  {"tol": tol.ipopt, "max_iter": 100}):
         solver = tr.solver(opts)
@@ -124,12 +128,12 @@ def ipopt_correct(tr: Transcription, w0: np.ndarray, p: Sequence[float], tol: To
         interrupts.check()
         if st.get("return_status") in ("User_Requested_Stop", "User_Interrupt"):
             raise KeyboardInterrupt
-        w = np.asarray(res["x"]).ravel()
+        w, lam = np.asarray(res["x"]).ravel(), np.asarray(res["lam_g"]).ravel()
         status, total = str(st.get("return_status", "unknown")), total + int(st.get("iter_count", 0))
         viol = float(np.max(np.abs(tr.residual(w, *p)))) if np.all(np.isfinite(w)) else math.inf
-        if bool(st.get("success", False)) and viol <= tol.constraints:
-            return w, status, total, True
-    return w, status, total, False
+        if bool(st.get("success", False)) and viol <= tol.constraints and (check is None or check(w)):
+            return w, lam, status, total, True
+    return w, lam, status, total, False
 
 
 def solve(tr: Transcription, p: Sequence[float], w0: np.ndarray | None = None, *,

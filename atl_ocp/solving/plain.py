@@ -68,34 +68,6 @@ def transfer_vector(old: LoopProblem, w_old: np.ndarray, problem: LoopProblem) -
 # ---------------------------------------------------------------------------
 # the certificate
 
-def _run_ipopt(problem: LoopProblem, w0, lam0, delta, tau, tol: Tolerance, newton: bool = True):
-    # First IPOPT with every trial step accepted: on this square system that is
-    # Newton's method, which converges from far better than IPOPT's filter line
-    # search (the filter rejects the long first steps of a homotopy). The
-    # globalised default is the fallback.
-    if newton:
-        solver = problem.solver({"tol": tol.ipopt, "accept_every_trial_step": "yes", "max_iter": 30})
-    else:
-        solver = problem.solver({"tol": tol.ipopt, "max_iter": 100})
-    args = {"x0": w0, "p": [delta, tau], "lbg": 0.0, "ubg": 0.0}
-    if lam0 is not None:
-        args["lam_g0"] = lam0
-    res = solver(**args)
-    st = solver.stats()
-    from atl_ocp import interrupts  # local: the command line's interrupt flags, read after IPOPT
-
-    interrupts.check()  # a Ctrl-C (or time limit) CasADi swallowed inside IPOPT: stop, no fallbacks
-    if st.get("return_status") in ("User_Requested_Stop", "User_Interrupt"):
-        raise KeyboardInterrupt
-    return (
-        np.asarray(res["x"]).ravel(),
-        np.asarray(res["lam_g"]).ravel(),
-        str(st.get("return_status", "unknown")),
-        int(st.get("iter_count", 0)),
-        bool(st.get("success", False)),
-    )
-
-
 def _max_violation(problem: LoopProblem, w: np.ndarray, delta: float, tau: float) -> float:
     return float(np.max(np.abs(problem.residual(w, delta, tau))))
 
@@ -130,29 +102,26 @@ def _solve_on(problem, w0, lam0, delta, tau, tol, newton_first=True, ipopt=True)
 
     Returns (w, lam, status, iters, ok, violation).
     """
-    total = 0
-    w, lam, status, ok, viol = w0, lam0, "not started", False, math.inf
-    if newton_first and np.all(np.isfinite(w0)):
-        r = problem.newton(_cold_newton_options(tol)).solve_certified(w0, delta, tau, tangent=False)
-        total += r.iterations
-        stalled_ok = not ipopt or _finer_than_default(problem.mesh)  # else IPOPT polishes it, as recorded
-        if (r.converged or (stalled_ok and r.violation <= tol.constraints)) and not _plausible(problem, r.w) \
-                and r.violation <= tol.constraints:
-            status = "Newton: converged" if r.converged else (
-                f"Newton: at its rounding level (violation {r.violation:.2g} <= {tol.constraints:g})")
-            _CERTIFIED[problem.mesh] = (r.w, delta, tau, (r.ode, r.violation))
-            return r.w, np.zeros(problem.n), status, total, True, r.violation
-        w, status, viol = r.w, f"Newton: {r.reason}", r.violation
-        if not ipopt:
-            return w, np.zeros(problem.n), status, total, False, viol
-    for newton in (True, False):
-        w, lam, status, iters, ok = _run_ipopt(problem, w0, lam0, delta, tau, tol, newton=newton)
-        total += iters
-        viol = _max_violation(problem, w, delta, tau) if np.all(np.isfinite(w)) else math.inf
-        ok = ok and viol <= tol.constraints and not _plausible(problem, w)
-        if ok:
-            break
-    return w, lam, status, total, ok, viol
+    from atl_ocp.ocp.engine import ContinuationOptions, correct_point
+
+    if newton_first and not np.all(np.isfinite(w0)):
+        newton_first = False  # nothing for Newton to start from: IPOPT's own start
+    opts = ContinuationOptions(corrector="newton" if newton_first else "ipopt", ipopt_fallback=ipopt,
+                               accept_stalled=not ipopt or _finer_than_default(problem.mesh),  # else IPOPT polishes
+                               newton=_cold_newton_options(tol))
+    c = correct_point(problem, problem.newton(_cold_newton_options(tol)), w0, w0, (delta, tau), _path(tol), opts,
+                      lam0=lam0)
+    if c.w is None:
+        return c.last, c.lam, c.status, c.iterations, False, c.last_violation
+    if c.certificate[2] is not None:  # the compiled step's certificate of exactly this vector
+        _CERTIFIED[problem.mesh] = (c.w, delta, tau, c.certificate[2])
+    return c.w, (np.zeros(problem.n) if c.lam is None else c.lam), c.status, c.iterations, True, c.certificate[1]
+
+
+def _path(tol: Tolerance) -> Tolerance:
+    """The tolerance of a path's point: the collocation system solved as ``tol`` asks, any finite fine-grid
+    residual (the loop returned is certified in full by :func:`certify_refining`)."""
+    return Tolerance(ipopt=tol.ipopt, constraints=tol.constraints, residual=_PATH_RESIDUAL)
 
 
 #: The certificate of the last iterate a compiled Newton step accepted, per mesh: (w, delta, tau, (ode, violation)).
@@ -271,7 +240,7 @@ def _homotopy(problem, w, p0, parameter, target, tol, *, first, grow, smallest, 
                                corrector="newton" if newton_first else "ipopt", ipopt_fallback=ipopt,
                                accept_stalled=not ipopt or _finer_than_default(problem.mesh),
                                newton=_cold_newton_options(tol))
-    path_tol = Tolerance(ipopt=tol.ipopt, constraints=tol.constraints, residual=_PATH_RESIDUAL)
+    path_tol = _path(tol)
     start = Solved(np.asarray(w, dtype=float), tuple(float(v) for v in p0), 0.0, "", "start", 0, path_tol)
     try:
         br = follow(problem, start, k, to=[target], options=opts, tolerance=path_tol)
