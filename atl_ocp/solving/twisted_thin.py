@@ -256,40 +256,12 @@ def _planar_start(tr: Transcription, delta: float, beta: float, c: float, tol: T
 
 
 def solve_twisted_thin(delta: float, tau: float = 0.0, half_twists: int = 1, beta: float = 100.0, c: float = 1.0,
-                  mesh: Mesh | None = None, tolerance: Tolerance | None = None,
-                  writhe_points: int = 1200) -> TwistedSolution:
-    """Solve the equilibrium of the twisted loop.
+                       mesh: Mesh | None = None, tolerance: Tolerance | None = None,
+                       writhe_points: int = 1200) -> TwistedSolution:
+    """The twisted loop at zero thickness (:func:`atl_ocp.solving.twisted.solve_twisted` with ``tau = 0``).
 
-    Parameters
-    ----------
-    delta : float
-        Overlap in [0, 1/2) (zero: a closed ring without overlap).
-    tau : float
-        Thickness in [0, :data:`MAX_TAU`]; ``tau > 0`` is solved by
-        :func:`~atl_ocp.solving.twisted_thick.solve_twisted_thick` (its optimality system).
-    half_twists : int
-        Half-twists ``n`` before the ends are stuck (0 planar, 1 Moebius).
-    beta, c : float
-        In-plane bending and torsional stiffness relative to K; for a strip
-        ``beta = (w/t)^2 (1 - nu^2)``, ``c = 2 (1 - nu)``
-        (:func:`~atl_ocp.physics.rod.default_beta`, :func:`~atl_ocp.physics.rod.default_c`).
-    mesh : Mesh, optional
-        Discretisation (:data:`DEFAULT_MESH`).
-    tolerance : Tolerance, optional
-        Certification tolerances (``constraints`` and ``residual`` are used).
-    writhe_points : int
-        Vertices of the coarser polygon for the writhe.
-
-    Returns
-    -------
-    TwistedSolution
-
-    Raises
-    ------
-    ValueError
-        On bad input.
-    TwistedSolveError
-        If a step of the path fails (the status says which).
+    The parameters, return value and errors are :func:`~atl_ocp.solving.twisted.solve_twisted`'s;
+    ``tau`` must be 0 (``ValueError`` otherwise).
     """
     delta, tau, beta, c = float(delta), float(tau), float(beta), float(c)
     check_twisted_inputs(delta, tau, half_twists, beta, c)
