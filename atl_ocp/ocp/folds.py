@@ -42,12 +42,13 @@ __all__ = ["FoldCurve", "FoldSystem", "fold_curve", "fold_test_function"]
 def _second_derivative(tr: Transcription) -> ca.Function:
     """``(w, p, v, psi) -> d(psi^T J(w, p) v)/d(w, p)`` (one of the transcription's compiled functions)."""
     def build() -> ca.Function:
+        w, p, g = tr.symbols()
         v, psi = ca.SX.sym("v", tr.n), ca.SX.sym("psi", tr.n)
-        phi = ca.dot(psi, ca.jtimes(tr._g, tr._w, v))
-        grad = ca.gradient(phi, ca.vertcat(tr._w, tr._p))
-        return ca.Function("fold_second_derivative", [tr._w, tr._p, v, psi], [grad])
+        phi = ca.dot(psi, ca.jtimes(g, w, v))
+        grad = ca.gradient(phi, ca.vertcat(w, p))
+        return ca.Function("fold_second_derivative", [w, p, v, psi], [grad])
 
-    return tr._function("fold_second_derivative", build)
+    return tr.compiled("fold_second_derivative", build)
 
 
 class Border:

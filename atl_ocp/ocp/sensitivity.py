@@ -78,7 +78,7 @@ def integral_function(tr: Transcription, name: str, integrands: Mapping[str, Int
         raise ValueError(f"no phase {sorted(unknown)} in problem {tr.problem.name!r} (phases: {', '.join(tr.phases)})")
 
     def build() -> ca.Function:
-        w, p = tr._w, tr._p
+        w, p, _g = tr.symbols()
         q = tr.named_scalars(w)
         pn = Named(tr.problem.parameters, [p[i] for i in range(tr.n_p)])
         total = 0
@@ -97,7 +97,7 @@ def integral_function(tr: Transcription, name: str, integrands: Mapping[str, Int
         return ca.Function(key, [w, p], [F, ca.gradient(F, w), ca.gradient(F, p)], ["w", "p"], ["F", "F_w", "F_p"])
 
     key = f"integral_{name}"
-    return tr._function(key, build)
+    return tr.compiled(key, build)
 
 
 def integral_sensitivity(tr: Transcription, fn: ca.Function, w: np.ndarray, p: Sequence[float]) -> Integral:

@@ -150,8 +150,12 @@ class Transcription:
         self._reduced = None  # the system without quadrature states (see reduced)
 
     # --- the symbolic NLP and the compiled functions ----------------------
-    def _symbolic(self):
-        """``(w, p, g)``: the decision vector, parameters and conditions as SX (built once)."""
+    def symbols(self):
+        """``(w, p, g)``: the decision vector, parameters and conditions as CasADi SX (built once).
+
+        For functions built on top of the transcription (a fold's test
+        function, the adjoint sensitivities); compile them with :meth:`compiled`.
+        """
         if self._symbolic_graph is None:
             problem = self.problem
             w = ca.SX.sym("w", self.n)
@@ -169,18 +173,21 @@ class Transcription:
 
     @property
     def _w(self):
-        return self._symbolic()[0]
+        return self.symbols()[0]
 
     @property
     def _p(self):
-        return self._symbolic()[1]
+        return self.symbols()[1]
 
     @property
     def _g(self):
-        return self._symbolic()[2]
+        return self.symbols()[2]
 
-    def _function(self, name: str, build, **extra) -> ca.Function:
-        """The compiled function ``name``: from memory, the on-disk cache (:mod:`atl_ocp.ocp.cache`), or built."""
+    def compiled(self, name: str, build, **extra) -> ca.Function:
+        """The compiled function ``name``: from memory, the on-disk cache (:mod:`atl_ocp.ocp.cache`), or ``build()``.
+
+        ``extra`` (JSON-serialisable) distinguishes variants of one name in the cache key.
+        """
         if self._function_set is None:
             from atl_ocp.ocp.cache import FunctionSet, source_fingerprint
 
@@ -195,29 +202,29 @@ class Transcription:
     @property
     def g(self) -> ca.Function:
         """``g(w, p) -> residual``."""
-        return self._function("g", lambda: ca.Function("g", [self._w, self._p], [self._g], ["w", "p"], ["g"]))
+        return self.compiled("g", lambda: ca.Function("g", [self._w, self._p], [self._g], ["w", "p"], ["g"]))
 
     @property
     def jac_w(self) -> ca.Function:
         """Sparse Jacobian of ``g`` with respect to ``w``."""
-        return self._function("jac_w", lambda: ca.Function("jac_w", [self._w, self._p],
+        return self.compiled("jac_w", lambda: ca.Function("jac_w", [self._w, self._p],
                                                            [ca.jacobian(self._g, self._w)], ["w", "p"], ["J"]))
 
     @property
     def jac_p(self) -> ca.Function:
         """Sparse Jacobian of ``g`` with respect to ``p``."""
-        return self._function("jac_p", lambda: ca.Function("jac_p", [self._w, self._p],
+        return self.compiled("jac_p", lambda: ca.Function("jac_p", [self._w, self._p],
                                                            [ca.jacobian(self._g, self._p)], ["w", "p"], ["Jp"]))
 
     @property
     def certificate_ode(self) -> ca.Function:
         """``certificate_ode(w, p) -> (ode, probe)``: the fine-grid ODE check alone."""
-        return self._function("certificate_ode", self._certificate_ode_function)
+        return self.compiled("certificate_ode", self._certificate_ode_function)
 
     @property
     def certificate(self) -> ca.Function:
         """``certificate(w, p) -> (ode, violation, probe)`` (see the class docstring)."""
-        return self._function("certificate", self._certificate_function)
+        return self.compiled("certificate", self._certificate_function)
 
     # --- declaration helpers ---------------------------------------------
     def named_scalars(self, w) -> Named:
@@ -319,8 +326,8 @@ class Transcription:
             side in the QR solve).
         """
         if tangent:
-            return self._function("newton_step", lambda: self._newton_step_function(k, True), k=k)
-        return self._function("newton_step_plain", lambda: self._newton_step_function(k, False))
+            return self.compiled("newton_step", lambda: self._newton_step_function(k, True), k=k)
+        return self.compiled("newton_step_plain", lambda: self._newton_step_function(k, False))
 
     def _newton_step_function(self, k: int, tangent: bool) -> ca.Function:
         R = self.reduced
@@ -354,7 +361,7 @@ class Transcription:
             return ca.Function("newton_step_full", [w, p], [w_new, -X[:, 1], ode, viol, probe],
                                ["w", "p"], ["w_new", "dw_dp", "ode", "violation", "probe"])
 
-        return self._function("newton_step_full", build, k=k)
+        return self.compiled("newton_step_full", build, k=k)
 
     def _evaluator(self, name: str, fn: ca.Function) -> BufferedEvaluator:
         ev = self._evals.get(name)
@@ -469,7 +476,7 @@ class Transcription:
                 return ca.nlpsol(name, "ipopt", nlp, {"ipopt": opts, "print_time": False, "error_on_fail": False})
 
             digest = hashlib.sha256(repr(key).encode()).hexdigest()[:16]
-            self._solvers[key] = self._function(name, build, ipopt=digest)
+            self._solvers[key] = self.compiled(name, build, ipopt=digest)
         return self._solvers[key]
 
     def guess(self, *p: float) -> np.ndarray:

@@ -24,7 +24,8 @@ from atl_ocp.solving.certificate import build_solution
 from atl_ocp.solving.checks import SolveError
 from atl_ocp.solving.solution import DEFAULT_MESH, LoopSolution
 
-__all__ = ["solve_unlabelled", "certify_refining", "via_default_mesh", "transfer", "transfer_vector", "COLD_MESH"]
+__all__ = ["solve_unlabelled", "certify_refining", "via_default_mesh", "warm_or_cold", "transfer", "transfer_vector",
+           "cold_failure", "finer_than_default", "COLD_MESH"]
 
 
 def transfer(sol: LoopSolution, problem: LoopProblem) -> np.ndarray:
@@ -107,7 +108,7 @@ def _solve_on(problem, w0, lam0, delta, tau, tol, newton_first=True, ipopt=True)
     if newton_first and not np.all(np.isfinite(w0)):
         newton_first = False  # nothing for Newton to start from: IPOPT's own start
     opts = ContinuationOptions(corrector="newton" if newton_first else "ipopt", ipopt_fallback=ipopt,
-                               accept_stalled=not ipopt or _finer_than_default(problem.mesh),  # else IPOPT polishes
+                               accept_stalled=not ipopt or finer_than_default(problem.mesh),  # else IPOPT polishes
                                newton=_cold_newton_options(tol))
     c = correct_point(problem, problem.newton(_cold_newton_options(tol)), w0, w0, (delta, tau), _path(tol), opts,
                       lam0=lam0)
@@ -238,7 +239,7 @@ def _homotopy(problem, w, p0, parameter, target, tol, *, first, grow, smallest, 
     opts = ContinuationOptions(initial_step=first, max_step=max(first, span), min_step=smallest, grow=grow,
                                easy_iterations=10**6, slow_iterations=10**6, predictor="last",
                                corrector="newton" if newton_first else "ipopt", ipopt_fallback=ipopt,
-                               accept_stalled=not ipopt or _finer_than_default(problem.mesh),
+                               accept_stalled=not ipopt or finer_than_default(problem.mesh),
                                newton=_cold_newton_options(tol))
     path_tol = _path(tol)
     start = Solved(np.asarray(w, dtype=float), tuple(float(v) for v in p0), 0.0, "", "start", 0, path_tol)
@@ -271,7 +272,7 @@ def _delta_homotopy(problem, delta, tol, newton_first=True):
     return w, lam, status, total + n, ok, viol
 
 
-def _finer_than_default(mesh: Mesh) -> bool:
+def finer_than_default(mesh: Mesh) -> bool:
     """Whether ``mesh`` has more collocation points per phase than :data:`DEFAULT_MESH`."""
     return mesh.intervals * mesh.degree > DEFAULT_MESH.intervals * DEFAULT_MESH.degree
 
@@ -280,7 +281,7 @@ def _mesh_name(mesh: Mesh) -> str:
     return f"{mesh.intervals} x {mesh.degree}"
 
 
-def _cold_failure(problem, w, tau, reached) -> str:
+def cold_failure(problem, w, tau, reached) -> str:
     """Why a cold path failed, for the message."""
     if reached is not None:
         return (f"the homotopy in thickness from tau=0 stopped at tau={reached:.6g}: the family of "
@@ -329,7 +330,7 @@ def via_default_mesh(problem, delta, tau, tol, coarse_solve, refusals=()):
     w, lam, status, iters, ok, viol, reached = _cold_path(problem, delta, tau, tol, True, ipopt=False)
     if ok:
         return None, w, lam, f"{status} (Newton on this mesh; the default call failed)", iters, True, viol
-    why = _cold_failure(problem, w, tau, reached)
+    why = cold_failure(problem, w, tau, reached)
     before = "so did the call without a mesh" if why == first.detail else f"the call without a mesh failed: {first}"
     raise SolveError(delta, tau, status, viol, f"Newton only on this mesh: {why}; {before}; try a warm start "
                      f"(guess=) from a nearby loop", mesh=problem.mesh)
@@ -408,13 +409,13 @@ def solve_unlabelled(delta: float, tau: float, *, guess: LoopSolution | None = N
     tol = tolerance or Tolerance()
     problem = loop_problem(mesh)
     t0 = time.perf_counter()
-    if guess is None and newton_first and _finer_than_default(mesh):
+    if guess is None and newton_first and finer_than_default(mesh):
         _coarse, w, lam, status, iters, ok, viol = via_default_mesh(
             problem, delta, tau, tol, lambda: solve_unlabelled(delta, tau, tolerance=tol, samples=samples))
     else:
         w, lam, status, iters, ok, viol, reached = warm_or_cold(problem, delta, tau, tol, guess, newton_first)
         if not ok:
-            raise SolveError(delta, tau, status, viol, _cold_failure(problem, w, tau, reached), mesh=mesh)
+            raise SolveError(delta, tau, status, viol, cold_failure(problem, w, tau, reached), mesh=mesh)
     sol = certify_refining(problem, w, lam, delta, tau, tol, status, iters, t0, samples, refine, newton_first)
     label = (guess.branch or "unchecked") if guess is not None else ("principal" if tau == 0.0 else "unchecked")
     return replace(sol, branch=label)

@@ -154,7 +154,7 @@ class LoopSolution(Solution):
 
     @functools.cached_property
     def _fields(self) -> tuple[RegionFields, RegionFields, RegionFields]:
-        fields = _sample_fields(loop_problem(self.mesh), self.w, self.tau, self.samples)
+        fields = sample_fields(loop_problem(self.mesh), self.w, self.tau, self.samples)
         for region in fields:
             for arr in vars(region).values():
                 arr.flags.writeable = False  # results are frozen, their arrays too
@@ -305,7 +305,7 @@ class LoopSolution(Solution):
 # guesses
 
 
-def _sample_fields(problem: LoopProblem, w: np.ndarray, tau: float, samples: int):
+def sample_fields(problem: LoopProblem, w: np.ndarray, tau: float, samples: int):
     ix = problem.index
     s1, s2, H_C = float(w[ix.s1]), float(w[ix.s2]), float(w[ix.H_C])
     xi = np.linspace(0.0, 1.0, samples)

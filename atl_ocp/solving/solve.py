@@ -23,15 +23,14 @@ from atl_ocp.solving.branch import DELTA_START, S1_MATCH, from_family, label_sol
 from atl_ocp.solving.certificate import build_solution  # noqa: F401  (used by the solvers built on this one)
 from atl_ocp.solving.checks import BRANCHES
 from atl_ocp.solving.inputs import MAX_INTERVALS, MAX_REFINE, MAX_SAMPLES, as_int
-from atl_ocp.solving.plain import (_certificate_of, _cold_failure, _finer_than_default, _solve_on,  # noqa: F401
-                                   certify_refining, transfer, transfer_vector, via_default_mesh, warm_or_cold)
+from atl_ocp.solving.plain import (cold_failure, certify_refining, finer_than_default,  # noqa: F401
+                                   transfer, transfer_vector, via_default_mesh, warm_or_cold)
 from atl_ocp.solving.solution import (  # noqa: F401  (the loop's types, public beside solve_loop)
     DEFAULT_MESH,
     TAU_MAX,
     LoopSolution,
     RegionFields,
     SolveError,
-    _sample_fields,
     check_inputs,
     max_overlap,
 )
@@ -178,7 +177,7 @@ def solve_loop(
     problem = loop_problem(mesh)
     t0 = time.perf_counter()
     carried = None  # the certified loop of the default mesh an explicit fine mesh's solve started from
-    if guess is None and newton_first and _finer_than_default(mesh):
+    if guess is None and newton_first and finer_than_default(mesh):
         coarse, w, lam, status, iters, ok, viol = via_default_mesh(
             problem, delta, tau, tol, lambda: solve_loop(delta, tau, tolerance=tol, samples=samples, branch=branch),
             BRANCH_REFUSALS)
@@ -187,7 +186,7 @@ def solve_loop(
     else:
         w, lam, status, iters, ok, viol, reached = warm_or_cold(problem, delta, tau, tol, guess, newton_first)
         if not ok:
-            first = SolveError(delta, tau, status, viol, _cold_failure(problem, w, tau, reached), mesh=mesh)
+            first = SolveError(delta, tau, status, viol, cold_failure(problem, w, tau, reached), mesh=mesh)
             if reached is None or branch == "other" or delta <= DELTA_START:
                 raise first
             # the family at tau reaches delta although the homotopy in tau met a fold: solve along it (raises
