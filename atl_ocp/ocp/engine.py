@@ -39,7 +39,7 @@ from atl_ocp.ocp.tolerance import Tolerance
 from atl_ocp.ocp.transcription import Transcription
 
 __all__ = ["ContinuationOptions", "Branch", "BranchFold", "FollowError", "Point", "follow", "run", "Steps",
-           "Arclength", "correct_point", "Corrected"]
+           "Arclength", "correct_point", "Corrected", "Leg", "along"]
 
 #: Largest number of steps any call may take (``max_steps`` is bounded by it).
 MAX_STEPS = 100_000
@@ -482,3 +482,50 @@ def follow(tr: Transcription, start: Solved, parameter: int | str, *, to: float 
     timings = {"total": time.perf_counter() - t0}
     kind = stepper.kind if stepper.kind and end != f"max_steps={max_steps} reached" else ""
     return points.branch(name, k, method, folds, end, kind != "loss", stepper.failed, tol, timings, kind)
+
+
+@dataclass(frozen=True)
+class Leg:
+    """One leg of a path to a first solution: ``parameter`` followed to ``to`` by the natural method.
+
+    A problem that reaches its first solution from a simpler one (a circle,
+    an isotropic rod, a thin strip) says so as data, a list of legs, run by
+    :func:`along`.
+
+    Attributes
+    ----------
+    parameter : str or int
+        The parameter that moves.
+    to : float or tuple of float
+        The value(s) to reach, in order.
+    options : ContinuationOptions, optional
+        Step control and correctors of this leg.
+    name : str
+        What the leg is, for messages (``"homotopy in beta at delta=0.02"``).
+    """
+
+    parameter: str | int
+    to: float | tuple
+    options: ContinuationOptions | None = None
+    name: str = ""
+
+
+def along(tr: Transcription, start: Solved, legs: Sequence[Leg], *, tolerance: Tolerance | None = None) -> Solved:
+    """Follow ``legs`` in turn from ``start``; the solution at the end of the last.
+
+    Raises
+    ------
+    FollowError
+        From the first leg that fails, its message prefixed with the leg's name.
+    """
+    tol = tolerance or Tolerance()
+    for leg in legs:
+        try:
+            br = follow(tr, start, leg.parameter, to=leg.to, options=leg.options, tolerance=tol)
+        except FollowError as exc:
+            raise FollowError(f"{leg.name or 'leg in ' + str(leg.parameter)}: {exc}", exc.branch,
+                              f"{leg.name}: {exc.status}" if leg.name else exc.status, exc.target) from None
+        start = Solved(br.w[-1].copy(), tuple(float(v) for v in br.p[-1]), float(br.residual[-1]), "",
+                       br.status[-1] if br.status else "", int(np.sum(br.iterations)), tol)
+    return start
+

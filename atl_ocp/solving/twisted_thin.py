@@ -24,7 +24,7 @@ import numpy as np
 from atl_ocp.ocp.collocation import Mesh
 from atl_ocp.ocp.solution import Solution
 from atl_ocp.ocp.newton import NewtonOptions
-from atl_ocp.ocp.engine import ContinuationOptions, FollowError, follow
+from atl_ocp.ocp.engine import ContinuationOptions, FollowError, Leg, along, follow
 from atl_ocp.ocp.solve import ProblemSolveError, solve, solved
 from atl_ocp.ocp.transcription import Transcription, transcribe
 from atl_ocp.physics import rod
@@ -202,9 +202,9 @@ def newton_at(tr: Transcription, w0: np.ndarray, p: tuple, tol: Tolerance) -> tu
         return None, exc.status
 
 
-def homotopy(tr: Transcription, w: np.ndarray, p0: tuple, p1: tuple, tol: Tolerance, steps: int,
-             log: bool = False, grow: bool = True) -> tuple[np.ndarray | None, str]:
-    """Continue the solution ``w`` at ``p0`` to ``p1`` (one parameter moves) by the engine's natural method.
+def leg(parameter: str, a: float, b: float, steps: int, *, log: bool = False, grow: bool = True,
+        name: str = "") -> Leg:
+    """The leg from ``parameter = a`` to ``b`` of the twisted loops' paths.
 
     ``steps`` sets the first step (``1/steps`` of the way); ``log`` steps
     through ``steps`` geometrically spaced values (a stiffness ratio over
@@ -212,16 +212,8 @@ def homotopy(tr: Transcription, w: np.ndarray, p0: tuple, p1: tuple, tol: Tolera
     (a long Newton jump can land on another branch of equilibria). Newton
     with SciPy's sparse LU, no IPOPT, predictors from the points' values
     (at ``beta = 1`` the isotropic rod's Jacobian is nearly singular, and a
-    tangent there is not to be trusted). Returns ``(w, "converged")`` or
-    ``(None, why)``.
+    tangent there is not to be trusted).
     """
-    moving = [i for i, (a, b) in enumerate(zip(p0, p1)) if a != b]
-    if not moving:
-        return w, "converged"
-    if len(moving) > 1:
-        raise ValueError("one parameter at a time")
-    k = moving[0]
-    a, b = float(p0[k]), float(p1[k])
     span = abs(b - a)
     if log:
         targets = [float(v) for v in np.geomspace(a, b, steps + 1)[1:]]
@@ -235,13 +227,29 @@ def homotopy(tr: Transcription, w: np.ndarray, p0: tuple, p1: tuple, tol: Tolera
     opts = ContinuationOptions(initial_step=first, max_step=largest, min_step=min(first, 1e-4 * span / steps),
                                grow=1.5, corrector="newton-lu", predictor="lagrange", ipopt_fallback=False,
                                newton=_NEWTON)
+    return Leg(parameter, tuple(targets), opts, name)
+
+
+def homotopy(tr: Transcription, w: np.ndarray, p0: tuple, p1: tuple, tol: Tolerance, steps: int,
+             log: bool = False, grow: bool = True) -> tuple[np.ndarray | None, str]:
+    """Continue the solution ``w`` at ``p0`` to ``p1`` (one parameter moves) along one :func:`leg`.
+
+    Returns ``(w, "converged")`` or ``(None, why)``.
+    """
+    moving = [i for i, (a, b) in enumerate(zip(p0, p1)) if a != b]
+    if not moving:
+        return w, "converged"
+    if len(moving) > 1:
+        raise ValueError("one parameter at a time")
+    k = moving[0]
     try:
-        br = follow(tr, solved(tr, w, p0, tol), k, to=targets, options=opts, tolerance=tol)
+        s = along(tr, solved(tr, w, p0, tol), [leg(tr.problem.parameters[k], float(p0[k]), float(p1[k]), steps,
+                                                   log=log, grow=grow)], tolerance=tol)
     except ProblemSolveError as exc:
         return None, f"the start is not a solution: {exc.status}"
     except FollowError as exc:
         return None, exc.status
-    return br.w[-1].copy(), "converged"
+    return s.w, "converged"
 
 
 def _planar_start(tr: Transcription, delta: float, beta: float, c: float, tol: Tolerance):
@@ -297,15 +305,15 @@ def solve_twisted_thin(delta: float, tau: float = 0.0, half_twists: int = 1, bet
         w, why = newton_at(tr, tr.guess(d0, 1.0, c), (d0, 1.0, c), tol)
         if w is None:
             raise fail(f"twisted circle at beta=1, delta={d0:.3g}: {why}")
-        if beta != 1.0:
-            w, why = homotopy(tr, w, (d0, 1.0, c), (d0, beta, c), tol, steps=max(2, int(abs(math.log(beta)) * 2)),
-                               log=True)
-            if w is None:
-                raise fail(f"homotopy in beta at delta={d0:.3g}: {why}")
+        # from the isotropic rod at a small overlap: the stiffness ratio over its decades, then the overlap
+        legs = [leg("beta", 1.0, beta, max(2, int(abs(math.log(beta)) * 2)), log=True,
+                    name=f"homotopy in beta at delta={d0:.3g}")] if beta != 1.0 else []
         if delta != d0:
-            w, why = homotopy(tr, w, (d0, beta, c), (delta, beta, c), tol, steps=max(2, int(delta / 0.03)))
-            if w is None:
-                raise fail(f"homotopy in delta: {why}")
+            legs.append(leg("delta", d0, delta, max(2, int(delta / 0.03)), name="homotopy in delta"))
+        try:
+            w = along(tr, solved(tr, w, (d0, 1.0, c), tol), legs, tolerance=tol).w
+        except FollowError as exc:
+            raise fail(exc.status) from None
         status = "twisted circle, homotopy in beta then delta, Newton"
     return build_solution(tr, w, delta, half_twists, beta, c, tol, status, writhe_points)
 
