@@ -35,7 +35,8 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from atl_ocp.analysis.polyline import Segments, first_crossing
+from atl_ocp.analysis.crossings import first_crossing
+from atl_ocp.analysis.polyline import Segments
 
 if TYPE_CHECKING:  # pragma: no cover
     from atl_ocp.solving.solve import LoopSolution

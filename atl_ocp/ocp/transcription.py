@@ -12,43 +12,19 @@ from __future__ import annotations
 
 import hashlib
 import math
-from dataclasses import dataclass
 from functools import lru_cache
 from typing import Sequence
 
 import casadi as ca
 import numpy as np
 
+from atl_ocp.ocp.acceptance import Acceptance, accept
 from atl_ocp.ocp.collocation import Mesh, PhaseGrid, check_grid
 from atl_ocp.ocp.declaration import Ends, FreeBoundaryProblem, Named
 from atl_ocp.ocp.evaluate import BufferedEvaluator
 
 __all__ = ["Transcription", "transcribe", "IPOPT_DEFAULTS", "Acceptance"]
 
-
-@dataclass(frozen=True)
-class Acceptance:
-    """The verdict of :meth:`Transcription.accept` on one vector.
-
-    Attributes
-    ----------
-    ok : bool
-        Whether the vector is accepted as a solution.
-    residual : float
-        ``max(fine-grid ODE residual, max |g|)`` (the certificate).
-    violation : float
-        ``max |g|``.
-    worst : str
-        The ODE (``"phase, state"``) of the largest fine-grid residual.
-    reason : str
-        Why it is refused (empty when accepted).
-    """
-
-    ok: bool
-    residual: float
-    violation: float
-    worst: str
-    reason: str
 
 #: IPOPT options used unless overridden. The problems are square (as many
 #: equality constraints as unknowns, no objective), so IPOPT's steps are Newton
@@ -499,42 +475,8 @@ class Transcription:
 
     def accept(self, w: np.ndarray, p: Sequence[float], tol, certificate: tuple | None = None,
                scale: float = 1.0) -> Acceptance:
-        """The one acceptance test of a solution: certificate within ``tol`` and the declaration's check.
-
-        Accepted when the fine-grid ODE residual and ``max |g|`` are at most
-        ``tol.residual``, ``max |g|`` at most ``scale * tol.constraints``, and
-        :meth:`admissible` passes. Every solve and every continuation step of
-        the layer accepts a point through this test.
-
-        Parameters
-        ----------
-        w : ndarray, shape (n,)
-            Decision vector.
-        p : sequence of float
-            Parameter values.
-        tol : Tolerance
-            The tolerances.
-        certificate : (ndarray, float), optional
-            ``(ode, violation)`` of exactly this ``w`` and ``p`` if already
-            evaluated (a compiled Newton step returns it); evaluated here otherwise.
-        scale : float, optional
-            The size of the solution the violation is measured against (1:
-            absolute). Where the unknowns reach O(10^3), the conditions'
-            round-off is that much larger than 1e-16.
-
-        Returns
-        -------
-        Acceptance
-        """
-        ode, viol = self.certify(w, *p) if certificate is None else certificate
-        i = int(np.argmax(ode))
-        res = max(float(ode[i]), viol)
-        worst = self.state_names()[i]
-        bad = self.admissible(w, *p)
-        if not (res <= tol.residual and viol <= scale * tol.constraints) or bad:
-            return Acceptance(False, res, viol, worst, bad or f"certificate {res:.3g} above tolerance (worst {worst}, "
-                              f"max|g| {viol:.3g})")
-        return Acceptance(True, res, viol, worst, "")
+        """The one acceptance test of a solution (:func:`atl_ocp.ocp.acceptance.accept` on this transcription)."""
+        return accept(self, w, p, tol, certificate, scale)
 
     def transfer(self, other: "Transcription", w_other: np.ndarray) -> np.ndarray:
         """Interpolate ``w_other``, a decision vector of ``other`` (same problem), onto this mesh."""

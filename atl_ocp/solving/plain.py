@@ -103,7 +103,8 @@ def _solve_on(problem, w0, lam0, delta, tau, tol, newton_first=True, ipopt=True)
 
     Returns (w, lam, status, iters, ok, violation).
     """
-    from atl_ocp.ocp.engine import ContinuationOptions, correct_point
+    from atl_ocp.ocp.corrector import correct_point
+    from atl_ocp.ocp.engine import ContinuationOptions
 
     if newton_first and not np.all(np.isfinite(w0)):
         newton_first = False  # nothing for Newton to start from: IPOPT's own start
