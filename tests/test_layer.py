@@ -159,6 +159,9 @@ def test_bratu_followed_through_its_fold_and_back_against_the_closed_form():
         np.testing.assert_allclose(u, bratu_exact(theta, xs), atol=1e-9)
     assert u[5] > 4.0  # the last point is far up the upper branch
     assert np.all(branch.residual <= 1e-4) and branch.corrector[0] == "start"
+    assert np.array_equal(branch.value("lam"), lam)  # the branch answers in the problem's own names
+    with pytest.raises(ValueError, match="no unknown or parameter"):
+        branch.value("mu")
 
 
 # ---------------------------------------------------------------------------

@@ -81,6 +81,8 @@ class Branch:
         ``(ode, violation)`` of each point as the corrector evaluated it (for clients that build solutions).
     status : tuple of str
         The corrector's status at each point.
+    names : dict
+        ``{"unknowns": {name: index in w}, "parameters": (names,)}``, for :meth:`value`.
     """
 
     parameter: str
@@ -101,6 +103,23 @@ class Branch:
     timings: dict = field(default_factory=dict, compare=False, repr=False)
     certificates: tuple = field(default=(), compare=False, repr=False)
     status: tuple = field(default=(), compare=False, repr=False)
+    names: dict = field(default_factory=dict, compare=False, repr=False)
+
+    def value(self, name: str) -> np.ndarray:
+        """An unknown scalar (``"s1"``) or a parameter (``"delta"``) at every point, in the problem's own names.
+
+        Raises
+        ------
+        ValueError
+            If the branch's problem has no such unknown or parameter.
+        """
+        unknowns = self.names.get("unknowns", {})
+        parameters = tuple(self.names.get("parameters", ()))
+        if name in unknowns:
+            return self.w[:, unknowns[name]].copy() if len(self) else np.zeros(0)
+        if name in parameters:
+            return self.p[:, parameters.index(name)].copy() if len(self) else np.zeros(0)
+        raise ValueError(f"no unknown or parameter {name!r}: unknowns {sorted(unknowns)}, parameters {parameters}")
 
     def __len__(self) -> int:
         return len(self.w)
@@ -182,9 +201,10 @@ class Points:
         return Point(self.w[i], self.p[i], self.res[i], self.viol[i], self.corr[i], self.its[i], self.certs[i],
                      self.status[i])
 
-    def branch(self, parameter, k, method, folds, end, success, failed, tol, timings, kind="") -> Branch:
+    def branch(self, parameter, k, method, folds, end, success, failed, tol, timings, kind="", names=None) -> Branch:
         if not kind:
             kind = "max_steps" if end.startswith("max_steps=") else "stop"
         return Branch(parameter, k, method, np.array(self.w), np.array(self.p), np.array(self.res),
                       np.array(self.viol), tuple(self.corr), np.array(self.its, dtype=int), tuple(folds), end,
-                      kind, success, failed, tol, dict(timings), tuple(self.certs), tuple(self.status))
+                      kind, success, failed, tol, dict(timings), tuple(self.certs), tuple(self.status),
+                      dict(names or {}))

@@ -350,10 +350,12 @@ def follow(tr: Transcription, start: Solved, parameter: int | str, *, to: float 
     w0 = np.asarray(start.w, dtype=float)
     nc = tr.newton(replace(opts.newton, tol=min(opts.newton.tol, tol.constraints)))
     points = _Points()
+    names = {"unknowns": dict(tr.scalar), "parameters": tuple(tr.problem.parameters)}
     a0 = tr.accept(w0, p0, tol)
     if not a0.ok:
         raise FollowError(f"{tr.problem.name}: the start at {name}={p0[k]:g} is not a solution ({a0.reason})",
-                          points.branch(name, k, method, (), "the start is not a solution", False, 0, tol, {}, "start"),
+                          points.branch(name, k, method, (), "the start is not a solution", False, 0, tol, {}, "start",
+                                        names=names),
                           a0.reason)
     points.add(w0, p0, a0.residual, a0.violation, "start", getattr(start, "iterations", 0))
     if callback is not None:
@@ -370,14 +372,14 @@ def follow(tr: Transcription, start: Solved, parameter: int | str, *, to: float 
         except _Exhausted as exc:
             timings = dict(stepper.timings, total=time.perf_counter() - t0)
             br = points.branch(name, k, method, (), f"could not reach {name}={exc.target:.10g}", False,
-                               stepper.failed, tol, timings, "loss")
+                               stepper.failed, tol, timings, "loss", names=names)
             raise FollowError(f"{tr.problem.name}: could not reach {name}={exc.target:.10g} from "
                               f"{name}={stepper.value:.10g}: step fell below {opts.min_step:g} after repeated "
                               f"corrector failures (last: {exc.why})", br, exc.why, exc.target) from None
         timings = dict(stepper.timings, total=time.perf_counter() - t0)
         success = stepper.i == len(targets)
         br = points.branch(name, k, method, (), end, success, stepper.failed, tol, timings,
-                           "targets" if success else "")
+                           "targets" if success else "", names=names)
         if not success:
             raise FollowError(f"{tr.problem.name}: {end} before {name}={targets[stepper.i]:.10g}", br, end,
                               targets[stepper.i])
@@ -405,7 +407,7 @@ def follow(tr: Transcription, start: Solved, parameter: int | str, *, to: float 
         folds.append(BranchFold(float(Xf[tr.n]), Xf[:tr.n].copy(), system.params(Xf), i))
     timings = {"total": time.perf_counter() - t0}
     kind = stepper.kind if stepper.kind and end != f"max_steps={max_steps} reached" else ""
-    return points.branch(name, k, method, folds, end, kind != "loss", stepper.failed, tol, timings, kind)
+    return points.branch(name, k, method, folds, end, kind != "loss", stepper.failed, tol, timings, kind, names=names)
 
 
 @dataclass(frozen=True)
