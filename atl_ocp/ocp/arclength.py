@@ -31,7 +31,7 @@ def with_value(p: Sequence[float], k: int, value: float) -> tuple[float, ...]:
 
 
 def scaled_weights(w0: np.ndarray, extra: int = 1) -> np.ndarray:
-    """Weights of the arclength norm on ``X = (w, p...)``.
+    """Weights of the arclength norm on ``X = (w, p)`` (``p``: the parameters followed).
 
     Each unknown is measured relative to its size at the start
     (``max(1, |w_i|)``) and averaged over the ``n`` unknowns; each of the
