@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from atl_ocp import Mesh, solve_loop
-from atl_ocp.solving.continuation import (
+from atl_ocp.solving.loop.continuation import (
     ContinuationError,
     ContinuationOptions,
     LimitCurve,
@@ -17,7 +17,7 @@ from atl_ocp.solving.continuation import (
 )
 from atl_ocp.ocp.newton import NewtonCorrector, NewtonOptions
 from atl_ocp.problems.loop import loop_problem
-from atl_ocp.solving.solve import DEFAULT_MESH, Tolerance, max_overlap
+from atl_ocp.solving.loop.solve import DEFAULT_MESH, Tolerance, max_overlap
 
 
 def _assert_matches_cold(curve: LimitCurve, indices=None):

@@ -7,10 +7,10 @@ import pytest
 
 from atl_ocp import solve_loop
 from atl_ocp.ocp.engine import follow
-from atl_ocp.solving.continuation import loop_start
+from atl_ocp.solving.loop.continuation import loop_start
 from atl_ocp.ocp.folds import fold_curve
 from atl_ocp.problems.loop import loop_problem
-from atl_ocp.solving.solve import DEFAULT_MESH
+from atl_ocp.solving.loop.solve import DEFAULT_MESH
 
 
 def _fold(tau):
@@ -40,7 +40,7 @@ def test_fold_curve_refuses_a_point_that_is_not_a_fold():
 
 @pytest.mark.slow
 def test_loop_fold_curve_from_0021_has_a_cusp():
-    from atl_ocp.solving.folds import trace_fold_curve
+    from atl_ocp.solving.loop.folds import trace_fold_curve
 
     fc = trace_fold_curve(0.021)
     assert fc.tau[0] == pytest.approx(0.021) and len(fc.turning_tau) == 1
@@ -51,8 +51,8 @@ def test_the_fold_curve_goes_into_the_curves_csv_and_back(tmp_path):
     """``atl curve --folds`` writes the fold curve's points to its CSV (criterion ``fold``); both read back exactly."""
     from atl_ocp.ocp.tolerance import Tolerance as Tol
     from atl_ocp import trace_limit_curve
-    from atl_ocp.solving.curves import read_curves_csv, read_fold_curve_csv, write_curves_csv
-    from atl_ocp.solving.folds import LoopFoldCurve
+    from atl_ocp.solving.loop.curves import read_curves_csv, read_fold_curve_csv, write_curves_csv
+    from atl_ocp.solving.loop.folds import LoopFoldCurve
 
     c = trace_limit_curve(0.03, delta_max=0.2, points=4)
     rng = np.random.default_rng(3)

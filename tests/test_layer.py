@@ -171,9 +171,9 @@ def test_bratu_followed_through_its_fold_and_back_against_the_closed_form():
 def test_every_solver_error_is_a_not_solved_error():
     from atl_ocp.ocp import NotSolvedError
     from atl_ocp.ocp.engine import FollowError
-    from atl_ocp.solving.continuation import ContinuationError
+    from atl_ocp.solving.loop.continuation import ContinuationError
     from atl_ocp.solving.racquet import RacquetSolveError
-    from atl_ocp.solving.solve import SolveError
+    from atl_ocp.solving.loop.solve import SolveError
     from atl_ocp.solving.twisted import TwistedSolveError
 
     for cls in (ProblemSolveError, FollowError, SolveError, ContinuationError, TwistedSolveError, RacquetSolveError):

@@ -8,7 +8,7 @@ import pytest
 from atl_ocp import Mesh, SolveError, Tolerance, max_overlap, solve_loop
 from atl_ocp.problems.loop import loop_problem
 from atl_ocp.physics.loop import STATES_A, STATES_B
-from atl_ocp.solving.certificate import ode_residual, ode_residual_detail
+from atl_ocp.solving.loop.certificate import ode_residual, ode_residual_detail
 
 
 @pytest.mark.parametrize("delta", [0.001, 0.01, 0.1, 0.25, 0.4, 0.49])
@@ -176,7 +176,7 @@ def test_mesh_refined_when_residual_too_large():
 
 def test_cold_start_fallback_delta_homotopy_reaches_the_same_loop():
     # the fallback used when the circle guess fails: continuation in delta from delta = 0.2
-    from atl_ocp.solving.plain import _delta_homotopy
+    from atl_ocp.solving.loop.plain import _delta_homotopy
 
     P = loop_problem(Mesh())
     for delta in (0.001, 0.49):
@@ -188,7 +188,7 @@ def test_cold_start_fallback_delta_homotopy_reaches_the_same_loop():
 
 def test_ipopt_cold_newton_continuation_ipopt_fallback(monkeypatch):
     """IPOPT solves from the circle; continuation steps run Newton first, IPOPT when Newton fails; both agree."""
-    from atl_ocp.solving import plain as solve_mod
+    from atl_ocp.solving.loop import plain as solve_mod
     from atl_ocp.ocp.newton import NewtonOptions
 
     mesh = Mesh(8, 5)

@@ -39,7 +39,7 @@ from atl_ocp.analysis.crossings import first_crossing
 from atl_ocp.analysis.polyline import Segments
 
 if TYPE_CHECKING:  # pragma: no cover
-    from atl_ocp.solving.solve import LoopSolution
+    from atl_ocp.solving.loop.solve import LoopSolution
 
 __all__ = ["Contact", "Violation", "self_contact", "CROSSING_TOLERANCE"]
 

@@ -28,7 +28,7 @@ from atl_ocp.analysis.energy import EnergySolution, minimise_energy, solution_fr
 from atl_ocp.analysis.energy_problem import DEFAULT_ELEMENTS, FRONTS, energy_problem
 from atl_ocp.analysis.energy_release import energy_sensitivity
 from atl_ocp.problems.loop import loop_problem
-from atl_ocp.solving.solve import LoopSolution, SolveError, solve_loop
+from atl_ocp.solving.loop.solve import LoopSolution, SolveError, solve_loop
 from atl_ocp.analysis.stability import polish_kkt
 
 __all__ = ["CrossCheck", "CheckRow", "cross_check", "observed_orders", "ROW_NAMES"]

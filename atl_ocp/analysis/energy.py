@@ -41,7 +41,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from atl_ocp.analysis.energy_problem import DEFAULT_ELEMENTS, EnergyProblem, energy_problem
-from atl_ocp.solving.checks import SolveError, check_inputs
+from atl_ocp.solving.loop.checks import SolveError, check_inputs
 
 __all__ = ["EnergySolution", "minimise_energy", "solution_from"]
 
@@ -200,7 +200,7 @@ def minimise_energy(
     Parameters
     ----------
     delta : float
-        Overlap along the A/C interface (same range as :func:`atl_ocp.solving.solve.solve_loop`).
+        Overlap along the A/C interface (same range as :func:`atl_ocp.solving.loop.solve.solve_loop`).
     tau : float, optional
         Thickness.
     n : int, optional

@@ -19,7 +19,7 @@ class NewtonOptions:
         Converged when the largest absolute condition violation ``max |g|`` is
         at most ``tol``. The round-off floor of ``g`` is about 1e-11 (forces
         reach O(10^3)); the default equals IPOPT's tolerance in
-        :class:`~atl_ocp.solving.solve.Tolerance`.
+        :class:`~atl_ocp.ocp.tolerance.Tolerance`.
     max_iter : int
         Largest number of Newton steps.
     max_growth : float

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from atl_ocp.analysis.contact import self_contact
-from atl_ocp.solving.solve import SolveError, solve_loop
+from atl_ocp.solving.loop.solve import SolveError, solve_loop
 
 __all__ = ["admissibility_warning"]
 
@@ -11,7 +11,7 @@ __all__ = ["admissibility_warning"]
 def admissibility_warning(delta: float, tau: float, *, overhang: float = 0.0, mesh=None) -> str:
     """Why the loop at ``(delta, tau)`` cannot stand behind a G_c: empty if it is physical and principal.
 
-    Solves the loop (:func:`~atl_ocp.solving.solve.solve_loop`, principal branch) and tests its body
+    Solves the loop (:func:`~atl_ocp.solving.loop.solve.solve_loop`, principal branch) and tests its body
     with the overhang included (:func:`self_contact`).
 
     Parameters

@@ -29,14 +29,14 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from atl_ocp.problems.loop import loop_problem
-from atl_ocp.solving.certificate import build_solution
-from atl_ocp.solving.checks import BRANCHES, SolveError, max_overlap
-from atl_ocp.solving.plain import solve_unlabelled
-from atl_ocp.solving.solution import loop_start
+from atl_ocp.solving.loop.certificate import build_solution
+from atl_ocp.solving.loop.checks import BRANCHES, SolveError, max_overlap
+from atl_ocp.solving.loop.plain import solve_unlabelled
+from atl_ocp.solving.loop.solution import loop_start
 
 if TYPE_CHECKING:  # pragma: no cover
     from atl_ocp.ocp.collocation import Mesh
-    from atl_ocp.solving.solve import LoopSolution, Tolerance
+    from atl_ocp.solving.loop.solve import LoopSolution, Tolerance
 
 __all__ = ["Family", "principal_family", "select_branch", "label_solution", "from_family", "BRANCHES", "DELTA_START", "S1_MATCH"]
 
@@ -145,7 +145,7 @@ JUMP_GUARD = 0.5
 def _trace_natural(tau: float, mesh: "Mesh", tolerance: "Tolerance", until: float) -> Family | None:
     """The family up to two points beyond ``until`` by natural continuation in delta, or None.
 
-    The compiled Newton steps of :func:`~atl_ocp.solving.continuation.trace_limit_curve` (no IPOPT
+    The compiled Newton steps of :func:`~atl_ocp.solving.loop.continuation.trace_limit_curve` (no IPOPT
     fallback, no SciPy), from :data:`DELTA_START` through points :data:`NATURAL_SPACING` apart, one of
     them ``until`` itself, to ``until + NATURAL_SPACING``. A step whose correction is more than
     :data:`JUMP_GUARD` times the step is refused, as a corrector that may have left the branch. None
@@ -232,7 +232,7 @@ def select_branch(sol: "LoopSolution", branch: str, mesh: "Mesh", samples: int =
     sol : LoopSolution
         A certified cold-start solution.
     branch : {"principal", "other", "any"}
-        What the caller asked for (see :func:`~atl_ocp.solving.solve.solve_loop`).
+        What the caller asked for (see :func:`~atl_ocp.solving.loop.solve.solve_loop`).
     mesh : Mesh
         The mesh asked for (the family is traced on it first).
     samples : int, optional
@@ -300,7 +300,7 @@ def select_branch(sol: "LoopSolution", branch: str, mesh: "Mesh", samples: int =
 
 def label_solution(sol: "LoopSolution", branch: str, guess: "LoopSolution | None", mesh: "Mesh",
                    samples: int = 201) -> "LoopSolution":
-    """The branch label of a solution of :func:`~atl_ocp.solving.solve.solve_loop` (see :func:`select_branch`).
+    """The branch label of a solution of :func:`~atl_ocp.solving.loop.solve.solve_loop` (see :func:`select_branch`).
 
     A warm start keeps its guess's label (``"unchecked"`` if it has none); a cold start is checked.
 
@@ -356,7 +356,7 @@ def from_family(delta: float, tau: float, mesh: "Mesh", tolerance: "Tolerance", 
         ``"beyond a fold"`` naming the fold if the family folds below
         ``delta``; ``"family ended"`` if its trace ended before ``delta``.
     """
-    from atl_ocp.solving.inputs import MAX_INTERVALS
+    from atl_ocp.solving.loop.inputs import MAX_INTERVALS
 
     for m in (mesh, mesh.refined(2)):  # a trace that lost its certificate on a coarse mesh may fold on a finer one
         fam = principal_family(tau, m, tolerance)

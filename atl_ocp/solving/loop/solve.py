@@ -3,10 +3,10 @@
 :func:`solve_loop` poses the paper's BVP on a :class:`~atl_ocp.ocp.collocation.Mesh`
 (cached NLP, ``delta`` and ``tau`` as parameters), solves it with IPOPT from a
 circle-like guess or a previous solution, and returns a frozen
-:class:`~atl_ocp.solving.solution.LoopSolution` that carries its own check:
+:class:`~atl_ocp.solving.loop.solution.LoopSolution` that carries its own check:
 the residual of the ODEs on a fine grid that is not the collocation grid, and
 of the boundary conditions. The result types and the certificate are in
-:mod:`atl_ocp.solving.solution` (also importable from here).
+:mod:`atl_ocp.solving.loop.solution` (also importable from here).
 """
 
 from __future__ import annotations
@@ -19,13 +19,13 @@ from typing import Any, Literal
 from atl_ocp.ocp.collocation import Mesh
 from atl_ocp.ocp.tolerance import Tolerance
 from atl_ocp.problems.loop import loop_problem
-from atl_ocp.solving.branch import DELTA_START, S1_MATCH, from_family, label_solution
-from atl_ocp.solving.certificate import build_solution  # noqa: F401  (used by the solvers built on this one)
-from atl_ocp.solving.checks import BRANCHES
-from atl_ocp.solving.inputs import MAX_INTERVALS, MAX_REFINE, MAX_SAMPLES, as_int
-from atl_ocp.solving.plain import (cold_failure, certify_refining, finer_than_default,  # noqa: F401
+from atl_ocp.solving.loop.branch import DELTA_START, S1_MATCH, from_family, label_solution
+from atl_ocp.solving.loop.certificate import build_solution  # noqa: F401  (used by the solvers built on this one)
+from atl_ocp.solving.loop.checks import BRANCHES
+from atl_ocp.solving.loop.inputs import MAX_INTERVALS, MAX_REFINE, MAX_SAMPLES, as_int
+from atl_ocp.solving.loop.plain import (cold_failure, certify_refining, finer_than_default,  # noqa: F401
                                    transfer, transfer_vector, via_default_mesh, warm_or_cold)
-from atl_ocp.solving.solution import (  # noqa: F401  (the loop's types, public beside solve_loop)
+from atl_ocp.solving.loop.solution import (  # noqa: F401  (the loop's types, public beside solve_loop)
     DEFAULT_MESH,
     TAU_MAX,
     LoopSolution,
@@ -55,7 +55,7 @@ BRANCH_REFUSALS = ("beyond a fold", "on the principal branch", "other branch")
 
 def check_solve_arguments(*, guess: Any, mesh: Any, tolerance: Any, samples: Any, refine: Any, solver: Any,
                           branch: Any) -> int:
-    """Check the keyword arguments of :func:`~atl_ocp.solving.solve.solve_loop`; return ``refine`` resolved.
+    """Check the keyword arguments of :func:`~atl_ocp.solving.loop.solve.solve_loop`; return ``refine`` resolved.
 
     Parameters
     ----------
@@ -148,7 +148,7 @@ def solve_loop(
         ``status`` names the solver of its last step.
     branch : {"principal", "other", "any"}, optional
         Which branch of the family a cold solve (no ``guess``) must return
-        (:func:`atl_ocp.solving.branch.select_branch`): ``"principal"`` (the
+        (:func:`atl_ocp.solving.loop.branch.select_branch`): ``"principal"`` (the
         family connected to the circle; a loop from beyond a fold is re-solved
         from the family or, past the fold, refused), ``"other"`` (a loop off
         that family, on purpose; labelled), ``"any"`` (no check). A warm

@@ -1,7 +1,7 @@
 """A solved, certified loop: :class:`LoopSolution`, its fields and the input checks.
 
-:func:`atl_ocp.solving.certificate.build_solution` certifies a converged
-decision vector and wraps it; solving is :mod:`atl_ocp.solving.solve`.
+:func:`atl_ocp.solving.loop.certificate.build_solution` certifies a converged
+decision vector and wraps it; solving is :mod:`atl_ocp.solving.loop.solve`.
 """
 
 from __future__ import annotations
@@ -18,7 +18,7 @@ from atl_ocp.ocp.collocation import Mesh
 from atl_ocp.ocp.solution import Solution
 from atl_ocp.ocp.tolerance import Tolerance
 from atl_ocp.problems.loop import LoopProblem, loop_problem
-from atl_ocp.solving.checks import TAU_MAX, SolveError, check_inputs, max_overlap  # noqa: F401  (their home)
+from atl_ocp.solving.loop.checks import TAU_MAX, SolveError, check_inputs, max_overlap  # noqa: F401  (their home)
 
 if TYPE_CHECKING:  # pragma: no cover
     from atl_ocp.analysis.contact import Contact
@@ -118,7 +118,7 @@ class LoopSolution(Solution):
     samples : int
         Number of arc-length samples of each region's fields.
     branch : str
-        Which branch of the family the loop is on (:mod:`atl_ocp.solving.branch`):
+        Which branch of the family the loop is on (:mod:`atl_ocp.solving.loop.branch`):
         ``"principal"`` (connected to the circle at small delta), ``"other
         (...)"``, ``"unverified (...)"``, ``"unchecked"``; empty when built
         outside :func:`solve_loop`.

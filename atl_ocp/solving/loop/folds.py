@@ -22,7 +22,7 @@ from atl_ocp.ocp.folds import fold_curve
 from atl_ocp.ocp.tolerance import Tolerance
 from atl_ocp.physics import loop as model
 from atl_ocp.problems.loop import loop_problem
-from atl_ocp.solving.solve import DEFAULT_MESH, TAU_MAX, SolveError, check_inputs, max_overlap, solve_loop
+from atl_ocp.solving.loop.solve import DEFAULT_MESH, TAU_MAX, SolveError, check_inputs, max_overlap, solve_loop
 
 __all__ = ["LoopFoldCurve", "trace_fold_curve"]
 
@@ -123,7 +123,7 @@ def trace_fold_curve(tau_start: float = 0.021, tau_max: float = TAU_MAX, *, mesh
         Thickness at which the fold is first found (the family must fold
         there before delta = 1/2; at tau = 0 it does not).
     tau_max : float, optional
-        Largest thickness (default :data:`~atl_ocp.solving.solve.TAU_MAX`).
+        Largest thickness (default :data:`~atl_ocp.solving.loop.solve.TAU_MAX`).
     mesh : Mesh, optional
         Starting discretisation.
     tolerance : Tolerance, optional
@@ -154,7 +154,7 @@ def trace_fold_curve(tau_start: float = 0.021, tau_max: float = TAU_MAX, *, mesh
     tol = tolerance or Tolerance()
     P = loop_problem(mesh)
     sol = solve_loop(delta_start, tau_start, mesh=mesh, tolerance=tol)
-    from atl_ocp.solving.continuation import loop_start
+    from atl_ocp.solving.loop.continuation import loop_start
 
     ex = follow(P, loop_start(sol), "delta", method="arclength", bounds=(-math.inf, 0.5 - 1e-6), tolerance=tol,
                 stop_at_fold=True, land=False)

@@ -1,6 +1,6 @@
 """Validation of the API's arguments: numbers that are numbers, meshes that are meshes.
 
-Shared by :func:`~atl_ocp.solving.solve.solve_loop`, :class:`~atl_ocp.solving.solve.Tolerance`
+Shared by :func:`~atl_ocp.solving.loop.solve.solve_loop`, :class:`~atl_ocp.solving.loop.solve.Tolerance`
 and the command line. Strings, bytes, bools and arrays are refused where a number is expected
 (``TypeError``); numbers out of range are refused with ``ValueError``; every message names the
 argument, what it got and what is allowed.
@@ -92,7 +92,7 @@ def as_int(value: Any, name: str, lo: int, hi: int) -> int:
 
 
 def check_tolerance(tol: Any) -> None:
-    """Check a :class:`~atl_ocp.solving.solve.Tolerance`: every field a finite positive number.
+    """Check a :class:`~atl_ocp.solving.loop.solve.Tolerance`: every field a finite positive number.
 
     Parameters
     ----------

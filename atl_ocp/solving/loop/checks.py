@@ -12,7 +12,7 @@ import math
 
 from atl_ocp.ocp.errors import NotSolvedError
 from atl_ocp.ocp.collocation import Mesh
-from atl_ocp.solving.inputs import as_real
+from atl_ocp.solving.loop.inputs import as_real
 
 __all__ = ["SolveError", "check_inputs", "max_overlap", "TAU_MAX", "BRANCHES"]
 

@@ -1,11 +1,11 @@
 """Solving one loop without choosing its branch: the cold path, warm starts, the mesh's refinement.
 
-:func:`solve_unlabelled` is :func:`~atl_ocp.solving.solve.solve_loop` with
+:func:`solve_unlabelled` is :func:`~atl_ocp.solving.loop.solve.solve_loop` with
 ``branch="any"`` and no fallback along the family: a warm start, or the cold
 path (IPOPT from a circle on a one-interval mesh, Newton to the mesh asked
 for, a homotopy in thickness), then the certificate, refining the mesh when
-it asks. The branch check (:mod:`atl_ocp.solving.branch`) traces families
-with it; :func:`~atl_ocp.solving.solve.solve_loop` adds the check on top. So
+it asks. The branch check (:mod:`atl_ocp.solving.loop.branch`) traces families
+with it; :func:`~atl_ocp.solving.loop.solve.solve_loop` adds the check on top. So
 neither module imports the other's caller.
 """
 
@@ -20,9 +20,9 @@ import numpy as np
 from atl_ocp.ocp.collocation import Mesh
 from atl_ocp.ocp.tolerance import Tolerance
 from atl_ocp.problems.loop import LoopProblem, circle_guess, loop_problem
-from atl_ocp.solving.certificate import build_solution
-from atl_ocp.solving.checks import SolveError
-from atl_ocp.solving.solution import DEFAULT_MESH, LoopSolution
+from atl_ocp.solving.loop.certificate import build_solution
+from atl_ocp.solving.loop.checks import SolveError
+from atl_ocp.solving.loop.solution import DEFAULT_MESH, LoopSolution
 
 __all__ = ["solve_unlabelled", "certify_refining", "via_default_mesh", "warm_or_cold", "transfer", "transfer_vector",
            "cold_failure", "finer_than_default", "COLD_MESH"]
@@ -295,7 +295,7 @@ def via_default_mesh(problem, delta, tau, tol, coarse_solve, refusals=()):
     """Cold start for an explicit mesh finer than the default: solve as without a mesh, then carry over.
 
     The default call (``coarse_solve()``: :data:`DEFAULT_MESH`, refined as its certificate asks, the
-    branch checked there by :func:`~atl_ocp.solving.solve.solve_loop`) is solved first and its certified loop carried to
+    branch checked there by :func:`~atl_ocp.solving.loop.solve.solve_loop`) is solved first and its certified loop carried to
     ``problem``'s mesh by Newton (IPOPT from it if Newton fails). The homotopy
     in thickness at fixed ``delta`` can meet a fold in tau that a fine mesh
     resolves and the coarse one steps over (``solve_loop(0.2479, 0.1662,
@@ -396,7 +396,7 @@ def warm_or_cold(problem, delta, tau, tol, guess, newton_first):
 def solve_unlabelled(delta: float, tau: float, *, guess: LoopSolution | None = None, mesh: Mesh | None = None,
                      tolerance: Tolerance | None = None, samples: int = 201, refine: int | None = None,
                      newton_first: bool = True) -> LoopSolution:
-    """One loop as :func:`~atl_ocp.solving.solve.solve_loop` solves it with ``branch="any"`` (inputs already checked).
+    """One loop as :func:`~atl_ocp.solving.loop.solve.solve_loop` solves it with ``branch="any"`` (inputs already checked).
 
     The label is the one ``branch="any"`` gives: the guess's for a warm
     start, else ``"principal"`` at zero thickness (one family) and

@@ -14,7 +14,7 @@ import numpy as np
 
 from atl_ocp.ocp.collocation import Mesh
 from atl_ocp.ocp.tolerance import Tolerance
-from atl_ocp.solving.solve import DEFAULT_MESH
+from atl_ocp.solving.loop.solve import DEFAULT_MESH
 
 __all__ = ["LimitCurve", "Fold", "write_curves_csv", "read_curves_csv", "read_fold_curve_csv", "CSV_COLUMNS", "CSV_UNITS", "CRITERIA"]
 
@@ -223,7 +223,7 @@ def write_curves_csv(curves: Sequence[LimitCurve], path: str | os.PathLike, fold
     path : str or path-like
         Output CSV file (replaced atomically).
     fold_curve : LoopFoldCurve, optional
-        :func:`~atl_ocp.solving.folds.trace_fold_curve`'s result.
+        :func:`~atl_ocp.solving.loop.folds.trace_fold_curve`'s result.
     """
     from atl_ocp.io import atomic_write_text
 
