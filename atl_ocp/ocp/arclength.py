@@ -4,7 +4,7 @@ A system (:class:`FamilySystem` for ``g(w, p) = 0`` in ``X = (w, p_k)``; the
 fold system of :mod:`atl_ocp.ocp.folds` in ``X = (w, p_k, p_j)``) supplies its
 residual, the factorisation of its Jacobian bordered by one more row, and
 its acceptance test. :func:`correct` appends the arclength condition
-``theta t . (X - X0) = h`` (or pins the followed coordinate to a value, to
+``sum(theta t (X - X0)) = h`` (or pins the followed coordinate to a value, to
 land on a bound) and runs Newton with chord steps; :func:`tangent` and
 :func:`refine_fold` are the tangent and the fold's location on the same
 factorisations. Nothing here knows which problem a system comes from.
@@ -123,7 +123,7 @@ def tangent(system: System, X: np.ndarray, t_prev: np.ndarray, lu=None) -> np.nd
 
 def correct(system: System, X0: np.ndarray, t: np.ndarray, h: float, conv: float, max_iter: int = 8,
             fix: float | None = None):
-    """Newton on ``F = 0`` and ``theta t . (X - X0) = h`` from ``X0 + h t``.
+    """Newton on ``F = 0`` and the arclength condition ``sum(theta t (X - X0)) = h``, from ``X0 + h t``.
 
     With ``fix``, the last equation pins the followed coordinate to ``fix``
     instead (from the same predictor). A factorisation is kept for the next
