@@ -7,8 +7,8 @@ import pytest
 
 from atl_ocp import solve_loop
 from atl_ocp.solving.racquet import solve_racquet
-from atl_ocp.statespace.adhesion import (adhesion_energy, bending_stiffness, critical_overlap, racquet_adhesion,
-                                        racquet_measurement)
+from atl_ocp.statespace.adhesion import (adhesion_energy, bending_stiffness, critical_overlap, plate_stiffness,
+                                        racquet_adhesion, racquet_measurement)
 from atl_ocp.cli import main
 from atl_ocp.statespace.gamma_table import TableSpec, load_table
 
@@ -23,20 +23,26 @@ def table(tmp_path_factory):
 
 def test_bending_stiffness():
     assert bending_stiffness(E, W, T, NU) == pytest.approx(E * W * T**3 / (12 * 0.75), rel=1e-15)
+    assert plate_stiffness(E, T, NU) == pytest.approx(E * T**3 / (12 * 0.75), rel=1e-15)
 
 
-@pytest.mark.parametrize("G_c, L", [(0.002, 0.05), (0.004, 0.06), (0.0005, 0.1)])
+@pytest.mark.parametrize("G_c, L", [(0.2, 0.05), (0.4, 0.06), (0.05, 0.1)])
 def test_dimensional_round_trip(G_c, L):
-    K = bending_stiffness(E, W, T, NU)
+    """G_c in J/m^2 (gamma D/L^2, no width), G_c w in J/m beside it."""
+    Dw = plate_stiffness(E, T, NU)
     D = critical_overlap(G_c, L, T, W, E, NU)
+    assert D == critical_overlap(G_c, L, T, None, E, NU)  # the width does not enter
     assert 0 < D < 0.5 * (L - T)
     # the critical overlap sits on the limiting curve ...
-    assert solve_loop(D / L, T / L).gamma_paper == pytest.approx(G_c * L**2 / K, rel=1e-9)
+    assert solve_loop(D / L, T / L).gamma_paper == pytest.approx(G_c * L**2 / Dw, rel=1e-9)
     # ... and G_c comes back from it
     r = adhesion_energy(L, T, W, E, NU, D)
     assert r.G_c == pytest.approx(G_c, rel=1e-9)
-    assert r.K == pytest.approx(K, rel=1e-15)
-    assert r.gamma_c == pytest.approx(G_c * L**2 / K, rel=1e-9)
+    assert r.G_c_per_length == pytest.approx(G_c * W, rel=1e-9)
+    assert r.K == pytest.approx(Dw * W, rel=1e-15) and r.D == pytest.approx(Dw, rel=1e-15)
+    assert r.gamma_c == pytest.approx(G_c * L**2 / Dw, rel=1e-9)
+    bare = adhesion_energy(L, T, None, E, NU, D)
+    assert bare.G_c == r.G_c and math.isnan(bare.G_c_per_length) and math.isnan(bare.K)
     assert r.delta == D / L and r.tau == T / L and r.criterion == "paper"
     assert r.G_c_std == 0.0 and math.isnan(r.G_c_std_mc)
 
@@ -59,23 +65,27 @@ def test_first_order_error_matches_monte_carlo(table, L, D):
     assert r.G_c_std > 0
     assert r.G_c_std_mc == pytest.approx(r.G_c_std, rel=0.05)
     assert r.G_c_mean_mc == pytest.approx(r.G_c, rel=0.02)
-    # every input contributes and the contributions add in quadrature
-    assert all(abs(c) > 0 for c in r.contributions.values())
+    # every input but the width contributes to G_c (per unit area), and the contributions add in quadrature
+    assert all(abs(c) > 0 for n, c in r.contributions.items() if n != "width") and r.contributions["width"] == 0
+    assert r.G_c_per_length_std == pytest.approx(math.hypot(r.G_c_std * W, r.G_c * 0.01 * W), rel=1e-12)
     assert math.sqrt(sum(c * c for c in r.contributions.values())) == pytest.approx(r.G_c_std, rel=1e-12)
 
 
 def test_racquet():
-    """The old call (no thickness): the solved zero-thickness factor, the paper's 1.25 beside it, the same errors."""
-    K = bending_stiffness(E, W, T, NU)
-    G = 0.002
+    """No thickness: the solved zero-thickness factor (energy release by default), the paper's jump and 1.25 beside it."""
+    K = plate_stiffness(E, T, NU)
+    G = 0.2
     W_r = 1.25 * math.sqrt(K / G)
-    r = racquet_adhesion(W_r, K, width_std=0.01 * W_r, K_std=0.05 * K)
+    r = racquet_adhesion(W_r, K, width_std=0.01 * W_r, D_std=0.05 * K, strip_width=W)
     assert r.G_c_fixed_factor == pytest.approx(G, rel=1e-14)
     assert r.G_c_fixed_factor_std == pytest.approx(G * math.hypot(0.02, 0.05), rel=1e-12)
-    c0 = solve_racquet(0.0, "paper").c
-    assert r.factor == c0 and r.t_over_ell == 0.0
+    c0 = solve_racquet(0.0, "energy").c
+    assert r.criterion == "energy" and r.factor == c0 and r.t_over_ell == 0.0
     assert r.G_c == pytest.approx(K * (c0 / W_r) ** 2, rel=1e-14)
     assert r.G_c_std == pytest.approx(r.G_c * math.hypot(0.02, 0.05), rel=1e-12)
+    assert r.G_c_per_length == pytest.approx(r.G_c * W, rel=1e-14)
+    assert r.criterion_other == "paper"
+    assert r.G_c_other == pytest.approx(K * (solve_racquet(0.0, "paper").c / W_r) ** 2, rel=1e-12)
     for bad in ((0.0, K), (W_r, -1.0), (math.nan, K), (W_r, math.inf)):
         with pytest.raises(ValueError):
             racquet_adhesion(*bad)
@@ -98,14 +108,16 @@ def test_cli_gc_json(capsys):
     assert main(argv) == 0
     out = json.loads(capsys.readouterr().out)
     assert {"K", "gamma_c", "G_c", "G_c_std", "criterion"} <= set(out)
-    assert out["criterion"] == "paper"
-    assert out["G_c"] == pytest.approx(out["gamma_c"] * out["K"] / 0.1**2, rel=1e-12)
+    assert out["criterion"] == "paper" and out["G_c_units"] == "J/m^2" and out["G_c_per_length_units"] == "J/m"
+    assert out["G_c"] == pytest.approx(out["gamma_c"] * out["D"] / 0.1**2, rel=1e-12)
+    assert out["G_c_per_length"] == pytest.approx(out["G_c"] * 0.01, rel=1e-12)
+    assert out["criterion_other"] == "energy" and out["energy_consistent"] == "energy"
     rq = out["racquet"]
-    assert rq["G_c_fixed_factor"] == pytest.approx(out["K"] * (1.25 / 0.01) ** 2, rel=1e-12)
-    # the same racquet as `atl racquet` (K of the strip's width, the loop's criterion)
+    assert rq["G_c_fixed_factor"] == pytest.approx(out["D"] * (1.25 / 0.01) ** 2, rel=1e-12)
+    # the same racquet as `atl racquet` (the loop's criterion)
     r = racquet_measurement(0.01, 0.0005, 1e6, 0.5, 0.01, criterion=out["criterion"])
     assert rq["G_c"] == pytest.approx(r.G_c, rel=1e-12) and rq["factor"] == pytest.approx(r.factor, rel=1e-12)
-    assert rq["G_c"] == pytest.approx(out["K"] / rq["ell_ea"] ** 2, rel=1e-12)
+    assert rq["G_c"] == pytest.approx(out["D"] / rq["ell_ea"] ** 2, rel=1e-12)
 
 
 @pytest.mark.parametrize("extra", [["--min-overlap", "0.06"], ["--poisson", "0.7"], ["--length", "-1"],
@@ -122,7 +134,7 @@ def test_cli_gc_bad_input(extra, capsys):
 
 def test_energy_criterion_round_trip():
     pytest.importorskip("atl_ocp.analysis.energy_release")
-    L, G = 0.05, 0.002
+    L, G = 0.05, 0.2
     D = critical_overlap(G, L, T, W, E, NU, criterion="energy")
     r = adhesion_energy(L, T, W, E, NU, D, criterion="energy")
     assert r.criterion == "energy" and r.G_c == pytest.approx(G, rel=1e-9)

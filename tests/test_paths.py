@@ -247,7 +247,7 @@ def test_cli_paths_bad_rows_reported_by_line(tmp_path, capsys):
                  "0.05,0.0005,0.01,0.02,overhang\n"                 # line 4 final > initial
                  "0.05,0.0005,0.01,,maybe\n"                        # line 5 bad outcome
                  "0.05,0.0005,0.03,,unravel\n")                     # line 6 overlap above (L-t)/2
-    rc = main(["paths", str(f), "--width", "0.01", "--youngs", "1e6", "--poisson", "0.5", "--gc", "0.002"])
+    rc = main(["paths", str(f), "--width", "0.01", "--youngs", "1e6", "--poisson", "0.5", "--gc", "0.2"])
     assert rc == 2
     err = capsys.readouterr().err.strip()
     assert "\n" not in err and "4 bad row(s)" in err
@@ -259,7 +259,7 @@ def test_cli_paths_bad_rows_reported_by_line(tmp_path, capsys):
 def test_cli_paths_missing_column_and_material(tmp_path, capsys):
     f = tmp_path / "e.csv"
     f.write_text("L_m,t_m,outcome\n0.05,0.0005,unravel\n")
-    assert main(["paths", str(f), "--width", "0.01", "--youngs", "1e6", "--poisson", "0.5", "--gc", "0.002"]) == 2
+    assert main(["paths", str(f), "--width", "0.01", "--youngs", "1e6", "--poisson", "0.5", "--gc", "0.2"]) == 2
     assert "missing column" in capsys.readouterr().err
     g = tmp_path / "g.csv"
     g.write_text(CSV_HEADER + "0.05,0.0005,0.01,,equilibrium\n")
@@ -274,7 +274,7 @@ def test_cli_paths_end_to_end(tmp_path, capsys):
     f.write_text(CSV_HEADER + "0.06,0.0005,0.004,,equilibrium\n0.06,0.0005,0.02,0.008,overhang\n"
                  "0.04,0.0005,0.008,,unravel\n")
     png = tmp_path / "p.png"
-    argv = ["paths", str(f), "--width", "0.01", "--youngs", "1e6", "--poisson", "0.5", "--gc", "0.002",
+    argv = ["paths", str(f), "--width", "0.01", "--youngs", "1e6", "--poisson", "0.5", "--gc", "0.2",
             "--plot", str(png), "--cache-dir", str(tmp_path / "cache")]
     assert main(argv) == 0
     out = capsys.readouterr().out

@@ -17,7 +17,7 @@ from atl_ocp.ocp.solve import solve
 from atl_ocp.physics.racquet import front_curvature, front_gamma
 from atl_ocp.problems.racquet import head_conditions, head_energy, racquet_phases
 from atl_ocp.solving.racquet import RacquetSolveError, racquet_factor_curve, racquet_fold, solve_racquet
-from atl_ocp.statespace.adhesion import bending_stiffness, racquet_adhesion, racquet_measurement
+from atl_ocp.statespace.adhesion import bending_stiffness, plate_stiffness, racquet_adhesion, racquet_measurement
 
 SQRT2 = math.sqrt(2.0)
 
@@ -180,13 +180,14 @@ E, NU, T, WS = 3e9, 0.4, 50e-6, 0.02
 @pytest.mark.parametrize("criterion", ["paper", "energy"])
 @pytest.mark.parametrize("measured", ["outer", "centreline"])
 def test_racquet_measurement_round_trip(criterion, measured):
-    K = bending_stiffness(E, WS, T, NU)
-    G = 0.05
+    K = plate_stiffness(E, T, NU)  # per unit width: G_c in J/m^2
+    G = 2.5
     ell = math.sqrt(K / G)
     s = solve_racquet(T / ell, criterion)
     W = (s.c_outer if measured == "outer" else s.c) * ell
     r = racquet_measurement(W, T, E, NU, WS, criterion=criterion, width_measured=measured)
     assert r.G_c == pytest.approx(G, rel=1e-11)
+    assert r.G_c_per_length == pytest.approx(G * WS, rel=1e-11) and r.K == pytest.approx(bending_stiffness(E, WS, T, NU))
     assert r.ell_ea == pytest.approx(ell, rel=1e-11) and r.t_over_ell == pytest.approx(T / ell, rel=1e-11)
     assert r.G_c_fixed_factor == pytest.approx(K * (1.25 / W) ** 2, rel=1e-14)
     assert r.difference == pytest.approx(r.G_c - r.G_c_fixed_factor)
@@ -206,7 +207,7 @@ def test_racquet_error_propagation_against_solves():
     assert r.contributions["youngs_modulus"] == pytest.approx(r.G_c / E * 1e8, rel=1e-12)
     assert r.G_c_std == pytest.approx(math.sqrt(sum(c * c for c in r.contributions.values())), rel=1e-12)
     # K and t independent (racquet_adhesion): the width's share is the same, the thickness's only through ell
-    K = bending_stiffness(E, 1.0, T, NU)
+    K = plate_stiffness(E, T, NU)
     a = racquet_adhesion(W, K, width_std=sw, thickness=T, thickness_std=st)
     assert a.G_c == pytest.approx(r.G_c, rel=1e-12)
     assert a.contributions["width_W"] == pytest.approx(r.contributions["width_W"], rel=1e-12)
@@ -232,7 +233,8 @@ def test_cli_racquet(capsys, tmp_path):
     assert list(out)[:5] == ["G_c", "G_c_std", "G_c_fixed_factor", "factor", "ell_ea"]
     r = racquet_measurement(0.004, 5e-5, 3e9, 0.4, width_std=1e-4, criterion="energy")
     assert out["G_c"] == pytest.approx(r.G_c, rel=1e-12) and out["G_c_std"] == pytest.approx(r.G_c_std, rel=1e-12)
-    assert out["ell_ea"] == pytest.approx(math.sqrt(r.K / r.G_c), rel=1e-12) and out["G_c_units"] == "J/m^2"
+    assert out["ell_ea"] == pytest.approx(math.sqrt(r.D / r.G_c), rel=1e-12) and out["G_c_units"] == "J/m^2"
+    assert out["G_c_per_length"] is None and out["criterion_other"] == "paper" and out["G_c_other"] > 0
     png = tmp_path / "racquet.png"
     assert main(argv[:-1] + ["--plot", str(png)]) == 0
     assert png.stat().st_size > 1000 and "G_c" in capsys.readouterr().out
@@ -245,7 +247,7 @@ def test_cli_racquet(capsys, tmp_path):
 
 def test_racquet_root_near_the_fold():
     """W/t = 2.3, just above the least 2.241: Newton's steps overshoot the fold and are drawn back."""
-    r = racquet_measurement(2.3 * T, T, E, NU)
+    r = racquet_measurement(2.3 * T, T, E, NU, criterion="paper")
     s = solve_racquet(r.t_over_ell, "paper")
     assert s.c_outer / s.tau == pytest.approx(2.3, rel=1e-9)
     assert 0.5 < r.t_over_ell < racquet_fold("paper")

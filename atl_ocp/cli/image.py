@@ -1,8 +1,8 @@
 """``atl image``: read a photograph of a loop; compare it with the model, or fit the model (and G_c).
 
 With ``--fit`` the model is fitted (:func:`atl_ocp.images.fit.fit`); with the
-strip's ``--length --thickness --width --youngs --poisson`` also G_c
-(:func:`atl_ocp.images.adhesion.photo_adhesion`). A directory or a glob
+strip's ``--length --thickness --youngs --poisson`` also G_c (J/m^2; with
+``--width`` also ``G_c w`` in J/m; :func:`atl_ocp.images.adhesion.photo_adhesion`). A directory or a glob
 pattern fits every photograph into a table (``--out``), in ``--jobs``
 worker processes.
 """
@@ -43,7 +43,8 @@ def register(sub: argparse._SubParsersAction) -> None:
         description="Extract the centreline and curvature of a loop from a photograph (paper Appendix A); "
                     "with --delta (and --tau) also align the model loop to it and report the distance. With --fit, fit "
                     "delta, tau and the overhang to it, with standard errors and a verdict (good/poor and why); with "
-                    "the strip's --length --thickness --width --youngs --poisson also G_c = gamma_c(delta, tau) K/L^2: "
+                    "the strip's --length --thickness --youngs --poisson also G_c = gamma_c(delta, tau) D/L^2 in J/m^2 with "
+                    "D = E t^3/(12(1-nu^2)) (and with --width G_c w in J/m): "
                     "equal to it if the loop has an overhang (it sits on the limiting curve), a lower bound if not. "
                     "A directory or a quoted glob pattern with --fit --out TABLE.csv fits every photograph.")
     p.add_argument("photo", help="PNG, JPEG or TIFF image, colour or grey, showing one loop; with --fit also a "
@@ -81,14 +82,14 @@ def register(sub: argparse._SubParsersAction) -> None:
 PHYSICS = (
     ("length", "length", "strip length inside the loop L (m)"),
     ("thickness", "thickness", "strip thickness t (m)"),
-    ("width", "width", "strip width w (m)"),
+    ("width", "width", "strip width w (m), optional: G_c (J/m^2) does not need it; with it G_c w (J/m) too"),
     ("youngs", "youngs_modulus", "Young's modulus E (Pa)"),
     ("poisson", "poisson_ratio", "Poisson ratio nu in (-1, 0.5]"),
 )
 
 #: Keys of ``atl image --fit --json``, first.
 FIT_KEYS = ("delta", "delta_std", "tau", "tau_std", "overhang", "overhang_std", "distance", "G_c", "G_c_std",
-            "bound", "criterion", "verdict", "reason")
+            "G_c_per_length", "G_c_per_length_std", "bound", "criterion", "verdict", "reason")
 
 
 def fit_options(args: argparse.Namespace) -> dict:
@@ -111,20 +112,30 @@ def fit_options(args: argparse.Namespace) -> dict:
     given = [flag for flag, _, _ in PHYSICS if getattr(args, flag) is not None]
     physics = None
     if given:
-        missing = [f"--{flag}" for flag, _, _ in PHYSICS if getattr(args, flag) is None]
+        missing = [f"--{flag}" for flag, _, _ in PHYSICS if getattr(args, flag) is None and flag != "width"]
         if missing:
-            raise ValueError(f"G_c needs all of --length --thickness --width --youngs --poisson; missing {' '.join(missing)}")
+            raise ValueError(f"G_c needs all of --length --thickness --youngs --poisson (--width optional); missing "
+                             f"{' '.join(missing)}")
+        if args.width is None and args.width_std:
+            raise ValueError("--width-std needs --width")
         physics = {name: getattr(args, flag) for flag, name, _ in PHYSICS}
         physics.update({f"{name}_std": getattr(args, f"{flag}_std") for flag, name, _ in PHYSICS})
         physics["criterion"] = args.criterion
         from atl_ocp.statespace.inputs import check_poisson_ratio, check_positive, check_std
 
         for flag, name, _ in PHYSICS:
+            if physics[name] is None:
+                continue
             if name == "poisson_ratio":
                 check_poisson_ratio(physics[name])
             else:
                 check_positive(name, physics[name])
             check_std(f"{name}_std", physics[f"{name}_std"])
+        from atl_ocp.solving.solve import TAU_MAX
+
+        if physics["thickness"] / physics["length"] > TAU_MAX:  # before any fit: no such loop exists
+            raise ValueError(f"--thickness/--length must be at most {TAU_MAX:g} (t/L), got "
+                             f"{physics['thickness'] / physics['length']:.6g}")
     if args.tau is not None:
         from atl_ocp.solving.solve import TAU_MAX
 
@@ -356,7 +367,9 @@ def run_fit(args: argparse.Namespace) -> int:
         out["fit"] = result.summary()
     if adhesion is not None:
         out["gamma_c"] = adhesion.gamma_c
-        out["K"] = adhesion.K
+        out["K"] = None if adhesion.K != adhesion.K else adhesion.K
+        out["D"] = adhesion.D
+        out["G_c_units"], out["G_c_per_length_units"] = "J/m^2", "J/m"
         out["contributions"] = dict(adhesion.contributions)
     if args.json:
         print(json.dumps(out))
@@ -375,6 +388,9 @@ def run_fit(args: argparse.Namespace) -> int:
         word = "=" if adhesion.bound == "equal" else ">="
         lines.append(f"  G_c      {word} {adhesion.G_c:.6g} +- {adhesion.G_c_std:.2g} J/m^2 (criterion {adhesion.criterion}"
                      + ("; no overhang: a lower bound only)" if adhesion.bound == "lower" else "; overhang: on the limiting curve)"))
+        if adhesion.G_c_per_length == adhesion.G_c_per_length:
+            lines.append(f"  G_c w    {word} {adhesion.G_c_per_length:.6g} +- {adhesion.G_c_per_length_std:.2g} J/m "
+                         f"(per unit length of the front, w = {args.width:g} m)")
     if args.out and cl is not None:
         lines.append(f"  centreline: {args.out}")
     if args.plot:

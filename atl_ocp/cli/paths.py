@@ -15,13 +15,14 @@ below, matched case-insensitively and with or without the unit, so ``L``,
 ===================  ==========================================================
 
 Optional columns override the command-line material values row by row:
-``w_m`` (width), ``E_Pa``, ``nu``, ``G_c_J_m2``; ``label`` is free text.
+``w_m`` (width, accepted but not needed: G_c is per unit area), ``E_Pa``, ``nu``,
+``G_c_J_m2`` (the work of adhesion per unit area, J/m^2); ``label`` is free text.
 If your length was measured after the loop opened (the paper's L), the
 imposed one is ``L0 = L + Delta_initial - Delta_final``.
 
-The imposed state is ``delta0 = Delta_initial/L0``, ``gamma0 = G_c L0^2/K``,
-``tau0 = t/L0``; the observed final state, after an overhang ``X =
-Delta_initial - Delta_final``, is ``(Delta_final, G_c L^2/K, t/L)`` with
+The imposed state is ``delta0 = Delta_initial/L0``, ``gamma0 = G_c L0^2/D``
+(``D = E t^3/(12(1 - nu^2))``), ``tau0 = t/L0``; the observed final state, after
+an overhang ``X = Delta_initial - Delta_final``, is ``(Delta_final, G_c L^2/D, t/L)`` with
 ``L = L0 - X``. Blank lines and lines starting with ``#`` are skipped. Every bad row is
 reported by its line number (one line in all). (:mod:`atl_ocp.statespace.experiments`
 reads the non-dimensional Figure-4 format ``delta, gamma, outcome``; this
@@ -67,8 +68,8 @@ class Experiment:
         SI inputs (``Delta_final`` is ``nan`` when not given).
     outcome : str
         Observed outcome.
-    K, G_c : float
-        Bending stiffness (N m^2) and adhesion energy (J/m^2) used.
+    D, G_c : float
+        Bending stiffness per unit width (N m) and work of adhesion per unit area (J/m^2) used.
     delta0, gamma0, tau0 : float
         Imposed state.
     delta_obs, gamma_obs, tau_obs, x_obs : float
@@ -82,7 +83,7 @@ class Experiment:
     Delta_initial: float
     Delta_final: float
     outcome: str
-    K: float
+    D: float
     G_c: float
     delta0: float
     gamma0: float
@@ -145,7 +146,7 @@ def parse_row(row: dict, line: int, material: dict) -> Experiment:
         If a value is missing, not a number or out of range, or the final
         overlap does not fit the outcome.
     """
-    from atl_ocp.statespace.adhesion import bending_stiffness
+    from atl_ocp.statespace.inputs import plate_stiffness
     from atl_ocp.statespace.paths import check_imposed_state
 
     L = _num(row, "L_m")
@@ -159,7 +160,7 @@ def parse_row(row: dict, line: int, material: dict) -> Experiment:
     for col, key in OPTIONAL_COLUMNS.items():
         if (row.get(col) or "").strip():
             mat[key] = _num(row, col, positive=(col != "nu"))
-    for key, flag in (("width", "--width"), ("youngs", "--youngs"), ("poisson", "--poisson"), ("gc", "--gc")):
+    for key, flag in (("youngs", "--youngs"), ("poisson", "--poisson"), ("gc", "--gc")):
         if mat.get(key) is None:
             raise ValueError(f"no {key} given: pass {flag} or a column {next(c for c, k in OPTIONAL_COLUMNS.items() if k == key)}")
     if not -1 < mat["poisson"] <= 0.5:
@@ -172,7 +173,7 @@ def parse_row(row: dict, line: int, material: dict) -> Experiment:
             raise ValueError("an equilibrium keeps its overlap: Delta_final_m must be empty or equal to Delta_initial_m")
     elif not math.isnan(Df):
         raise ValueError("an unravelled loop has no final overlap: leave Delta_final_m empty")
-    K = bending_stiffness(mat["youngs"], mat["width"], t, mat["poisson"])
+    K = plate_stiffness(mat["youngs"], t, mat["poisson"])  # G_c per unit area: the width does not enter
     G = mat["gc"]
     delta0, gamma0, tau0 = check_imposed_state(Di / L, G * L**2 / K, t / L)
     nan = math.nan
@@ -274,10 +275,24 @@ def read_experiments(path: str, material: dict) -> list[Experiment]:
     except csv.Error as exc:
         raise ValueError(f"{path}: malformed CSV ({exc})") from None
     if bad:
-        raise ValueError(f"{path}: {len(bad)} bad row(s): " + "; ".join(bad))
+        raise ValueError(f"{path}: {len(bad)} bad row(s): " + "; ".join(_grouped(bad)))
     if not rows:
         raise ValueError(f"{path}: no data rows")
     return rows
+
+
+def _grouped(bad: list[str]) -> list[str]:
+    """``line N: reason`` messages with one reason for many lines said once (``lines 3-14: reason``)."""
+    by: dict[str, list[str]] = {}
+    for msg in bad:
+        where, _, reason = msg.partition(": ")
+        by.setdefault(reason, []).append(where.removeprefix("line "))
+    out = []
+    for reason, lines in by.items():
+        where = f"line {lines[0]}" if len(lines) == 1 else (
+            f"lines {', '.join(lines)}" if len(lines) <= 3 else f"lines {lines[0]}, ..., {lines[-1]} ({len(lines)} rows)")
+        out.append(f"{where}: {reason}")
+    return out
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -294,7 +309,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("experiments", help="experiments CSV file")
     p.add_argument("--plot", metavar="PNG", help="draw the state space, paths and states to this file")
     p.add_argument("--width", type=bounded_float(*SI_LENGTH, unit="m"), default=None,
-                   help="strip width w (m) in [%g, %g], unless a column w_m" % SI_LENGTH)
+                   help="strip width w (m) in [%g, %g], unless a column w_m (not needed: G_c is per unit area)"
+                        % SI_LENGTH)
     p.add_argument("--youngs", type=bounded_float(*MODULUS, unit="Pa"), default=None,
                    help="Young's modulus E (Pa) in [%g, %g], unless a column E_Pa" % MODULUS)
     p.add_argument("--poisson", type=bounded_float(-1.0, 0.5, lo_open=True), default=None,

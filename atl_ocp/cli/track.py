@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 
-from .common import finite_float, positive_int
+from .common import bounded_float, finite_float, positive_int
 from .image import PHYSICS, fit_options, progress_bar
 
 
@@ -35,10 +35,12 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help=f"fit at most this many frames (after --every; default {MAX_FRAMES})")
     p.add_argument("--out", metavar="CSV", help="table: frame, file, x, L_px, delta_path and the fit's columns")
     p.add_argument("--plot", metavar="PNG", help="measured path over the predicted one (delta, gamma) and delta(x)")
-    p.add_argument("--gamma", type=finite_float,
-                   help="imposed gamma0 = G_c L0^2/K of the first frame for the plot's state space (default: from the "
+    p.add_argument("--gamma", type=bounded_float(1e-6, 1e6, lo_open=False),
+                   help="imposed gamma0 = G_c L0^2/D of the first frame, in [1e-06, 1e+06] for the plot's state space (default: from the "
                         "strip's properties and G_c of the last frame if given, else gamma_c of the last frame)")
     for flag, _, text in PHYSICS:
+        if flag == "length":
+            text = "strip length inside the loop L (m) of the first fitted frame; each frame's own is L L_px/L_px_first"
         p.add_argument(f"--{flag}", type=finite_float, help=text)
         p.add_argument(f"--{flag}-std", type=finite_float, default=0.0, help=f"standard error of --{flag}")
     p.add_argument("--criterion", choices=("paper", "energy"), default="paper", help="adhesion criterion (default paper)")
@@ -64,9 +66,10 @@ def track_csv(tr) -> str:
     import csv
     import io
 
-    from atl_ocp.images.batch import ROW_KEYS
+    from atl_ocp.images.batch import ROW_KEYS, units_comment
 
     buf = io.StringIO()
+    buf.write(units_comment())
     w = csv.writer(buf, lineterminator="\n")
     w.writerow(("frame", "x", "L_px", "delta_path") + ROW_KEYS)
     for k, row in enumerate(tr.rows):
@@ -172,16 +175,21 @@ def run(args: argparse.Namespace) -> int:
         from atl_ocp.plotting.track import plot_track
 
         plot_track(tr, gamma0, tau0, args.plot, limiting=_limiting_curve(tr.delta[first], gamma0, tau0, args.criterion))
+    reversed_frames = tr.reversals()
     summary = {"frames": len(files), "fitted": int(ok.sum()), "delta_first": float(tr.delta[first]),
                "delta_last": float(tr.delta[last]), "x_last": float(tr.x[last]), "gamma0": float(gamma0),
                "path_error": tr.path_error, "good": sum(r["verdict"] == "good" for r in tr.rows),
-               "left_out": more}
+               "left_out": more, "monotone": not reversed_frames,
+               "reversed_frames": [files[k] for k in reversed_frames][:20]}
     if args.json:
         print(json.dumps({k: (None if isinstance(v, float) and math.isnan(v) else v) for k, v in summary.items()}))
         return 0
     print(f"{len(files)} frames, {summary['fitted']} fitted ({summary['good']} good): delta {summary['delta_first']:.4f} -> "
           f"{summary['delta_last']:.4f}, peeled x = {summary['x_last']:.4f} of L0; largest |delta - opening path| = "
           f"{summary['path_error']:.4f}; gamma0 = {gamma0:.4g}")
+    if reversed_frames:
+        print(f"  WARNING: the loop grows at {len(reversed_frames)} frame(s) (first {files[reversed_frames[0]]}, "
+              f"x = {tr.x[reversed_frames[0]]:.4f}): peeling only shortens it; are the frames in order?")
     if more:
         print(f"  {more} more frames were left out by --max-frames {args.max_frames}")
     if args.out:

@@ -3,7 +3,9 @@
 A loop that opened and settled with an overhang sits on the curve of
 limiting equilibria, so (as for ``atl gc``, :mod:`atl_ocp.statespace.adhesion`)::
 
-    G_c = gamma_c(delta_fit, tau_fit) K / L^2,   K = E w t^3 / (12 (1 - nu^2)).
+    G_c = gamma_c(delta_fit, tau_fit) D / L^2,   D = E t^3 / (12 (1 - nu^2)),
+
+per unit area (J/m^2); with the strip's width also ``G_c_per_length = G_c w`` (J/m).
 
 Without an overhang the loop holds at its overlap, so it only shows that
 G_c is at least that value: a lower bound. The error is propagated to first
@@ -22,7 +24,7 @@ import numpy as np
 
 from atl_ocp.images.fit import Fit
 from atl_ocp.statespace.adhesion import gamma_partials
-from atl_ocp.statespace.inputs import bending_stiffness, check_poisson_ratio, check_positive, check_std
+from atl_ocp.statespace.inputs import check_poisson_ratio, check_positive, check_std, per_length, plate_stiffness
 
 __all__ = ["PhotoAdhesion", "photo_adhesion"]
 
@@ -43,11 +45,16 @@ class PhotoAdhesion:
     dgamma_ddelta, dgamma_dtau : float
         Its partial derivatives.
     K, K_std : float
-        Bending stiffness (N m^2) and its standard error.
+        Bending stiffness of the strip ``D w`` (N m^2) and its standard error
+        (``nan`` without a width).
     contributions : dict
         Each source's share of the first-order error (J/m^2): ``fit`` (delta
-        and tau with their covariance) and each input.
+        and tau with their covariance) and each input (the width's is 0).
     criterion : str
+    D : float
+        Bending stiffness per unit width (N m).
+    G_c_per_length, G_c_per_length_std : float
+        ``G_c w`` (J/m) and its error (``nan`` without a width).
     """
 
     G_c: float
@@ -60,13 +67,16 @@ class PhotoAdhesion:
     K_std: float
     contributions: dict = field(repr=False)
     criterion: str = "paper"
+    D: float = math.nan
+    G_c_per_length: float = math.nan
+    G_c_per_length_std: float = math.nan
 
 
 def photo_adhesion(
     result: Fit,
     length: float,
     thickness: float,
-    width: float,
+    width: float | None,
     youngs_modulus: float,
     poisson_ratio: float,
     criterion: str = "paper",
@@ -77,7 +87,7 @@ def photo_adhesion(
     youngs_modulus_std: float = 0.0,
     poisson_ratio_std: float = 0.0,
 ) -> PhotoAdhesion:
-    """G_c (J/m^2) from a fit of a photograph and the strip's properties (SI units).
+    """G_c = gamma_c D / L^2 (J/m^2) from a fit of a photograph and the strip's properties (SI units).
 
     Parameters
     ----------
@@ -86,8 +96,10 @@ def photo_adhesion(
         covariance and its solved loop are used.
     length : float
         Strip length inside the loop L (m).
-    thickness, width : float
-        Strip thickness t and width w (m).
+    thickness : float
+        Strip thickness t (m), at most 0.2 L.
+    width : float or None
+        Strip width w (m): with it also ``G_c_per_length`` (J/m) and ``K``.
     youngs_modulus : float
         E (Pa).
     poisson_ratio : float
@@ -104,7 +116,7 @@ def photo_adhesion(
     Raises
     ------
     ValueError
-        Bad inputs, or a fit without a value (``delta`` not finite).
+        Bad inputs (t/L above 0.2 among them), or a fit without a value (``delta`` not finite).
     """
     if criterion not in ("paper", "energy"):
         raise ValueError(f"criterion must be 'paper' or 'energy', got {criterion!r}")
@@ -112,26 +124,37 @@ def photo_adhesion(
         raise ValueError("the fit has no fitted loop (see its verdict): G_c cannot be given")
     L = check_positive("length", length)
     t = check_positive("thickness", thickness)
-    w = check_positive("width", width)
+    w = None if width is None else check_positive("width", width)
     E = check_positive("youngs_modulus", youngs_modulus)
     nu = check_poisson_ratio(poisson_ratio)
     sig = {"length": check_std("length_std", length_std), "thickness": check_std("thickness_std", thickness_std),
            "width": check_std("width_std", width_std), "youngs_modulus": check_std("youngs_modulus_std", youngs_modulus_std),
            "poisson_ratio": check_std("poisson_ratio_std", poisson_ratio_std)}
+    from atl_ocp.solving.solve import TAU_MAX
+
+    if t / L > TAU_MAX:  # no strip this thick is a loop of the model, whatever the photograph says
+        raise ValueError(f"thickness/length must be at most {TAU_MAX:g}, got t/L = {t / L:.6g}")
+    if w is None and sig["width"]:
+        raise ValueError("width_std needs a width")
     sol = result.solution
     g = sol.gamma(criterion)
-    K = bending_stiffness(E, w, t, nu)
-    G = g * K / L**2
+    Dw = plate_stiffness(E, t, nu)
+    G = g * Dw / L**2
     gd, gt = gamma_partials(result.delta, result.tau, criterion, sol, result.mesh, result.tolerance)
     grad = np.array([gd, gt])
-    var_fit = float(grad @ result.covariance_delta_tau @ grad) * (K / L**2) ** 2
-    dlnG = {"length": -2.0 / L, "thickness": 3.0 / t, "width": 1.0 / w, "youngs_modulus": 1.0 / E,
+    var_fit = float(grad @ result.covariance_delta_tau @ grad) * (Dw / L**2) ** 2
+    dlnG = {"length": -2.0 / L, "thickness": 3.0 / t, "width": 0.0, "youngs_modulus": 1.0 / E,
             "poisson_ratio": 2.0 * nu / (1.0 - nu**2)}
     contrib = {"fit": math.sqrt(max(var_fit, 0.0))}
     contrib.update({n: G * dlnG[n] * sig[n] for n in dlnG})
     G_std = math.sqrt(sum(c * c for c in contrib.values()))
-    dlnK = {"thickness": 3.0 / t, "width": 1.0 / w, "youngs_modulus": 1.0 / E, "poisson_ratio": 2 * nu / (1 - nu**2)}
-    K_std = K * math.sqrt(sum((dlnK[n] * sig[n]) ** 2 for n in dlnK))
+    K = K_std = math.nan
+    if w is not None:
+        K = Dw * w
+        dlnK = {"thickness": 3.0 / t, "width": 1.0 / w, "youngs_modulus": 1.0 / E,
+                "poisson_ratio": 2 * nu / (1 - nu**2)}
+        K_std = K * math.sqrt(sum((dlnK[n] * sig[n]) ** 2 for n in dlnK))
+    G_pl, G_pl_std = per_length(G, G_std, w, sig["width"])
     return PhotoAdhesion(G_c=G, G_c_std=G_std, bound="equal" if result.has_overhang else "lower", gamma_c=g,
                          dgamma_ddelta=gd, dgamma_dtau=gt, K=K, K_std=K_std, contributions=contrib,
-                         criterion=criterion)
+                         criterion=criterion, D=Dw, G_c_per_length=G_pl, G_c_per_length_std=G_pl_std)

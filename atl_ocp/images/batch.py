@@ -25,7 +25,9 @@ __all__ = ["ROW_KEYS", "expand_photos", "fit_photo", "fit_many", "Track", "track
 
 #: Columns of the table of fits, in order.
 ROW_KEYS = ("file", "verdict", "reason", "delta", "delta_std", "tau", "tau_std", "overhang", "overhang_std",
-            "distance", "G_c", "G_c_std", "bound", "criterion")
+            "distance", "G_c", "G_c_std", "G_c_per_length", "G_c_per_length_std", "bound", "criterion")
+#: Units of the G_c columns (the CSV's ``# units`` line): per unit area, and per unit length of the front.
+G_C_COLUMN_UNITS = {"G_c": "J/m^2", "G_c_std": "J/m^2", "G_c_per_length": "J/m", "G_c_per_length_std": "J/m"}
 #: File name endings read as photographs when a directory is given.
 IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".tif", ".tiff")
 
@@ -85,8 +87,8 @@ def fit_row(result, adhesion=None, name: str = "", criterion: str | None = None)
     row = {"file": name, "verdict": result.verdict, "reason": result.reason}
     for k in ("delta", "delta_std", "tau", "tau_std", "overhang", "overhang_std", "distance"):
         row[k] = _fmt(float(getattr(result, k)))
-    row["G_c"] = None if adhesion is None else adhesion.G_c
-    row["G_c_std"] = None if adhesion is None else adhesion.G_c_std
+    for k in ("G_c", "G_c_std", "G_c_per_length", "G_c_per_length_std"):
+        row[k] = None if adhesion is None else _fmt(float(getattr(adhesion, k)))
     row["bound"] = None if adhesion is None else adhesion.bound
     row["criterion"] = criterion
     return row
@@ -203,6 +205,11 @@ def fit_many(
     return [rows[f] for f in files]
 
 
+def units_comment() -> str:
+    """The ``# units:`` line heading a table with G_c columns."""
+    return "# units: " + ", ".join(f"{k} {u}" for k, u in G_C_COLUMN_UNITS.items()) + "\n"
+
+
 def rows_csv(rows: Sequence[dict]) -> str:
     """CSV text of rows of :data:`ROW_KEYS` (empty cells for missing values).
 
@@ -219,10 +226,15 @@ def rows_csv(rows: Sequence[dict]) -> str:
 
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
+    buf.write(units_comment())
     w.writerow(ROW_KEYS)
     for r in rows:
         w.writerow(["" if r.get(k) is None else (f"{r[k]:.10g}" if isinstance(r[k], float) else r[k]) for k in ROW_KEYS])
     return buf.getvalue()
+
+
+#: Decrease of the peeled length x between frames (units of the first frame's L) taken as measurement noise.
+PEEL_TOLERANCE = 5e-3
 
 
 @dataclass(frozen=True)
@@ -255,6 +267,25 @@ class Track:
     overhang: np.ndarray = field(repr=False)
     delta_path: np.ndarray = field(repr=False)
 
+    def reversals(self, tolerance: float = PEEL_TOLERANCE) -> list[int]:
+        """Frames whose loop is longer than the previous fitted frame's by more than ``tolerance`` (of L_first).
+
+        Peeling only shortens the loop, so ``x`` never decreases; a frame
+        where it does is out of order (or the fit of it is wrong).
+
+        Parameters
+        ----------
+        tolerance : float, optional
+            Allowed decrease of ``x`` between fitted frames.
+
+        Returns
+        -------
+        list of int
+            The indices of such frames.
+        """
+        ok = np.flatnonzero(np.isfinite(self.x))
+        return [int(k) for j, k in zip(ok[:-1], ok[1:]) if self.x[k] < self.x[j] - tolerance]
+
     @property
     def path_error(self) -> float:
         """Largest ``|delta - delta_path|`` over the fitted frames."""
@@ -276,7 +307,9 @@ def track(
         Numbered images of one loop, in order (the camera fixed), or decoded
         frames with their names (:func:`~atl_ocp.images.video.read_video`).
     options : dict, optional
-        As for :func:`fit_photo`.
+        As for :func:`fit_photo`; its ``physics["length"]`` (and its error)
+        is the first fitted frame's L, and each frame's G_c uses its own length
+        ``L_first L_px/L_px_first`` (the strip peels, the camera is fixed).
     progress : callable, optional
         Called with 1 after each frame.
 
@@ -290,13 +323,15 @@ def track(
         If there are no frames.
     """
     opts = dict(options or {})
-    rows, L_px, delta, ell, names = [], [], [], [], []
+    physics = opts.pop("physics", None)  # G_c once the first frame's L in pixels is known
+    rows, L_px, delta, ell, names, results = [], [], [], [], [], []
     guess = None
     for f in frames:
         opts["guess"] = guess
         name, image = f if isinstance(f, tuple) else (f, None)
         names.append(str(name))
         row, _, result, _ = fit_photo(name, opts, image=image)
+        results.append(result)
         ok = result is not None and row["verdict"] != "failed" and row["delta"] is not None
         rows.append(row)
         L_px.append(result.L_px if ok else math.nan)
@@ -311,6 +346,25 @@ def track(
     L_px, delta, ell = np.array(L_px), np.array(delta), np.array(ell)
     first = int(np.flatnonzero(np.isfinite(L_px))[0]) if np.isfinite(L_px).any() else 0
     x = 1.0 - L_px / L_px[first]
+    if physics:
+        rows = [_frame_adhesion(rows[k], results[k], physics, 1.0 - x[k]) for k in range(len(rows))]
     d1 = delta[first]
     return Track(files=tuple(names), rows=tuple(rows), L_px=L_px, x=x, delta=delta,
                  overhang=ell, delta_path=(d1 - x) / (1.0 - x))
+
+
+def _frame_adhesion(row: dict, result, physics: dict, scale: float) -> dict:
+    """The frame's row with G_c from its own length ``scale L_first`` (``scale = L_px/L_px_first``)."""
+    from atl_ocp.images.adhesion import photo_adhesion
+    from atl_ocp.solving.solve import SolveError
+
+    criterion = physics.get("criterion", "paper")
+    if result is None or row["verdict"] == "failed" or row["delta"] is None or not math.isfinite(scale):
+        return {**row, "criterion": criterion}
+    own = dict(physics, length=physics["length"] * scale, length_std=physics.get("length_std", 0.0) * scale)
+    try:
+        adhesion = photo_adhesion(result, **own)
+    except SolveError as exc:
+        return {**fit_row(result, None, row["file"], criterion), "verdict": "failed",
+                "reason": str(exc).splitlines()[0]}
+    return {**fit_row(result, adhesion, row["file"], criterion), "verdict": row["verdict"], "reason": row["reason"]}

@@ -4,7 +4,11 @@ The critical overlap ``Delta_min`` of a loop of length ``L`` and thickness
 ``t`` (the overlap at which it is just held; "the smallest overlap that
 holds" of MODEL.md) sits on the limiting curve, so (MODEL.md, "Measuring G_c")::
 
-    G_c = gamma_c(Delta_min/L, t/L) K / L^2,   K = E w t^3 / (12 (1 - nu^2)).
+    G_c = gamma_c(Delta_min/L, t/L) D / L^2,   D = E t^3 / (12 (1 - nu^2)),
+
+the work of adhesion per unit area (J/m^2) whatever the strip's width; with
+the width ``w`` given, ``G_c_per_length = G_c w`` (J/m, per unit length of
+the front: the paper's ``gamma_c K / L^2`` with ``K = D w``) beside it.
 
 :func:`adhesion_energy` computes it with a direct solve and propagates the
 standard errors of the six inputs to first order (partial derivatives of
@@ -31,7 +35,8 @@ import numpy as np
 from scipy.optimize import brentq
 
 from atl_ocp.ocp.collocation import Mesh
-from atl_ocp.statespace.inputs import bending_stiffness, check_poisson_ratio, check_positive, check_std
+from atl_ocp.statespace.inputs import (bending_stiffness, check_poisson_ratio, check_positive, check_std, per_length,
+                                      plate_stiffness)
 from atl_ocp.statespace.racquet import RACQUET_FACTOR, RacquetResult, racquet_adhesion, racquet_measurement
 from atl_ocp.statespace.gamma_table import GammaTable, load_table, solve_near
 from atl_ocp.solving.solve import DEFAULT_MESH, TAU_MAX, LoopSolution, Tolerance, max_overlap
@@ -43,6 +48,7 @@ __all__ = [
     "racquet_adhesion",
     "racquet_measurement",
     "bending_stiffness",
+    "plate_stiffness",
     "critical_overlap",
     "RACQUET_FACTOR",
     "gamma_partials",
@@ -79,7 +85,8 @@ class AdhesionResult:
     Attributes
     ----------
     K, K_std : float
-        Bending stiffness (N m^2) and its first-order standard error.
+        Bending stiffness of the strip ``D w`` (N m^2) and its first-order
+        standard error (``nan`` without a width).
     delta, tau : float
         ``Delta_min/L`` and ``t/L``.
     gamma_c : float
@@ -87,18 +94,29 @@ class AdhesionResult:
     dgamma_ddelta, dgamma_dtau : float
         Its partial derivatives (central differences of direct solves).
     G_c, G_c_std : float
-        Adhesion energy (J/m^2) and its first-order standard error.
+        Work of adhesion per unit area ``gamma_c D / L^2`` (J/m^2) and its
+        first-order standard error.
     G_c_std_mc : float
-        Monte Carlo standard deviation of G_c (``nan`` if not run).
+        Monte Carlo standard deviation of G_c (J/m^2; ``nan`` if not run).
     G_c_mean_mc : float
-        Monte Carlo mean of G_c (``nan`` if not run).
+        Monte Carlo mean of G_c (J/m^2; ``nan`` if not run).
     mc_samples, mc_rejected : int
         Samples drawn; samples outside the valid range (not counted).
     contributions : dict
-        Each input's share ``(dG/dx sigma_x)`` of the first-order error.
+        Each input's share ``(dG/dx sigma_x)`` of the first-order error of
+        ``G_c`` (J/m^2; the width's is 0).
     criterion : str
     mesh : Mesh
     tolerance : Tolerance
+    D : float
+        Bending stiffness per unit width ``E t^3 / (12 (1 - nu^2))`` (N m).
+    width : float
+        Strip width w (m; ``nan`` when not given).
+    G_c_per_length, G_c_per_length_std : float
+        ``G_c w`` (J/m, per unit length of the front) and its first-order
+        error (``nan`` without a width).
+    criterion_other, gamma_c_other, G_c_other : str, float, float
+        The other criterion, and gamma_c and G_c (J/m^2) of the same loop under it.
     """
 
     K: float
@@ -118,6 +136,13 @@ class AdhesionResult:
     criterion: str = "paper"
     mesh: Mesh = DEFAULT_MESH
     tolerance: Tolerance = Tolerance()
+    D: float = math.nan
+    width: float = math.nan
+    G_c_per_length: float = math.nan
+    G_c_per_length_std: float = math.nan
+    criterion_other: str = ""
+    gamma_c_other: float = math.nan
+    G_c_other: float = math.nan
 
     def to_json(self) -> dict:
         """Plain dict with keys ``K, gamma_c, G_c, G_c_std, criterion`` and the rest.
@@ -125,11 +150,18 @@ class AdhesionResult:
         Returns
         -------
         dict
-            JSON-serialisable; Monte Carlo values are ``None`` when not run.
+            JSON-serialisable; ``G_c`` in ``G_c_units`` (J/m^2), ``G_c_per_length``
+            in J/m (``None`` without a width); Monte Carlo values are ``None`` when not run.
         """
+        def opt(x: float) -> float | None:
+            return None if math.isnan(x) else x
+
         return {
-            "K": self.K, "gamma_c": self.gamma_c, "G_c": self.G_c, "G_c_std": self.G_c_std,
-            "criterion": self.criterion, "K_std": self.K_std, "delta": self.delta, "tau": self.tau,
+            "K": opt(self.K), "gamma_c": self.gamma_c, "G_c": self.G_c, "G_c_std": self.G_c_std,
+            "criterion": self.criterion, "G_c_units": "J/m^2", "G_c_per_length": opt(self.G_c_per_length),
+            "G_c_per_length_std": opt(self.G_c_per_length_std), "G_c_per_length_units": "J/m", "D": self.D,
+            "width": opt(self.width), "criterion_other": self.criterion_other,
+            "gamma_c_other": opt(self.gamma_c_other), "G_c_other": opt(self.G_c_other), "K_std": opt(self.K_std), "delta": self.delta, "tau": self.tau,
             "dgamma_ddelta": self.dgamma_ddelta, "dgamma_dtau": self.dgamma_dtau,
             "G_c_std_mc": None if math.isnan(self.G_c_std_mc) else self.G_c_std_mc,
             "G_c_mean_mc": None if math.isnan(self.G_c_mean_mc) else self.G_c_mean_mc,
@@ -195,7 +227,7 @@ def gamma_partials(
 def adhesion_energy(
     length: float,
     thickness: float,
-    width: float,
+    width: float | None,
     youngs_modulus: float,
     poisson_ratio: float,
     min_overlap: float,
@@ -215,14 +247,17 @@ def adhesion_energy(
     cache_dir: str | os.PathLike | None = None,
     progress: Callable[[str], None] | None = None,
 ) -> AdhesionResult:
-    """G_c (J/m^2) from the critical overlap of a loop (on the limiting curve).
+    """G_c = gamma_c D / L^2 (J/m^2) from the critical overlap of a loop (on the limiting curve).
 
     Parameters
     ----------
     length : float
         Strip length inside the loop L (m).
-    thickness, width : float
-        Strip thickness t and width w (m).
+    thickness : float
+        Strip thickness t (m).
+    width : float or None
+        Strip width w (m): with it also ``G_c_per_length = G_c w`` (J/m) and
+        ``K``; ``G_c`` does not depend on it.
     youngs_modulus : float
         E (Pa).
     poisson_ratio : float
@@ -261,10 +296,12 @@ def adhesion_energy(
         raise ValueError(f"criterion must be 'paper' or 'energy', got {criterion!r}")
     L = check_positive("length", length)
     t = check_positive("thickness", thickness)
-    w = check_positive("width", width)
+    w = None if width is None else check_positive("width", width)
     E = check_positive("youngs_modulus", youngs_modulus)
     nu = check_poisson_ratio(poisson_ratio)
     D = check_positive("min_overlap", min_overlap)
+    if w is None and width_std:
+        raise ValueError("width_std needs a width")
     sig = {n: check_std(f"{n}_std", v) for n, v in zip(_INPUTS, (length_std, thickness_std, width_std,
                                                                youngs_modulus_std, poisson_ratio_std, min_overlap_std))}
     if int(mc_samples) < 0 or 0 < int(mc_samples) < MC_MIN_SAMPLES:
@@ -274,28 +311,34 @@ def adhesion_energy(
     tol = tolerance or Tolerance()
     sol = solve_near(delta, tau, None, mesh, tol)
     g = sol.gamma(criterion)
-    K = bending_stiffness(E, w, t, nu)
-    G = g * K / L**2
+    Dw = plate_stiffness(E, t, nu)
+    G = g * Dw / L**2
+    other = "energy" if criterion == "paper" else "paper"
     gd, gt = gamma_partials(delta, tau, criterion, sol, mesh, tol)
     # first order: d ln G for each input
     dlnG = {
         "length": -2.0 / L + (gd * (-delta / L) + gt * (-tau / L)) / g,
         "thickness": 3.0 / t + gt / (L * g),
-        "width": 1.0 / w,
+        "width": 0.0,  # per unit area: the width's share is only in G_c_per_length
         "youngs_modulus": 1.0 / E,
         "poisson_ratio": 2.0 * nu / (1.0 - nu**2),
         "min_overlap": gd / (L * g),
     }
     contrib = {n: G * dlnG[n] * sig[n] for n in _INPUTS}
     G_std = math.sqrt(sum(c * c for c in contrib.values()))
-    dlnK = {"thickness": 3.0 / t, "width": 1.0 / w, "youngs_modulus": 1.0 / E, "poisson_ratio": 2 * nu / (1 - nu**2)}
-    K_std = K * math.sqrt(sum((dlnK[n] * sig[n]) ** 2 for n in dlnK))
+    G_pl, G_pl_std = per_length(G, G_std, w, sig["width"])
+    K = K_std = math.nan
+    if w is not None:
+        K = Dw * w
+        dlnK = {"thickness": 3.0 / t, "width": 1.0 / w, "youngs_modulus": 1.0 / E,
+                "poisson_ratio": 2 * nu / (1 - nu**2)}
+        K_std = K * math.sqrt(sum((dlnK[n] * sig[n]) ** 2 for n in dlnK))
     mc_std = mc_mean = math.nan
     rejected = 0
     n = int(mc_samples)
     if n > 0:
         rng = np.random.default_rng(seed)
-        nominal = dict(zip(_INPUTS, (L, t, w, E, nu, D)))
+        nominal = dict(zip(_INPUTS, (L, t, 1.0 if w is None else w, E, nu, D)))
         s = {k: nominal[k] + sig[k] * rng.standard_normal(n) for k in _INPUTS}
         d_s, t_s = s["min_overlap"] / s["length"], s["thickness"] / s["length"]
         ok = ((s["length"] > 0) & (s["thickness"] > 0) & (s["width"] > 0) & (s["youngs_modulus"] > 0)
@@ -320,14 +363,16 @@ def adhesion_energy(
                 f"(0 < delta < (1 - tau)/2, t/L <= {table.taus[-1]:g}, a solved gamma_c): the standard errors are too "
                 f"large to propagate (at most {100 * MC_MAX_REJECTED:g} % may be rejected); reduce them or use no Monte Carlo"
             )
-        K_s = bending_stiffness(s["youngs_modulus"][ok], s["width"][ok], s["thickness"][ok], s["poisson_ratio"][ok])
-        G_s = g_s[ok] * K_s / s["length"][ok] ** 2
+        D_s = plate_stiffness(s["youngs_modulus"][ok], s["thickness"][ok], s["poisson_ratio"][ok])
+        G_s = g_s[ok] * D_s / s["length"][ok] ** 2
         if G_s.size >= 2:
             mc_std, mc_mean = float(np.std(G_s, ddof=1)), float(np.mean(G_s))
     return AdhesionResult(
         K=K, K_std=K_std, delta=delta, tau=tau, gamma_c=g, dgamma_ddelta=gd, dgamma_dtau=gt, G_c=G, G_c_std=G_std,
         G_c_std_mc=mc_std, G_c_mean_mc=mc_mean, mc_samples=n, mc_rejected=rejected, contributions=contrib,
-        criterion=criterion, mesh=mesh, tolerance=tol,
+        criterion=criterion, mesh=mesh, tolerance=tol, D=Dw, width=math.nan if w is None else w,
+        G_c_per_length=G_pl, G_c_per_length_std=G_pl_std, criterion_other=other,
+        gamma_c_other=sol.gamma(other), G_c_other=sol.gamma(other) * Dw / L**2,
     )
 
 
@@ -335,7 +380,7 @@ def critical_overlap(
     G_c: float,
     length: float,
     thickness: float,
-    width: float,
+    width: float | None,
     youngs_modulus: float,
     poisson_ratio: float,
     criterion: str = "paper",
@@ -344,7 +389,7 @@ def critical_overlap(
     mesh: Mesh | None = None,
     tolerance: Tolerance | None = None,
 ) -> float:
-    """The critical overlap (m) for a given G_c: where the limiting curve gamma_c(delta) = G_c L^2/K is first met.
+    """The critical overlap (m) for a given G_c: where the limiting curve gamma_c(delta) = G_c L^2/D is first met.
 
     In the model's state space gamma_c mostly grows with delta from
     gamma_c(0) (a tighter loop pulls harder on its bond), so at fixed L every
@@ -360,11 +405,13 @@ def critical_overlap(
     Parameters
     ----------
     G_c : float
-        Adhesion energy (J/m^2).
+        Work of adhesion per unit area (J/m^2).
     length : float
         Strip length inside the loop L (m).
-    thickness, width : float
-        Strip thickness t and width w (m); ``t/L`` at most 0.2.
+    thickness : float
+        Strip thickness t (m); ``t/L`` at most 0.2.
+    width : float or None
+        Strip width w (m), checked if given; per unit area it does not enter.
     youngs_modulus : float
         E (Pa).
     poisson_ratio : float
@@ -388,15 +435,17 @@ def critical_overlap(
         or the curve is not met before (L - t)/2 or the end of the family.
     """
     G = check_positive("G_c", G_c)
-    L, t, w, E = (check_positive(n, v) for n, v in (("length", length), ("thickness", thickness), ("width", width),
-                                                 ("youngs_modulus", youngs_modulus)))
+    L, t, E = (check_positive(n, v) for n, v in (("length", length), ("thickness", thickness),
+                                              ("youngs_modulus", youngs_modulus)))
+    if width is not None:
+        check_positive("width", width)
     nu = check_poisson_ratio(poisson_ratio)
     tau = t / L
     if tau > TAU_MAX:
         raise ValueError(f"thickness/length must be at most {TAU_MAX}, got t/L = {tau:.6g}")
     mesh = mesh or DEFAULT_MESH
     tol = tolerance or Tolerance()
-    gamma = G * L**2 / bending_stiffness(E, w, t, nu)
+    gamma = G * L**2 / plate_stiffness(E, t, nu)
     sols: dict[float, LoopSolution] = {}
 
     def f(d: float) -> float:
@@ -407,7 +456,7 @@ def critical_overlap(
 
     d_prev = 1e-4
     if f(d_prev) >= 0:
-        raise ValueError(f"gamma = G_c L^2/K = {gamma:.6g} is below gamma_c at delta = {d_prev:g}: no overlap holds")
+        raise ValueError(f"gamma = G_c L^2/D = {gamma:.6g} is below gamma_c at delta = {d_prev:g}: no overlap holds")
     for d in np.arange(step, max_overlap(tau), step):
         try:
             fd = f(float(d))
@@ -417,4 +466,4 @@ def critical_overlap(
         if fd >= 0:
             return float(brentq(f, d_prev, float(d), xtol=1e-14, rtol=1e-14)) * L
         d_prev = float(d)
-    raise ValueError(f"gamma = G_c L^2/K = {gamma:.6g} does not meet the limiting curve below (L - t)/2")
+    raise ValueError(f"gamma = G_c L^2/D = {gamma:.6g} does not meet the limiting curve below (L - t)/2")

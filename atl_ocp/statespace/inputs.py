@@ -4,7 +4,13 @@ from __future__ import annotations
 
 import math
 
-__all__ = ["bending_stiffness", "check_positive", "check_std", "check_poisson_ratio"]
+__all__ = ["bending_stiffness", "plate_stiffness", "per_length", "check_positive", "check_std", "check_poisson_ratio",
+           "G_C_UNIT", "G_C_PER_LENGTH_UNIT"]
+
+#: The unit of ``G_c`` everywhere (work of adhesion per unit area): ``G_c = gamma D / L^2``.
+G_C_UNIT = "J/m^2"
+#: The unit of ``G_c_per_length = G_c w`` (per unit length of the front), given where the strip width is.
+G_C_PER_LENGTH_UNIT = "J/m"
 
 
 def _checked(name: str, value: object, allowed: str, ok) -> float:
@@ -106,3 +112,50 @@ def bending_stiffness(youngs_modulus: float, width: float, thickness: float, poi
         Bending stiffness K (N m^2). NumPy arrays are accepted too and broadcast.
     """
     return youngs_modulus * width * thickness**3 / (12.0 * (1.0 - poisson_ratio**2))
+
+
+def plate_stiffness(youngs_modulus: float, thickness: float, poisson_ratio: float) -> float:
+    """``D = E t^3 / (12 (1 - nu^2))`` in N m: the bending stiffness per unit width.
+
+    ``G_c = gamma D / L^2`` is then the work of adhesion per unit area (J/m^2),
+    the unit a materials scientist quotes, whatever the strip's width (the
+    paper's ``K = D w`` gives ``gamma K / L^2 = G_c w``, per unit length of
+    the front, J/m: :func:`per_length`).
+
+    Parameters
+    ----------
+    youngs_modulus : float
+        E (Pa).
+    thickness : float
+        Strip thickness t (m).
+    poisson_ratio : float
+        nu.
+
+    Returns
+    -------
+    float
+        D (N m). NumPy arrays are accepted too and broadcast.
+    """
+    return bending_stiffness(youngs_modulus, 1.0, thickness, poisson_ratio)
+
+
+def per_length(G_c: float, G_c_std: float, width: float | None, width_std: float = 0.0) -> tuple[float, float]:
+    """``(G_c w, its standard error)`` in J/m, or ``(nan, nan)`` without a width.
+
+    Parameters
+    ----------
+    G_c, G_c_std : float
+        Work of adhesion per unit area (J/m^2) and its standard error
+        (which has no share of the width).
+    width : float or None
+        Strip width w (m).
+    width_std : float, optional
+        Its standard error, independent of the rest.
+
+    Returns
+    -------
+    (float, float)
+    """
+    if width is None:
+        return math.nan, math.nan
+    return G_c * width, math.hypot(G_c_std * width, G_c * width_std)

@@ -16,11 +16,18 @@ First-order error propagation of independent inputs, as for the loop: from
 
     d ln G_c = d ln K - 2 (dW - c_m' dt) / (W - t c_m').
 
-Units: ``G_c = K/ell^2`` has the units of ``K`` per metre squared: with ``K``
-of the whole strip (N m^2, :func:`~atl_ocp.statespace.inputs.bending_stiffness`
-with its width) it is the energy per unit length of the front (J/m, the
-paper's "per-unit length", as ``G_c = gamma_c K/L^2`` of the loop); with ``K``
-per unit width (N m) it is per unit area (J/m^2).
+Units: ``G_c = D/ell^2`` with ``D = E t^3/(12(1 - nu^2))`` the bending
+stiffness per unit width (N m, :func:`~atl_ocp.statespace.inputs.plate_stiffness`)
+is the work of adhesion per unit area (J/m^2), as ``G_c = gamma_c D/L^2`` of the
+loop; ``ell`` does not depend on the width. With the strip's width ``w`` given,
+``G_c_per_length = G_c w`` (J/m, per unit length of the front, the paper's
+``K/ell^2`` with ``K = D w``) is reported beside it.
+
+Criterion: by default the energy release rate (``"energy"``, both arms
+open), the count that Glassmaker and Hui's 1.25 is (1.236570 at zero
+thickness) and the one consistent with the energy of the racquet; the
+paper's jump condition (``"paper"``) is computed beside it
+(:attr:`RacquetResult.G_c_other`).
 """
 
 from __future__ import annotations
@@ -32,9 +39,12 @@ from functools import lru_cache
 from atl_ocp.ocp.collocation import Mesh
 from atl_ocp.ocp.tolerance import Tolerance
 from atl_ocp.solving.racquet import RacquetSolution, RacquetSolveError, racquet_fold, solve_racquet
-from atl_ocp.statespace.inputs import bending_stiffness, check_poisson_ratio, check_positive, check_std
+from atl_ocp.statespace.inputs import check_poisson_ratio, check_positive, check_std, per_length, plate_stiffness
 
-__all__ = ["RACQUET_FACTOR", "WIDTHS", "RacquetResult", "racquet_adhesion", "racquet_measurement"]
+__all__ = ["RACQUET_FACTOR", "WIDTHS", "DEFAULT_CRITERION", "RacquetResult", "racquet_adhesion", "racquet_measurement"]
+
+#: The racquet's default criterion: the energy release rate (energy-consistent; the 1.25's count).
+DEFAULT_CRITERION = "energy"
 
 #: Glassmaker and Hui's factor as the paper uses it: W = RACQUET_FACTOR sqrt(K / G_c).
 RACQUET_FACTOR = 1.25
@@ -48,13 +58,13 @@ class RacquetResult:
 
     Attributes
     ----------
-    width_W, K : float
-        Racquet width (m) and bending stiffness (N m^2, or N m per unit width).
+    width_W, D : float
+        Racquet width (m) and bending stiffness per unit width (N m).
     G_c, G_c_std : float
-        ``K / ell^2`` with ``ell`` the root of ``c_m(t/ell) ell = W``, and its
-        first-order standard error (units: see the module docstring).
+        ``D / ell^2`` (J/m^2) with ``ell`` the root of ``c_m(t/ell) ell = W``,
+        and its first-order standard error.
     G_c_fixed_factor, G_c_fixed_factor_std : float
-        ``K (1.25/W)^2`` (the paper's fixed factor) and its first-order error.
+        ``D (1.25/W)^2`` (J/m^2, the paper's fixed factor) and its first-order error.
     factor : float
         ``c_m = W/ell`` at the solution (of the width measured).
     factor_centreline : float
@@ -75,10 +85,17 @@ class RacquetResult:
     tolerance : Tolerance or None
     residual : float
         Certificate of the racquet solved.
+    strip_width : float
+        w (m; ``nan`` when not given).
+    G_c_per_length, G_c_per_length_std : float
+        ``G_c w`` (J/m) and its error (``nan`` without a strip width).
+    criterion_other, G_c_other, factor_other : str, float, float
+        The other criterion, G_c (J/m^2) and factor under it (``nan`` where
+        that criterion has no racquet of this ``W/t``).
     """
 
     width_W: float
-    K: float
+    D: float
     G_c: float
     G_c_std: float
     G_c_fixed_factor: float = math.nan
@@ -88,12 +105,23 @@ class RacquetResult:
     ell_ea: float = math.nan
     t_over_ell: float = 0.0
     thickness: float = 0.0
-    criterion: str = "paper"
+    criterion: str = DEFAULT_CRITERION
     width_measured: str = "outer"
     contributions: dict = field(default_factory=dict, repr=False)
     mesh: Mesh | None = None
     tolerance: Tolerance | None = None
     residual: float = math.nan
+    strip_width: float = math.nan
+    G_c_per_length: float = math.nan
+    G_c_per_length_std: float = math.nan
+    criterion_other: str = ""
+    G_c_other: float = math.nan
+    factor_other: float = math.nan
+
+    @property
+    def K(self) -> float:
+        """The strip's bending stiffness ``D w`` (N m^2; ``nan`` without a strip width)."""
+        return self.D * self.strip_width
 
     @property
     def difference(self) -> float:
@@ -106,13 +134,20 @@ class RacquetResult:
         return self.G_c / self.G_c_fixed_factor - 1.0
 
     def to_json(self) -> dict:
-        """Plain dict: ``G_c, G_c_std, G_c_fixed_factor, factor, ell_ea`` first, then the rest."""
+        """Plain dict: ``G_c, G_c_std, G_c_fixed_factor, factor, ell_ea`` first, then the rest (``G_c`` in J/m^2)."""
+        def opt(x: float) -> float | None:
+            return None if math.isnan(x) else x
+
         return {
             "G_c": self.G_c, "G_c_std": self.G_c_std, "G_c_fixed_factor": self.G_c_fixed_factor,
             "factor": self.factor, "ell_ea": self.ell_ea, "G_c_fixed_factor_std": self.G_c_fixed_factor_std,
             "difference": self.difference, "relative_difference": self.relative_difference,
             "factor_centreline": self.factor_centreline, "fixed_factor": RACQUET_FACTOR,
-            "t_over_ell": self.t_over_ell, "width_W": self.width_W, "thickness": self.thickness, "K": self.K,
+            "t_over_ell": self.t_over_ell, "width_W": self.width_W, "thickness": self.thickness, "D": self.D,
+            "K": opt(self.K), "G_c_units": "J/m^2", "G_c_per_length": opt(self.G_c_per_length),
+            "G_c_per_length_std": opt(self.G_c_per_length_std), "G_c_per_length_units": "J/m",
+            "strip_width": opt(self.strip_width), "criterion_other": self.criterion_other,
+            "G_c_other": opt(self.G_c_other), "factor_other": opt(self.factor_other),
             "criterion": self.criterion, "width_measured": self.width_measured,
             "contributions": dict(self.contributions), "residual": self.residual,
             "mesh": None if self.mesh is None else {"intervals": self.mesh.intervals, "degree": self.mesh.degree,
@@ -167,54 +202,76 @@ def _factor_root(W: float, t: float, criterion: str, width_measured: str, mesh, 
                                                        f"(last t/ell = {tau:.10g})")
 
 
-def _result(W: float, K: float, t: float, sol, outer: bool, dlnG: dict, dlnG_fixed: dict, sig: dict,
-            criterion: str, width_measured: str) -> RacquetResult:
+def _other(W: float, D: float, t: float, criterion: str, width_measured: str, mesh, tol) -> tuple[str, float, float]:
+    """The other criterion, its G_c (J/m^2) and factor (``nan`` where it has no racquet of this ``W/t``)."""
+    other = "paper" if criterion == "energy" else "energy"
+    try:
+        sol = _factor_root(W, t, other, width_measured, mesh, tol)
+    except (ValueError, RacquetSolveError):
+        return other, math.nan, math.nan
+    c = _measured(sol, width_measured == "outer")[0]
+    return other, D * (c / W) ** 2, c
+
+
+def _result(W: float, D: float, t: float, sol, outer: bool, dlnG: dict, dlnG_fixed: dict, sig: dict,
+            criterion: str, width_measured: str, strip_width: float | None, strip_width_std: float,
+            other: tuple[str, float, float]) -> RacquetResult:
     c, dc = _measured(sol, outer)
     ell = W / c
-    G = K / ell**2
+    G = D / ell**2
     # the width's and thickness's share through ell: d ln G = -2 (dW - c_m' dt) / (W - t c_m')
-    D = W - t * dc
-    dlnG = dict(dlnG, width_W=-2.0 / D)
-    dlnG["thickness"] = dlnG.get("thickness", 0.0) + 2.0 * dc / D
+    den = W - t * dc
+    dlnG = dict(dlnG, width_W=-2.0 / den)
+    dlnG["thickness"] = dlnG.get("thickness", 0.0) + 2.0 * dc / den
     contrib = {n: G * dlnG[n] * sig[n] for n in sig}
-    G_fixed = K * (RACQUET_FACTOR / W) ** 2
+    G_fixed = D * (RACQUET_FACTOR / W) ** 2
     std_fixed = G_fixed * math.sqrt(sum((dlnG_fixed[n] * sig[n]) ** 2 for n in sig))
+    G_std = math.sqrt(sum(v * v for v in contrib.values()))
+    G_pl, G_pl_std = per_length(G, G_std, strip_width, strip_width_std)
     return RacquetResult(
-        width_W=W, K=K, G_c=G, G_c_std=math.sqrt(sum(v * v for v in contrib.values())), G_c_fixed_factor=G_fixed,
+        width_W=W, D=D, G_c=G, G_c_std=G_std, G_c_fixed_factor=G_fixed,
         G_c_fixed_factor_std=std_fixed, factor=c, factor_centreline=sol.c, ell_ea=ell, t_over_ell=sol.tau,
         thickness=t, criterion=criterion, width_measured=width_measured, contributions=contrib, mesh=sol.mesh,
-        tolerance=sol.tolerance, residual=sol.residual)
+        tolerance=sol.tolerance, residual=sol.residual, strip_width=math.nan if strip_width is None else strip_width,
+        G_c_per_length=G_pl, G_c_per_length_std=G_pl_std, criterion_other=other[0], G_c_other=other[1],
+        factor_other=other[2])
 
 
-def racquet_adhesion(width_W: float, K: float, *, width_std: float = 0.0, K_std: float = 0.0,
-                     thickness: float | None = None, thickness_std: float = 0.0, criterion: str = "paper",
-                     width_measured: str = "outer", mesh: Mesh | None = None,
+def racquet_adhesion(width_W: float, D: float, *, width_std: float = 0.0, D_std: float = 0.0,
+                     thickness: float | None = None, thickness_std: float = 0.0,
+                     criterion: str = DEFAULT_CRITERION, width_measured: str = "outer",
+                     strip_width: float | None = None, strip_width_std: float = 0.0, mesh: Mesh | None = None,
                      tolerance: Tolerance | None = None) -> RacquetResult:
-    """G_c from a racquet of width ``width_W`` (m) and a strip of stiffness ``K``: ``W = c(t/ell) ell``, ``G_c = K/ell^2``.
+    """G_c (J/m^2) from a racquet of width ``width_W`` (m) and a strip of stiffness ``D`` per unit width: ``D/ell^2``.
 
-    Without ``thickness`` the zero-thickness factor ``c(0)`` of the criterion
-    is used (0.874387 for the paper's, 1.236570 for the energy one;
-    :mod:`atl_ocp.physics.racquet`). The paper's fixed ``1.25`` is reported
-    beside it (:attr:`RacquetResult.G_c_fixed_factor`).
+    ``W = c(t/ell) ell``. Without ``thickness`` the zero-thickness factor
+    ``c(0)`` of the criterion is used (1.236570 for the energy one, the
+    default; 0.874387 for the paper's; :mod:`atl_ocp.physics.racquet`). The
+    paper's fixed ``1.25`` is reported beside it
+    (:attr:`RacquetResult.G_c_fixed_factor`), and the other criterion's G_c
+    (:attr:`RacquetResult.G_c_other`).
 
     Parameters
     ----------
     width_W : float
         Racquet width (m), positive.
-    K : float
-        Bending stiffness, positive (:func:`~atl_ocp.statespace.inputs.bending_stiffness`).
-    width_std, K_std : float, optional
-        Standard errors (independent inputs; when ``K`` was computed from
+    D : float
+        Bending stiffness per unit width ``E t^3/(12(1 - nu^2))`` (N m), positive
+        (:func:`~atl_ocp.statespace.inputs.plate_stiffness`).
+    width_std, D_std : float, optional
+        Standard errors (independent inputs; when ``D`` was computed from
         ``thickness``, use :func:`racquet_measurement`, which counts the
         thickness's share of both once).
     thickness : float, optional
         Strip thickness t (m), ``>= 0``.
     thickness_std : float, optional
         Its standard error.
-    criterion : {"paper", "energy"}
-        Adhesion criterion at the front.
+    criterion : {"energy", "paper"}
+        Adhesion criterion at the front (default the energy release rate).
     width_measured : {"outer", "centreline"}
         Which width ``width_W`` is.
+    strip_width, strip_width_std : float, optional
+        The strip's width w (m) and its error: ``G_c_per_length = G_c w`` (J/m).
     mesh, tolerance : optional
         Of the racquet's solves.
 
@@ -232,27 +289,30 @@ def racquet_adhesion(width_W: float, K: float, *, width_std: float = 0.0, K_std:
         If a racquet is not solved.
     """
     W = check_positive("width_W", width_W)
-    Kf = check_positive("K", K)
+    Df = check_positive("D", D)
     t = 0.0 if thickness is None else check_std("thickness", thickness)
-    sig = {"width_W": check_std("width_std", width_std), "K": check_std("K_std", K_std),
+    w = None if strip_width is None else check_positive("strip_width", strip_width)
+    sig = {"width_W": check_std("width_std", width_std), "D": check_std("D_std", D_std),
            "thickness": check_std("thickness_std", thickness_std)}
     sol = _factor_root(W, t, criterion, width_measured, mesh, tolerance)
-    return _result(W, Kf, t, sol, width_measured == "outer", {"K": 1.0 / Kf}, {"width_W": -2.0 / W, "K": 1.0 / Kf,
-                   "thickness": 0.0}, sig, criterion, width_measured)
+    return _result(W, Df, t, sol, width_measured == "outer", {"D": 1.0 / Df}, {"width_W": -2.0 / W, "D": 1.0 / Df,
+                   "thickness": 0.0}, sig, criterion, width_measured, w, check_std("strip_width_std", strip_width_std),
+                   _other(W, Df, t, criterion, width_measured, mesh, tolerance))
 
 
 def racquet_measurement(width_W: float, thickness: float, youngs_modulus: float, poisson_ratio: float,
                         strip_width: float | None = None, *, width_std: float = 0.0, thickness_std: float = 0.0,
                         youngs_modulus_std: float = 0.0, poisson_ratio_std: float = 0.0,
-                        strip_width_std: float = 0.0, criterion: str = "paper", width_measured: str = "outer",
-                        mesh: Mesh | None = None, tolerance: Tolerance | None = None) -> RacquetResult:
-    """G_c from a racquet of width ``W`` of a strip of thickness ``t``, Young's modulus ``E`` and Poisson ratio ``nu``.
+                        strip_width_std: float = 0.0, criterion: str = DEFAULT_CRITERION,
+                        width_measured: str = "outer", mesh: Mesh | None = None,
+                        tolerance: Tolerance | None = None) -> RacquetResult:
+    """G_c (J/m^2) from a racquet of width ``W`` of a strip of thickness ``t``, Young's modulus ``E``, Poisson ratio ``nu``.
 
-    ``K = E w t^3 / (12 (1 - nu^2))``; without ``strip_width`` it is per unit
-    width (N m) and ``G_c`` per unit area (J/m^2), with it the strip's
-    (N m^2) and ``G_c`` per unit length of the front (J/m). Then as
-    :func:`racquet_adhesion`, with the thickness's share of the error counted
-    through ``K`` and ``ell`` together (``d ln G_c/dt = 3/t + 2 c_m'/(W - t c_m')``).
+    ``D = E t^3 / (12 (1 - nu^2))`` and ``G_c = D/ell^2`` per unit area
+    (J/m^2); with ``strip_width`` also ``G_c_per_length = G_c w`` (J/m, per
+    unit length of the front). Then as :func:`racquet_adhesion`, with the
+    thickness's share of the error counted through ``D`` and ``ell`` together
+    (``d ln G_c/dt = 3/t + 2 c_m'/(W - t c_m')``).
 
     Parameters
     ----------
@@ -265,11 +325,11 @@ def racquet_measurement(width_W: float, thickness: float, youngs_modulus: float,
     poisson_ratio : float
         nu in (-1, 0.5].
     strip_width : float, optional
-        Strip width w (m).
+        Strip width w (m), for ``G_c_per_length``.
     width_std, thickness_std, youngs_modulus_std, poisson_ratio_std, strip_width_std : float, optional
         Standard errors, >= 0.
-    criterion : {"paper", "energy"}
-        Adhesion criterion at the front.
+    criterion : {"energy", "paper"}
+        Adhesion criterion at the front (default the energy release rate).
     width_measured : {"outer", "centreline"}
         Which width ``width_W`` is.
     mesh, tolerance : optional
@@ -290,14 +350,15 @@ def racquet_measurement(width_W: float, thickness: float, youngs_modulus: float,
     t = check_positive("thickness", thickness)
     E = check_positive("youngs_modulus", youngs_modulus)
     nu = check_poisson_ratio(poisson_ratio)
-    w = 1.0 if strip_width is None else check_positive("strip_width", strip_width)
+    w = None if strip_width is None else check_positive("strip_width", strip_width)
+    if w is None and strip_width_std:
+        raise ValueError("strip_width_std needs strip_width")
     sig = {"width_W": check_std("width_std", width_std), "thickness": check_std("thickness_std", thickness_std),
            "youngs_modulus": check_std("youngs_modulus_std", youngs_modulus_std),
-           "poisson_ratio": check_std("poisson_ratio_std", poisson_ratio_std),
-           "strip_width": 0.0 if strip_width is None else check_std("strip_width_std", strip_width_std)}
-    K = bending_stiffness(E, w, t, nu)
+           "poisson_ratio": check_std("poisson_ratio_std", poisson_ratio_std)}
+    D = plate_stiffness(E, t, nu)
     sol = _factor_root(W, t, criterion, width_measured, mesh, tolerance)
-    dlnK = {"thickness": 3.0 / t, "youngs_modulus": 1.0 / E, "poisson_ratio": 2.0 * nu / (1.0 - nu**2),
-            "strip_width": 1.0 / w}
-    return _result(W, K, t, sol, width_measured == "outer", dlnK, dict(dlnK, width_W=-2.0 / W), sig, criterion,
-                   width_measured)
+    dlnD = {"thickness": 3.0 / t, "youngs_modulus": 1.0 / E, "poisson_ratio": 2.0 * nu / (1.0 - nu**2)}
+    return _result(W, D, t, sol, width_measured == "outer", dlnD, dict(dlnD, width_W=-2.0 / W), sig, criterion,
+                   width_measured, w, check_std("strip_width_std", strip_width_std),
+                   _other(W, D, t, criterion, width_measured, mesh, tolerance))
