@@ -19,7 +19,7 @@ from atl_ocp.images.fit import fit
 from atl_ocp.images.reading import extract_centreline
 from atl_ocp.images.render import render_bands, render_loop, render_ring
 from atl_ocp.solving.solve import solve_loop
-from atl_ocp.statespace.adhesion import bending_stiffness
+from atl_ocp.statespace.adhesion import plate_stiffness
 
 
 def _photo(delta, tau, overhang, seed, px_per_L=None):
@@ -95,9 +95,9 @@ def test_gc_from_one_photograph_with_exact_inputs():
     f = fit(extract_centreline(r.image), restarts=False)
     t, w, E, nu = tau * L, 0.02, 4e9, 0.35
     a = photo_adhesion(f, L, t, w, E, nu)
-    truth = sol.gamma_paper * bending_stiffness(E, w, t, nu) / L**2
+    truth = sol.gamma_paper * plate_stiffness(E, t, nu) / L**2  # J/m^2, whatever the width
     assert a.bound == "equal"
-    assert a.G_c == pytest.approx(truth, rel=0.02)
+    assert a.G_c == pytest.approx(truth, rel=0.02) and a.G_c_per_length == pytest.approx(a.G_c * w, rel=1e-14)
     assert 0 < a.G_c_std < 0.02 * truth
     # an input's error adds to G_c's: 1 % on t is 3 % on K
     b = photo_adhesion(f, L, t, w, E, nu, thickness_std=0.01 * t)
@@ -184,9 +184,16 @@ def test_cli_image_fit_json_and_figure(tmp_path, capsys):
     assert out["bound"] == "equal" and out["criterion"] == "paper" and out["verdict"] == "good"
     assert abs(out["delta"] - 0.2) < 0.005
     assert fig.stat().st_size > 10_000
+    assert out["G_c"] == pytest.approx(out["gamma_c"] * out["D"] / L**2, rel=1e-12) and out["G_c_units"] == "J/m^2"
+    assert out["G_c_per_length"] == pytest.approx(out["G_c"] * 0.02, rel=1e-12)
     # incomplete strip properties are bad input
     assert main(["image", str(path), "--fit", "--length", "0.1"]) == 2
     assert "missing --thickness" in capsys.readouterr().err
+    # a strip thicker than a fifth of its length is no loop of the model: refused before any fit
+    assert main(["image", str(path), "--fit", "--length", "0.1", "--thickness", "1.5", "--youngs", "4e9",
+                 "--poisson", "0.35"]) == 2
+    err = capsys.readouterr().err
+    assert "t/L" in err and err.count("\n") == 1
 
 
 def test_cli_many_photographs_table(tmp_path, capsys):

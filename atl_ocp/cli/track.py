@@ -66,12 +66,11 @@ def track_csv(tr) -> str:
     import csv
     import io
 
-    from atl_ocp.images.batch import ROW_KEYS, units_comment
+    from atl_ocp.images.batch import CSV_HEADER, ROW_KEYS
 
     buf = io.StringIO()
-    buf.write(units_comment())
     w = csv.writer(buf, lineterminator="\n")
-    w.writerow(("frame", "x", "L_px", "delta_path") + ROW_KEYS)
+    w.writerow(("frame", "x", "L_px", "delta_path") + CSV_HEADER)
     for k, row in enumerate(tr.rows):
         vals = [k, tr.x[k], tr.L_px[k], tr.delta_path[k]] + [row.get(c) for c in ROW_KEYS]
         w.writerow(["" if v is None or (isinstance(v, float) and v != v) else (f"{v:.10g}" if isinstance(v, float) else v)

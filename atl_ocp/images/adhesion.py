@@ -24,7 +24,8 @@ import numpy as np
 
 from atl_ocp.images.fit import Fit
 from atl_ocp.statespace.adhesion import gamma_partials
-from atl_ocp.statespace.inputs import check_poisson_ratio, check_positive, check_std, per_length, plate_stiffness
+from atl_ocp.statespace.inputs import (check_poisson_ratio, check_positive, check_std, per_length, plate_stiffness,
+                                      strip_stiffness)
 
 __all__ = ["PhotoAdhesion", "photo_adhesion"]
 
@@ -148,12 +149,7 @@ def photo_adhesion(
     contrib = {"fit": math.sqrt(max(var_fit, 0.0))}
     contrib.update({n: G * dlnG[n] * sig[n] for n in dlnG})
     G_std = math.sqrt(sum(c * c for c in contrib.values()))
-    K = K_std = math.nan
-    if w is not None:
-        K = Dw * w
-        dlnK = {"thickness": 3.0 / t, "width": 1.0 / w, "youngs_modulus": 1.0 / E,
-                "poisson_ratio": 2 * nu / (1 - nu**2)}
-        K_std = K * math.sqrt(sum((dlnK[n] * sig[n]) ** 2 for n in dlnK))
+    K, K_std = strip_stiffness(E, w, t, nu, sig)
     G_pl, G_pl_std = per_length(G, G_std, w, sig["width"])
     return PhotoAdhesion(G_c=G, G_c_std=G_std, bound="equal" if result.has_overhang else "lower", gamma_c=g,
                          dgamma_ddelta=gd, dgamma_dtau=gt, K=K, K_std=K_std, contributions=contrib,

@@ -26,8 +26,9 @@ __all__ = ["ROW_KEYS", "expand_photos", "fit_photo", "fit_many", "Track", "track
 #: Columns of the table of fits, in order.
 ROW_KEYS = ("file", "verdict", "reason", "delta", "delta_std", "tau", "tau_std", "overhang", "overhang_std",
             "distance", "G_c", "G_c_std", "G_c_per_length", "G_c_per_length_std", "bound", "criterion")
-#: Units of the G_c columns (the CSV's ``# units`` line): per unit area, and per unit length of the front.
-G_C_COLUMN_UNITS = {"G_c": "J/m^2", "G_c_std": "J/m^2", "G_c_per_length": "J/m", "G_c_per_length_std": "J/m"}
+#: The CSV header of :data:`ROW_KEYS`: the G_c columns carry their units (per unit area, per unit length).
+CSV_HEADER = tuple({"G_c": "G_c_J_m2", "G_c_std": "G_c_std_J_m2", "G_c_per_length": "G_c_per_length_J_m",
+                    "G_c_per_length_std": "G_c_per_length_std_J_m"}.get(k, k) for k in ROW_KEYS)
 #: File name endings read as photographs when a directory is given.
 IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".tif", ".tiff")
 
@@ -205,13 +206,8 @@ def fit_many(
     return [rows[f] for f in files]
 
 
-def units_comment() -> str:
-    """The ``# units:`` line heading a table with G_c columns."""
-    return "# units: " + ", ".join(f"{k} {u}" for k, u in G_C_COLUMN_UNITS.items()) + "\n"
-
-
 def rows_csv(rows: Sequence[dict]) -> str:
-    """CSV text of rows of :data:`ROW_KEYS` (empty cells for missing values).
+    """CSV text of rows of :data:`ROW_KEYS` under :data:`CSV_HEADER` (empty cells for missing values).
 
     Parameters
     ----------
@@ -226,8 +222,7 @@ def rows_csv(rows: Sequence[dict]) -> str:
 
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
-    buf.write(units_comment())
-    w.writerow(ROW_KEYS)
+    w.writerow(CSV_HEADER)
     for r in rows:
         w.writerow(["" if r.get(k) is None else (f"{r[k]:.10g}" if isinstance(r[k], float) else r[k]) for k in ROW_KEYS])
     return buf.getvalue()

@@ -36,7 +36,7 @@ from scipy.optimize import brentq
 
 from atl_ocp.ocp.collocation import Mesh
 from atl_ocp.statespace.inputs import (bending_stiffness, check_poisson_ratio, check_positive, check_std, per_length,
-                                      plate_stiffness)
+                                      plate_stiffness, strip_stiffness)
 from atl_ocp.statespace.racquet import RACQUET_FACTOR, RacquetResult, racquet_adhesion, racquet_measurement
 from atl_ocp.statespace.gamma_table import GammaTable, load_table, solve_near
 from atl_ocp.solving.solve import DEFAULT_MESH, TAU_MAX, LoopSolution, Tolerance, max_overlap
@@ -327,12 +327,7 @@ def adhesion_energy(
     contrib = {n: G * dlnG[n] * sig[n] for n in _INPUTS}
     G_std = math.sqrt(sum(c * c for c in contrib.values()))
     G_pl, G_pl_std = per_length(G, G_std, w, sig["width"])
-    K = K_std = math.nan
-    if w is not None:
-        K = Dw * w
-        dlnK = {"thickness": 3.0 / t, "width": 1.0 / w, "youngs_modulus": 1.0 / E,
-                "poisson_ratio": 2 * nu / (1 - nu**2)}
-        K_std = K * math.sqrt(sum((dlnK[n] * sig[n]) ** 2 for n in dlnK))
+    K, K_std = strip_stiffness(E, w, t, nu, sig)
     mc_std = mc_mean = math.nan
     rejected = 0
     n = int(mc_samples)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 
 __all__ = ["bending_stiffness", "plate_stiffness", "per_length", "check_positive", "check_std", "check_poisson_ratio",
-           "G_C_UNIT", "G_C_PER_LENGTH_UNIT"]
+           "G_C_UNIT", "G_C_PER_LENGTH_UNIT", "strip_stiffness"]
 
 #: The unit of ``G_c`` everywhere (work of adhesion per unit area): ``G_c = gamma D / L^2``.
 G_C_UNIT = "J/m^2"
@@ -159,3 +159,27 @@ def per_length(G_c: float, G_c_std: float, width: float | None, width_std: float
     if width is None:
         return math.nan, math.nan
     return G_c * width, math.hypot(G_c_std * width, G_c * width_std)
+
+
+def strip_stiffness(youngs_modulus: float, width: float | None, thickness: float, poisson_ratio: float,
+                    std: dict) -> tuple[float, float]:
+    """The strip's ``K = D w`` (N m^2) and its first-order error, ``(nan, nan)`` without a width.
+
+    Parameters
+    ----------
+    youngs_modulus, width, thickness, poisson_ratio : float
+        E (Pa), w (m, or None), t (m), nu.
+    std : dict
+        Standard errors by ``youngs_modulus``, ``width``, ``thickness``, ``poisson_ratio``.
+
+    Returns
+    -------
+    (float, float)
+    """
+    if width is None:
+        return math.nan, math.nan
+    nu = poisson_ratio
+    K = bending_stiffness(youngs_modulus, width, thickness, nu)
+    dlnK = {"thickness": 3.0 / thickness, "width": 1.0 / width, "youngs_modulus": 1.0 / youngs_modulus,
+            "poisson_ratio": 2 * nu / (1 - nu**2)}
+    return K, K * math.sqrt(sum((dlnK[n] * std.get(n, 0.0)) ** 2 for n in dlnK))
