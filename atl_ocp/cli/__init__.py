@@ -130,30 +130,33 @@ def main(argv: Sequence[str] | None = None) -> int:
     -------
     int
         0 on success, 1 if a solve fails, 2 for bad usage or inputs, 130 if
-        interrupted; the error is one line on stderr.
+        interrupted (143 on SIGTERM, 129 on SIGHUP); the error is one line on stderr.
     """
     limit_blas_threads()
     args = None
     argv = _negative_numbers(sys.argv[1:] if argv is None else list(argv))
     limit = _time_limit_of(argv)
+    from atl_ocp import io as _io
+
     try:
-        with _interrupt.armed(limit):
-            parser = build_parser()
-            args = parser.parse_args(argv)
-            return int(args.func(args) or 0)
+        with _interrupt.armed(limit), _io.claiming():
+            try:
+                parser = build_parser()
+                args = parser.parse_args(argv)
+                return int(args.func(args) or 0)
+            finally:  # however the command ends, its worker processes and temporary files end with it
+                _interrupt.reap()
     except _interrupts.TimeLimitExceeded:
         print(f"atl: error: stopped after the time limit of {limit:g} s (--time-limit S before the command "
               f"raises it); no output file was written", file=sys.stderr)
         return 1
     except KeyboardInterrupt:
-        print("atl: interrupted", file=sys.stderr)
-        if _interrupt.running_as_command():  # the console script: leave with 130, not by the signal
-            import os
-
+        signum = _interrupt.received()
+        if _interrupt.running_as_command():  # the console script: leave with 128 + signal, not by the signal
             sys.stdout.flush()
-            sys.stderr.flush()
-            os._exit(130)
-        return 130
+            _interrupt.leave(signum)
+        print(_interrupt.message(signum), file=sys.stderr)
+        return _interrupt.STATUS.get(signum, 130)
     except UsageError as exc:
         print(f"atl: error: {exc}", file=sys.stderr)
         return 2

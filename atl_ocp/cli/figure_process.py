@@ -39,7 +39,16 @@ import threading
 from pathlib import Path
 from typing import Any
 
-__all__ = ["FigureProcess", "enabled"]
+__all__ = ["FigureProcess", "enabled", "stop_all"]
+
+#: The figure processes of this command still running (ended by :func:`stop_all` however it ends).
+_LIVE: set = set()
+
+
+def stop_all() -> None:
+    """Kill every figure worker still running (the command ends)."""
+    for fig in list(_LIVE):
+        fig.close()
 
 #: Longest wait for the worker's answer after the data was sent (s); then the figure is drawn here.
 WAIT_LIMIT = 300.0
@@ -84,6 +93,8 @@ class FigureProcess:
                                               env=env)
             except OSError:
                 self._proc = None
+            else:
+                _LIVE.add(self)
 
     def __enter__(self) -> FigureProcess:
         return self
@@ -148,13 +159,18 @@ class FigureProcess:
             raise _exception(reply)
 
     def _stop(self) -> None:
+        _LIVE.discard(self)
         proc, self._proc = self._proc, None
         if proc is not None and proc.poll() is None:
-            proc.kill()
+            proc.terminate()  # SIGTERM: the worker removes a half-written figure's temporary file and ends
             try:
-                proc.wait(5.0)
-            except subprocess.TimeoutExpired:  # pragma: no cover
-                pass
+                proc.wait(1.0)
+            except subprocess.TimeoutExpired:  # pragma: no cover - stuck in compiled code
+                proc.kill()
+                try:
+                    proc.wait(5.0)
+                except subprocess.TimeoutExpired:
+                    pass
 
     def close(self) -> None:
         """End the worker if it still runs (nothing was drawn, or the command stopped early)."""

@@ -8,9 +8,10 @@ takes off the command's critical path), then reads one request from stdin: a pic
 ``(function name, args, kwargs)`` of a function of that module. It calls the
 function and writes one line of JSON to stdout: ``{"ok": true}``, or
 ``{"error": TYPE, "message": MESSAGE, "filename": NAME}``. Empty stdin (the
-command had nothing to draw, or failed first) ends it with status 0. A Ctrl-C
-ends it at once, quietly (the command reports the interrupt); on Linux it is
-killed when the command's process ends, however that ends.
+command had nothing to draw, or failed first) ends it with status 0. A Ctrl-C, SIGTERM
+or SIGHUP ends it at once, quietly (the command reports the interrupt), with
+its temporary file removed; on Linux it gets SIGTERM when the command's
+process ends, however that ends.
 """
 
 from __future__ import annotations
@@ -43,11 +44,20 @@ def _die_with_parent(parent: int) -> None:
         try:
             import ctypes
 
-            ctypes.CDLL(None, use_errno=True).prctl(1, int(signal.SIGKILL))  # PR_SET_PDEATHSIG
+            # PR_SET_PDEATHSIG: SIGTERM, not SIGKILL, so that _end removes a half-written figure's temporary file
+            ctypes.CDLL(None, use_errno=True).prctl(1, int(signal.SIGTERM))
         except (OSError, AttributeError):
             pass
     if os.getppid() != parent:  # the command ended before the line above
         os._exit(0)
+
+
+def _end(signum, frame) -> None:  # pragma: no cover - ends the process
+    """A signal (Ctrl-C, the command ended): remove the temporary file being written and leave at once."""
+    io = sys.modules.get("atl_ocp.io")
+    if io is not None:
+        io.remove_temporaries()
+    os._exit(128 + signum)
 
 
 def _text(value):
@@ -86,7 +96,8 @@ def main(argv: list[str] | None = None) -> int:
         0 when the request was answered (also with an error) or there was
         none; 2 for a bad module name.
     """
-    signal.signal(signal.SIGINT, lambda signum, frame: os._exit(130))
+    for signum in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
+        signal.signal(signum, _end)
     _die_with_parent(int(os.environ.get("ATL_OCP_FIGURE_PARENT", os.getppid())))
     argv = sys.argv[1:] if argv is None else argv
     if len(argv) != 1 or not argv[0].isidentifier():
