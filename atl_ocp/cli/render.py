@@ -5,7 +5,15 @@ from __future__ import annotations
 import argparse
 import json
 
-from .common import finite_float, positive_int
+from .common import bounded_float, bounded_int, finite_float
+
+#: Bounds of the arguments that set the work and the memory of a render (one picture is at most
+#: MAX_PIXELS; a blur's kernel grows with its width; every frame is a solve and a picture).
+MAX_FRAMES = 1000
+MAX_BLUR = 50.0
+PX_PER_L = (10.0, 20000.0)
+MAX_SIDE = 20000
+MAX_PIXELS = 50_000_000
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -29,22 +37,32 @@ def register(sub: argparse._SubParsersAction) -> None:
                                 "or a video file such as opening.mkv)")
     p.add_argument("--delta", type=finite_float, required=True, help="overlap Delta/L (first frame with --frames)")
     p.add_argument("--tau", type=finite_float, default=0.02, help="thickness t/L (default 0.02)")
-    p.add_argument("--px-per-L", type=finite_float, default=2000.0, help="pixels per L (default 2000)")
-    p.add_argument("--overhang", type=finite_float, default=0.0, help="overhang length in L (default 0; single picture)")
-    p.add_argument("--angle", type=finite_float, default=0.0, help="rotation in degrees, counter-clockwise (default 0)")
+    p.add_argument("--px-per-L", type=bounded_float(*PX_PER_L), default=2000.0,
+                   help="pixels per L, in [%g, %g] (default 2000)" % PX_PER_L)
+    p.add_argument("--overhang", type=bounded_float(0.0, 1.0), default=0.0,
+                   help="overhang length in L, in [0, 1] (default 0; single picture)")
+    p.add_argument("--angle", type=bounded_float(-3600.0, 3600.0), default=0.0,
+                   help="rotation in degrees, counter-clockwise, in [-3600, 3600] (default 0)")
     p.add_argument("--mirror", action="store_true", help="draw the loop as seen from the other side")
-    p.add_argument("--noise", type=finite_float, default=0.0, help="white noise per pixel, std of grey level (default 0)")
-    p.add_argument("--blur", type=finite_float, default=0.0, help="Gaussian blur in pixels (default 0)")
-    p.add_argument("--light", type=finite_float, default=0.0,
-                   help="illumination gradient: light times 1 +- light/2 across the frame (default 0)")
-    p.add_argument("--light-angle", type=finite_float, default=0.0, help="direction of the gradient in degrees")
-    p.add_argument("--vignetting", type=finite_float, default=0.0, help="light times 1 - v rho^2 (default 0)")
+    p.add_argument("--noise", type=bounded_float(0.0, 1.0), default=0.0,
+                   help="white noise per pixel, std of grey level, in [0, 1] (default 0)")
+    p.add_argument("--blur", type=bounded_float(0.0, MAX_BLUR), default=0.0,
+                   help=f"Gaussian blur in pixels, in [0, {MAX_BLUR:g}] (default 0)")
+    p.add_argument("--light", type=bounded_float(0.0, 1.0), default=0.0,
+                   help="illumination gradient: light times 1 +- light/2 across the frame, in [0, 1] (default 0)")
+    p.add_argument("--light-angle", type=bounded_float(-3600.0, 3600.0), default=0.0,
+                   help="direction of the gradient in degrees, in [-3600, 3600]")
+    p.add_argument("--vignetting", type=bounded_float(0.0, 1.0), default=0.0,
+                   help="light times 1 - v rho^2, v in [0, 1] (default 0)")
     p.add_argument("--colour", action="store_true", help="RGB picture")
-    p.add_argument("--seed", type=int, default=0, help="seed of the noise (default 0; frame k uses seed + k)")
-    p.add_argument("--frames", type=positive_int, help="number of frames along the opening path")
+    p.add_argument("--seed", type=bounded_int(0, 2**32 - 1 - MAX_FRAMES), default=0,
+                   help=f"seed of the noise, 0 to 2^32-{MAX_FRAMES + 1} (default 0; frame k uses seed + k)")
+    p.add_argument("--frames", type=bounded_int(1, MAX_FRAMES),
+                   help=f"number of frames along the opening path, 1 to {MAX_FRAMES}")
     p.add_argument("--to-delta", type=finite_float, help="overlap of the last frame (with --frames)")
-    p.add_argument("--size", type=positive_int, nargs=2, metavar=("ROWS", "COLS"),
-                   help="image size (default: the first picture's loop plus a margin, kept for every frame)")
+    p.add_argument("--size", type=bounded_int(16, MAX_SIDE), nargs=2, metavar=("ROWS", "COLS"),
+                   help=f"image size, 16 to {MAX_SIDE} each and at most {MAX_PIXELS:.0e} pixels (default: the first "
+                        f"picture's loop plus a margin, kept for every frame)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=run)
 
@@ -77,6 +95,49 @@ def _name(pattern: str, k: int) -> str:
     return pattern.format(k) if "{" in pattern else pattern % k
 
 
+def frame_names(pattern: str, frames: int) -> list[str]:
+    """The frames' file names from a pattern with one frame number: ``{}``, ``{:03d}`` or ``%03d``.
+
+    Parameters
+    ----------
+    pattern : str
+    frames : int
+
+    Returns
+    -------
+    list of str
+
+    Raises
+    ------
+    ValueError
+        If the pattern has no number, more than one, a field other than the
+        number (``{0.attr}``, ``{0[i]}``, a conversion), or names two frames alike.
+    """
+    import re
+    import string
+
+    bad = ValueError(f"bad frame name pattern {pattern!r}: use one frame number, e.g. frame_{{:03d}}.png or "
+                     f"frame_%03d.png")
+    if "{" in pattern:
+        try:
+            fields = [(f, spec, conv) for _, f, spec, conv in string.Formatter().parse(pattern) if f is not None]
+        except ValueError:
+            raise bad from None
+        if len(fields) != 1 or fields[0][0] not in ("", "0") or fields[0][2] is not None \
+                or not re.fullmatch(r"0?\d{0,2}d?", fields[0][1] or ""):
+            raise bad
+    else:
+        if len(re.findall(r"%(?!%)", pattern)) != 1 or not re.search(r"%0?\d{0,2}d", pattern):
+            raise bad
+    try:
+        names = [_name(pattern, k) for k in range(frames)]
+    except (IndexError, KeyError, ValueError, TypeError):
+        raise bad from None
+    if len(set(names)) != len(names):
+        raise ValueError(f"frame name pattern {pattern!r} names two of the {frames} frames alike: give it more digits")
+    return names
+
+
 def run(args: argparse.Namespace) -> int:
     """Run ``atl render``: write the picture(s) and print what was drawn.
 
@@ -103,13 +164,14 @@ def run(args: argparse.Namespace) -> int:
     from atl_ocp.solving.solve import check_inputs, solve_loop
 
     check_inputs(args.delta, args.tau)
-    for name, v in (("--noise", args.noise), ("--blur", args.blur), ("--vignetting", args.vignetting)):
-        if v < 0:
-            raise ValueError(f"{name} must be >= 0, got {v:g}")
-    if args.px_per_L <= 0:
-        raise ValueError(f"--px-per-L must be positive, got {args.px_per_L:g}")
-    if args.overhang < 0:
-        raise ValueError(f"--overhang must be >= 0, got {args.overhang:g}")
+    if args.size and args.size[0] * args.size[1] > MAX_PIXELS:
+        raise ValueError(f"--size {args.size[0]} {args.size[1]} is {args.size[0] * args.size[1]:.3g} pixels; at most "
+                         f"{MAX_PIXELS:.0e}")
+    # the loop spans about its own width of px-per-L pixels (1/pi of L across, plus the overhang and margin)
+    side = args.px_per_L * (0.45 + args.overhang) + 40
+    if side * side > MAX_PIXELS:
+        raise ValueError(f"--px-per-L {args.px_per_L:g} with --overhang {args.overhang:g} makes a picture of about "
+                         f"{side * side:.3g} pixels; at most {MAX_PIXELS:.0e}")
     photo = dict(noise=args.noise, blur=args.blur, gradient=args.light, gradient_angle=args.light_angle,
                  vignetting=args.vignetting, colour=args.colour)
     if args.frames is None:
@@ -144,11 +206,9 @@ def run(args: argparse.Namespace) -> int:
         if "{" not in args.out and "%" not in args.out:
             raise ValueError("with --frames, OUT must contain '{}' (e.g. frame_{:03d}.png) or '%d' for the frame "
                              "number, or be a video file (.mkv, .avi, .mp4)")
-        try:
-            names = [_name(args.out, k) for k in range(args.frames)]
-        except (IndexError, KeyError, ValueError, TypeError):
-            raise ValueError(f"bad frame name pattern {args.out!r}: use e.g. frame_{{:03d}}.png or frame_%03d.png") from None
-        _check_image_name(names[0])
+        names = frame_names(args.out, args.frames)
+        for name in names:  # each frame a regular file or a new name, and each one claimed
+            _check_image_name(name)
     d0, t0 = args.delta, args.tau
     x_end = (d0 - args.to_delta) / (1.0 - args.to_delta)
     xs = np.linspace(0.0, x_end, args.frames)

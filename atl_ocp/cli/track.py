@@ -5,12 +5,13 @@ from __future__ import annotations
 import argparse
 import json
 
-from .common import bounded_float, finite_float, positive_int
-from .image import PHYSICS, fit_options, progress_bar
+from .common import bounded_float, bounded_int
+from .image import MAX_SIGMA, MAX_WINDOW, MODULUS, PHYSICS, SI_LENGTH, fit_options, progress_bar
 
 
-#: Default bound on the number of frames fitted (a fit takes seconds).
+#: Default bound on the number of frames fitted (a fit takes seconds), and the largest --max-frames.
 MAX_FRAMES = 300
+LARGEST_MAX_FRAMES = 10_000
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -30,9 +31,10 @@ def register(sub: argparse._SubParsersAction) -> None:
                     "'video' (pip install 'atl_ocp[video]'), whose wheels bring their own FFmpeg. Writes delta, tau and the overhang per frame (--out) and the measured "
                     "path drawn over opening_path's prediction from the first frame (--plot), as the paper's Figure 5.")
     p.add_argument("frames", nargs="+", help="frames: image files, a directory, a quoted glob pattern, or one video file")
-    p.add_argument("--every", type=positive_int, default=1, help="fit every K-th frame, from the first (default 1)")
-    p.add_argument("--max-frames", type=positive_int, default=MAX_FRAMES,
-                   help=f"fit at most this many frames (after --every; default {MAX_FRAMES})")
+    p.add_argument("--every", type=bounded_int(1, 1_000_000), default=1,
+                   help="fit every K-th frame, from the first, K in [1, 1000000] (default 1)")
+    p.add_argument("--max-frames", type=bounded_int(1, LARGEST_MAX_FRAMES), default=MAX_FRAMES,
+                   help=f"fit at most this many frames, 1 to {LARGEST_MAX_FRAMES} (after --every; default {MAX_FRAMES})")
     p.add_argument("--out", metavar="CSV", help="table: frame, file, x, L_px, delta_path and the fit's columns")
     p.add_argument("--plot", metavar="PNG", help="measured path over the predicted one (delta, gamma) and delta(x)")
     p.add_argument("--gamma", type=bounded_float(1e-6, 1e6, lo_open=False),
@@ -41,13 +43,19 @@ def register(sub: argparse._SubParsersAction) -> None:
     for flag, _, text in PHYSICS:
         if flag == "length":
             text = "strip length inside the loop L (m) of the first fitted frame; each frame's own is L L_px/L_px_first"
-        p.add_argument(f"--{flag}", type=finite_float, help=text)
-        p.add_argument(f"--{flag}-std", type=finite_float, default=0.0, help=f"standard error of --{flag}")
+        lo, hi = {"youngs": MODULUS, "poisson": (-1.0, 0.5)}.get(flag, SI_LENGTH)
+        p.add_argument(f"--{flag}", type=bounded_float(lo, hi), help=f"{text}, in [{lo:g}, {hi:g}]")
+        p.add_argument(f"--{flag}-std", type=bounded_float(0.0, hi if hi > 0 else 1.0), default=0.0,
+                       help=f"standard error of --{flag}")
     p.add_argument("--criterion", choices=("paper", "energy"), default="paper", help="adhesion criterion (default paper)")
-    p.add_argument("--step", type=finite_float, default=1.0, help="centreline point spacing in pixels (default 1)")
-    p.add_argument("--smooth-window", type=positive_int, help="centreline moving average, points (default: auto)")
-    p.add_argument("--curvature-window", type=positive_int, help="curvature moving average, points (default: auto)")
-    p.add_argument("--sigma", type=finite_float, default=1.0, help="pre-blur in pixels (default 1)")
+    p.add_argument("--step", type=bounded_float(0.25, 100.0), default=1.0,
+                   help="centreline point spacing in pixels, in [0.25, 100] (default 1)")
+    p.add_argument("--smooth-window", type=bounded_int(1, MAX_WINDOW),
+                   help=f"centreline moving average, 1 to {MAX_WINDOW} points (default: auto)")
+    p.add_argument("--curvature-window", type=bounded_int(1, MAX_WINDOW),
+                   help=f"curvature moving average, 1 to {MAX_WINDOW} points (default: auto)")
+    p.add_argument("--sigma", type=bounded_float(0.0, MAX_SIGMA), default=1.0,
+                   help=f"pre-blur in pixels, in [0, {MAX_SIGMA:g}] (default 1)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=run, no_restarts=True, tau=None)
 

@@ -34,6 +34,11 @@ __all__ = ["Rendered", "render_loop", "render_bands", "render_ring", "drawn_solu
 RENDER_CHORD_PX = 5.0
 #: Most samples per region drawn.
 MAX_SAMPLES = 20001
+#: Bounds of what sets a picture's work and memory: its pixels (before supersampling), blurs and the seed.
+MAX_PIXELS = 50_000_000
+MAX_BLUR = 50.0
+MAX_SUPERSAMPLE = 16
+MAX_SEED = 2**63 - 1
 
 
 def drawn_solution(solution, px_per_L: float):
@@ -207,6 +212,15 @@ def render_bands(
 
     rows, cols = int(shape[0]), int(shape[1])
     k = int(supersample)
+    if not (rows >= 1 and cols >= 1 and rows * cols <= MAX_PIXELS):
+        raise ValueError(f"shape must be at least 1 x 1 and at most {MAX_PIXELS:.0e} pixels, got {rows} x {cols}")
+    if not 1 <= k <= MAX_SUPERSAMPLE:
+        raise ValueError(f"supersample must be in [1, {MAX_SUPERSAMPLE}], got {supersample!r}")
+    for name, v in (("blur", blur), ("shadow_blur", shadow_blur), ("edge_width", edge_width)):
+        if not (np.isfinite(v) and 0.0 <= v <= MAX_BLUR):  # a Gaussian's work grows with its width
+            raise ValueError(f"{name} must be in [0, {MAX_BLUR:g}] pixels, got {v!r}")
+    if seed is not None and not (isinstance(seed, (int, np.integer)) and 0 <= seed <= MAX_SEED):
+        raise ValueError(f"seed must be None or an integer in [0, 2**63 - 1], got {seed!r}")
     fine_mask = np.zeros((rows * k, cols * k), dtype=bool)
 
     def paint(poly: np.ndarray, value: bool) -> None:

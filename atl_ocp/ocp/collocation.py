@@ -27,6 +27,10 @@ if TYPE_CHECKING:
 __all__ = ["Mesh", "PhaseGrid", "lagrange_basis", "check_grid"]
 
 
+#: Largest number of intervals of any Mesh (the solvers accept fewer: MAX_INTERVALS of atl_ocp.solving.inputs).
+MESH_MAX_INTERVALS = 10_000
+
+
 @dataclass(frozen=True)
 class Mesh:
     """Discretisation of each phase.
@@ -44,7 +48,7 @@ class Mesh:
     Raises
     ------
     ValueError
-        If ``intervals`` is not a positive integer, ``degree`` not an integer
+        If ``intervals`` is not an integer in [1, 10000], ``degree`` not an integer
         in [1, 9] or ``scheme`` not one of the two names.
     """
 
@@ -53,8 +57,9 @@ class Mesh:
     scheme: Literal["legendre", "radau"] = "legendre"
 
     def __post_init__(self) -> None:
-        if isinstance(self.intervals, bool) or not isinstance(self.intervals, (int, np.integer)) or self.intervals < 1:
-            raise ValueError(f"Mesh.intervals must be a positive integer, got {self.intervals!r}")
+        if isinstance(self.intervals, bool) or not isinstance(self.intervals, (int, np.integer)) \
+                or not 1 <= self.intervals <= MESH_MAX_INTERVALS:  # its NLP's memory grows with it
+            raise ValueError(f"Mesh.intervals must be an integer in [1, {MESH_MAX_INTERVALS}], got {self.intervals!r}")
         if isinstance(self.degree, bool) or not isinstance(self.degree, (int, np.integer)) or not 1 <= self.degree <= 9:
             raise ValueError(f"Mesh.degree must be an integer in [1, 9] (CasADi's collocation points), got {self.degree!r}")
         if self.scheme not in ("legendre", "radau"):

@@ -88,6 +88,9 @@ __all__ = [
     "read_curves_csv",
 ]
 
+#: Most points of one curve (each is a certified solve kept in memory).
+MAX_CURVE_POINTS = 20_000
+
 class ContinuationError(SolveError):
     """The continuation could not reach a requested point.
 
@@ -290,7 +293,7 @@ def trace_limit_curve(
         convergence or certification, or the cap ``(1 - tau)/2`` less
         ``options.end_margin``) and the points span ``[delta_min, delta_end]``.
     points : int, optional
-        Number of equally spaced overlaps, at least 2; all are in the result.
+        Number of equally spaced overlaps, 2 to 20000; all are in the result.
     criterion : {"paper", "energy"}, optional
         Adhesion criterion (:meth:`LoopSolution.gamma`).
     callback : callable, optional
@@ -318,8 +321,8 @@ def trace_limit_curve(
     """
     if criterion not in CRITERIA:
         raise ValueError(f"criterion must be 'paper' or 'energy', got {criterion!r}")
-    if isinstance(points, bool) or not isinstance(points, (int, np.integer)) or points < 2:
-        raise ValueError(f"points must be an integer >= 2, got {points!r}")
+    if isinstance(points, bool) or not isinstance(points, (int, np.integer)) or not 2 <= points <= MAX_CURVE_POINTS:
+        raise ValueError(f"points must be an integer in [2, {MAX_CURVE_POINTS}], got {points!r}")
     delta_min, tau = check_inputs(delta_min, tau)
     if delta_max is not None:
         delta_max, _ = check_inputs(delta_max, tau)
