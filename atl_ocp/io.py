@@ -121,6 +121,9 @@ def check_output_path(path: str | os.PathLike, *, figure: bool = False, claim: b
     if len(target.name.encode()) > 255 - 40:  # room for the temporary name beside it
         raise ValueError(f"cannot write {short}: the file name is too long ({len(target.name)} characters; "
                          f"at most 215)")
+    if text.endswith(os.sep):
+        raise ValueError(f"cannot write {short}: it is a directory, not a file name")
+    real = _writable_target(text)
     if figure:
         ext = target.suffix.lower().lstrip(".")
         if ext not in FIGURE_FORMATS:
@@ -128,9 +131,6 @@ def check_output_path(path: str | os.PathLike, *, figure: bool = False, claim: b
                 f"cannot write the figure {text}: its name must end in one of "
                 + ", ".join("." + f for f in FIGURE_FORMATS[:4]) + " (or another matplotlib format)"
             )
-    if text.endswith(os.sep):
-        raise ValueError(f"cannot write {short}: it is a directory, not a file name")
-    real = _writable_target(text)
     directory = real.parent if str(real.parent) else Path(".")
     try:
         if not directory.is_dir():
