@@ -132,3 +132,16 @@ def test_interface_minimiser_is_a_strict_minimum_at_tau_003():
     assert st.front == "interface" and st.stable and st.kkt_residual < 1e-7
     # its eigenvalue is not the BVP's (a different constrained problem), but of the same size
     assert 0.5 < st.min_eigenvalue / loop_stability(solve_loop(0.2, 0.03)).min_eigenvalue < 2.0
+
+
+def test_an_overhang_at_zero_thickness_is_not_a_crossing():
+    """At tau = 0 the overhang starts where C ends, on A's end: the body with it is the same as just above tau = 0
+    (every overhang at tau = 0 was reported as "region A crosses region B", atl classify --delta0 0.1 --gamma0 20)."""
+    from atl_ocp import solve_loop
+    from atl_ocp.analysis.contact import self_contact
+
+    for delta in (0.029, 0.2):
+        for overhang in (0.01, 0.07, 0.3):
+            at0 = self_contact(solve_loop(delta, 0.0), overhang=overhang)
+            near = self_contact(solve_loop(delta, 1e-4), overhang=overhang)
+            assert at0.physical and near.physical and not at0.crosses, at0.reason

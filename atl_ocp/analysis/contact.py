@@ -151,7 +151,7 @@ def _strip(sol: "LoopSolution", overhang: float):
     """The strip's centreline in order of arc length: points, s, region, theta, curvature, glued partner."""
     tau = sol.tau
     parts = [("A", sol.A.s, sol.A), ("B", sol.B.s, sol.B)]
-    if tau > 0:
+    if tau > 0 or overhang > 0:  # at tau = 0 C lies on A; with an overhang the strip goes on along it to D
         parts.append(("C", sol.C.s, sol.C))
     P, S, R, TH, U = [], [], [], [], []
     for name, s, f in parts:
@@ -161,8 +161,10 @@ def _strip(sol: "LoopSolution", overhang: float):
         TH.append(np.asarray(f.theta, float))
         U.append(np.asarray(f.u, float))
     if overhang > 0:
-        # straight, unloaded, from the outer free end (C's end at s = 1; A's end at tau = 0)
-        end = sol.C if tau > 0 else sol.A
+        # straight, unloaded, from the outer free end (C's end at s = 1, on A's end at tau = 0): without C
+        # between them, the polyline's jump from B's end back to A's end was a chord across A that met B
+        # (every overhang at tau = 0 was reported as A crossing B)
+        end = sol.C
         th = float(end.theta[-1])
         n = max(2, int(math.ceil(overhang / 0.0025)) + 1)
         xi = np.linspace(0.0, overhang, n)[1:]
