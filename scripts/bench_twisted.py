@@ -1,9 +1,9 @@
 """Time a 200-point Moebius curve (zero thickness) against the planar curve on the same mesh, per point.
 
 Usage: PYTHONPATH=. python scripts/bench_twisted.py [points] [beta]
-Prints seconds per point: planar (trace_limit_curve, tau = 0), Moebius with the writhe
-(twisted_curve, default 1200/2400 writhe vertices) and the Moebius equilibria alone (the
-continuation steps, timed by re-running the curve with the writhe reduced to 8 vertices).
+Prints milliseconds per point: planar (trace_limit_curve, tau = 0) and Moebius (twisted_curve), the
+writhe's own time per loop (the calls of atl_ocp.physics.rod.writhe_gauss timed as they happen: best and
+median) and the largest |link - 1/2| along the curve.
 """
 
 import sys
@@ -12,6 +12,7 @@ import time
 import numpy as np
 
 from atl_ocp.ocp.collocation import Mesh
+from atl_ocp.physics import rod
 from atl_ocp.solving.continuation import trace_limit_curve
 from atl_ocp.solving.twisted import twisted_curve
 
@@ -20,14 +21,24 @@ beta = float(sys.argv[2]) if len(sys.argv) > 2 else 100.0
 mesh = Mesh(16, 5)
 deltas = np.linspace(0.02, 0.46, points)
 
+spent = []
+quadrature = rod.writhe_gauss
+
+
+def timed(*args, **kwargs):
+    t0 = time.perf_counter()
+    value = quadrature(*args, **kwargs)
+    spent.append(time.perf_counter() - t0)
+    return value
+
+
+rod.writhe_gauss = timed
 t = time.perf_counter()
 trace_limit_curve(0.0, delta_min=0.02, delta_max=0.46, points=points, mesh=mesh)
 planar = (time.perf_counter() - t) / points
 t = time.perf_counter()
-twisted_curve(deltas, half_twists=1, beta=beta, c=1.0, mesh=mesh, writhe_points=8)
-bare = (time.perf_counter() - t) / points
-t = time.perf_counter()
 sols = twisted_curve(deltas, half_twists=1, beta=beta, c=1.0, mesh=mesh)
 full = (time.perf_counter() - t) / points
-print(f"{points} points, Mesh(16, 5): planar {planar * 1e3:.1f} ms/point, Moebius equilibria {bare * 1e3:.1f} ms/point, "
-      f"Moebius with writhe {full * 1e3:.1f} ms/point; max |link - 1/2| = {max(abs(s.link - 0.5) for s in sols):.2e}")
+print(f"{points} points, Mesh(16, 5): planar {planar * 1e3:.1f} ms/point, Moebius {full * 1e3:.1f} ms/point, "
+      f"of which the writhe {np.min(spent) * 1e3:.2f} ms best, {np.median(spent) * 1e3:.2f} ms median per loop "
+      f"({len(spent)} loops); max |link - 1/2| = {max(abs(s.link - 0.5) for s in sols):.2e}")

@@ -31,12 +31,15 @@ not depend on ``r``).
 from __future__ import annotations
 
 import math
-from typing import Any, Sequence
+from typing import Any, Callable, Sequence
 
 import numpy as np
 
 __all__ = [
     "STATES",
+    "writhe_polygon_exact",
+    "writhe_gauss",
+    "balanced_panels",
     "quat_mul",
     "quat_conj",
     "rotation",
@@ -218,8 +221,192 @@ def writhe(polygon, n: int = 800) -> float:
     Returns
     -------
     float
-        ``(4 W(2n) - W(n)) / 3``: the midpoint sum's error is O(1/n^2).
+        ``(4 W(2n) - W(n)) / 3`` of the polygons' exact writhes
+        (:func:`writhe_polygon_exact`), whose error is O(1/n^2) (with an
+        O(1/n^3) term where the curvature jumps). For a curve given by
+        polynomial pieces :func:`writhe_gauss` is far more accurate.
     """
-    w1 = writhe_polygon(polygon(n))
-    w2 = writhe_polygon(polygon(2 * n))
+    w1 = writhe_polygon_exact(polygon(n))
+    w2 = writhe_polygon_exact(polygon(2 * n))
     return (4.0 * w2 - w1) / 3.0
+
+
+def writhe_polygon_exact(points: np.ndarray, chunk: int = 64) -> float:
+    """Writhe of the closed polygon through ``points`` (the last joined to the first), exactly.
+
+    The Gauss double integral over two straight edges is the signed solid
+    angle of the parallelogram ``{q - p : p on edge i, q on edge j}`` seen
+    from the origin (Klenin and Langowski's formula, *Biopolymers* 54, 307,
+    2000); here it is the sum of its two triangles by Van Oosterom and
+    Strackee's ``tan(Omega/2) = det / (...)`` (*IEEE Trans. Biomed. Eng.*
+    30, 125, 1983), an ``atan2`` that keeps its digits when the polygon is
+    nearly planar (where the arcsines of the usual form sit at +-pi/2). Both
+    triangles' determinants are ``(e_i x e_j) . (P_j - P_i)``, and every
+    distance comes from one Gram matrix, so the pairs are matrix products
+    (``chunk`` rows at a time, in cache). A ribbon's discrete twist plus
+    this writhe is its linking number to rounding (Calugareanu's theorem for
+    polygons), which the midpoint sum :func:`writhe_polygon` is only to O(h^1.8).
+
+    Parameters
+    ----------
+    points : ndarray, shape (N, 3)
+        Vertices, N >= 4, without repeating the first at the end.
+    chunk : int
+        Rows of edge pairs evaluated at once.
+
+    Returns
+    -------
+    float
+        The writhe (same sign convention as :func:`writhe_polygon`).
+    """
+    P = np.asarray(points, dtype=float)
+    if P.ndim != 2 or P.shape[1] != 3 or len(P) < 4:
+        raise ValueError(f"points must be an (N, 3) array with N >= 4, got shape {P.shape}")
+    P = P - P.mean(axis=0)  # centred: the Gram expansion of the distances loses less
+    N = len(P)
+    Q = np.roll(P, -1, axis=0)
+    E = Q - P
+    A = np.cross(P, E)
+    sp, sq = np.sum(P * P, axis=1), np.sum(Q * Q, axis=1)
+    ee = np.sum(E * E, axis=1)
+    total = 0.0
+    for i0 in range(0, N, chunk):
+        r = slice(i0, min(i0 + chunk, N))
+        Pi, Qi, ei, ej = P[r], Q[r], ee[r, None], ee[None, :]
+        T = E[r] @ A.T + A[r] @ E.T  # -(e_i x e_j) . (P_j - P_i)
+        a2 = np.maximum(sp[r, None] + sp[None, :] - 2.0 * (Pi @ P.T), 0.0)  # |P_j - P_i|^2
+        b2 = np.maximum(sp[r, None] + sq[None, :] - 2.0 * (Pi @ Q.T), 0.0)  # |P_j+1 - P_i|^2
+        c2 = np.maximum(sq[r, None] + sq[None, :] - 2.0 * (Qi @ Q.T), 0.0)  # |P_j+1 - P_i+1|^2
+        d2 = np.maximum(sq[r, None] + sp[None, :] - 2.0 * (Qi @ P.T), 0.0)  # |P_j - P_i+1|^2
+        a, b, c, d = np.sqrt(a2), np.sqrt(b2), np.sqrt(c2), np.sqrt(d2)
+        ac = 0.5 * (d2 + b2 - ej - ei)  # the dot products by the law of cosines
+        den1 = a * b * c + 0.5 * (a2 + b2 - ej) * c + ac * b + 0.5 * (b2 + c2 - ei) * a
+        den2 = a * c * d + ac * d + 0.5 * (a2 + d2 - ei) * c + 0.5 * (c2 + d2 - ej) * a
+        om = np.arctan2(T, den1) + np.arctan2(T, den2)
+        k = np.arange(r.start, r.stop)
+        om[k - i0, k] = 0.0  # an edge with itself or a neighbour: no solid angle
+        om[k - i0, (k + 1) % N] = 0.0
+        om[k - i0, (k - 1) % N] = 0.0
+        total += float(np.sum(om))
+    return total / (2.0 * math.pi)
+
+
+def balanced_panels(edges: Sequence[float], ratio: float = 2.0) -> np.ndarray:
+    """``edges`` with panels halved until no panel is more than ``ratio`` times a neighbour's length (cyclically).
+
+    Parameters
+    ----------
+    edges : sequence of float
+        Increasing panel ends of a closed curve, the first and the last the same point.
+    ratio : float
+        Largest ratio of neighbouring panels' lengths.
+
+    Returns
+    -------
+    ndarray
+        The refined ends (every original end kept).
+    """
+    e = [float(x) for x in edges]
+    if len(e) < 3 or any(b <= a for a, b in zip(e, e[1:])):
+        raise ValueError("edges must be at least 3 increasing values")
+    while True:
+        L = np.diff(e)
+        n = len(L)
+        out = [e[0]]
+        for k in range(n):
+            if L[k] > ratio * min(L[k - 1], L[(k + 1) % n]) * (1.0 + 1e-9):
+                out.append(0.5 * (e[k] + e[k + 1]))
+            out.append(e[k + 1])
+        if len(out) == len(e):
+            return np.array(e)
+        e = out
+
+
+def _gauss_kernel(ra: np.ndarray, da: np.ndarray, rb: np.ndarray, db: np.ndarray) -> np.ndarray:
+    """``(r_a' x r_b') . (r_a - r_b) / |r_a - r_b|^3`` over the last axis."""
+    d = ra - rb
+    num = np.einsum("...i,...i->...", np.cross(da, db), d)
+    r2 = np.einsum("...i,...i->...", d, d)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return num / (r2 * np.sqrt(r2))
+
+
+def writhe_gauss(curve: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]], edges: Sequence[float],
+                 order: int = 8) -> float:
+    """Writhe of a closed curve made of smooth pieces: the Gauss integral by panel quadrature.
+
+    ``Wr = (1/4 pi) int int (r'(s) x r'(t)) . (r(s) - r(t)) / |r(s) - r(t)|^3 ds dt``.
+    The integrand is smooth where s and t lie on different pieces, but
+    behaves as ``|s - t|`` along the diagonal (its Taylor expansion starts
+    with ``|s - t| det(r', r'', r''') / 12``), which is what limits a
+    polygon's or a midpoint sum's accuracy. Here the curve is cut into
+    panels at ``edges`` (where it may be less smooth; halved until
+    neighbours differ at most twofold, :func:`balanced_panels`) and each pair
+    of panels is integrated by ``order``-point Gauss-Legendre rules: a tensor
+    rule for panels that do not touch; for a panel with itself, the tensor
+    rule on the triangle ``t > s`` (where the integrand is smooth) twice; for
+    neighbours, Duffy's rule about their common end (the integrand is bounded
+    but direction-dependent there) twice. The error falls geometrically with
+    ``order``: the Moebius loop's link ``twist + writhe`` is 1/2 to 1e-10 at
+    ``order = 8`` (``tests/test_twisted.py``).
+
+    Parameters
+    ----------
+    curve : callable
+        ``curve(s) -> (r, dr)``: points and tangents ``dr/ds`` (any
+        parametrisation), arrays of shape ``(len(s), 3)``, for ``s`` inside
+        ``[edges[0], edges[-1])``; never called on an edge itself.
+    edges : sequence of float
+        Increasing ends of the smooth pieces, ``edges[-1]`` the same point as ``edges[0]``.
+    order : int
+        Gauss points per panel and direction, 2 to 30.
+
+    Returns
+    -------
+    float
+        The writhe (same sign convention as :func:`writhe_polygon`).
+    """
+    if isinstance(order, bool) or not isinstance(order, (int, np.integer)) or not 2 <= order <= 30:
+        raise ValueError(f"order must be an integer in [2, 30], got {order!r}")
+    e = balanced_panels(edges)
+    a, h = e[:-1], np.diff(e)
+    n = len(h)
+    x, wg = np.polynomial.legendre.leggauss(int(order))
+    x, wg = 0.5 * (x + 1.0), 0.5 * wg  # on [0, 1]
+    p, q = np.meshgrid(x, x, indexing="ij")
+    wpq = np.outer(wg, wg)
+    s_far = (a[:, None] + h[:, None] * x[None, :]).ravel()
+    w_far = (h[:, None] * wg[None, :]).ravel()
+    # a panel with itself, t > s: u = t - s = h q, s = a + (h - u) p, Jacobian h (h - u)
+    H = h[:, None, None]
+    s_self = a[:, None, None] + H * (1.0 - q) * p
+    t_self = s_self + H * q
+    w_self = H**2 * (1.0 - q) * wpq
+    # panel k and the next, meeting at c: s = c - h1 rho, t = c + h2 rho v (and s, t exchanged), Jacobian h1 h2 rho
+    nxt = (np.arange(n) + 1) % n
+    c, h1, h2 = e[1:, None, None], H, h[nxt][:, None, None]
+    s_1, t_1 = c - h1 * p, c + h2 * p * q
+    s_2, t_2 = c - h1 * p * q, c + h2 * p
+    w_adj = h1 * h2 * p * wpq
+    period = e[-1] - e[0]
+    parts = [s_far, s_self, t_self, s_1, t_1, s_2, t_2]
+    S = np.concatenate([np.ravel(v) for v in parts])
+    R, D = curve(np.mod(S - e[0], period) + e[0])
+    R, D = np.asarray(R, dtype=float), np.asarray(D, dtype=float)
+    cut = np.cumsum([0] + [np.size(v) for v in parts])
+    (rf, rs, rt, r1, r1t, r2, r2t), (df, ds, dt, d1, d1t, d2, d2t) = (
+        [X[cut[k]:cut[k + 1]] for k in range(len(parts))] for X in (R, D))
+    # every pair of far nodes at once: (d_a x d_b) . (r_a - r_b) = (r_a x d_a) . d_b + d_a . (r_b x d_b)
+    rf = rf - rf.mean(axis=0)
+    Af = np.cross(rf, df)
+    sq = np.sum(rf * rf, axis=1)
+    dist2 = np.maximum(sq[:, None] + sq[None, :] - 2.0 * (rf @ rf.T), 0.0)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        K = (Af @ df.T + df @ Af.T) / (dist2 * np.sqrt(dist2))
+    panel = np.repeat(np.arange(n), int(order))
+    gap = np.abs(panel[:, None] - panel[None, :])
+    K[np.minimum(gap, n - gap) <= 1] = 0.0  # the same or neighbouring panels: by their own rules below
+    far = float(w_far @ K @ w_far)
+    self_part = float(np.sum(_gauss_kernel(rs, ds, rt, dt) * w_self.ravel()))
+    adjacent = float(np.sum((_gauss_kernel(r1, d1, r1t, d1t) + _gauss_kernel(r2, d2, r2t, d2t)) * w_adj.ravel()))
+    return (far + 2.0 * self_part + 2.0 * adjacent) / (4.0 * math.pi)

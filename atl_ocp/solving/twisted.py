@@ -308,6 +308,41 @@ def solve_twisted(delta: float, tau: float = 0.0, half_twists: int = 1, beta: fl
     return build_solution(tr, w, delta, half_twists, beta, c, tol, status, writhe_points)
 
 
+def _centreline(tr: Transcription, w: np.ndarray, s1: float, s2: float):
+    """``(curve, edges)`` of :func:`~atl_ocp.physics.rod.writhe_gauss`: the centreline of A then B by arc length,
+    each collocation interval a panel (the curve is a polynomial on each, evaluated by Horner's rule)."""
+    pieces = ([("A", 0.0, s1)] if s1 > 0 else []) + [("B", s1, s2 - s1)]
+    data = []
+    for name, start, length in pieces:
+        ph = tr.phases[name]
+        N, d = ph.mesh.intervals, ph.mesh.degree
+        vals = ph.values(w)[:, :3]
+        idx = np.arange(N)[:, None] * (d + 1) + np.arange(d + 1)[None, :]
+        V = np.vander(ph.nodes, d + 1, increasing=True)  # interval polynomials in monomials of t in [0, 1]
+        coef = np.linalg.solve(V[None], vals[idx])  # (N, d + 1, 3)
+        data.append((start, length, N, d, [np.ascontiguousarray(coef[:, i]) for i in range(d + 1)]))
+
+    def curve(s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        R, D = np.empty((len(s), 3)), np.empty((len(s), 3))
+        for k, (start, length, N, d, coef) in enumerate(data):
+            m = (s >= start) if k == len(data) - 1 else (s >= start) & (s < start + length)
+            xi = (s[m] - start) / length * N
+            j = np.clip(xi.astype(int), 0, N - 1)
+            t = (xi - j)[:, None]
+            r = coef[d][j]
+            dr = d * r
+            for i in range(d - 1, -1, -1):
+                c = coef[i][j]
+                r = r * t + c
+                if i:
+                    dr = dr * t + i * c
+            R[m], D[m] = r, dr * (N / length)
+        return R, D
+
+    edges = np.concatenate([start + length * np.arange(N) / N for start, length, N, *_ in data] + [[s2]])
+    return curve, edges
+
+
 def build_solution(tr: Transcription, w: np.ndarray, delta: float, half_twists: int, beta: float, c: float,
                    tol: Tolerance, status: str, writhe_points: int = 1200) -> TwistedSolution:
     """Derived quantities of a certified decision vector ``w`` (see :class:`TwistedSolution`)."""
@@ -329,15 +364,10 @@ def build_solution(tr: Transcription, w: np.ndarray, delta: float, half_twists: 
             out = max(out, float(np.max(np.abs(u[:, 0]))), float(np.max(np.abs(u[:, 2]))))
     twist /= 2 * math.pi
 
-    def polygon(n: int) -> np.ndarray:
-        nA = int(round(n * s1 / s2)) if s1 > 0 else 0
-        parts = []
-        if nA:
-            parts.append(tr.phases["A"].interpolate(w, np.arange(nA) / nA)[0][:, :3])
-        parts.append(tr.phases["B"].interpolate(w, np.arange(n - nA) / (n - nA))[0][:, :3])
-        return np.concatenate(parts)
-
-    wr = rod.writhe(polygon, writhe_points)
+    # the Gauss integral of the collocation curve itself, by panel quadrature (rod.writhe_gauss): the midpoint
+    # sum of a polygon at writhe_points vertices converged at order 1.84 and left |link - 1/2| ~ 3e-7 (149 ms)
+    curve, edges = _centreline(tr, w, s1, s2)
+    wr = rod.writhe_gauss(curve, edges)
     if ring:
         WA = WB = float("nan")  # no overlap, no front
     else:

@@ -101,7 +101,7 @@ def _topology(tr: Transcription, w: np.ndarray, tau: float, half_twists: int, n:
     for m in (n, 2 * n):
         pts, nrm = _polygon(tr, w, tau, m)
         tw.append(ribbon_twist(pts, nrm, sign))
-        wr.append(rod.writhe_polygon(pts))
+        wr.append(rod.writhe_polygon_exact(pts))  # with the ribbon's discrete twist: the link to rounding
     return (4 * tw[1] - tw[0]) / 3.0, (4 * wr[1] - wr[0]) / 3.0
 
 
