@@ -35,8 +35,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help=f"thicknesses t/L in [0, 0.2], at most {MAX_TAUS} (default 0 0.03)")
     p.add_argument("--points", type=bounded_int(2, MAX_POINTS), default=200,
                    help=f"points per curve, 2 to {MAX_POINTS} (default 200)")
-    p.add_argument("--delta-min", type=bounded_float(1e-6, 0.5), default=0.001,
-                   help="first overlap, in [1e-6, 0.5) (default 0.001)")
+    p.add_argument("--delta-min", type=bounded_float(1e-6, 0.5), default=None,
+                   help="first overlap, in [1e-6, 0.5) (default 0.001; 0.02 for the twisted loop with thickness)")
     p.add_argument("--delta-max", type=bounded_float(1e-6, 0.5), default=None,
                    help="last overlap (default: the end of the family, found for each tau)")
     p.add_argument("--criterion", choices=("paper", "energy"), nargs="+", default=["paper"],
@@ -144,6 +144,8 @@ def _run(args: argparse.Namespace, figure) -> int:
     distinct_outputs(out=args.out, plot=args.plot, data=args.data)
     if check_twisted_arguments(args, plot=True):
         return run_twisted_curve(args, mesh_from_args(args), _DEFAULT_TAU)
+    if args.delta_min is None:
+        args.delta_min = 0.001
     for tau in args.tau:
         check_inputs(args.delta_min, tau)
         if args.delta_max is not None:

@@ -44,6 +44,11 @@ def check_twisted_arguments(args: argparse.Namespace, plot: bool = False) -> boo
         return False
     if not plot and getattr(args, "plot", None):
         raise ValueError("--plot is not available with --half-twists")
+    if getattr(args, "branch", "principal") != "principal":
+        raise ValueError("--branch other is not available with --half-twists (the twisted loop's family is "
+                         "followed from its circle only)")
+    if getattr(args, "folds", False):
+        raise ValueError("--folds is not available with --half-twists (the fold curve is the planar loop's)")
     return True
 
 
@@ -85,6 +90,28 @@ TWISTED_CSV_KEYS = ("delta", "tau", "half_twists", "beta", "c", "s1", "s2", "gam
 
 #: Default last overlap of a twisted curve.
 TWISTED_DELTA_MAX = 0.46
+#: Default first overlap of a twisted curve with thickness (the thin ring's homotopy in thickness does not
+#: converge at 0.001; at 0.02 it does), and the largest step in delta between the points it continues through.
+TWISTED_DELTA_MIN_THICK = 0.02
+TWISTED_STEP = 0.005
+
+
+def _stations(wanted, step: float = TWISTED_STEP):
+    """The overlaps ``wanted`` with others between them, no two more than ``step`` apart, and which are wanted.
+
+    The continuation in delta takes one Newton step from each point to the next; with a few points far
+    apart it could land on another equilibrium (``--points 2`` ended at delta = 0.46 with gamma 331.08
+    where ``--points 200`` gives 357.88), so it always steps at most ``step``, whatever ``--points``.
+    """
+    import numpy as np
+
+    wanted = np.asarray(wanted, dtype=float)
+    out, keep = [float(wanted[0])], [True]
+    for a, b in zip(wanted[:-1], wanted[1:]):
+        n = max(1, int(np.ceil(abs(b - a) / step - 1e-9)))
+        out += [float(a + (b - a) * k / n) for k in range(1, n)] + [float(b)]
+        keep += [False] * (n - 1) + [True]
+    return out, keep
 
 
 def run_twisted_curve(args: argparse.Namespace, mesh, default_tau: list) -> int:
@@ -108,23 +135,38 @@ def run_twisted_curve(args: argparse.Namespace, mesh, default_tau: list) -> int:
     if args.points < 2:
         raise ValueError(f"--points must be at least 2, got {args.points}")
     delta_max = TWISTED_DELTA_MAX if args.delta_max is None else args.delta_max
-    if not 0.0 < args.delta_min < delta_max < 0.5:
-        raise ValueError(f"need 0 < --delta-min < --delta-max < 0.5, got {args.delta_min:g}, {delta_max:g}")
+    delta_min = args.delta_min if args.delta_min is not None else (TWISTED_DELTA_MIN_THICK if tau > 0 else 0.001)
+    if not 0.0 < delta_min < delta_max < 0.5:
+        raise ValueError(f"need 0 < --delta-min < --delta-max < 0.5, got {delta_min:g}, {delta_max:g}")
     check_output_path(args.out)
     check_output_path(args.plot, figure=True)
     beta = 100.0 if args.beta is None else args.beta
     c = 1.0 if args.c is None else args.c
-    deltas = np.linspace(args.delta_min, delta_max, args.points)
+    deltas = np.linspace(delta_min, delta_max, args.points)
+    stations, wanted = _stations(deltas)
+    end = ""
     if tau == 0.0:
-        sols = twisted_curve(deltas, args.half_twists, beta, c, mesh=mesh)
+        sols = twisted_curve(stations, args.half_twists, beta, c, mesh=mesh)
     else:
-        sols = thick_curve(deltas, tau, args.half_twists, beta, c, mesh=mesh)
+        from atl_ocp.solving.twisted import TwistedSolveError
+
+        try:
+            sols = thick_curve(stations, tau, args.half_twists, beta, c, mesh=mesh)
+        except TwistedSolveError as exc:  # a fold in delta ends the family: keep the points before it
+            sols = getattr(exc, "solutions", None) or []
+            if len([s for s, k in zip(sols, wanted) if k]) < 2:
+                raise
+            end = (f"stopped at delta = {sols[-1].delta:.6g} (the continuation in delta fails just beyond it, at "
+                   f"{stations[len(sols)]:.6g}: a fold in delta of the family there; `atl solve --half-twists` "
+                   f"solves single loops, docs/twisted.md has its folds)")
+    sols = [s for s, k in zip(sols, wanted) if k]
+    deltas = deltas[:len(sols)]
     rows = [",".join(TWISTED_CSV_KEYS)]
     for sol in sols:
         d = sol.summary()
         rows.append(",".join(repr(d[k]) if isinstance(d[k], float) else str(d[k]) for k in TWISTED_CSV_KEYS))
     atomic_write_text(args.out, "\n".join(rows) + "\n")
-    planar = trace_limit_curve(tau, delta_min=args.delta_min, delta_max=delta_max, points=args.points, mesh=mesh,
+    planar = trace_limit_curve(tau, delta_min=delta_min, delta_max=delta_max, points=args.points, mesh=mesh,
                                criterion=args.criterion[0])
     from atl_ocp.plotting.twisted import plot_twisted_curves
 
@@ -135,4 +177,6 @@ def run_twisted_curve(args: argparse.Namespace, mesh, default_tau: list) -> int:
           f"gamma_{args.criterion[0]} from {g[0]:.10g} (delta={deltas[0]:g}) to {g[-1]:.10g} (delta={deltas[-1]:g}); "
           f"max |link - {args.half_twists / 2:g}| = {max(abs(s.link - args.half_twists / 2) for s in sols):.2e}; "
           f"curves: {args.out}; figure: {args.plot}")
+    if end:
+        print(f"  end: {end}")
     return 0

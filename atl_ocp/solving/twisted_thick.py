@@ -306,6 +306,7 @@ def thick_curve(deltas, tau: float, half_twists: int = 1, beta: float = 100.0, c
             err = TwistedSolveError(d, half_twists, beta, c,
                                     f"tau={tau:.10g}: continuation from delta={d_prev:.6g}: {why}", float("nan"))
             err.tau = tau
+            err.solutions = out  # the points before the fold (atl curve keeps them)
             raise err
         w = w_new
         out.append(build_thick_solution(tr, w, d, tau, half_twists, beta, c, tol, "continuation in delta, Newton",
