@@ -99,8 +99,9 @@ COMMANDS = {k: v for k, v in COMMANDS.items() if v}
 def test_commands_are_found():
     assert len(COMMANDS["README.md"]) >= 15
     assert sum(map(len, COMMANDS.values())) >= 40
-    assert not [c for cmds in COMMANDS.values() for c, _ in cmds if re.search(r"\.\.\.|\[--|\bW\b|\bL\b", c)], \
-        "placeholders in a command shown as runnable"
+    placeholder = re.compile(r"^(\.\.\.|[A-Z]{1,3}\d?|\[.*|.*\])$")  # W, L, D0, DEG, ..., [--json]
+    bad = [c for cmds in COMMANDS.values() for c, _ in cmds if any(placeholder.match(w) for w in shlex.split(c))]
+    assert not bad, f"placeholders in commands shown as runnable: {bad}"
 
 
 def key_numbers(expected: str) -> list[str]:
@@ -116,6 +117,11 @@ def key_numbers(expected: str) -> list[str]:
     return keep
 
 
+#: Commands already run and checked in this session (a command shown on several pages runs once, unless it
+#: writes a file that a later command of its page reads).
+_RAN: set = set()
+
+
 def _run_page(source: str, tmp_path: Path, monkeypatch, capsys, slow: bool) -> None:
     (tmp_path / "docs").mkdir()
     for example in ("example_experiments.csv", "example_states.csv"):
@@ -124,11 +130,14 @@ def _run_page(source: str, tmp_path: Path, monkeypatch, capsys, slow: bool) -> N
     for cmd, expected in COMMANDS[source]:
         if not slow and any(s in cmd for s in SLOW):
             continue
+        if cmd in _RAN and not expected and not cmd.startswith("atl render"):
+            continue
         code = main(shlex.split(cmd)[1:])
         out, err = capsys.readouterr()
         assert code == 0, f"{source}: `{cmd}` exited {code}: {err.strip()[-500:]}"
         missing = [n for n in key_numbers(expected) if n not in out]
         assert not missing, f"{source}: `{cmd}` does not print {missing[:8]} (shown on the page); it printed:\n{out}"
+        _RAN.add(cmd)
 
 
 @pytest.mark.parametrize("source", sorted(COMMANDS))
