@@ -48,12 +48,35 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="worker processes, one tau per task, 1 to 16 (default 1; the physical check of the points "
                         "needs 1)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("--no-plot", action="store_true",
+                   help="no figure (and no second process for it): the CSV and the summary only, for scripted use")
     p.add_argument("--folds", action="store_true",
                    help="also trace the fold curve in (delta, tau) from tau=0.021 to where it ends (about 30 s) "
                         "and draw it in the figure")
     add_mesh_arguments(p)
     add_twisted_arguments(p)
     p.set_defaults(func=run)
+
+
+class _NoBar:
+    """What the curve loop calls on a progress bar, doing nothing (tqdm is not even imported)."""
+
+    def update(self, n: int = 1) -> None:
+        pass
+
+    def set_postfix_str(self, text: str) -> None:
+        pass
+
+    def close(self) -> None:
+        pass
+
+
+def _progress(total: int, disable: bool):
+    if disable:
+        return _NoBar()
+    from tqdm import tqdm  # 0.055 s of imports (importlib.metadata): only for a terminal
+
+    return tqdm(total=total, file=sys.stderr, unit="pt", desc="atl curve")
 
 
 def _fmt_folds(c) -> str:
@@ -125,7 +148,9 @@ def run(args: argparse.Namespace) -> int:
         If ``--points`` is below 2, an overlap or thickness is out of range, or an
         output name or the experimental data is bad.
     """
-    if args.half_twists is not None:
+    if args.no_plot:
+        args.plot = None
+    if args.half_twists is not None or args.no_plot:
         return _run(args, None)
     from atl_ocp.cli.figure_process import FigureProcess
 
@@ -134,8 +159,6 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _run(args: argparse.Namespace, figure) -> int:
-    from tqdm import tqdm
-
     from atl_ocp.solving.continuation import trace_limit_curve, trace_limit_curves, write_curves_csv
     from atl_ocp.solving.solve import check_inputs
 
@@ -153,7 +176,8 @@ def _run(args: argparse.Namespace, figure) -> int:
     if args.delta_max is not None and not args.delta_max > args.delta_min:
         raise ValueError(f"--delta-max must be above --delta-min, got {args.delta_max:g} <= {args.delta_min:g}")
     check_output_path(args.out)
-    check_output_path(args.plot, figure=True)
+    if args.plot is not None:
+        check_output_path(args.plot, figure=True)
     experiments = None
     if args.data:
         from atl_ocp.statespace.experiments import read_experiments
@@ -163,7 +187,7 @@ def _run(args: argparse.Namespace, figure) -> int:
     kw = dict(delta_min=args.delta_min, delta_max=args.delta_max, points=args.points, mesh=mesh)
 
     total = len(args.tau) * len(args.criterion) * args.points
-    bar = tqdm(total=total, file=sys.stderr, unit="pt", desc="atl curve", disable=args.no_progress or not sys.stderr.isatty())
+    bar = _progress(total, args.no_progress or not sys.stderr.isatty())
     t0 = time.perf_counter()
     curves = []
     checked: dict = {}  # (tau, criterion) -> solutions of the points, for the physical check
@@ -190,11 +214,13 @@ def _run(args: argparse.Namespace, figure) -> int:
 
     from atl_ocp.plotting.views import CurveView, FoldCurveView  # no matplotlib here: the worker imports it
 
-    figure.draw("plot_state_space", [CurveView.of(c) for c in curves], args.plot, experiments=experiments,
-                fold_curve=None if fold is None else FoldCurveView.of(fold))
+    if figure is not None:
+        figure.draw("plot_state_space", [CurveView.of(c) for c in curves], args.plot, experiments=experiments,
+                    fold_curve=None if fold is None else FoldCurveView.of(fold))
     write_curves_csv(curves, args.out)
     physical = [_first_unphysical(checked.get((c.tau, c.criterion))) for c in curves]  # while it is drawn
-    figure.wait()
+    if figure is not None:
+        figure.wait()
 
     print(f"{'tau':>6} {'criterion':>9} {'points':>6} {'gamma(delta_min)':>17} {'gamma(delta_end)':>17} "
           f"{'delta_end':>10} {'time s':>7}")
@@ -212,5 +238,6 @@ def _run(args: argparse.Namespace, figure) -> int:
               f"delta {fold.delta.min():.6g} to {fold.delta.max():.6g}; cusps at tau {cusps}; ends: {fold.end} "
               f"({fold.elapsed:.1f} s)")
     print(f"total wall time {wall:.2f} s ({args.jobs} process{'es' if args.jobs > 1 else ''}); "
-          f"curves: {args.out}; figure: {args.plot}" + (f"; {len(experiments)} experimental points" if experiments else ""))
+          f"curves: {args.out}" + (f"; figure: {args.plot}" if args.plot else "; no figure (--no-plot)")
+          + (f"; {len(experiments)} experimental points" if experiments else ""))
     return 0

@@ -147,7 +147,7 @@ def fit_options(args: argparse.Namespace) -> dict:
 
 
 def progress_bar(total: int, what: str):
-    """A tqdm progress bar on stderr; returns ``(update, close)``.
+    """A tqdm progress bar on stderr when it is a terminal (none in a log or a pipe); returns ``(update, close)``.
 
     Parameters
     ----------
@@ -162,6 +162,8 @@ def progress_bar(total: int, what: str):
     """
     import sys
 
+    if not (hasattr(sys.stderr, "isatty") and sys.stderr.isatty()):
+        return (lambda n=1: None), (lambda: None)
     from tqdm import tqdm
 
     bar = tqdm(total=total, unit=what, file=sys.stderr, leave=False, dynamic_ncols=True)

@@ -139,7 +139,8 @@ def run_twisted_curve(args: argparse.Namespace, mesh, default_tau: list) -> int:
     if not 0.0 < delta_min < delta_max < 0.5:
         raise ValueError(f"need 0 < --delta-min < --delta-max < 0.5, got {delta_min:g}, {delta_max:g}")
     check_output_path(args.out)
-    check_output_path(args.plot, figure=True)
+    if args.plot is not None:
+        check_output_path(args.plot, figure=True)
     beta = 100.0 if args.beta is None else args.beta
     c = 1.0 if args.c is None else args.c
     deltas = np.linspace(delta_min, delta_max, args.points)
@@ -166,17 +167,18 @@ def run_twisted_curve(args: argparse.Namespace, mesh, default_tau: list) -> int:
         d = sol.summary()
         rows.append(",".join(repr(d[k]) if isinstance(d[k], float) else str(d[k]) for k in TWISTED_CSV_KEYS))
     atomic_write_text(args.out, "\n".join(rows) + "\n")
-    planar = trace_limit_curve(tau, delta_min=delta_min, delta_max=delta_max, points=args.points, mesh=mesh,
-                               criterion=args.criterion[0])
-    from atl_ocp.plotting.twisted import plot_twisted_curves
+    if args.plot is not None:
+        planar = trace_limit_curve(tau, delta_min=delta_min, delta_max=delta_max, points=args.points, mesh=mesh,
+                                   criterion=args.criterion[0])
+        from atl_ocp.plotting.twisted import plot_twisted_curves
 
-    plot_twisted_curves({f"n = {args.half_twists}, beta = {beta:g}, c = {c:g}": sols},
-                        (planar.delta, planar.gamma), args.plot, criterion=args.criterion[0])
+        plot_twisted_curves({f"n = {args.half_twists}, beta = {beta:g}, c = {c:g}": sols},
+                            (planar.delta, planar.gamma), args.plot, criterion=args.criterion[0])
     g = [s.gamma(args.criterion[0]) for s in sols]
     print(f"twisted loop n = {args.half_twists}, beta = {beta:g}, c = {c:g}, tau = {tau:g}: {len(sols)} points, "
           f"gamma_{args.criterion[0]} from {g[0]:.10g} (delta={deltas[0]:g}) to {g[-1]:.10g} (delta={deltas[-1]:g}); "
           f"max |link - {args.half_twists / 2:g}| = {max(abs(s.link - args.half_twists / 2) for s in sols):.2e}; "
-          f"curves: {args.out}; figure: {args.plot}")
+          f"curves: {args.out}; figure: {args.plot or 'none (--no-plot)'}")
     if end:
         print(f"  end: {end}")
     return 0

@@ -1,0 +1,86 @@
+"""Bounds on what sets work or memory, one line each; physically impossible inputs refused; smaller items."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from atl_ocp.cli import main
+
+
+@pytest.mark.parametrize("argv, needle", [
+    (["render", "x.png", "--delta", "0.2", "--blur", "1e6"], "--blur"),
+    (["render", "f_{}.png", "--delta", "0.2", "--frames", "100000", "--to-delta", "0.1"], "--frames"),
+    (["render", "x.png", "--delta", "0.2", "--seed", str(2**80)], "--seed"),
+    (["render", "x.png", "--delta", "0.2", "--px-per-L", "1e6"], "--px-per-L"),
+    (["render", "x.png", "--delta", "0.2", "--size", "20000", "20000"], "pixels"),
+    (["curve", "--points", "100000", "--no-progress"], "--points"),
+    (["track", "a.png", "b.png", "--gamma", "-1"], "--gamma"),
+    (["track", "a.png", "b.png", "--max-frames", "1000000"], "--max-frames"),
+    (["track", "a.png", "b.png", "--step", "1e-9"], "--step"),
+    (["image", "x.png", "--fit", "--length", "0.1", "--thickness", "1.5", "--youngs", "4e9", "--poisson", "0.35"], "t/L"),
+    (["gc", "--length", "0.1", "--thickness", "0.05", "--youngs", "1e6", "--poisson", "0.5", "--min-overlap", "0.004"],
+     "t/L"),
+    (["curve", "--half-twists", "1", "--folds"], "--folds"),
+])
+def test_refused_in_one_line(argv, needle, tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    if argv[0] == "image":
+        from atl_ocp.images.render import render_loop
+        from atl_ocp.solving.solve import solve_loop
+        from skimage import io
+
+        r = render_loop(solve_loop(0.2, 0.015), px_per_L=800)
+        io.imsave("x.png", (np.clip(r.image, 0, 1) * 255).astype(np.uint8), check_contrast=False)
+        capsys.readouterr()  # the notices of the solve above
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and needle in err and "Traceback" not in err
+    assert sorted(p.name for p in tmp_path.iterdir()) == (["x.png"] if argv[0] == "image" else [])
+
+
+def test_api_bounds():
+    from atl_ocp import trace_limit_curve
+    from atl_ocp.images.render import render_bands
+    from atl_ocp.ocp.collocation import Mesh
+
+    with pytest.raises(ValueError, match="points"):
+        trace_limit_curve(0.0, delta_max=0.2, points=10**9)
+    with pytest.raises(ValueError, match="intervals"):
+        Mesh(10**6)
+    tri = [np.array([[0.0, 0.0], [5.0, 0.0], [5.0, 5.0]])]
+    for kw in (dict(blur=1e6), dict(seed=2**80), dict(supersample=1000)):
+        with pytest.raises(ValueError):
+            render_bands(tri, (20, 20), **kw)
+    with pytest.raises(ValueError, match="pixels"):
+        render_bands(tri, (10**5, 10**5))
+
+
+def test_no_plot_writes_the_csv_only(tmp_path, monkeypatch, capsys):
+    monkeypatch.chdir(tmp_path)
+    assert main(["curve", "--tau", "0", "--points", "3", "--no-progress", "--no-plot", "--out", "c.csv"]) == 0
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["c.csv"]
+    assert "no figure (--no-plot)" in capsys.readouterr().out
+
+
+def test_peeling_is_checked_monotone():
+    from atl_ocp.images.batch import Track
+
+    def track(L):
+        L = np.asarray(L, float)
+        x = 1 - L / L[0]
+        return Track(files=tuple(f"f{k}" for k in range(len(L))), rows=(), L_px=L, x=x, delta=0.2 + 0 * x,
+                     overhang=x, delta_path=0.2 + 0 * x)
+
+    assert track([1000, 990, 980, 981]).reversals() == []  # 1 px of noise
+    assert track([1000, 990, 980, 1010]).reversals() == [3]
+    assert track([900, 950, 1000]).reversals() == [1, 2]  # frames in reverse order
+
+
+@pytest.mark.slow  # builds the gamma_c table (the body test itself: test_stability_contact.py)
+def test_no_false_warning_at_zero_thickness(capsys):
+    assert main(["classify", "--delta0", "0.1", "--gamma0", "20"]) == 0
+    out = capsys.readouterr().out
+    assert "overhang" in out and "WARNING" not in out
