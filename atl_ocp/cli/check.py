@@ -67,6 +67,10 @@ def run(args: argparse.Namespace) -> int:
         if i:
             print()
         print(cross_check(sol.delta, sol.tau, n=args.n, front=front, bvp=sol).table())
+        if front == "interface" and sol.tau > 0:
+            print("  (not a discretisation error: holding the interface overlap, the minimiser's front carries a "
+                  "couple tau nu/2 that no adhesive supplies; the BVP holds the material front s1, which the "
+                  "'inner' table checks; docs/model.rst)")
     st, ct = sol.stability, sol.contact
     print()
     if st.stable is None:

@@ -51,8 +51,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--no-plot", action="store_true",
                    help="no figure (and no second process for it): the CSV and the summary only, for scripted use")
     p.add_argument("--folds", action="store_true",
-                   help="also trace the fold curve in (delta, tau) from tau=0.021 to where it ends (about 30 s) "
-                        "and draw it in the figure")
+                   help="also trace the fold curve in (delta, tau) from tau=0.021 to where it ends and draw it in "
+                        "the figure (a minute or two on 2 cores: 106 s measured with the load average near 4)")
     add_mesh_arguments(p)
     add_twisted_arguments(p)
     p.set_defaults(func=run)
@@ -208,6 +208,9 @@ def _run(args: argparse.Namespace, figure) -> int:
     fold = None
     if args.folds:
         from atl_ocp.solving.folds import trace_fold_curve
+
+        print("atl curve: tracing the fold curve in (delta, tau) from tau = 0.021 (a minute or two) ...",
+              file=sys.stderr, flush=True)
 
         fold = trace_fold_curve(0.021, mesh=mesh)
     wall = time.perf_counter() - t0
