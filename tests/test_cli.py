@@ -105,7 +105,7 @@ def test_paths_csv_column_names_with_units_or_without(tmp_path):
     from atl_ocp.cli.paths import read_experiments
 
     rows = "0.1,0.0005,0.004,,equilibrium\n0.1,0.0005,0.01,0.006,overhang\n"
-    material = {"width": 0.01, "youngs": 1e6, "poisson": 0.5, "gc": 0.002}
+    material = {"width": 0.01, "youngs": 1e6, "poisson": 0.5, "gc": 0.2}
     got = []
     for header in ("L_m,t_m,Delta_initial_m,Delta_final_m,outcome", "L,t,Delta_initial,Delta_final,outcome",
                    "L (m),t [m],Delta_initial (m),Delta_final (m),Outcome"):

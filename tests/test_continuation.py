@@ -160,7 +160,7 @@ def test_csv_round_trip_is_exact(tmp_path):
         np.testing.assert_array_equal(getattr(r, name), getattr(a, name))
     assert r.metadata() == a.metadata() and r.corrector == a.corrector
     text = path.read_text()
-    assert "criterion: paper" in text and "G_c L^2/K" in text and "Delta/L" in text
+    assert "criterion: paper" in text and "G_c L^2/D" in text and "Delta/L" in text
     write_curves_csv([a, b], path)
     ra, rb = read_curves_csv(path)
     assert rb.metadata() == b.metadata() and rb.fold[-1]

@@ -47,7 +47,7 @@ def assert_legend_outside(ax) -> None:
 
 
 def test_labels_and_helpers():
-    assert (DELTA, GAMMA, TAU) == (r"$\Delta/L$", r"$G_c L^2/K$", r"$t/L$")
+    assert (DELTA, GAMMA, TAU) == (r"$\Delta/L$", r"$G_c L^2/D$", r"$t/L$")
     assert tau_label(0.03) == r"$t/L$ = 0.03" and tau_label(1 / 60) == r"$t/L$ = 0.01667"
     once = Once()
     assert [once("a"), once("b"), once("a")] == ["a", "b", None]
@@ -131,7 +131,7 @@ def test_paths_figure_hides_no_point():
     from atl_ocp.plotting.paths import draw_paths
     from atl_ocp.statespace.gamma_table import load_table
 
-    material = {"width": 0.01, "youngs": 1e6, "poisson": 0.5, "gc": 0.002}
+    material = {"width": 0.01, "youngs": 1e6, "poisson": 0.5, "gc": 0.2}  # J/m^2
     exps = read_experiments(str(ROOT / "docs" / "example_experiments.csv"), material)
     table = load_table("paper")
     outcomes = predict(exps, table)

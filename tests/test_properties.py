@@ -222,7 +222,7 @@ def test_random_csv_rows(tmp_path_factory):
     from atl_ocp.cli.paths import read_experiments
 
     tmp = tmp_path_factory.mktemp("csv")
-    material = {"width": 0.01, "youngs": 1e6, "poisson": 0.5, "gc": 0.002}
+    material = {"width": 0.01, "youngs": 1e6, "poisson": 0.5, "gc": 0.2}
 
     @settings(max_examples=60)
     @given(st.lists(st.lists(CELLS, min_size=0, max_size=7), min_size=1, max_size=4))

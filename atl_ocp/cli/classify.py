@@ -94,7 +94,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                                    "peels and settles with an overhang, or unravels.")
     p.add_argument("--delta0", type=bounded_float(1e-6, 0.5), required=True, help="imposed overlap Delta0/L0 in [1e-6, (1-tau0)/2)")
     p.add_argument("--gamma0", type=bounded_float(0.0, 1e6, lo_open=True), required=True,
-                   help="imposed adhesion strength G_c L0^2/K in (0, 1e6]")
+                   help="imposed adhesion strength G_c L0^2/D in (0, 1e6]")
     p.add_argument("--tau0", type=finite_float, default=0.0, help="thickness t/L0 in [0, 0.2] (default 0)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     add_table_arguments(p)

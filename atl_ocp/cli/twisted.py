@@ -71,8 +71,8 @@ def run_twisted(args: argparse.Namespace, mesh) -> int:
     lines = [f"twisted tape loop  delta = {sol.delta:.6g}   tau = {sol.tau:.6g}   half-twists = {sol.half_twists}   "
              f"beta = {sol.beta:.6g}   c = {sol.c:.6g}"]
     rows = [("s1", f"{sol.s1:.12f}"), ("s2", f"{sol.s2:.12f}"),
-            ("gamma_paper", f"{sol.gamma_paper:.12g}   (G_c L^2/K, jump of inner-layer energy density)"),
-            ("gamma_energy", f"{sol.gamma_energy:.12g}   (G_c L^2/K, energy release along the peeling path)"
+            ("gamma_paper", f"{sol.gamma_paper:.12g}   (G_c L^2/D, jump of inner-layer energy density)"),
+            ("gamma_energy", f"{sol.gamma_energy:.12g}   (G_c L^2/D, energy release along the peeling path)"
                              if sol.gamma_energy == sol.gamma_energy else "none: a fold in delta"),
             ("energy", f"{sol.energy:.12g}   (K/L)"), ("twist", f"{sol.twist:.9f}"),
             ("writhe", f"{sol.writhe:.9f}"), ("link", f"{sol.link:.9f}   (twist + writhe; n/2 = {sol.half_twists / 2:g})"),

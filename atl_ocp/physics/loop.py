@@ -14,7 +14,7 @@ symbol         meaning
 ``s2``         free boundary: start of the overlap's outer layer C
 ``delta``      overlap Delta/L, measured along the A/C interface
 ``tau``        thickness t/L
-``gamma``      adhesion strength G_c L^2/K
+``gamma``      adhesion strength G_c L^2/D
 ``x, y``       centreline position (r_1, r_3 of the paper), r' = (sin th, cos th)
 ``theta``      tangent angle (paper's theta), th' = u
 ``u``          curvature u_2

@@ -1,11 +1,11 @@
 """Axis labels and legend placement shared by every figure.
 
 Every figure labels the state space the same way: :data:`DELTA`
-(:math:`\\Delta/L`), :data:`GAMMA` (:math:`G_c L^2/K`) and :data:`TAU`
+(:math:`\\Delta/L`), :data:`GAMMA` (:math:`G_c L^2/D`) and :data:`TAU`
 (:math:`t/L`), as mathtext. Legends go outside the axes
 (:func:`legend_outside`), so that no legend hides data, and every marker
 drawn carries a legend entry (:class:`Once` gives a label to the first of a
-kind only). A logarithmic ``G_c L^2/K`` axis (:func:`log_axis`) labels its
+kind only). A logarithmic ``G_c L^2/D`` axis (:func:`log_axis`) labels its
 ticks in plain text ("10", "100"), so that the mathtext of a figure is its
 axis labels and legend entries only (matplotlib parses every distinct
 mathtext string once per process, and a log axis' default tick labels are
@@ -25,7 +25,7 @@ __all__ = ["DELTA", "GAMMA", "TAU", "tau_label", "legend_outside", "log_axis", "
 #: The overlap axis.
 DELTA = r"$\Delta/L$"
 #: The adhesion-strength axis.
-GAMMA = r"$G_c L^2/K$"
+GAMMA = r"$G_c L^2/D$"
 #: The thickness.
 TAU = r"$t/L$"
 

@@ -26,7 +26,7 @@ def plot_track(tr: Track, gamma0: float, tau0: float, path: str, limiting: tuple
     tr : Track
         The fitted frames.
     gamma0 : float
-        Imposed adhesion strength of the first frame, G_c L0^2/K.
+        Imposed adhesion strength of the first frame, G_c L0^2/D.
     tau0 : float
         Thickness of the first frame, t/L0.
     path : str
@@ -48,7 +48,7 @@ def plot_track(tr: Track, gamma0: float, tau0: float, path: str, limiting: tuple
     gam = gamma0 * (1.0 - tr.x) ** 2
     ax.plot(tr.delta[ok], gam[ok], "o", color="k", ms=3.5, label="measured frames")
     ax.set_xlabel("delta = Delta/L")
-    ax.set_ylabel("gamma = G_c L^2 / K")
+    ax.set_ylabel("gamma = G_c L^2 / D")
     ax.set_xlim(0, max(0.5, float(np.nanmax(tr.delta)) * 1.1))
     ax.legend(fontsize=8)
     ax.set_title("state space (gamma of each frame: gamma0 (1 - x)^2)", fontsize=9)

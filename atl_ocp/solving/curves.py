@@ -30,7 +30,7 @@ CSV_UNITS: dict[str, str] = {
     "tau": "t/L",
     "criterion": "paper|energy",
     "delta": "Delta/L",
-    "gamma": "G_c L^2/K",
+    "gamma": "G_c L^2/D",
     "s1": "L",
     "s2": "L",
     "H_C": "K/L^2",
@@ -75,7 +75,7 @@ class LimitCurve:
     criterion : {"paper", "energy"}
         Adhesion criterion of ``gamma`` (:meth:`LoopSolution.gamma`).
     delta, gamma, s1, s2, H_C, residual : ndarray, shape (n,)
-        Per point: overlap Delta/L, critical adhesion strength G_c L^2/K,
+        Per point: overlap Delta/L, critical adhesion strength G_c L^2/D,
         free boundaries (units of L), Hamiltonian of C (K/L^2) and certified
         fine-grid residual. Under the energy criterion ``gamma`` is NaN at a
         fold point, where the energy release rate diverges (see :class:`Fold`).
@@ -223,7 +223,7 @@ def write_curves_csv(curves: Sequence[LimitCurve], path: str | os.PathLike) -> N
     criteria = sorted({c.criterion for c in curves})
     buf = io.StringIO()
     buf.write("# atl_ocp curves of limiting equilibria\n")
-    buf.write(f"# criterion: {', '.join(criteria)} (gamma = G_c L^2/K under that criterion)\n")
+    buf.write(f"# criterion: {', '.join(criteria)} (gamma = G_c L^2/D under that criterion)\n")
     buf.write("# units: " + "; ".join(f"{k} [{v}]" for k, v in CSV_UNITS.items()) + "\n")
     for c in curves:
         buf.write(_META_PREFIX + json.dumps(c.metadata()) + "\n")

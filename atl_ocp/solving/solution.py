@@ -237,7 +237,7 @@ class LoopSolution:
         Returns
         -------
         float
-            gamma_c = G_c L^2/K of this equilibrium under ``criterion``.
+            gamma_c = G_c L^2/D of this equilibrium under ``criterion``.
 
         Raises
         ------

@@ -135,7 +135,7 @@ class TwistedSolution:
     stationarity: float = 0.0
 
     def gamma(self, criterion: str = "paper") -> float:
-        """Limiting adhesion strength ``G_c L^2 / K`` under ``criterion`` ("paper" or "energy")."""
+        """Limiting adhesion strength ``G_c L^2 / D`` under ``criterion`` ("paper" or "energy")."""
         if criterion == "paper":
             return self.gamma_paper
         if criterion == "energy":

@@ -161,7 +161,7 @@ def energy_release(tr: Transcription, w: np.ndarray, p: tuple, u_A_s1: np.ndarra
     Returns
     -------
     float
-        ``G_c L^2 / K`` under the energy criterion.
+        ``G_c L^2 / D`` under the energy criterion.
 
     Raises
     ------

@@ -1,7 +1,7 @@
 """Experimental points of the state space, read from a CSV file.
 
 The file has a header row naming at least the columns ``delta`` (Delta/L),
-``gamma`` (G_c L^2/K) and ``outcome`` (one of :data:`OUTCOMES`), and
+``gamma`` (G_c L^2/D) and ``outcome`` (one of :data:`OUTCOMES`), and
 optionally ``tau`` (t/L). Column order is free, extra columns are ignored,
 blank lines and lines starting with ``#`` are skipped. Every other row must
 be valid: a malformed row or an unknown outcome raises :class:`ValueError`
@@ -31,7 +31,7 @@ class Experiments:
     Parameters
     ----------
     delta, gamma : ndarray, shape (n,)
-        Overlap Delta/L and adhesion strength G_c L^2/K.
+        Overlap Delta/L and adhesion strength G_c L^2/D.
     outcome : tuple of str
         One of :data:`OUTCOMES` per point.
     tau : ndarray, shape (n,)

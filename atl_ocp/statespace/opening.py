@@ -37,7 +37,7 @@ def check_imposed_state(delta0: float, gamma0: float, tau0: float) -> tuple[floa
     delta0 : float
         Imposed overlap Delta0/L0.
     gamma0 : float
-        Imposed adhesion strength G_c L0^2/K.
+        Imposed adhesion strength G_c L0^2/D.
     tau0 : float
         Thickness t/L0.
 
@@ -158,7 +158,7 @@ def opening_path(delta0: float, gamma0: float, tau0: float = 0.0, *, samples: in
     delta0 : float
         Imposed overlap Delta0/L0, in (0, (1 - tau0)/2).
     gamma0 : float
-        Imposed adhesion strength G_c L0^2/K, positive.
+        Imposed adhesion strength G_c L0^2/D, positive.
     tau0 : float, optional
         Thickness t/L0 in [0, 0.2].
     samples : int, optional

@@ -2,7 +2,7 @@
 Limiting equilibria under both criteria (Figure 4)
 ==================================================
 
-Trace the curves of limiting equilibria :math:`G_c L^2/K` against
+Trace the curves of limiting equilibria :math:`G_c L^2/D` against
 :math:`\\Delta/L` at a few thicknesses, under the paper's criterion (the jump
 of the inner layer's energy density at ``s1``) and under the energy release
 rate along the peeling path. Forty points per curve keep this fast; the

@@ -2,7 +2,7 @@
 Opening paths and their outcome (Figure 5)
 ==========================================
 
-A loop imposed at :math:`(\\Delta_0/L_0, G_c L_0^2/K)` below the limiting
+A loop imposed at :math:`(\\Delta_0/L_0, G_c L_0^2/D)` below the limiting
 curve peels from the outer tip of its overlap. After an overhang ``x`` it sits
 at :math:`((\\delta_0 - x)/(1 - x), \\gamma_0 (1 - x)^2)`, a path of the
 family :math:`\\gamma (1 - \\delta)^2 = \\mathrm{const}`. ``classify`` follows
@@ -59,6 +59,6 @@ for (d0, g0), o in zip(imposed, outcomes):
 ax.set_yscale("log")
 ax.set_xlim(0, 0.5)
 ax.set_xlabel(r"$\Delta/L$")
-ax.set_ylabel(r"$G_c L^2/K$")
+ax.set_ylabel(r"$G_c L^2/D$")
 ax.legend(fontsize=8, loc="upper left")
 fig.tight_layout()
