@@ -84,3 +84,10 @@ def test_no_false_warning_at_zero_thickness(capsys):
     assert main(["classify", "--delta0", "0.1", "--gamma0", "20"]) == 0
     out = capsys.readouterr().out
     assert "overhang" in out and "WARNING" not in out
+
+
+def test_an_unwritable_cache_is_not_announced_as_cached(tmp_path):
+    from atl_ocp.ocp.cache import _writable
+
+    (tmp_path / "afile").write_text("x")
+    assert _writable(tmp_path / "cache" / "casadi") and not _writable(tmp_path / "afile" / "casadi")

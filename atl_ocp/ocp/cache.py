@@ -73,6 +73,20 @@ def cache_directory() -> Path:
     return root / "atl_ocp" / "casadi"
 
 
+def _writable(directory: Path) -> bool:
+    """Whether a file can be made in the cache directory (made if missing, as caching would)."""
+    import tempfile
+
+    try:
+        directory.mkdir(parents=True, exist_ok=True)
+        fd, probe = tempfile.mkstemp(prefix=".atl-write-check-", dir=directory)
+        os.close(fd)
+        os.unlink(probe)
+    except OSError:
+        return False
+    return True
+
+
 @functools.lru_cache(maxsize=1)
 def source_fingerprint() -> str:
     """SHA-256 (16 hex digits) of the source files of :data:`SOURCE_PACKAGES`.
@@ -333,7 +347,9 @@ class FunctionSet:
             def build_and_note() -> ca.Function:
                 if not self.built:
                     off = os.environ.get("ATL_OCP_NO_CACHE", "") not in ("", "0")
-                    where = "caching is off (ATL_OCP_NO_CACHE)" if off else f"cached in {cache_directory()} for later runs"
+                    where = "caching is off (ATL_OCP_NO_CACHE)" if off else (
+                        f"cached in {cache_directory()} for later runs" if _writable(cache_directory()) else
+                        f"not cached: {cache_directory()} cannot be written, so every run builds them")
                     _announce(f"building the CasADi functions of {self.label} (first use with this code; {where})")
                 self.built.append(name)
                 return build()
