@@ -164,13 +164,15 @@ def plot_image_comparison(
     title = (f"length {cl.length_px:.0f} px, thickness {cl.thickness_px:.1f} px, "
              f"overlap fraction {cl.overlap_fraction:.3f} ({DELTA} estimate {cl.delta_estimate:.3f})")
     if comparison is not None:
-        title += (f"; model {DELTA} = {comparison.delta:g}, {TAU} = {comparison.tau:g}: "
-                  f"distance {comparison.distance:.2e} L rms")
+        title += f"; model {DELTA} = {comparison.delta:g}, {TAU} = {comparison.tau:g}"
+        if fit is None or not np.isfinite(fit.delta):  # with a fit, its own distance (the one printed) is shown
+            title += f": distance {comparison.distance:.2e} L rms"
         if solution is not None:
             title += f", {GAMMA} = {solution.gamma_paper:.3f} (paper)"
     if fit is not None and np.isfinite(fit.delta):
         title += (f"\nfit: {DELTA} = {fit.delta:.4f} +- {fit.delta_std:.4f}, {TAU} = {fit.tau:.4f} +- "
-                  f"{fit.tau_std:.4f}, overhang = {fit.overhang:.4f} +- {fit.overhang_std:.4f}; {fit.verdict}"
+                  f"{fit.tau_std:.4f}, overhang = {fit.overhang:.4f} +- {fit.overhang_std:.4f}, distance "
+                  f"{fit.distance:.2e} L rms; {fit.verdict}"
                   + (f" ({fit.reason})" if fit.reason else ""))
     fig.suptitle(title, fontsize=9)
     fig.tight_layout()
