@@ -75,8 +75,11 @@ def _flag_contact(ax, sol: LoopSolution) -> None:
     """Mark a shape whose single layer touches the overlap or itself as non-physical."""
     contact = getattr(sol, "contact", None)
     if contact is not None and not contact.physical:
-        ax.text(0.5, 0.02, "NON-PHYSICAL: " + contact.reason, transform=ax.transAxes, ha="center", va="bottom",
-                fontsize=7, color="red", wrap=True)
+        # under the axes, not over the drawing (the reason can be long: wrapped to the panel's width)
+        import textwrap
+
+        ax.text(0.5, -0.2, "\n".join(textwrap.wrap("NON-PHYSICAL: " + contact.reason, 60)), transform=ax.transAxes,
+                ha="center", va="top", fontsize=7, color="red")
 
 
 def plot_loops(solutions: Sequence[LoopSolution], path: str, *, ncols: int = 3) -> None:
@@ -101,9 +104,11 @@ def plot_loops(solutions: Sequence[LoopSolution], path: str, *, ncols: int = 3) 
         else:
             ax.axis("off")
     handles, labels = axes.flat[0].get_legend_handles_labels()
-    fig.legend(handles, labels, loc="lower center", ncol=len(labels), fontsize=8, frameon=False)
-    fig.tight_layout(rect=(0, 0.05, 1, 1))
+    fig.tight_layout()
+    # below the panels, in as many rows as the figure's width needs (one panel: two entries a row)
+    fig.legend(handles, labels, loc="upper center", bbox_to_anchor=(0.5, 0.0), ncol=max(1, min(len(labels), 2 * ncols)),
+               fontsize=8, frameon=False)
     try:
-        atomic_save(path, lambda p: fig.savefig(p, dpi=130))
+        atomic_save(path, lambda p: fig.savefig(p, dpi=130, bbox_inches="tight"))
     finally:
         plt.close(fig)
