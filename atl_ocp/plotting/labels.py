@@ -84,9 +84,10 @@ def _plain_tick(value: float, _pos=None) -> str:
 def log_axis(ax: Axes, which: str = "y") -> None:
     """Make an axis of ``ax`` logarithmic with plain-text tick labels.
 
-    The decades are labelled ``10``, ``100``, ...; the minor ticks (2 to 9
-    times a decade) are labelled where matplotlib's own log formatter would
-    label them (an axis of about a decade or less), in plain text too.
+    The decades are labelled ``10``, ``100``, ...; of the minor ticks (2 to 9
+    times a decade) those at 2 and 5 times a decade are labelled too, in
+    plain text, when the axis spans at most three decades (the state space
+    spans two: with its decades alone it showed two numbers).
 
     Parameters
     ----------
@@ -95,6 +96,8 @@ def log_axis(ax: Axes, which: str = "y") -> None:
     which : {"x", "y"}
         The axis.
     """
+    import math
+
     from matplotlib.ticker import FuncFormatter, LogFormatter
 
     if which not in ("x", "y"):
@@ -103,9 +106,13 @@ def log_axis(ax: Axes, which: str = "y") -> None:
     (ax.set_yscale if which == "y" else ax.set_xscale)("log")
     axis.set_major_formatter(FuncFormatter(_plain_tick))
 
-    class _Minor(LogFormatter):  # matplotlib's choice of which minor ticks to label, in plain text
+    class _Minor(LogFormatter):  # 2 and 5 times a decade on an axis of at most three decades, in plain text
         def __call__(self, x, pos=None):
-            return _plain_tick(x) if super().__call__(x, pos) else ""
+            lo, hi = sorted(axis.get_view_interval())
+            if not (x > 0 and lo > 0 and math.log10(hi / lo) <= 3.0):
+                return _plain_tick(x) if super().__call__(x, pos) else ""
+            m = x / 10.0 ** math.floor(math.log10(x) + 1e-12)
+            return _plain_tick(x) if min(abs(m - 2.0), abs(m - 5.0)) < 1e-6 else ""
 
     axis.set_minor_formatter(_Minor(labelOnlyBase=False))
 
