@@ -10,6 +10,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+import textwrap  # noqa: E402
+
 from atl_ocp.io import atomic_save  # noqa: E402
 from atl_ocp.solving.racquet import RacquetSolution  # noqa: E402
 
@@ -112,6 +114,8 @@ def draw_racquets(ax: Axes, solutions: Sequence[RacquetSolution], *, scale: floa
             x0 += scale * (0.5 * (solutions[i - 1].c_outer + sol.c_outer) + 0.35)
         label = labels[i] if labels else (f"t/ell = {sol.tau:g}: W/ell = {sol.c:.4f} (centreline), "
                                           f"{sol.c_outer:.4f} (outer)")
+        # wrapped to about the axes' width: a long line made the figure mostly white beside the racquet
+        label = "\n".join(textwrap.wrap(label, max(30, 26 * len(solutions))))
         draw_racquet(ax, sol, scale=scale, x0=x0, colour=colours[i % len(colours)], label=label)
     ax.set_aspect("equal")
     ax.set_xlabel(f"x ({unit})")
