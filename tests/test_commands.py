@@ -5,7 +5,8 @@ Commands are taken from README.md (its bash fences and its table of commands), d
 code fences; a synopsis is written ``usage: atl ...`` and not run). The commands of one page run in the order
 written, in one scratch directory holding the pages' example files under ``docs/``, so that a page may render
 a photograph and then read it. Where a page shows a command's output, every number of it with five or more
-significant digits must appear in what the command prints (times and other short numbers are not compared).
+significant digits must be printed by the command, to the digits shown (and at least 1e-9 relative; times and
+other short numbers are not compared).
 
 Commands that take more than a few seconds (fits of photographs, tracking, the fold curve, the twisted curve
 with thickness, gamma_c tables) run in the slow test only.
@@ -122,6 +123,15 @@ def key_numbers(expected: str) -> list[str]:
 _RAN: set = set()
 
 
+def _tolerance(token: str) -> float:
+    """Half a unit of the last digit shown, but at least 1e-9 relative (full-precision JSON digits differ
+    from run to run in the last few places: the solver's tolerance, not the model)."""
+    mant = re.sub(r"[eE].*$", "", token)
+    exp = int(token[len(mant) + 1:]) if len(token) > len(mant) else 0
+    decimals = len(mant.split(".")[1]) if "." in mant else 0
+    return max(0.5 * 10.0 ** (exp - decimals), 1e-9 * abs(float(token)))
+
+
 def _run_page(source: str, tmp_path: Path, monkeypatch, capsys, slow: bool) -> None:
     (tmp_path / "docs").mkdir()
     for example in ("example_experiments.csv", "example_states.csv"):
@@ -135,7 +145,8 @@ def _run_page(source: str, tmp_path: Path, monkeypatch, capsys, slow: bool) -> N
         code = main(shlex.split(cmd)[1:])
         out, err = capsys.readouterr()
         assert code == 0, f"{source}: `{cmd}` exited {code}: {err.strip()[-500:]}"
-        missing = [n for n in key_numbers(expected) if n not in out]
+        printed = [float(t) for t in _NUMBER.findall(out)]
+        missing = [n for n in key_numbers(expected) if not any(abs(v - float(n)) <= _tolerance(n) for v in printed)]
         assert not missing, f"{source}: `{cmd}` does not print {missing[:8]} (shown on the page); it printed:\n{out}"
         _RAN.add(cmd)
 
