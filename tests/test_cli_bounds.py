@@ -91,3 +91,27 @@ def test_an_unwritable_cache_is_not_announced_as_cached(tmp_path):
 
     (tmp_path / "afile").write_text("x")
     assert _writable(tmp_path / "cache" / "casadi") and not _writable(tmp_path / "afile" / "casadi")
+
+
+def test_cache_command_removes_only_its_own_files(tmp_path, monkeypatch, capsys):
+    import json
+    import os
+    import time
+
+    monkeypatch.setenv("ATL_OCP_CACHE", str(tmp_path))
+    monkeypatch.delenv("ATL_OCP_CACHE_DIR", raising=False)
+    d = tmp_path / "casadi"
+    d.mkdir()
+    for k in range(3):
+        f = d / f"f{k}.casadi"
+        f.write_bytes(b"x" * 400_000)
+        os.utime(f, (time.time() - 100 * (3 - k), time.time() - 100 * (3 - k)))  # f0 least recently used
+    (tmp_path / "gamma_c_paper.json").write_text("{}")
+    (d / "notes.txt").write_text("mine")
+    assert main(["cache", "--json"]) == 0
+    info = json.loads(capsys.readouterr().out)
+    assert info["casadi"]["files"] == 3 and info["tables"]["files"] == 1
+    assert main(["cache", "prune", "--max-mb", "1", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["removed"] == 1 and not (d / "f0.casadi").exists()
+    assert main(["cache", "clear"]) == 0
+    assert sorted(p.name for p in d.iterdir()) == ["notes.txt"] and not (tmp_path / "gamma_c_paper.json").exists()

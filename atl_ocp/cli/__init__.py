@@ -27,7 +27,7 @@ __all__ = ["main", "build_parser", "COMMANDS", "UsageError", "limit_blas_threads
 
 #: Command modules under atl_ocp.cli, in the order shown in --help.
 COMMANDS: tuple[str, ...] = ("solve", "demo", "classify", "gc", "racquet", "paths", "check", "curve", "image",
-                             "track", "render")
+                             "track", "render", "cache")
 
 
 #: Default wall-time limit of one command (s).
