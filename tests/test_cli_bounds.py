@@ -115,3 +115,20 @@ def test_cache_command_removes_only_its_own_files(tmp_path, monkeypatch, capsys)
     assert json.loads(capsys.readouterr().out)["removed"] == 1 and not (d / "f0.casadi").exists()
     assert main(["cache", "clear"]) == 0
     assert sorted(p.name for p in d.iterdir()) == ["notes.txt"] and not (tmp_path / "gamma_c_paper.json").exists()
+
+
+def test_fold_curve_csv(tmp_path):
+    import csv
+    import types
+
+    from atl_ocp.cli.curve import _write_fold_csv
+    from atl_ocp.ocp.collocation import Mesh
+
+    a = np.array
+    fold = types.SimpleNamespace(delta=a([0.47, 0.48]), tau=a([0.021, 0.03]), gamma=a([900.0, 950.0]), s1=a([0.4, 0.41]),
+                                 s2=a([0.5, 0.51]), H_C=a([1.0, 2.0]), beyond_cap=a([False, True]),
+                                 residual=a([1e-12, 2e-12]), intervals=a([12, 24]), mesh=Mesh(), end="a cusp")
+    _write_fold_csv(fold, tmp_path / "f.csv")
+    rows = list(csv.DictReader(line for line in (tmp_path / "f.csv").open() if not line.startswith("#")))
+    assert [float(r["delta"]) for r in rows] == [0.47, 0.48] and rows[1]["beyond_cap"] == "True"
+    assert "ends: a cusp" in (tmp_path / "f.csv").read_text()

@@ -50,12 +50,34 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--no-plot", action="store_true",
                    help="no figure (and no second process for it): the CSV and the summary only, for scripted use")
+    p.add_argument("--fold-out", metavar="CSV", default="fold_curve.csv",
+                   help="with --folds: the fold curve's CSV (default fold_curve.csv)")
     p.add_argument("--folds", action="store_true",
                    help="also trace the fold curve in (delta, tau) from tau=0.021 to where it ends and draw it in "
                         "the figure (a minute or two on 2 cores: 106 s measured with the load average near 4)")
     add_mesh_arguments(p)
     add_twisted_arguments(p)
     p.set_defaults(func=run)
+
+
+def _write_fold_csv(fold, path: str) -> None:
+    """The fold curve as CSV: a commented header (units, mesh, why it ends), then one row per fold point."""
+    import io
+
+    from atl_ocp.io import atomic_write_text
+
+    buf = io.StringIO()
+    buf.write("# fold curve of the loop in (delta, tau): at thickness tau the family turns back at delta\n")
+    buf.write("# delta = Delta/L, tau = t/L, gamma = G_c L^2/D (paper criterion), s1, s2 (units of L), H_C (K/L^2)\n")
+    buf.write(f"# mesh {fold.mesh.intervals} x {fold.mesh.degree} {fold.mesh.scheme} (refined along the curve: "
+              f"column intervals); ends: {fold.end}\n")
+    buf.write("delta,tau,gamma,s1,s2,H_C,beyond_cap,residual,intervals\n")
+    for k in range(len(fold.delta)):
+        buf.write(",".join([repr(float(fold.delta[k])), repr(float(fold.tau[k])), repr(float(fold.gamma[k])),
+                            repr(float(fold.s1[k])), repr(float(fold.s2[k])), repr(float(fold.H_C[k])),
+                            str(bool(fold.beyond_cap[k])), repr(float(fold.residual[k])), str(int(fold.intervals[k]))])
+                  + "\n")
+    atomic_write_text(path, buf.getvalue())
 
 
 class _NoBar:
@@ -178,6 +200,8 @@ def _run(args: argparse.Namespace, figure) -> int:
     check_output_path(args.out)
     if args.plot is not None:
         check_output_path(args.plot, figure=True)
+    if args.folds:
+        check_output_path(args.fold_out)
     experiments = None
     if args.data:
         from atl_ocp.statespace.experiments import read_experiments
@@ -221,6 +245,8 @@ def _run(args: argparse.Namespace, figure) -> int:
         figure.draw("plot_state_space", [CurveView.of(c) for c in curves], args.plot, experiments=experiments,
                     fold_curve=None if fold is None else FoldCurveView.of(fold))
     write_curves_csv(curves, args.out)
+    if fold is not None:
+        _write_fold_csv(fold, args.fold_out)
     physical = [_first_unphysical(checked.get((c.tau, c.criterion))) for c in curves]  # while it is drawn
     if figure is not None:
         figure.wait()
@@ -239,7 +265,7 @@ def _run(args: argparse.Namespace, figure) -> int:
         cusps = ", ".join(f"{t:.6g}" for t in fold.turning_tau) or "none"
         print(f"fold curve: {len(fold)} points, tau {fold.tau.min():.6g} to {fold.tau.max():.6g}, "
               f"delta {fold.delta.min():.6g} to {fold.delta.max():.6g}; cusps at tau {cusps}; ends: {fold.end} "
-              f"({fold.elapsed:.1f} s)")
+              f"({fold.elapsed:.1f} s); fold curve: {args.fold_out}")
     print(f"total wall time {wall:.2f} s ({args.jobs} process{'es' if args.jobs > 1 else ''}); "
           f"curves: {args.out}" + (f"; figure: {args.plot}" if args.plot else "; no figure (--no-plot)")
           + (f"; {len(experiments)} experimental points" if experiments else ""))
