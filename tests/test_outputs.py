@@ -192,3 +192,25 @@ def test_the_help_says_what_a_signal_does():
     from atl_ocp.cli.interrupt import STATUS
 
     assert STATUS == {signal.SIGINT: 130, signal.SIGTERM: 143, signal.SIGHUP: 129}
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="signals")
+def test_an_interrupted_video_leaves_no_temporary_file(tmp_path):
+    """SIGTERM while a video is being encoded: status 143, no video and no hidden temporary file."""
+    pytest.importorskip("av")
+    p = subprocess.Popen([sys.executable, "-m", "atl_ocp.cli", "render", "opening.mkv", "--delta", "0.3", "--tau", "0.012",
+                          "--frames", "400", "--to-delta", "0.12", "--px-per-L", "600"],
+                         cwd=tmp_path, env=ENV, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.monotonic() + 60
+        while time.monotonic() < deadline and not [f for f in tmp_path.iterdir() if f.name.startswith(".opening")]:
+            time.sleep(0.05)
+        assert [f for f in tmp_path.iterdir() if f.name.startswith(".opening")], "the temporary file never appeared"
+        time.sleep(0.5)
+        p.send_signal(signal.SIGTERM)
+        _, err = p.communicate(timeout=30)
+    finally:
+        if p.poll() is None:
+            p.kill()
+    assert p.returncode == 143, err
+    assert list(tmp_path.iterdir()) == []
