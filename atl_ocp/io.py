@@ -29,7 +29,7 @@ from pathlib import Path
 from typing import Callable, Iterator
 
 __all__ = ["atomic_path", "atomic_write_text", "atomic_save", "check_output_path", "check_distinct", "claiming",
-           "remove_temporaries", "FIGURE_FORMATS"]
+           "remove_temporaries", "stale_temporaries", "claimed_outputs", "FIGURE_FORMATS"]
 
 #: File name extensions accepted for figures (formats matplotlib writes).
 FIGURE_FORMATS: tuple[str, ...] = ("png", "pdf", "svg", "svgz", "eps", "ps", "jpg", "jpeg", "tif", "tiff", "webp", "pgf")
@@ -179,9 +179,18 @@ def check_distinct(*paths: str | os.PathLike | None) -> None:
 
 
 def _lock_dir() -> Path:
+    """This user's directory of lock files (``$XDG_RUNTIME_DIR`` or the temporary directory).
+
+    Raises OSError if it is not this user's own, private directory (someone else made it: no lock
+    rather than another user's lock files).
+    """
     uid = os.geteuid() if hasattr(os, "geteuid") else 0
-    d = Path(tempfile.gettempdir()) / f"atl_ocp-locks-{uid}"
+    base = os.environ.get("XDG_RUNTIME_DIR") or tempfile.gettempdir()
+    d = Path(base) / f"atl_ocp-locks-{uid}"
     d.mkdir(mode=0o700, exist_ok=True)
+    st = os.lstat(d)
+    if not stat.S_ISDIR(st.st_mode) or (hasattr(os, "geteuid") and st.st_uid != uid) or st.st_mode & 0o022:
+        raise PermissionError(f"{d} is not this user's private directory")
     return d
 
 
