@@ -28,7 +28,7 @@ import tempfile
 from pathlib import Path
 from typing import Callable, Iterator
 
-__all__ = ["atomic_path", "atomic_write_text", "atomic_save", "check_output_path", "check_distinct", "claiming",
+__all__ = ["atomic_path", "atomic_write_text", "atomic_save", "check_output_path", "claiming",
            "remove_temporaries", "stale_temporaries", "claimed_outputs", "FIGURE_FORMATS"]
 
 #: File name extensions accepted for figures (formats matplotlib writes).
@@ -151,31 +151,6 @@ def check_output_path(path: str | os.PathLike, *, figure: bool = False, claim: b
 
 def _key(real: Path) -> str:
     return os.path.normcase(os.path.realpath(real))
-
-
-def check_distinct(*paths: str | os.PathLike | None) -> None:
-    """Refuse two outputs of one command that are the same file (``None`` entries are skipped).
-
-    Parameters
-    ----------
-    *paths : str or path-like or None
-        The command's outputs.
-
-    Raises
-    ------
-    ValueError
-        If two of them name the same file (also through a link or ``..``).
-    """
-    seen: dict[str, str] = {}
-    for p in paths:
-        if p is None:
-            continue
-        text = os.fspath(p)
-        key = _key(Path(text))
-        if key in seen:
-            raise ValueError(f"cannot write {_short(text)}: it is the same file as another output of this command "
-                             f"({_short(seen[key])}); give each output its own name")
-        seen[key] = text
 
 
 def _lock_dir() -> Path:
