@@ -10,7 +10,7 @@ noted exception again. Without such handlers (library use) nothing changes.
 
 from __future__ import annotations
 
-__all__ = ["TimeLimitExceeded", "note", "check", "clear"]
+__all__ = ["TimeLimitExceeded", "note", "check", "clear", "die_with_parent"]
 
 
 class TimeLimitExceeded(Exception):
@@ -46,3 +46,25 @@ def check() -> None:
     """
     if _noted[0] is not None:
         raise _noted[0]()
+
+
+def die_with_parent() -> None:
+    """In a worker process: be sent SIGTERM when the process that started it ends, however it ends.
+
+    Linux's ``PR_SET_PDEATHSIG``; nothing elsewhere. Passed as the ``initializer`` of the package's
+    process pools, so that their workers cannot outlive a command killed by SIGKILL (a worker
+    waiting on its queue's lock does not notice that its parent is gone).
+    """
+    import os
+    import signal
+    import sys
+
+    if sys.platform.startswith("linux"):
+        try:
+            import ctypes
+
+            ctypes.CDLL(None, use_errno=True).prctl(1, int(signal.SIGTERM))
+        except (OSError, AttributeError):
+            return
+        if os.getppid() == 1:  # the parent ended before the line above
+            os._exit(0)

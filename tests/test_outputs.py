@@ -158,9 +158,12 @@ def _children(pid: int) -> list[int]:
 
 
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
-@pytest.mark.parametrize("signum, status", [(signal.SIGTERM, 143), (signal.SIGINT, 130)])
+@pytest.mark.parametrize("signum, status", [(signal.SIGTERM, 143), (signal.SIGINT, 130),
+                                            (signal.SIGKILL, -signal.SIGKILL)])
 def test_a_signal_ends_the_command_with_its_workers(signum, status, tmp_path):
-    """SIGTERM (or Ctrl-C) on ``atl curve --jobs 2``: its status, one line, every process gone, nothing written."""
+    """SIGTERM (or Ctrl-C) on ``atl curve --jobs 2``: its status, one line, every process gone, nothing written.
+
+    SIGKILL cannot be handled: the workers still end (they get SIGTERM when their parent dies)."""
     mark = f"ATL_TEST_MARK={uuid.uuid4().hex}"
     env = dict(ENV, ATL_TEST_MARK=mark.split("=", 1)[1])
     p = subprocess.Popen([sys.executable, "-m", "atl_ocp.cli", "curve", "--tau", "0", "0.03", "0.05", "0.07",
@@ -178,9 +181,10 @@ def test_a_signal_ends_the_command_with_its_workers(signum, status, tmp_path):
         if p.poll() is None:
             p.kill()
     assert p.returncode == status, err
-    lines = [x for x in err.strip().splitlines() if not x.startswith("atl_ocp: building")]
-    assert len(lines) == 1 and "Traceback" not in err and "leaked" not in err, err
-    time.sleep(0.5)
+    if signum != signal.SIGKILL:
+        lines = [x for x in err.strip().splitlines() if not x.startswith("atl_ocp: building")]
+        assert len(lines) == 1 and "Traceback" not in err and "leaked" not in err, err
+    time.sleep(0.5 if signum != signal.SIGKILL else 3.0)
     left = _processes_marked(mark)
     for pid in left:  # never leave them behind, even when the test fails
         os.kill(pid, signal.SIGKILL)

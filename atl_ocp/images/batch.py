@@ -197,7 +197,10 @@ def fit_many(
         import multiprocessing as mp
         from concurrent.futures import ProcessPoolExecutor, as_completed
 
-        with ProcessPoolExecutor(max_workers=int(jobs), mp_context=mp.get_context("spawn")) as pool:
+        from atl_ocp.interrupts import die_with_parent
+
+        with ProcessPoolExecutor(max_workers=int(jobs), mp_context=mp.get_context("spawn"),
+                                 initializer=die_with_parent) as pool:
             futures = {pool.submit(_worker, (f, opts)): f for f in files}
             for fut in as_completed(futures):
                 rows[futures[fut]] = fut.result()

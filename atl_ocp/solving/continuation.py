@@ -489,7 +489,9 @@ def trace_limit_curves(
 
     results: dict[int, LimitCurve] = {}
     ctx = mp.get_context("spawn")  # a fresh interpreter: no state inherited from the caller
-    with ProcessPoolExecutor(max_workers=min(jobs, len(taus)), mp_context=ctx) as pool:
+    from atl_ocp.interrupts import die_with_parent
+
+    with ProcessPoolExecutor(max_workers=min(jobs, len(taus)), mp_context=ctx, initializer=die_with_parent) as pool:
         futures = {pool.submit(_trace_one, (t, kwargs)): i for i, t in enumerate(taus)}
         for fut in as_completed(futures):
             c = fut.result()
