@@ -123,3 +123,26 @@ def test_paths_reads_G_c_in_J_per_m2(loop, tmp_path, capsys):
     assert main(["paths", str(f), "--youngs", str(E), "--poisson", str(NU), "--gc", repr(loop.G_c), "--json"]) == 0
     rec = json.loads(capsys.readouterr().out.splitlines()[0])
     assert rec["gamma0"] == pytest.approx(loop.gamma_c, rel=1e-12)
+
+
+def test_track_frames_own_length_and_bounds(loop, monkeypatch):
+    """atl track: each frame's G_c at its own length; a frame after which the loop still peels is an upper bound."""
+    import atl_ocp.images.batch as batch
+
+    sol = solve_loop(DMIN / L, T / L)
+    sizes = iter([1000.0, 900.0, 800.0, 800.0])
+
+    def fake_fit_photo(name, opts, image=None):
+        fit = SimpleNamespace(solution=sol, delta=DMIN / L, tau=T / L, covariance_delta_tau=np.zeros((2, 2)),
+                              mesh=sol.mesh, tolerance=sol.tolerance, has_overhang=True, verdict="good", reason="",
+                              delta_std=0.0, tau_std=0.0, overhang=0.01, overhang_std=0.0, distance=0.0,
+                              L_px=next(sizes))
+        return batch.fit_row(fit, None, str(name), None), None, fit, None
+
+    monkeypatch.setattr(batch, "fit_photo", fake_fit_photo)
+    physics = dict(length=L, thickness=T, width=W, youngs_modulus=E, poisson_ratio=NU, criterion="paper")
+    tr = batch.track(["f0", "f1", "f2", "f3"], {"physics": physics})
+    g = [r["G_c"] for r in tr.rows]
+    for k, scale in enumerate((1.0, 0.9, 0.8, 0.8)):  # one gamma_c, so G_c grows as 1/L^2 of the frame's own L
+        assert g[k] == pytest.approx(loop.G_c / scale**2, rel=1e-12)
+    assert [r["bound"] for r in tr.rows] == ["upper", "upper", "equal", "equal"]

@@ -307,7 +307,10 @@ def track(
     options : dict, optional
         As for :func:`fit_photo`; its ``physics["length"]`` (and its error)
         is the first fitted frame's L, and each frame's G_c uses its own length
-        ``L_first L_px/L_px_first`` (the strip peels, the camera is fixed).
+        ``L_first L_px/L_px_first`` (the strip peels, the camera is fixed). A
+        frame after which the loop peels further gets ``bound = "upper"``: it was
+        still opening, below the limiting curve, so G_c is at most its value;
+        only a settled frame (with an overhang: ``"equal"``) gives G_c.
     progress : callable, optional
         Called with 1 after each frame.
 
@@ -346,6 +349,12 @@ def track(
     x = 1.0 - L_px / L_px[first]
     if physics:
         rows = [_frame_adhesion(rows[k], results[k], physics, 1.0 - x[k]) for k in range(len(rows))]
+        # a frame after which the loop still peels was not in equilibrium: its gamma was below gamma_c there,
+        # so G_c is at most the value read (only a settled frame, such as the last, gives it)
+        later = np.maximum.accumulate(np.where(np.isfinite(x), x, -np.inf)[::-1])[::-1]
+        for k, row in enumerate(rows):
+            if row.get("G_c") is not None and k + 1 < len(rows) and later[k + 1] > x[k] + PEEL_TOLERANCE:
+                rows[k] = {**row, "bound": "upper"}
     d1 = delta[first]
     return Track(files=tuple(names), rows=tuple(rows), L_px=L_px, x=x, delta=delta,
                  overhang=ell, delta_path=(d1 - x) / (1.0 - x))
