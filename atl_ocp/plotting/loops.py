@@ -75,11 +75,9 @@ def _flag_contact(ax, sol: LoopSolution) -> None:
     """Mark a shape whose single layer touches the overlap or itself as non-physical."""
     contact = getattr(sol, "contact", None)
     if contact is not None and not contact.physical:
-        # under the axes, not over the drawing (the reason can be long: wrapped to the panel's width)
-        import textwrap
-
-        ax.text(0.5, -0.2, "\n".join(textwrap.wrap("NON-PHYSICAL: " + contact.reason, 60)), transform=ax.transAxes,
-                ha="center", va="top", fontsize=7, color="red")
+        # under the axes, not over the drawing (a long reason is wrapped by matplotlib when drawn)
+        ax.text(0.5, -0.2, "NON-PHYSICAL: " + contact.reason, transform=ax.transAxes, ha="center", va="top",
+                fontsize=7, color="red", wrap=True)
 
 
 def plot_loops(solutions: Sequence[LoopSolution], path: str, *, ncols: int = 3) -> None:

@@ -69,7 +69,8 @@ def plot_track(tr: Track, gamma0: float, tau0: float, path: str, limiting: tuple
     ax.plot(frames[ok], tr.delta[ok], "s-", color="k", ms=3, label=DELTA)
     ax.set_xlabel("frame")
     ax.legend(fontsize=8)
-    fig.suptitle(f"{ok.sum()} of {len(rows)} frames fitted; largest $|\delta - \delta_{{path}}|$ = {tr.path_error:.4f}",
+    fig.suptitle(f"{ok.sum()} of {len(rows)} frames fitted; largest " + r"$|\delta - \delta_{path}|$"
+                 + f" = {tr.path_error:.4f}",
                  fontsize=9)
     fig.tight_layout()
     try:
