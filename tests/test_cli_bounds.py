@@ -29,7 +29,7 @@ def test_refused_in_one_line(argv, needle, tmp_path, monkeypatch, capsys):
     monkeypatch.chdir(tmp_path)
     if argv[0] == "image":
         from atl_ocp.images.render import render_loop
-        from atl_ocp.solving.solve import solve_loop
+        from atl_ocp.solving.loop.solve import solve_loop
         from skimage import io
 
         r = render_loop(solve_loop(0.2, 0.015), px_per_L=800)

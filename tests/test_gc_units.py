@@ -18,7 +18,7 @@ import pytest
 
 from atl_ocp.cli import main
 from atl_ocp.solving.racquet import solve_racquet
-from atl_ocp.solving.solve import solve_loop
+from atl_ocp.solving.loop.solve import solve_loop
 from atl_ocp.statespace.adhesion import adhesion_energy, plate_stiffness, racquet_measurement
 
 L, T, W, E, NU, DMIN = 0.1, 5e-4, 0.01, 1e6, 0.5, 0.004

@@ -131,7 +131,7 @@ def photo_adhesion(
     sig = {"length": check_std("length_std", length_std), "thickness": check_std("thickness_std", thickness_std),
            "width": check_std("width_std", width_std), "youngs_modulus": check_std("youngs_modulus_std", youngs_modulus_std),
            "poisson_ratio": check_std("poisson_ratio_std", poisson_ratio_std)}
-    from atl_ocp.solving.solve import TAU_MAX
+    from atl_ocp.solving.loop.solve import TAU_MAX
 
     if t / L > TAU_MAX:  # no strip this thick is a loop of the model, whatever the photograph says
         raise ValueError(f"thickness/length must be at most {TAU_MAX:g}, got t/L = {t / L:.6g}")

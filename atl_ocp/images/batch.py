@@ -124,7 +124,7 @@ def fit_photo(
     from atl_ocp.images.adhesion import photo_adhesion
     from atl_ocp.images.fit import fit
     from atl_ocp.images.reading import ImageError, extract_centreline, load_image
-    from atl_ocp.solving.solve import SolveError
+    from atl_ocp.solving.loop.solve import SolveError
 
     o = dict(options or {})
     physics = o.get("physics")
@@ -363,7 +363,7 @@ def track(
 def _frame_adhesion(row: dict, result, physics: dict, scale: float) -> dict:
     """The frame's row with G_c from its own length ``scale L_first`` (``scale = L_px/L_px_first``)."""
     from atl_ocp.images.adhesion import photo_adhesion
-    from atl_ocp.solving.solve import SolveError
+    from atl_ocp.solving.loop.solve import SolveError
 
     criterion = physics.get("criterion", "paper")
     if result is None or row["verdict"] == "failed" or row["delta"] is None or not math.isfinite(scale):

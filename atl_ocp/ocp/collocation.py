@@ -27,7 +27,7 @@ if TYPE_CHECKING:
 __all__ = ["Mesh", "PhaseGrid", "lagrange_basis", "check_grid"]
 
 
-#: Largest number of intervals of any Mesh (the solvers accept fewer: MAX_INTERVALS of atl_ocp.solving.inputs).
+#: Largest number of intervals of any Mesh (the solvers accept fewer: MAX_INTERVALS of atl_ocp.solving.loop.inputs).
 MESH_MAX_INTERVALS = 10_000
 
 
