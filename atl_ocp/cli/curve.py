@@ -35,8 +35,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help=f"thicknesses t/L in [0, 0.2], at most {MAX_TAUS} (default 0 0.03)")
     p.add_argument("--points", type=bounded_int(2, MAX_POINTS), default=200,
                    help=f"points per curve, 2 to {MAX_POINTS} (default 200)")
-    p.add_argument("--delta-min", type=bounded_float(1e-6, 0.5), default=0.001,
-                   help="first overlap, in [1e-6, 0.5) (default 0.001)")
+    p.add_argument("--delta-min", type=bounded_float(1e-6, 0.5), default=None,
+                   help="first overlap, in [1e-6, 0.5) (default 0.001; 0.02 for the twisted loop with thickness)")
     p.add_argument("--delta-max", type=bounded_float(1e-6, 0.5), default=None,
                    help="last overlap (default: the end of the family, found for each tau)")
     p.add_argument("--criterion", choices=("paper", "energy"), nargs="+", default=["paper"],
@@ -48,12 +48,59 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="worker processes, one tau per task, 1 to 16 (default 1; the physical check of the points "
                         "needs 1)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("--no-plot", action="store_true",
+                   help="no figure (and no second process for it): the CSV and the summary only, for scripted use")
+    p.add_argument("--fold-out", metavar="CSV", default="fold_curve.csv",
+                   help="with --folds: the fold curve's CSV (default fold_curve.csv)")
     p.add_argument("--folds", action="store_true",
-                   help="also trace the fold curve in (delta, tau) from tau=0.021 to where it ends (about 30 s) "
-                        "and draw it in the figure")
+                   help="also trace the fold curve in (delta, tau) from tau=0.021 to where it ends and draw it in "
+                        "the figure (a minute or two on 2 cores: 106 s measured with the load average near 4)")
     add_mesh_arguments(p)
     add_twisted_arguments(p)
     p.set_defaults(func=run)
+
+
+def _write_fold_csv(fold, path: str) -> None:
+    """The fold curve as CSV: a commented header (units, mesh, why it ends), then one row per fold point."""
+    import io
+
+    from atl_ocp.io import atomic_write_text
+
+    buf = io.StringIO()
+    buf.write("# fold curve of the loop in (delta, tau): at thickness tau the family turns back at delta\n")
+    buf.write("# delta = Delta/L, tau = t/L, gamma = G_c L^2/D (paper criterion), s1, s2 (units of L), H_C (K/L^2)\n")
+    buf.write(f"# mesh {fold.mesh.intervals} x {fold.mesh.degree} {fold.mesh.scheme} (refined along the curve: "
+              f"column intervals); ends: {fold.end}\n")
+    buf.write(f"# followed both ways from the fold at tau = {fold.tau[fold.start]:.6g} (row {fold.start + 1} of the "
+              f"table): the rows before it are towards thinner strips\n")
+    buf.write("delta,tau,gamma,s1,s2,H_C,beyond_cap,residual,intervals\n")
+    for k in range(len(fold.delta)):
+        buf.write(",".join([repr(float(fold.delta[k])), repr(float(fold.tau[k])), repr(float(fold.gamma[k])),
+                            repr(float(fold.s1[k])), repr(float(fold.s2[k])), repr(float(fold.H_C[k])),
+                            str(bool(fold.beyond_cap[k])), repr(float(fold.residual[k])), str(int(fold.intervals[k]))])
+                  + "\n")
+    atomic_write_text(path, buf.getvalue())
+
+
+class _NoBar:
+    """What the curve loop calls on a progress bar, doing nothing (tqdm is not even imported)."""
+
+    def update(self, n: int = 1) -> None:
+        pass
+
+    def set_postfix_str(self, text: str) -> None:
+        pass
+
+    def close(self) -> None:
+        pass
+
+
+def _progress(total: int, disable: bool):
+    if disable:
+        return _NoBar()
+    from tqdm import tqdm  # 0.055 s of imports (importlib.metadata): only for a terminal
+
+    return tqdm(total=total, file=sys.stderr, unit="pt", desc="atl curve")
 
 
 def _fmt_folds(c) -> str:
@@ -125,7 +172,9 @@ def run(args: argparse.Namespace) -> int:
         If ``--points`` is below 2, an overlap or thickness is out of range, or an
         output name or the experimental data is bad.
     """
-    if args.half_twists is not None:
+    if args.no_plot:
+        args.plot = None
+    if args.half_twists is not None or args.no_plot:
         return _run(args, None)
     from atl_ocp.cli.figure_process import FigureProcess
 
@@ -134,8 +183,6 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _run(args: argparse.Namespace, figure) -> int:
-    from tqdm import tqdm
-
     from atl_ocp.solving.loop.continuation import trace_limit_curve, trace_limit_curves, write_curves_csv
     from atl_ocp.solving.loop.solve import check_inputs
 
@@ -144,6 +191,8 @@ def _run(args: argparse.Namespace, figure) -> int:
     distinct_outputs(out=args.out, plot=args.plot, data=args.data)
     if check_twisted_arguments(args, plot=True):
         return run_twisted_curve(args, mesh_from_args(args), _DEFAULT_TAU)
+    if args.delta_min is None:
+        args.delta_min = 0.001
     for tau in args.tau:
         check_inputs(args.delta_min, tau)
         if args.delta_max is not None:
@@ -151,7 +200,10 @@ def _run(args: argparse.Namespace, figure) -> int:
     if args.delta_max is not None and not args.delta_max > args.delta_min:
         raise ValueError(f"--delta-max must be above --delta-min, got {args.delta_max:g} <= {args.delta_min:g}")
     check_output_path(args.out)
-    check_output_path(args.plot, figure=True)
+    if args.plot is not None:
+        check_output_path(args.plot, figure=True)
+    if args.folds:
+        check_output_path(args.fold_out)
     experiments = None
     if args.data:
         from atl_ocp.statespace.experiments import read_experiments
@@ -161,7 +213,7 @@ def _run(args: argparse.Namespace, figure) -> int:
     kw = dict(delta_min=args.delta_min, delta_max=args.delta_max, points=args.points, mesh=mesh)
 
     total = len(args.tau) * len(args.criterion) * args.points
-    bar = tqdm(total=total, file=sys.stderr, unit="pt", desc="atl curve", disable=args.no_progress or not sys.stderr.isatty())
+    bar = _progress(total, args.no_progress or not sys.stderr.isatty())
     t0 = time.perf_counter()
     curves = []
     checked: dict = {}  # (tau, criterion) -> solutions of the points, for the physical check
@@ -183,19 +235,23 @@ def _run(args: argparse.Namespace, figure) -> int:
     if args.folds:
         from atl_ocp.solving.loop.folds import trace_fold_curve
 
-        if not args.no_progress:
-            print("atl curve: tracing the fold curve in (delta, tau) from tau=0.021, both ways ...", file=sys.stderr,
-                  flush=True)
+        print("atl curve: tracing the fold curve in (delta, tau) both ways from tau = 0.021 (a minute or two) ...",
+              file=sys.stderr, flush=True)
+
         fold = trace_fold_curve(0.021, mesh=mesh)
     wall = time.perf_counter() - t0
 
     from atl_ocp.plotting.views import CurveView, FoldCurveView  # no matplotlib here: the worker imports it
 
-    figure.draw("plot_state_space", [CurveView.of(c) for c in curves], args.plot, experiments=experiments,
-                fold_curve=None if fold is None else FoldCurveView.of(fold))
-    write_curves_csv(curves, args.out, fold_curve=fold)
+    if figure is not None:
+        figure.draw("plot_state_space", [CurveView.of(c) for c in curves], args.plot, experiments=experiments,
+                    fold_curve=None if fold is None else FoldCurveView.of(fold))
+    write_curves_csv(curves, args.out)
+    if fold is not None:
+        _write_fold_csv(fold, args.fold_out)
     physical = [_first_unphysical(checked.get((c.tau, c.criterion))) for c in curves]  # while it is drawn
-    figure.wait()
+    if figure is not None:
+        figure.wait()
 
     print(f"{'tau':>6} {'criterion':>9} {'points':>6} {'gamma(delta_min)':>17} {'gamma(delta_end)':>17} "
           f"{'delta_end':>10} {'time s':>7}")
@@ -211,7 +267,8 @@ def _run(args: argparse.Namespace, figure) -> int:
         cusps = ", ".join(f"{t:.6g}" for t in fold.turning_tau) or "none"
         print(f"fold curve: {len(fold)} points, tau {fold.tau.min():.6g} to {fold.tau.max():.6g}, "
               f"delta {fold.delta.min():.6g} to {fold.delta.max():.6g}; cusps at tau {cusps}; ends: {fold.end} "
-              f"({fold.elapsed:.1f} s)")
+              f"({fold.elapsed:.1f} s); fold curve: {args.fold_out}")
     print(f"total wall time {wall:.2f} s ({args.jobs} process{'es' if args.jobs > 1 else ''}); "
-          f"curves: {args.out}; figure: {args.plot}" + (f"; {len(experiments)} experimental points" if experiments else ""))
+          f"curves: {args.out}" + (f"; figure: {args.plot}" if args.plot else "; no figure (--no-plot)")
+          + (f"; {len(experiments)} experimental points" if experiments else ""))
     return 0

@@ -5,12 +5,13 @@ from __future__ import annotations
 import argparse
 import json
 
-from .common import finite_float, positive_int
-from .image import PHYSICS, fit_options, progress_bar
+from .common import bounded_float, bounded_int
+from .image import MAX_SIGMA, MAX_WINDOW, MODULUS, PHYSICS, SI_LENGTH, fit_options, progress_bar
 
 
-#: Default bound on the number of frames fitted (a fit takes seconds).
+#: Default bound on the number of frames fitted (a fit takes seconds), and the largest --max-frames.
 MAX_FRAMES = 300
+LARGEST_MAX_FRAMES = 10_000
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -30,22 +31,31 @@ def register(sub: argparse._SubParsersAction) -> None:
                     "'video' (pip install 'atl_ocp[video]'), whose wheels bring their own FFmpeg. Writes delta, tau and the overhang per frame (--out) and the measured "
                     "path drawn over opening_path's prediction from the first frame (--plot), as the paper's Figure 5.")
     p.add_argument("frames", nargs="+", help="frames: image files, a directory, a quoted glob pattern, or one video file")
-    p.add_argument("--every", type=positive_int, default=1, help="fit every K-th frame, from the first (default 1)")
-    p.add_argument("--max-frames", type=positive_int, default=MAX_FRAMES,
-                   help=f"fit at most this many frames (after --every; default {MAX_FRAMES})")
+    p.add_argument("--every", type=bounded_int(1, 1_000_000), default=1,
+                   help="fit every K-th frame, from the first, K in [1, 1000000] (default 1)")
+    p.add_argument("--max-frames", type=bounded_int(1, LARGEST_MAX_FRAMES), default=MAX_FRAMES,
+                   help=f"fit at most this many frames, 1 to {LARGEST_MAX_FRAMES} (after --every; default {MAX_FRAMES})")
     p.add_argument("--out", metavar="CSV", help="table: frame, file, x, L_px, delta_path and the fit's columns")
     p.add_argument("--plot", metavar="PNG", help="measured path over the predicted one (delta, gamma) and delta(x)")
-    p.add_argument("--gamma", type=finite_float,
-                   help="imposed gamma0 = G_c L0^2/K of the first frame for the plot's state space (default: from the "
+    p.add_argument("--gamma", type=bounded_float(1e-6, 1e6, lo_open=False),
+                   help="imposed gamma0 = G_c L0^2/D of the first frame, in [1e-06, 1e+06] for the plot's state space (default: from the "
                         "strip's properties and G_c of the last frame if given, else gamma_c of the last frame)")
     for flag, _, text in PHYSICS:
-        p.add_argument(f"--{flag}", type=finite_float, help=text)
-        p.add_argument(f"--{flag}-std", type=finite_float, default=0.0, help=f"standard error of --{flag}")
+        if flag == "length":
+            text = "strip length inside the loop L (m) of the first fitted frame; each frame's own is L L_px/L_px_first"
+        lo, hi = {"youngs": MODULUS, "poisson": (-1.0, 0.5)}.get(flag, SI_LENGTH)
+        p.add_argument(f"--{flag}", type=bounded_float(lo, hi), help=f"{text}, in [{lo:g}, {hi:g}]")
+        p.add_argument(f"--{flag}-std", type=bounded_float(0.0, hi if hi > 0 else 1.0), default=0.0,
+                       help=f"standard error of --{flag}")
     p.add_argument("--criterion", choices=("paper", "energy"), default="paper", help="adhesion criterion (default paper)")
-    p.add_argument("--step", type=finite_float, default=1.0, help="centreline point spacing in pixels (default 1)")
-    p.add_argument("--smooth-window", type=positive_int, help="centreline moving average, points (default: auto)")
-    p.add_argument("--curvature-window", type=positive_int, help="curvature moving average, points (default: auto)")
-    p.add_argument("--sigma", type=finite_float, default=1.0, help="pre-blur in pixels (default 1)")
+    p.add_argument("--step", type=bounded_float(0.25, 100.0), default=1.0,
+                   help="centreline point spacing in pixels, in [0.25, 100] (default 1)")
+    p.add_argument("--smooth-window", type=bounded_int(1, MAX_WINDOW),
+                   help=f"centreline moving average, 1 to {MAX_WINDOW} points (default: auto)")
+    p.add_argument("--curvature-window", type=bounded_int(1, MAX_WINDOW),
+                   help=f"curvature moving average, 1 to {MAX_WINDOW} points (default: auto)")
+    p.add_argument("--sigma", type=bounded_float(0.0, MAX_SIGMA), default=1.0,
+                   help=f"pre-blur in pixels, in [0, {MAX_SIGMA:g}] (default 1)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=run, no_restarts=True, tau=None)
 
@@ -64,11 +74,11 @@ def track_csv(tr) -> str:
     import csv
     import io
 
-    from atl_ocp.images.batch import ROW_KEYS
+    from atl_ocp.images.batch import CSV_HEADER, ROW_KEYS
 
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
-    w.writerow(("frame", "x", "L_px", "delta_path") + ROW_KEYS)
+    w.writerow(("frame", "x", "L_px", "delta_path") + CSV_HEADER)
     for k, row in enumerate(tr.rows):
         vals = [k, tr.x[k], tr.L_px[k], tr.delta_path[k]] + [row.get(c) for c in ROW_KEYS]
         w.writerow(["" if v is None or (isinstance(v, float) and v != v) else (f"{v:.10g}" if isinstance(v, float) else v)
@@ -172,16 +182,21 @@ def run(args: argparse.Namespace) -> int:
         from atl_ocp.plotting.track import plot_track
 
         plot_track(tr, gamma0, tau0, args.plot, limiting=_limiting_curve(tr.delta[first], gamma0, tau0, args.criterion))
+    reversed_frames = tr.reversals()
     summary = {"frames": len(files), "fitted": int(ok.sum()), "delta_first": float(tr.delta[first]),
                "delta_last": float(tr.delta[last]), "x_last": float(tr.x[last]), "gamma0": float(gamma0),
                "path_error": tr.path_error, "good": sum(r["verdict"] == "good" for r in tr.rows),
-               "left_out": more}
+               "left_out": more, "monotone": not reversed_frames,
+               "reversed_frames": [files[k] for k in reversed_frames][:20]}
     if args.json:
         print(json.dumps({k: (None if isinstance(v, float) and math.isnan(v) else v) for k, v in summary.items()}))
         return 0
     print(f"{len(files)} frames, {summary['fitted']} fitted ({summary['good']} good): delta {summary['delta_first']:.4f} -> "
           f"{summary['delta_last']:.4f}, peeled x = {summary['x_last']:.4f} of L0; largest |delta - opening path| = "
           f"{summary['path_error']:.4f}; gamma0 = {gamma0:.4g}")
+    if reversed_frames:
+        print(f"  WARNING: the loop grows at {len(reversed_frames)} frame(s) (first {files[reversed_frames[0]]}, "
+              f"x = {tr.x[reversed_frames[0]]:.4f}): peeling only shortens it; are the frames in order?")
     if more:
         print(f"  {more} more frames were left out by --max-frames {args.max_frames}")
     if args.out:

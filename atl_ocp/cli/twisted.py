@@ -44,6 +44,11 @@ def check_twisted_arguments(args: argparse.Namespace, plot: bool = False) -> boo
         return False
     if not plot and getattr(args, "plot", None):
         raise ValueError("--plot is not available with --half-twists")
+    if getattr(args, "branch", "principal") != "principal":
+        raise ValueError("--branch other is not available with --half-twists (the twisted loop's family is "
+                         "followed from its circle only)")
+    if getattr(args, "folds", False):
+        raise ValueError("--folds is not available with --half-twists (the fold curve is the planar loop's)")
     return True
 
 
@@ -66,8 +71,8 @@ def run_twisted(args: argparse.Namespace, mesh) -> int:
     lines = [f"twisted tape loop  delta = {sol.delta:.6g}   tau = {sol.tau:.6g}   half-twists = {sol.half_twists}   "
              f"beta = {sol.beta:.6g}   c = {sol.c:.6g}"]
     rows = [("s1", f"{sol.s1:.12f}"), ("s2", f"{sol.s2:.12f}"),
-            ("gamma_paper", f"{sol.gamma_paper:.12g}   (G_c L^2/K, jump of inner-layer energy density)"),
-            ("gamma_energy", f"{sol.gamma_energy:.12g}   (G_c L^2/K, energy release along the peeling path)"
+            ("gamma_paper", f"{sol.gamma_paper:.12g}   (G_c L^2/D, jump of inner-layer energy density)"),
+            ("gamma_energy", f"{sol.gamma_energy:.12g}   (G_c L^2/D, energy release along the peeling path)"
                              if sol.gamma_energy == sol.gamma_energy else "none: a fold in delta"),
             ("energy", f"{sol.energy:.12g}   (K/L)"), ("twist", f"{sol.twist:.9f}"),
             ("writhe", f"{sol.writhe:.9f}"), ("link", f"{sol.link:.9f}   (twist + writhe; n/2 = {sol.half_twists / 2:g})"),
@@ -85,8 +90,9 @@ TWISTED_CSV_KEYS = ("delta", "tau", "half_twists", "beta", "c", "s1", "s2", "gam
 
 #: Default last overlap of a twisted curve.
 TWISTED_DELTA_MAX = 0.46
-
-
+#: Default first overlap of a twisted curve with thickness (the thin ring's homotopy in thickness does not
+#: converge at 0.001; at 0.02 it does), and the largest step in delta between the points it continues through.
+TWISTED_DELTA_MIN_THICK = 0.02
 def run_twisted_curve(args: argparse.Namespace, mesh, default_tau: list) -> int:
     """``atl curve --half-twists N [--tau T]``: the twisted loop's curve at one thickness, its CSV and figure."""
     import numpy as np
@@ -108,31 +114,50 @@ def run_twisted_curve(args: argparse.Namespace, mesh, default_tau: list) -> int:
     if args.points < 2:
         raise ValueError(f"--points must be at least 2, got {args.points}")
     delta_max = TWISTED_DELTA_MAX if args.delta_max is None else args.delta_max
-    if not 0.0 < args.delta_min < delta_max < 0.5:
-        raise ValueError(f"need 0 < --delta-min < --delta-max < 0.5, got {args.delta_min:g}, {delta_max:g}")
+    delta_min = args.delta_min if args.delta_min is not None else (TWISTED_DELTA_MIN_THICK if tau > 0 else 0.001)
+    if not 0.0 < delta_min < delta_max < 0.5:
+        raise ValueError(f"need 0 < --delta-min < --delta-max < 0.5, got {delta_min:g}, {delta_max:g}")
     check_output_path(args.out)
-    check_output_path(args.plot, figure=True)
+    if args.plot is not None:
+        check_output_path(args.plot, figure=True)
     beta = 100.0 if args.beta is None else args.beta
     c = 1.0 if args.c is None else args.c
-    deltas = np.linspace(args.delta_min, delta_max, args.points)
+    # the continuation steps at most CURVE_STEPS.max_step in delta whatever --points (a long Newton jump can
+    # land on another equilibrium: --points 2 once ended at delta = 0.46 with gamma 331.08 where 200 give 357.88)
+    deltas = np.linspace(delta_min, delta_max, args.points)
+    end = ""
     if tau == 0.0:
         sols = twisted_curve(deltas, args.half_twists, beta, c, mesh=mesh)
     else:
-        sols = thick_curve(deltas, tau, args.half_twists, beta, c, mesh=mesh)
+        from atl_ocp.solving.twisted import TwistedSolveError
+
+        try:
+            sols = thick_curve(deltas, tau, args.half_twists, beta, c, mesh=mesh)
+        except TwistedSolveError as exc:  # a fold in delta ends the family: keep the points before it
+            sols = getattr(exc, "solutions", None) or []
+            if len(sols) < 2:
+                raise
+            end = (f"stopped at delta = {sols[-1].delta:.6g} (the continuation in delta fails before "
+                   f"{deltas[len(sols)]:.6g}: a fold in delta of the family there; `atl solve --half-twists` "
+                   f"solves single loops, docs/twisted.md has its folds)")
+    deltas = deltas[:len(sols)]
     rows = [",".join(TWISTED_CSV_KEYS)]
     for sol in sols:
         d = sol.summary()
         rows.append(",".join(repr(d[k]) if isinstance(d[k], float) else str(d[k]) for k in TWISTED_CSV_KEYS))
     atomic_write_text(args.out, "\n".join(rows) + "\n")
-    planar = trace_limit_curve(tau, delta_min=args.delta_min, delta_max=delta_max, points=args.points, mesh=mesh,
-                               criterion=args.criterion[0])
-    from atl_ocp.plotting.twisted import plot_twisted_curves
+    if args.plot is not None:
+        planar = trace_limit_curve(tau, delta_min=delta_min, delta_max=delta_max, points=args.points, mesh=mesh,
+                                   criterion=args.criterion[0])
+        from atl_ocp.plotting.twisted import plot_twisted_curves
 
-    plot_twisted_curves({f"n = {args.half_twists}, beta = {beta:g}, c = {c:g}": sols},
-                        (planar.delta, planar.gamma), args.plot, criterion=args.criterion[0])
+        plot_twisted_curves({f"n = {args.half_twists}, beta = {beta:g}, c = {c:g}": sols},
+                            (planar.delta, planar.gamma), args.plot, criterion=args.criterion[0])
     g = [s.gamma(args.criterion[0]) for s in sols]
     print(f"twisted loop n = {args.half_twists}, beta = {beta:g}, c = {c:g}, tau = {tau:g}: {len(sols)} points, "
           f"gamma_{args.criterion[0]} from {g[0]:.10g} (delta={deltas[0]:g}) to {g[-1]:.10g} (delta={deltas[-1]:g}); "
           f"max |link - {args.half_twists / 2:g}| = {max(abs(s.link - args.half_twists / 2) for s in sols):.2e}; "
-          f"curves: {args.out}; figure: {args.plot}")
+          f"curves: {args.out}; figure: {args.plot or 'none (--no-plot)'}")
+    if end:
+        print(f"  end: {end}")
     return 0

@@ -1,11 +1,11 @@
 """Axis labels and legend placement shared by every figure.
 
 Every figure labels the state space the same way: :data:`DELTA`
-(:math:`\\Delta/L`), :data:`GAMMA` (:math:`G_c L^2/K`) and :data:`TAU`
+(:math:`\\Delta/L`), :data:`GAMMA` (:math:`G_c L^2/D`) and :data:`TAU`
 (:math:`t/L`), as mathtext. Legends go outside the axes
 (:func:`legend_outside`), so that no legend hides data, and every marker
 drawn carries a legend entry (:class:`Once` gives a label to the first of a
-kind only). A logarithmic ``G_c L^2/K`` axis (:func:`log_axis`) labels its
+kind only). A logarithmic ``G_c L^2/D`` axis (:func:`log_axis`) labels its
 ticks in plain text ("10", "100"), so that the mathtext of a figure is its
 axis labels and legend entries only (matplotlib parses every distinct
 mathtext string once per process, and a log axis' default tick labels are
@@ -25,7 +25,7 @@ __all__ = ["DELTA", "GAMMA", "TAU", "tau_label", "legend_outside", "log_axis", "
 #: The overlap axis.
 DELTA = r"$\Delta/L$"
 #: The adhesion-strength axis.
-GAMMA = r"$G_c L^2/K$"
+GAMMA = r"$G_c L^2/D$"
 #: The thickness.
 TAU = r"$t/L$"
 
@@ -84,9 +84,10 @@ def _plain_tick(value: float, _pos=None) -> str:
 def log_axis(ax: Axes, which: str = "y") -> None:
     """Make an axis of ``ax`` logarithmic with plain-text tick labels.
 
-    The decades are labelled ``10``, ``100``, ...; the minor ticks (2 to 9
-    times a decade) are labelled where matplotlib's own log formatter would
-    label them (an axis of about a decade or less), in plain text too.
+    The decades are labelled ``10``, ``100``, ...; of the minor ticks (2 to 9
+    times a decade) those at 2 and 5 times a decade are labelled too, in
+    plain text, when the axis spans at most three decades (the state space
+    spans two: with its decades alone it showed two numbers).
 
     Parameters
     ----------
@@ -95,6 +96,8 @@ def log_axis(ax: Axes, which: str = "y") -> None:
     which : {"x", "y"}
         The axis.
     """
+    import math
+
     from matplotlib.ticker import FuncFormatter, LogFormatter
 
     if which not in ("x", "y"):
@@ -103,9 +106,13 @@ def log_axis(ax: Axes, which: str = "y") -> None:
     (ax.set_yscale if which == "y" else ax.set_xscale)("log")
     axis.set_major_formatter(FuncFormatter(_plain_tick))
 
-    class _Minor(LogFormatter):  # matplotlib's choice of which minor ticks to label, in plain text
+    class _Minor(LogFormatter):  # 2 and 5 times a decade on an axis of at most three decades, in plain text
         def __call__(self, x, pos=None):
-            return _plain_tick(x) if super().__call__(x, pos) else ""
+            lo, hi = sorted(axis.get_view_interval())
+            if not (x > 0 and lo > 0 and math.log10(hi / lo) <= 3.0):
+                return _plain_tick(x) if super().__call__(x, pos) else ""
+            m = x / 10.0 ** math.floor(math.log10(x) + 1e-12)
+            return _plain_tick(x) if min(abs(m - 2.0), abs(m - 5.0)) < 1e-6 else ""
 
     axis.set_minor_formatter(_Minor(labelOnlyBase=False))
 

@@ -103,7 +103,7 @@ def _topology(tr: Transcription, w: np.ndarray, tau: float, half_twists: int, n:
     for m in (n, 2 * n):
         pts, nrm = _polygon(tr, w, tau, m)
         tw.append(ribbon_twist(pts, nrm, sign))
-        wr.append(rod.writhe_polygon(pts))
+        wr.append(rod.writhe_polygon_exact(pts))  # with the ribbon's discrete twist: the link to rounding
     return (4 * tw[1] - tw[0]) / 3.0, (4 * wr[1] - wr[0]) / 3.0
 
 
@@ -163,7 +163,7 @@ def energy_release(tr: Transcription, w: np.ndarray, p: tuple, u_A_s1: np.ndarra
     Returns
     -------
     float
-        ``G_c L^2 / K`` under the energy criterion.
+        ``G_c L^2 / D`` under the energy criterion.
 
     Raises
     ------
@@ -308,6 +308,9 @@ def thick_curve(deltas, tau: float, half_twists: int = 1, beta: float = 100.0, c
         err = TwistedSolveError(exc.target, half_twists, beta, c, f"tau={tau:.10g}: continuation from "
                                 f"delta={exc.branch.values[-1]:.6g}: {exc.status}", float("nan"))
         err.tau = tau
+        err.solutions = out + [build_thick_solution(tr, w, float(p[0]), tau, half_twists, beta, c, tol,
+                                                    "continuation in delta, Newton", writhe_points)
+                               for w, p in zip(exc.branch.w[1:], exc.branch.p[1:])]  # the points before the fold
         raise err from None
     for w, p in zip(br.w[1:], br.p[1:]):
         out.append(build_thick_solution(tr, w, float(p[0]), tau, half_twists, beta, c, tol,

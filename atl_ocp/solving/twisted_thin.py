@@ -43,9 +43,10 @@ MAX_TAU = 0.1
 #: Overlap at which the twisted circle starts the homotopy for n >= 1.
 _DELTA_START = 0.02
 _NEWTON = NewtonOptions(tol=1e-10, max_iter=25, max_growth=10.0)
-#: Step control of the twisted loops' curves in delta: steps of at most 0.02 whatever the spacing of the points
-#: asked for (a longer Newton jump can land on another equilibrium), Newton with sparse LU, no IPOPT.
-CURVE_STEPS = ContinuationOptions(initial_step=0.01, max_step=0.02, min_step=1e-7, corrector="newton-lu",
+#: Step control of the twisted loops' curves in delta: steps of at most 0.005 whatever the spacing of the points
+#: asked for (a longer Newton jump can land on another equilibrium: with two points 0.44 apart the curve of
+#: beta = 100, tau = 0.01 once ended at gamma 331.08 where 200 points give 357.88), Newton with sparse LU, no IPOPT.
+CURVE_STEPS = ContinuationOptions(initial_step=0.005, max_step=0.005, min_step=1e-7, corrector="newton-lu",
                                   predictor="lagrange", ipopt_fallback=False, newton=_NEWTON)
 
 
@@ -158,7 +159,7 @@ class TwistedSolution(Solution):
         return (self.delta, self.beta, self.c)
 
     def gamma(self, criterion: str = "paper") -> float:
-        """Limiting adhesion strength ``G_c L^2 / K`` under ``criterion`` ("paper" or "energy")."""
+        """Limiting adhesion strength ``G_c L^2 / D`` under ``criterion`` ("paper" or "energy")."""
         if criterion == "paper":
             return self.gamma_paper
         if criterion == "energy":
@@ -318,6 +319,41 @@ def solve_twisted_thin(delta: float, tau: float = 0.0, half_twists: int = 1, bet
     return build_solution(tr, w, delta, half_twists, beta, c, tol, status, writhe_points)
 
 
+def _centreline(tr: Transcription, w: np.ndarray, s1: float, s2: float):
+    """``(curve, edges)`` of :func:`~atl_ocp.physics.rod.writhe_gauss`: the centreline of A then B by arc length,
+    each collocation interval a panel (the curve is a polynomial on each, evaluated by Horner's rule)."""
+    pieces = ([("A", 0.0, s1)] if s1 > 0 else []) + [("B", s1, s2 - s1)]
+    data = []
+    for name, start, length in pieces:
+        ph = tr.phases[name]
+        N, d = ph.mesh.intervals, ph.mesh.degree
+        vals = ph.values(w)[:, :3]
+        idx = np.arange(N)[:, None] * (d + 1) + np.arange(d + 1)[None, :]
+        V = np.vander(ph.nodes, d + 1, increasing=True)  # interval polynomials in monomials of t in [0, 1]
+        coef = np.linalg.solve(V[None], vals[idx])  # (N, d + 1, 3)
+        data.append((start, length, N, d, [np.ascontiguousarray(coef[:, i]) for i in range(d + 1)]))
+
+    def curve(s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        R, D = np.empty((len(s), 3)), np.empty((len(s), 3))
+        for k, (start, length, N, d, coef) in enumerate(data):
+            m = (s >= start) if k == len(data) - 1 else (s >= start) & (s < start + length)
+            xi = (s[m] - start) / length * N
+            j = np.clip(xi.astype(int), 0, N - 1)
+            t = (xi - j)[:, None]
+            r = coef[d][j]
+            dr = d * r
+            for i in range(d - 1, -1, -1):
+                c = coef[i][j]
+                r = r * t + c
+                if i:
+                    dr = dr * t + i * c
+            R[m], D[m] = r, dr * (N / length)
+        return R, D
+
+    edges = np.concatenate([start + length * np.arange(N) / N for start, length, N, *_ in data] + [[s2]])
+    return curve, edges
+
+
 def build_solution(tr: Transcription, w: np.ndarray, delta: float, half_twists: int, beta: float, c: float,
                    tol: Tolerance, status: str, writhe_points: int = 1200) -> TwistedSolution:
     """Derived quantities of a certified decision vector ``w`` (see :class:`TwistedSolution`)."""
@@ -339,15 +375,10 @@ def build_solution(tr: Transcription, w: np.ndarray, delta: float, half_twists: 
             out = max(out, float(np.max(np.abs(u[:, 0]))), float(np.max(np.abs(u[:, 2]))))
     twist /= 2 * math.pi
 
-    def polygon(n: int) -> np.ndarray:
-        nA = int(round(n * s1 / s2)) if s1 > 0 else 0
-        parts = []
-        if nA:
-            parts.append(tr.phases["A"].interpolate(w, np.arange(nA) / nA)[0][:, :3])
-        parts.append(tr.phases["B"].interpolate(w, np.arange(n - nA) / (n - nA))[0][:, :3])
-        return np.concatenate(parts)
-
-    wr = rod.writhe(polygon, writhe_points)
+    # the Gauss integral of the collocation curve itself, by panel quadrature (rod.writhe_gauss): the midpoint
+    # sum of a polygon at writhe_points vertices converged at order 1.84 and left |link - 1/2| ~ 3e-7
+    curve, edges = _centreline(tr, w, s1, s2)
+    wr = rod.writhe_gauss(curve, edges)
     if ring:
         WA = WB = float("nan")  # no overlap, no front
     else:
@@ -403,9 +434,12 @@ def twisted_curve(deltas, half_twists: int = 1, beta: float = 100.0, c: float = 
         br = follow(tr, solved(tr, first.w, (deltas[0], beta, c), tol), "delta", to=deltas[1:], options=CURVE_STEPS,
                     tolerance=tol)
     except FollowError as exc:
-        raise TwistedSolveError(exc.target, half_twists, beta, c,
-                                f"continuation from delta={exc.branch.values[-1]:.6g}: {exc.status}",
-                                float("nan")) from None
+        err = TwistedSolveError(exc.target, half_twists, beta, c,
+                                f"continuation from delta={exc.branch.values[-1]:.6g}: {exc.status}", float("nan"))
+        err.solutions = out + [build_solution(tr, w, float(p[0]), half_twists, beta, c, tol,  # the points before
+                                              "continuation in delta, Newton", writhe_points)
+                               for w, p in zip(exc.branch.w[1:], exc.branch.p[1:])]
+        raise err from None
     for w, p in zip(br.w[1:], br.p[1:]):
         out.append(build_solution(tr, w, float(p[0]), half_twists, beta, c, tol, "continuation in delta, Newton",
                                   writhe_points))

@@ -71,6 +71,9 @@ from atl_ocp.solving.loop.solve import (
     solve_loop,
 )
 
+#: Most points of one curve (each is a certified solve kept in memory).
+MAX_CURVE_POINTS = 20_000
+
 __all__ = [
     "LimitCurve",
     "Fold",
@@ -159,7 +162,7 @@ def trace_limit_curve(
         convergence or certification, or the cap ``(1 - tau)/2`` less
         ``options.end_margin``) and the points span ``[delta_min, delta_end]``.
     points : int, optional
-        Number of equally spaced overlaps, at least 2; all are in the result.
+        Number of equally spaced overlaps, 2 to 20000; all are in the result.
     criterion : {"paper", "energy"}, optional
         Adhesion criterion (:meth:`LoopSolution.gamma`).
     callback : callable, optional
@@ -187,8 +190,8 @@ def trace_limit_curve(
     """
     if criterion not in CRITERIA:
         raise ValueError(f"criterion must be 'paper' or 'energy', got {criterion!r}")
-    if isinstance(points, bool) or not isinstance(points, (int, np.integer)) or points < 2:
-        raise ValueError(f"points must be an integer >= 2, got {points!r}")
+    if isinstance(points, bool) or not isinstance(points, (int, np.integer)) or not 2 <= points <= MAX_CURVE_POINTS:
+        raise ValueError(f"points must be an integer in [2, {MAX_CURVE_POINTS}], got {points!r}")
     delta_min, tau = check_inputs(delta_min, tau)
     if delta_max is not None:
         delta_max, _ = check_inputs(delta_max, tau)
@@ -378,7 +381,9 @@ def trace_limit_curves(
 
     results: dict[int, LimitCurve] = {}
     ctx = mp.get_context("spawn")  # a fresh interpreter: no state inherited from the caller
-    with ProcessPoolExecutor(max_workers=min(jobs, len(taus)), mp_context=ctx) as pool:
+    from atl_ocp.interrupts import die_with_parent
+
+    with ProcessPoolExecutor(max_workers=min(jobs, len(taus)), mp_context=ctx, initializer=die_with_parent) as pool:
         futures = {pool.submit(_trace_one, (t, kwargs)): i for i, t in enumerate(taus)}
         for fut in as_completed(futures):
             c = fut.result()

@@ -197,7 +197,7 @@ class LoopSolution(Solution):
         Returns
         -------
         float
-            gamma_c = G_c L^2/K of this equilibrium under ``criterion``.
+            gamma_c = G_c L^2/D of this equilibrium under ``criterion``.
 
         Raises
         ------
