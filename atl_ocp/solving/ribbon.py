@@ -1,0 +1,398 @@
+"""Solving the twisted loop of a ribbon: :func:`solve_ribbon`, :func:`ribbon_curve`, :class:`RibbonSolution`.
+
+Declarations: :mod:`atl_ocp.problems.ribbon` (corrected Sadowsky, ``w/L = 0``)
+and :mod:`atl_ocp.problems.ribbon_wunderlich` (``w/L > 0``). Paths to a
+solution, every step a certified Newton solve of the layer:
+
+- ``half_twists = 0``: the planar loop (:func:`~atl_ocp.solving.solve.solve_loop`)
+  embedded in 3-D: it is the Sadowsky ribbon's equilibrium as it stands
+  (no twist: the density is the elastica's), corrected by Newton.
+- ``half_twists >= 1``: the Kirchhoff rod's twisted loop
+  (:func:`~atl_ocp.solving.twisted.solve_twisted`, ``beta = 30``, ``c = 2``,
+  the rod that linearises Sadowsky at small ``t/k``) at a small overlap, then
+  the homotopy ``lam: 0 -> 1`` from the rod's conjugate energy to the
+  ribbon's, then the overlap ``delta``.
+
+Every continuation goes through :func:`_follow`, one private function on the
+layer's :func:`~atl_ocp.ocp.continuation.natural` (to be replaced by the
+layer's path-following engine).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from atl_ocp.ocp.collocation import Mesh
+from atl_ocp.ocp.continuation import ContinuationFailed, natural
+from atl_ocp.ocp.transcription import Transcription, transcribe
+from atl_ocp.physics import ribbon as phys
+from atl_ocp.physics import rod
+from atl_ocp.problems import ribbon as decl
+from atl_ocp.problems import twisted as rodloop
+from atl_ocp.solving.solve import SolveError, Tolerance
+
+__all__ = ["RibbonSolution", "RibbonSolveError", "solve_ribbon", "ribbon_curve", "DEFAULT_MESH",
+           "MAX_HALF_TWISTS", "ribbon_fields"]
+
+#: Mesh used when none is given (an even number of intervals puts B's midpoint, where the
+#: Moebius loop's switch |t| = |k| sits by its flip symmetry, on a mesh point).
+DEFAULT_MESH = Mesh(16, 5)
+#: Largest number of half-twists accepted.
+MAX_HALF_TWISTS = 4
+#: The rod that starts the homotopy to the ribbon (c = 2: Sadowsky's ``k^2/2 + t^2`` at small t/k).
+_ROD_BETA, _ROD_C = 30.0, 2.0
+_DELTA_START = 0.05
+
+
+class RibbonSolveError(SolveError):
+    """The ribbon loop was not solved: the inputs, the step that failed and its status (a ``SolveError``: exit 1)."""
+
+    def __init__(self, delta: float, half_twists: int, width: float, status: str, residual: float = math.nan) -> None:
+        self.delta, self.tau, self.half_twists, self.width = delta, 0.0, half_twists, width
+        self.status, self.residual = status, residual
+        RuntimeError.__init__(self, f"ribbon loop not solved for delta={delta:.10g}, half_twists={half_twists}, "
+                                    f"width={width:.10g}: {status}, residual {residual:.3g}")
+
+
+@dataclass(frozen=True)
+class RibbonSolution:
+    """An equilibrium of the adhesive loop of a ribbon (zero thickness).
+
+    Attributes
+    ----------
+    model : str
+        ``"sadowsky"`` (``width = 0``) or ``"wunderlich"``.
+    width : float
+        ``w/L`` (full width over length).
+    delta : float
+        Overlap (``s1 = delta``, ``s2 = 1 - delta`` at zero thickness; 0: the free ring).
+    half_twists : int
+        Half-twists ``n``.
+    s1, s2 : float
+        Free boundaries.
+    gamma_paper, gamma_energy : float
+        ``G_c L^2/K`` by the paper's criterion (jump of the inner layer's
+        energy density at s1, ``W_B - W_A``) and by the energy release along
+        the peeling path (``W_B - 2 W_A``, equal to
+        ``e'(delta)(1 - delta) - e``: tested by finite differences). NaN for the ring.
+    energy : float
+        Total elastic energy of A, B and C in K/L.
+    twist, writhe, link : float
+        ``(1/2 pi) int t ds`` over the ring A + B, the writhe of its centreline, their sum (``n/2``).
+    min_k : float
+        ``min |k|`` over the ring (at the mesh and collocation points).
+    max_t_over_k : float
+        ``max |t/k|``; 1 where the switch ``|t| = |k|`` of the corrected
+        Sadowsky functional is reached (Sadowsky only; NaN for Wunderlich, where ``eta = t/k`` is reported).
+    switches : tuple of float
+        Arc lengths where ``M2`` (the moment conjugate to ``k``) changes sign:
+        the switch ``|t| = |k|`` crossed with ``k`` jumping from ``t`` to
+        ``-t`` (Sadowsky) or an inflection ``k = 0`` (Wunderlich).
+    switch_on_mesh_point : bool
+        Whether every switch lies on a mesh point (else the collocation polynomial straddles a
+        jump of ``k`` and the order is reduced there).
+    stable : bool or None
+        Stability at fixed overlap from the discrete ribbon's second variation
+        (:mod:`atl_ocp.analysis.ribbon_discrete`); None if not computed.
+    smallest_eigenvalue : float
+        Its smallest eigenvalue (NaN if not computed).
+    residual, violation : float
+        Fine-grid ODE residual and ``max |g|``.
+    mesh : Mesh
+    tolerance : Tolerance
+    status : str
+        The path that produced it.
+    w : ndarray
+        Decision vector.
+    """
+
+    model: str
+    width: float
+    delta: float
+    half_twists: int
+    s1: float
+    s2: float
+    gamma_paper: float
+    gamma_energy: float
+    energy: float
+    twist: float
+    writhe: float
+    link: float
+    min_k: float
+    max_t_over_k: float
+    switches: tuple
+    switch_on_mesh_point: bool
+    residual: float
+    violation: float
+    mesh: Mesh
+    tolerance: Tolerance
+    status: str
+    w: np.ndarray = field(repr=False)
+    stable: bool | None = None
+    smallest_eigenvalue: float = float("nan")
+    max_abs_v: float = 0.0
+
+    def gamma(self, criterion: str = "paper") -> float:
+        """Limiting adhesion strength ``G_c L^2/K`` under ``criterion`` ("paper" or "energy")."""
+        if criterion == "paper":
+            return self.gamma_paper
+        if criterion == "energy":
+            return self.gamma_energy
+        raise ValueError(f"criterion must be 'paper' or 'energy', got {criterion!r}")
+
+    def summary(self) -> dict:
+        """The scalar results as a JSON-ready dict (NaN as None)."""
+        d = {"model": "ribbon", "ribbon_model": self.model, "width": self.width, "delta": self.delta,
+             "half_twists": self.half_twists, "s1": self.s1, "s2": self.s2, "energy": self.energy,
+             "gamma_paper": self.gamma_paper, "gamma_energy": self.gamma_energy, "twist": self.twist,
+             "writhe": self.writhe, "link": self.link, "stable": self.stable,
+             "smallest_eigenvalue": self.smallest_eigenvalue, "min_k": self.min_k,
+             "max_t_over_k": self.max_t_over_k, "max_abs_v": self.max_abs_v, "switches": list(self.switches),
+             "switch_on_mesh_point": self.switch_on_mesh_point, "residual": self.residual,
+             "mesh": {"intervals": self.mesh.intervals, "degree": self.mesh.degree, "scheme": self.mesh.scheme},
+             "status": self.status}
+        return {k: (None if isinstance(v, float) and v != v else v) for k, v in d.items()}
+
+
+def check_ribbon_inputs(delta: float, half_twists: int, width: float) -> None:
+    """Raise ``ValueError`` (one line: what is wrong, what is allowed) on bad input."""
+    if not (isinstance(half_twists, (int, np.integer)) and not isinstance(half_twists, bool)
+            and 0 <= half_twists <= MAX_HALF_TWISTS):
+        raise ValueError(f"half_twists must be an integer in [0, {MAX_HALF_TWISTS}], got {half_twists!r}")
+    if not (math.isfinite(delta) and 0.0 <= delta < 0.5):
+        raise ValueError(f"delta must be in [0, 1/2), got {delta!r}")
+    phys.check_width(width)
+    if half_twists == 0 and delta == 0.0:
+        raise ValueError("half_twists = 0 needs delta > 0 (the untwisted ring is the circle, not solved here)")
+
+
+def _follow(tr: Transcription, w: np.ndarray, p0: tuple, name: str, target: float,
+            tol: Tolerance) -> np.ndarray:
+    """Continue the certified solution ``w`` at ``p0`` in parameter ``name`` to ``target``.
+
+    The one place where this module continues anything: today the layer's
+    natural continuation (:func:`atl_ocp.ocp.continuation.natural`), to be
+    replaced by the layer's path-following engine. Raises ``ContinuationFailed``.
+    """
+    k = tr.problem.parameter_index(name)
+    if p0[k] == target:
+        return w
+    return natural(tr, w, p0, k, [target], tolerance=tol).w[-1]
+
+
+def _params(tr: Transcription, **values) -> tuple:
+    return tuple(float(values[n]) for n in tr.problem.parameters)
+
+
+def _sadowsky_start(delta: float, half_twists: int, mesh: Mesh, tol: Tolerance) -> tuple[Transcription, np.ndarray, str]:
+    from atl_ocp.ocp.solve import solve
+    from atl_ocp.solving.twisted import solve_twisted
+
+    if half_twists == 0:
+        from atl_ocp.problems.loop import loop_problem
+        from atl_ocp.solving.solve import solve_loop
+
+        tr = transcribe(decl.sadowsky_declaration(0), mesh)
+        planar = solve_loop(delta, 0.0, mesh=mesh)
+        w0 = rodloop.planar_guess(tr, planar, loop_problem(mesh))
+        p = _params(tr, delta=delta, beta=_ROD_BETA, c=_ROD_C, lam=1.0)
+        return tr, solve(tr, p, w0, tolerance=tol, ipopt=False).w, "planar loop embedded, Newton"
+    ring = delta == 0.0
+    d0 = 0.0 if ring else min(delta, _DELTA_START)
+    rodsol = solve_twisted(d0, 0.0, half_twists, _ROD_BETA, _ROD_C, mesh=mesh, tolerance=tol, writhe_points=8)
+    tr = transcribe((decl.sadowsky_ring_declaration if ring else decl.sadowsky_declaration)(half_twists), mesh)
+    p = _params(tr, delta=d0, beta=_ROD_BETA, c=_ROD_C, lam=0.0)
+    w = _follow(tr, rodsol.w, p, "lam", 1.0, tol)
+    if not ring and delta != d0:
+        w = _follow(tr, w, _params(tr, delta=d0, beta=_ROD_BETA, c=_ROD_C, lam=1.0), "delta", delta, tol)
+    return tr, w, (f"rod (beta={_ROD_BETA:g}, c={_ROD_C:g}) at delta={d0:g}, homotopy rod -> Sadowsky"
+                   + ("" if ring or delta == d0 else ", continuation in delta"))
+
+
+def ribbon_fields(tr: Transcription, w: np.ndarray, p: tuple) -> dict:
+    """Arc length, ``k``, ``t``, ``M2`` and the energy density along the ring A + B of a Sadowsky solution.
+
+    Returns a dict of arrays ``s, k, t, M2, density, phase`` at the stored points (A then B).
+    """
+    pn = dict(zip(tr.problem.parameters, p))
+    ring = "s1" not in tr.scalar
+    s1 = 0.0 if ring else float(w[tr.scalar["s1"]])
+    s2 = 1.0 if ring else float(w[tr.scalar["s2"]])
+    out = {key: [] for key in ("s", "k", "t", "M2", "density", "phase")}
+    for name, ph in tr.phases.items():
+        kf = rodloop.STIFFNESS_FACTOR[name]
+        z = ph.values(w)
+        start, length = (0.0, s1) if name == "A" else (s1, s2 - s1)
+        u = phys.blended_curvature(z[:, 10:13].T, kf, pn["beta"], pn["c"], pn["lam"])
+        out["s"].append(start + length * ph.xi_points())
+        out["k"].append(u[1])
+        out["t"].append(u[2])
+        out["M2"].append(z[:, 11])
+        out["density"].append(phys.blended_conjugate(z[:, 10:13].T, kf, pn["beta"], pn["c"], pn["lam"]))
+        out["phase"].append(np.full(len(z), name))
+    return {key: np.concatenate(v) for key, v in out.items()}
+
+
+def _switches(tr: Transcription, w: np.ndarray, f: dict) -> tuple[tuple, bool]:
+    """Sign changes of M2 within each phase: their arc length and whether each is at a mesh point."""
+    out, on_mesh = [], True
+    offset = 0
+    for name, ph in tr.phases.items():
+        m2 = f["M2"][offset:offset + ph.n_points]
+        s = f["s"][offset:offset + ph.n_points]
+        scale = max(1.0, float(np.max(np.abs(m2))))
+        for i in np.where(np.sign(m2[1:]) * np.sign(m2[:-1]) < 0)[0]:
+            out.append(float(0.5 * (s[i] + s[i + 1])))
+            if not any(abs(m2[j]) < 1e-8 * scale for j in (i - 1, i, i + 1, i + 2) if 0 <= j < len(m2)):
+                on_mesh = False
+        offset += ph.n_points
+    return tuple(out), on_mesh
+
+
+def build_ribbon_solution(tr: Transcription, w: np.ndarray, p: tuple, delta: float, half_twists: int,
+                          tol: Tolerance, status: str, writhe_points: int = 1200) -> RibbonSolution:
+    """Derived quantities of a certified Sadowsky decision vector ``w`` (see :class:`RibbonSolution`)."""
+    ode, viol = tr.certify(w, *p)
+    pn = dict(zip(tr.problem.parameters, p))
+    ring = "s1" not in tr.scalar
+    s1, s2 = (0.0, 1.0) if ring else (float(w[tr.scalar["s1"]]), float(w[tr.scalar["s2"]]))
+    lengths = {"A": s1, "B": s2 - s1}
+    energy = twist = 0.0
+    for name, ph in tr.phases.items():
+        kf = rodloop.STIFFNESS_FACTOR[name]
+        energy += lengths[name] * ph.quadrature(
+            w, lambda z, kf=kf: phys.blended_conjugate(z[:, 10:13].T, kf, pn["beta"], pn["c"], pn["lam"]))
+        twist += lengths[name] * ph.quadrature(
+            w, lambda z, kf=kf: phys.blended_curvature(z[:, 10:13].T, kf, pn["beta"], pn["c"], pn["lam"])[2])
+    twist /= 2 * math.pi
+    wr = rod.writhe(lambda n: _polygon(tr, w, s1, s2, n), writhe_points)
+    f = ribbon_fields(tr, w, p)
+    switches, on_mesh = _switches(tr, w, f)
+    absk = np.abs(f["k"])
+    if ring:
+        gp = ge = float("nan")
+    else:
+        MA = tr.phases["A"].values(w)[-1, 10:13]
+        MB = tr.phases["B"].values(w)[0, 10:13]
+        # A's own layer at A's curvature: its density is the single layer's at moment M_A / 2
+        WA = float(phys.blended_conjugate(MA / 2.0, 1.0, pn["beta"], pn["c"], pn["lam"]))
+        WB = float(phys.blended_conjugate(MB, 1.0, pn["beta"], pn["c"], pn["lam"]))
+        gp, ge = WB - WA, WB - 2.0 * WA
+    return RibbonSolution(
+        model="sadowsky", width=0.0, delta=float(delta), half_twists=int(half_twists), s1=s1, s2=s2,
+        gamma_paper=gp, gamma_energy=ge, energy=float(energy), twist=float(twist), writhe=float(wr),
+        link=float(twist + wr), min_k=float(np.min(absk)),
+        max_t_over_k=float(np.max(np.abs(f["t"]) / np.maximum(absk, 1e-300))),
+        switches=switches, switch_on_mesh_point=on_mesh, residual=float(np.max(ode)), violation=float(viol),
+        mesh=tr.mesh, tolerance=tol, status=status, w=w.copy())
+
+
+def _polygon(tr: Transcription, w: np.ndarray, s1: float, s2: float, n: int) -> np.ndarray:
+    nA = int(round(n * s1 / s2)) if s1 > 0 else 0
+    parts = []
+    if nA:
+        parts.append(tr.phases["A"].interpolate(w, np.arange(nA) / nA)[0][:, :3])
+    parts.append(tr.phases["B"].interpolate(w, np.arange(n - nA) / (n - nA))[0][:, :3])
+    return np.concatenate(parts)
+
+
+def solve_ribbon(delta: float, half_twists: int = 1, width: float = 0.0, mesh: Mesh | None = None,
+                 tolerance: Tolerance | None = None, writhe_points: int = 1200,
+                 stability: int | None = None) -> RibbonSolution:
+    """Solve the adhesive loop of a ribbon (zero thickness).
+
+    Parameters
+    ----------
+    delta : float
+        Overlap in [0, 1/2) (zero: the free ring, a Moebius band for ``half_twists = 1``).
+    half_twists : int
+        Half-twists ``n`` in [0, :data:`MAX_HALF_TWISTS`].
+    width : float
+        ``w/L`` in [0, 1): 0 the corrected Sadowsky ribbon, positive the Wunderlich ribbon.
+    mesh : Mesh, optional
+        Discretisation (:data:`DEFAULT_MESH`).
+    tolerance : Tolerance, optional
+        Certification tolerances.
+    writhe_points : int
+        Vertices of the coarser writhe polygon.
+    stability : int, optional
+        Edges of the discrete ribbon whose second variation labels the solution
+        (:func:`atl_ocp.analysis.ribbon_discrete.minimise_ribbon`); None: not computed.
+
+    Returns
+    -------
+    RibbonSolution
+
+    Raises
+    ------
+    ValueError
+        On bad input.
+    RibbonSolveError
+        If a step of the path fails.
+    """
+    delta, width = float(delta), phys.check_width(width)
+    check_ribbon_inputs(delta, half_twists, width)
+    mesh = mesh or DEFAULT_MESH
+    tol = tolerance or Tolerance()
+    if width > 0.0:
+        from atl_ocp.solving.ribbon_wunderlich import solve_wunderlich
+
+        sol = solve_wunderlich(delta, int(half_twists), width, mesh=mesh, tolerance=tol, writhe_points=writhe_points)
+    else:
+        try:
+            tr, w, status = _sadowsky_start(delta, int(half_twists), mesh, tol)
+        except (ContinuationFailed, SolveError, RuntimeError) as exc:
+            if isinstance(exc, RibbonSolveError):
+                raise
+            raise RibbonSolveError(delta, int(half_twists), width, str(exc)) from None
+        p = _params(tr, delta=delta, beta=_ROD_BETA, c=_ROD_C, lam=1.0)
+        sol = build_ribbon_solution(tr, w, p, delta, int(half_twists), tol, status, writhe_points)
+    if stability:
+        sol = label_stability(sol, int(stability))
+    return sol
+
+
+def label_stability(sol: RibbonSolution, edges: int) -> RibbonSolution:
+    """``sol`` with ``stable`` and ``smallest_eigenvalue`` from the discrete ribbon's second variation."""
+    from dataclasses import replace
+
+    from atl_ocp.analysis.ribbon_discrete import minimise_ribbon
+
+    d = minimise_ribbon(sol.delta, sol.half_twists, sol.width, edges=edges, start=sol)
+    return replace(sol, stable=bool(d.min_eigenvalue > 0), smallest_eigenvalue=float(d.min_eigenvalue))
+
+
+def ribbon_curve(deltas, half_twists: int = 1, width: float = 0.0, mesh: Mesh | None = None,
+                 tolerance: Tolerance | None = None, writhe_points: int = 1200) -> list[RibbonSolution]:
+    """Equilibria at the monotone overlaps ``deltas``, each continued from the last (:func:`_follow`).
+
+    Raises :class:`RibbonSolveError` where the continuation fails (e.g. at a fold in delta).
+    """
+    deltas = [float(d) for d in deltas]
+    if not deltas or any((b - a) * (deltas[-1] - deltas[0]) <= 0 for a, b in zip(deltas, deltas[1:])):
+        raise ValueError("deltas must be a non-empty strictly monotone sequence")
+    if any(d <= 0 for d in deltas):
+        raise ValueError("a ribbon curve needs delta > 0 at every point")
+    width = phys.check_width(width)
+    if width > 0.0:
+        from atl_ocp.solving.ribbon_wunderlich import wunderlich_curve
+
+        return wunderlich_curve(deltas, half_twists, width, mesh=mesh, tolerance=tolerance,
+                                writhe_points=writhe_points)
+    first = solve_ribbon(deltas[0], half_twists, 0.0, mesh=mesh, tolerance=tolerance, writhe_points=writhe_points)
+    tol, out = first.tolerance, [first]
+    tr = transcribe(decl.sadowsky_declaration(int(half_twists)), first.mesh)
+    w = first.w
+    for d_prev, d in zip(deltas, deltas[1:]):
+        check_ribbon_inputs(d, half_twists, 0.0)
+        p = _params(tr, delta=d_prev, beta=_ROD_BETA, c=_ROD_C, lam=1.0)
+        try:
+            w = _follow(tr, w, p, "delta", d, tol)
+        except ContinuationFailed as exc:
+            raise RibbonSolveError(d, half_twists, 0.0, f"continuation from delta={d_prev:.6g}: {exc}") from None
+        out.append(build_ribbon_solution(tr, w, _params(tr, delta=d, beta=_ROD_BETA, c=_ROD_C, lam=1.0), d,
+                                         half_twists, tol, "continuation in delta", writhe_points))
+    return out
