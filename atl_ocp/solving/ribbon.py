@@ -183,6 +183,15 @@ def _follow(tr: Transcription, w: np.ndarray, p0: tuple, name: str, target: floa
     return natural(tr, w, p0, k, [target], tolerance=tol).w[-1]
 
 
+def _declaration_of(sol: "RibbonSolution"):
+    """The declaration a solution was computed on."""
+    if sol.model == "wunderlich":
+        from atl_ocp.problems import ribbon_wunderlich as wdecl
+
+        return (wdecl.wunderlich_ring_declaration if sol.delta == 0.0 else wdecl.wunderlich_declaration)(sol.half_twists)
+    return (decl.sadowsky_ring_declaration if sol.delta == 0.0 else decl.sadowsky_declaration)(sol.half_twists)
+
+
 def _params(tr: Transcription, **values) -> tuple:
     return tuple(float(values[n]) for n in tr.problem.parameters)
 

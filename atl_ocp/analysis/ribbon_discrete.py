@@ -1,0 +1,234 @@
+"""An independent discretisation of the ribbon loop: a discrete developable strip minimised directly.
+
+A check on the collocation (:mod:`atl_ocp.solving.ribbon`) that shares none of
+its equations: no moment, no costate, no conjugate energy, no junction
+condition. The ring A + B (zero thickness) is cut into ``N`` straight edges,
+edge ``i`` carrying a unit quaternion ``q_i`` (its frame ``d1, d2, d3``);
+positions follow as ``r_{i+1} = r_i + h_i d3(q_i)``. At the joint between
+edges ``i`` and ``j`` the discrete curvature-twist is
+``u = 2 vec(q_i^* q_j) / l`` (``l`` the joint's length) and
+
+- the centreline is a geodesic of the strip: ``u1 = 0`` at every joint
+  (an equality constraint);
+- Sadowsky (``width = 0``): the joint's energy is ``l k_eff W(u2, u3)`` with
+  the corrected density written directly in ``(k, t)``
+  (:func:`~atl_ocp.physics.ribbon.sadowsky_density`: ``(k^2 + t^2)^2/(2k^2)``
+  or ``2 t^2``), ``k_eff`` the series stiffness of the two half-edges
+  (2 in the bilayer A, 1 in B);
+- Wunderlich (``width > 0``): each joint carries its own ``eta_j`` with the
+  constraint ``u3 = eta_j u2``, and the energy of the edge between joints is
+  ``h f((w/L) (eta_{j+1} - eta_j)/h)`` times the joints' mean of
+  ``k^2 (1 + eta^2)^2 / 2`` (trapezoid rule). The closing joint meets C's
+  frame ``q_0 e3(n pi)`` and C's ``eta`` is ``(-1)^n eta_0``.
+
+IPOPT minimises the energy subject to ``|q_i| = 1``, closure
+``sum h_i d3(q_i) = 0``, ``q_0`` fixed, and the constraints above; the KKT
+point is certified independently. Stability at fixed overlap: the smallest
+eigenvalue of the Lagrangian's Hessian on the tangent space of all the
+constraints (every mode, out of plane included), divided by the mean edge length.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+import scipy.linalg as sla
+
+from atl_ocp.physics import ribbon as phys
+from atl_ocp.physics import rod
+from atl_ocp.analysis.twisted_rods import _circle, _edges
+
+__all__ = ["DiscreteRibbonResult", "minimise_ribbon"]
+
+
+@dataclass(frozen=True)
+class DiscreteRibbonResult:
+    """A minimiser of the discrete ribbon loop's energy.
+
+    Attributes
+    ----------
+    delta, width : float
+        Overlap and ``w/L``.
+    half_twists, edges : int
+    energy : float
+        Discrete elastic energy of A, B and C (K/L).
+    min_eigenvalue : float
+        Smallest eigenvalue of the reduced Hessian (all modes at fixed overlap) over the mean edge length.
+    max_t_over_k, min_k : float
+        ``max |t/k|`` and ``min |k|`` over the joints.
+    quaternions : ndarray, shape (N, 4)
+    status : str
+        IPOPT's return status.
+    max_abs_v : float
+        ``max |v|`` over the edges (Wunderlich; 0 for Sadowsky).
+    v_at_bound : int
+        Edges where ``|v|`` sits at its bound ``2 - 1e-6`` (the edge singularity; their rows join the
+        constraints of the KKT check and of the second variation).
+    """
+
+    delta: float
+    width: float
+    half_twists: int
+    edges: int
+    energy: float
+    min_eigenvalue: float
+    max_t_over_k: float
+    min_k: float
+    quaternions: np.ndarray
+    status: str
+    max_abs_v: float = 0.0
+    v_at_bound: int = 0
+
+
+#: Bound on |v| = (w/L) |eta'| in the discrete Wunderlich problem (the density is singular at 2).
+_V_MAX = 2.0 - 1e-6
+
+
+def _smooth_eta(x0: np.ndarray, us, Q, h: np.ndarray, width: float) -> np.ndarray:
+    """A start for the joints' eta: t/k of the start, clipped to [-1, 1] and smoothed over a few widths."""
+    U = np.array(ca.Function("u", [ca.vec(Q)], [ca.horzcat(*[ca.vertcat(*u) for u in us])])(x0.T.ravel()))
+    k, t = U[1], U[2]
+    eta = np.clip(t / np.where(np.abs(k) > 1e-9, k, 1e-9), -1.0, 1.0)
+    m = max(1, int(math.ceil(2.0 * width / float(np.mean(h)))))
+    if m > 1:
+        ext = np.r_[eta[-m:], eta, eta[:m]]  # the ring's neighbours (the sign flip at the closure ignored: a start)
+        eta = np.convolve(ext, np.ones(2 * m + 1) / (2 * m + 1), mode="same")[m:-m]
+    return eta
+
+
+def _start_from_solution(sol, h: np.ndarray) -> np.ndarray:
+    """Quaternions (4, N) of a collocation solution at the edge midpoints (a start only)."""
+    from atl_ocp.ocp.transcription import transcribe
+    from atl_ocp.solving.ribbon import _declaration_of
+
+    tr = transcribe(_declaration_of(sol), sol.mesh)
+    s = np.cumsum(h) - 0.5 * h
+    out = np.zeros((4, len(h)))
+    for i, si in enumerate(s):
+        if "A" in tr.phases and si < sol.s1:
+            z = tr.phases["A"].interpolate(sol.w, np.array([si / sol.s1]))[0][0]
+        else:
+            z = tr.phases["B"].interpolate(sol.w, np.array([(si - sol.s1) / (sol.s2 - sol.s1)]))[0][0]
+        q = z[3:7]
+        out[:, i] = q / np.linalg.norm(q)
+    return out
+
+
+def minimise_ribbon(delta: float, half_twists: int, width: float = 0.0, edges: int = 200,
+                    start=None) -> DiscreteRibbonResult:
+    """Minimise the discrete ribbon loop's energy on ``edges`` edges.
+
+    Parameters
+    ----------
+    delta : float
+        Overlap (zero thickness; 0: the free ring).
+    half_twists : int
+        Half-twists ``n``.
+    width : float
+        ``w/L``; 0 the corrected Sadowsky ribbon.
+    edges : int
+        Edges of the ring A + B.
+    start : RibbonSolution or ndarray (edges, 4), optional
+        A start: a collocation solution or quaternions (default: the uniformly twisted circle).
+
+    Returns
+    -------
+    DiscreteRibbonResult
+
+    Raises
+    ------
+    RuntimeError
+        If IPOPT does not reach a certified KKT point.
+    """
+    N, width = int(edges), phys.check_width(width)
+    nA, h, kf = _edges(delta, N)
+    Q = ca.SX.sym("Q", 4, N)
+    qs = [[Q[j, i] for j in range(4)] for i in range(N)]
+    sign_n = -1.0 if half_twists % 2 else 1.0
+    eta = ca.SX.sym("eta", N) if width > 0 else None
+    E = 0
+    g = []
+    us = []
+    for i in range(N):
+        j = (i + 1) % N
+        qj = qs[j] if j else rod.quat_mul(qs[0], rod.axis_angle((0.0, 0.0, 1.0), half_twists * math.pi))
+        rel = rod.quat_mul(rod.quat_conj(qs[i]), qj)
+        length = 0.5 * (h[i] + h[j])
+        k_eff = (h[i] + h[j]) / (h[i] / kf[i] + h[j] / kf[j])
+        u = [2.0 * rel[m] / length for m in (1, 2, 3)]
+        us.append(u)
+        g.append(u[0])  # geodesic centreline
+        if eta is None:
+            E += length * k_eff * phys.sadowsky_density(u[1], u[2], lib=ca)
+        else:
+            g.append(u[2] - eta[i] * u[1])
+    ineq = []
+    if eta is not None:
+        # edge j lies between joints j-1 and j; joint -1 is the closing joint, seen from C: eta_C = (-1)^n eta
+        for j in range(N):
+            i = j - 1 if j else N - 1
+            eta_prev = eta[i] if j else sign_n * eta[N - 1]
+            k_prev = us[i][1] if j else sign_n * us[N - 1][1]
+            de = (eta[j] - eta_prev) / h[j]
+            ineq.append(width * de)  # |v| < 2: the log's domain, kept by IPOPT's interior
+            # trapezoid in the joints' k^2 (1 + eta^2)^2 / 2 (a mean of k would let k alternate at no cost)
+            sad = 0.5 * (phys.wunderlich_density(us[j][1], eta[j], 0.0, lib=ca)
+                         + phys.wunderlich_density(k_prev, eta_prev, 0.0, lib=ca))
+            E += h[j] * kf[j] * sad * phys.wunderlich_factor(width * de, lib=ca)
+    if start is None:
+        x0 = _circle(h, half_twists)
+    elif isinstance(start, np.ndarray):
+        x0 = np.asarray(start, float).T
+    else:
+        x0 = _start_from_solution(start, h)
+    d3 = [rod.rotation(q)[2] for q in qs]
+    closure = [sum(h[i] * d3[i][m] for i in range(N)) for m in range(3)]
+    cons = [Q[m, 0] - float(x0[m, 0]) for m in range(4)] + closure
+    cons += [ca.dot(Q[:, i], Q[:, i]) - 1.0 for i in range(1, N)] + g
+    x = ca.vec(Q) if eta is None else ca.vertcat(ca.vec(Q), eta)
+    gv = ca.vertcat(*cons)
+    if eta is None:
+        xs0 = x0.T.ravel()
+    else:
+        xs0 = np.r_[x0.T.ravel(), _smooth_eta(x0, us, Q, h, width)]
+    ng = gv.shape[0]
+    solver = ca.nlpsol("ribbon", "ipopt", {"x": x, "f": E, "g": ca.vertcat(gv, *ineq)},
+                       {"ipopt": {"print_level": 0, "sb": "yes", "tol": 1e-11, "acceptable_tol": 1e-9,
+                                  "max_iter": 1000, "bound_relax_factor": 0.0}, "print_time": False, "error_on_fail": False})
+    lbg = np.r_[np.zeros(ng), np.full(len(ineq), -_V_MAX)]
+    ubg = np.r_[np.zeros(ng), np.full(len(ineq), _V_MAX)]
+    res = solver(x0=xs0, lbg=lbg, ubg=ubg)
+    status = solver.stats()["return_status"]
+    xs, lam = np.array(res["x"]).ravel(), np.array(res["lam_g"]).ravel()
+    # |v| at its bound: the edge singularity (a joint with k = 0 across which eta jumps as far as the
+    # strip allows); the active rows join the equality constraints for the KKT check and the tangent space
+    active = [ng + i for i in np.where(np.abs(lam[ng:]) > 1e-8)[0]] if ineq else []
+    rows = list(range(ng)) + active
+    gv = ca.vertcat(gv, *[ineq[i - ng] for i in active]) if active else gv
+    lam = lam[rows]
+    v_all = np.array(ca.Function("v", [x], [ca.vertcat(*ineq)])(xs)).ravel() if ineq else np.zeros(1)
+    grad = np.array(ca.Function("gf", [x], [ca.gradient(E, x)])(xs)).ravel()
+    J = np.array(ca.Function("J", [x], [ca.jacobian(gv, x)])(xs))
+    stationarity = float(np.max(np.abs(grad + J.T @ lam))) / max(1.0, float(np.max(np.abs(grad))))
+    gval = np.array(ca.Function("g", [x], [gv])(xs)).ravel()
+    feasibility = float(np.max(np.abs(gval[:ng])))  # the active |v| rows sit at their bound to IPOPT's tolerance
+    # an active |v| bound leaves IPOPT at its acceptable level (1e-6 scaled stationarity); else 1e-7
+    if not (stationarity < (1e-6 if active else 1e-7) and feasibility < 1e-9):
+        raise RuntimeError(f"discrete ribbon loop not minimised for delta={delta}, half_twists={half_twists}, "
+                           f"width={width}, edges={N}: IPOPT {status}, stationarity {stationarity:.3g}, "
+                           f"feasibility {feasibility:.3g}")
+    lag = E + ca.dot(ca.DM(lam), gv)
+    H = np.array(ca.Function("H", [x], [ca.hessian(lag, x)[0]])(xs))
+    Qf, _ = np.linalg.qr(J.T, mode="complete")
+    Z = Qf[:, np.linalg.matrix_rank(J):]
+    ev = sla.eigh(Z.T @ H @ Z, eigvals_only=True, subset_by_index=[0, 0]) / float(np.mean(h))
+    U = np.array(ca.Function("u", [x], [ca.horzcat(*[ca.vertcat(*u) for u in us])])(xs))
+    k, t = U[1], U[2]
+    return DiscreteRibbonResult(delta=float(delta), width=width, half_twists=int(half_twists), edges=N,
+                                energy=float(res["f"]), min_eigenvalue=float(ev[0]),
+                                max_t_over_k=float(np.max(np.abs(t) / np.maximum(np.abs(k), 1e-300))),
+                                min_k=float(np.min(np.abs(k))), quaternions=xs[:4 * N].reshape(N, 4), status=status,
+                                max_abs_v=float(np.max(np.abs(v_all))), v_at_bound=len(active))
