@@ -41,14 +41,27 @@ import numpy as np
 from atl_ocp.physics import rod
 
 __all__ = ["sadowsky_density", "sadowsky_curvature", "sadowsky_conjugate", "blended_curvature",
-           "blended_conjugate", "wunderlich_factor", "wunderlich_density", "kirchhoff_rhs", "STATES"]
+           "blended_conjugate", "wunderlich_factor", "wunderlich_density", "kirchhoff_rhs", "STATES", "NUMPY", "check_width"]
 
 #: States of a ribbon phase: as the rod's (:data:`atl_ocp.physics.rod.STATES`); ``m1`` is the reaction of ``u1 = 0``.
 STATES: tuple[str, ...] = rod.STATES
 
 
+class _NumPy:
+    """NumPy under CasADi's names (``if_else``, ``fmin``, ``fabs``, ...), so one expression serves both."""
+
+    if_else = staticmethod(lambda c, a, b: np.where(c, a, b))
+    fmin, fmax, fabs = staticmethod(np.minimum), staticmethod(np.maximum), staticmethod(np.abs)
+    sqrt, log, sign = staticmethod(np.sqrt), staticmethod(np.log), staticmethod(np.sign)
+    sinh, cosh, tanh, asinh = staticmethod(np.sinh), staticmethod(np.cosh), staticmethod(np.tanh), staticmethod(np.arcsinh)
+
+
+#: NumPy with CasADi's function names (pass ``lib=NUMPY`` or ``lib=None`` for numbers and arrays).
+NUMPY = _NumPy()
+
+
 def _np_or(lib):
-    return np if lib is None else lib
+    return NUMPY if lib is None or lib is np else lib
 
 
 def sadowsky_density(k: Any, t: Any, lib=None) -> Any:
@@ -58,9 +71,8 @@ def sadowsky_density(k: Any, t: Any, lib=None) -> Any:
     """
     L = _np_or(lib)
     k2, t2 = k * k, t * t
-    classical = (k2 + t2) ** 2 / (2.0 * L.fmax(k2, 1e-300)) if lib is not None else \
-        (k2 + t2) ** 2 / (2.0 * np.maximum(k2, 1e-300))
-    return L.if_else(t2 <= k2, classical, 2.0 * t2) if lib is not None else np.where(t2 <= k2, classical, 2.0 * t2)
+    classical = (k2 + t2) ** 2 / (2.0 * L.fmax(k2, 1e-300))
+    return L.if_else(t2 <= k2, classical, 2.0 * t2)
 
 
 def sadowsky_curvature(M2: Any, M3: Any, lib=None) -> tuple[Any, Any]:
@@ -82,7 +94,7 @@ def sadowsky_curvature(M2: Any, M3: Any, lib=None) -> tuple[Any, Any]:
     """
     L = _np_or(lib)
     a = L.sqrt(M2 * M2 + M3 * M3)
-    b = L.fabs(M2) if lib is not None else np.abs(M2)
+    b = L.fabs(M2)
     k = L.sign(M2) * (a + b) ** 2 / (4.0 * a)
     t = M3 * (a + b) / (4.0 * a)
     return k, t
@@ -92,7 +104,7 @@ def sadowsky_conjugate(M2: Any, M3: Any, lib=None) -> Any:
     """``H*(M) = (|M_perp| + |M2|)^2 / 8``: the convex conjugate of the corrected Sadowsky density (single layer)."""
     L = _np_or(lib)
     a = L.sqrt(M2 * M2 + M3 * M3)
-    b = L.fabs(M2) if lib is not None else np.abs(M2)
+    b = L.fabs(M2)
     return (a + b) ** 2 / 8.0
 
 
@@ -125,9 +137,9 @@ def wunderlich_factor(v: Any, lib=None) -> Any:
     """``f(v) = ln((1 + v/2)/(1 - v/2)) / v`` (``f(0) = 1``; its series below ``|v| < 1e-3``)."""
     L = _np_or(lib)
     series = 1.0 + v * v / 12.0 + v ** 4 / 80.0
-    safe = L.if_else(L.fabs(v) < 1e-3, 1.0, v) if lib is not None else np.where(np.abs(v) < 1e-3, 1.0, v)
+    safe = L.if_else(L.fabs(v) < 1e-3, 1.0, v)
     full = L.log((1.0 + safe / 2.0) / (1.0 - safe / 2.0)) / safe
-    return L.if_else(L.fabs(v) < 1e-3, series, full) if lib is not None else np.where(np.abs(v) < 1e-3, series, full)
+    return L.if_else(L.fabs(v) < 1e-3, series, full)
 
 
 def wunderlich_density(k: Any, eta: Any, v: Any, lib=None) -> Any:

@@ -51,7 +51,7 @@ def sadowsky_declaration(half_twists: int) -> FreeBoundaryProblem:
     """The adhesive loop of a Sadowsky ribbon with ``half_twists`` half-twists (cached)."""
     kA, kB = rodloop.STIFFNESS_FACTOR["A"], rodloop.STIFFNESS_FACTOR["B"]
     return FreeBoundaryProblem(
-        name=f"sadowsky{half_twists}",
+        name=f"sadowsky{half_twists}", cache_key=f"sadowsky{half_twists}",
         phases=(Phase("A", phys.STATES, _rhs(kA), lambda q, p: q.s1),
                 Phase("B", phys.STATES, _rhs(kB), lambda q, p: q.s2 - q.s1)),
         unknowns=("s1", "s2"),
@@ -65,7 +65,7 @@ def sadowsky_declaration(half_twists: int) -> FreeBoundaryProblem:
 def sadowsky_ring_declaration(half_twists: int) -> FreeBoundaryProblem:
     """The free ring (no overlap, ``delta = 0``) of a Sadowsky ribbon: phase B alone, length 1."""
     return FreeBoundaryProblem(
-        name=f"sadowsky_ring{half_twists}",
+        name=f"sadowsky_ring{half_twists}", cache_key=f"sadowsky_ring{half_twists}",
         phases=(Phase("B", phys.STATES, _rhs(1.0), lambda q, p: 1.0),),
         unknowns=(),
         parameters=PARAMETERS,

@@ -344,13 +344,13 @@ def solve_ribbon(delta: float, half_twists: int = 1, width: float = 0.0, mesh: M
     """
     delta, width = float(delta), phys.check_width(width)
     check_ribbon_inputs(delta, half_twists, width)
-    mesh = mesh or DEFAULT_MESH
-    tol = tolerance or Tolerance()
+    tol = tolerance
     if width > 0.0:
         from atl_ocp.solving.ribbon_wunderlich import solve_wunderlich
 
         sol = solve_wunderlich(delta, int(half_twists), width, mesh=mesh, tolerance=tol, writhe_points=writhe_points)
     else:
+        mesh, tol = mesh or DEFAULT_MESH, tol or Tolerance()
         try:
             tr, w, status = _sadowsky_start(delta, int(half_twists), mesh, tol)
         except (ContinuationFailed, SolveError, RuntimeError) as exc:

@@ -1,0 +1,189 @@
+"""Solving the Wunderlich ribbon's loop (``w/L > 0``): :func:`solve_wunderlich`, :func:`wunderlich_curve`.
+
+Declaration: :mod:`atl_ocp.problems.ribbon_wunderlich`. Path to a solution:
+the corrected Sadowsky loop at the same overlap (:func:`~atl_ocp.solving.ribbon.solve_ribbon`,
+the ``w/L -> 0`` limit) gives ``r, q, n, M``; ``eta = t/k`` from it, its jump
+at the switch smoothed over the width, ``p_eta = 0``; Newton (IPOPT as the
+fallback) at ``w/L = 0.1``, then continuation in the width through
+:func:`atl_ocp.solving.ribbon._follow` (the one continuation of the ribbon code).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from atl_ocp.ocp.collocation import Mesh
+from atl_ocp.ocp.continuation import ContinuationFailed
+from atl_ocp.ocp.solve import ProblemSolveError, solve
+from atl_ocp.ocp.transcription import Transcription, transcribe
+from atl_ocp.physics import ribbon as phys
+from atl_ocp.physics import rod
+from atl_ocp.problems import ribbon as sdecl
+from atl_ocp.problems import ribbon_wunderlich as wdecl
+from atl_ocp.problems import twisted as rodloop
+from atl_ocp.solving import ribbon as sad
+from atl_ocp.solving.solve import Tolerance
+
+__all__ = ["solve_wunderlich", "wunderlich_curve", "wunderlich_fields", "WIDTH_START", "DEFAULT_MESH"]
+
+#: Width at which the path from the Sadowsky loop is first solved.
+WIDTH_START = 0.1
+#: Mesh of each Wunderlich phase when none is given (B is three phases, the middle one an eighth of B).
+DEFAULT_MESH = Mesh(16, 5)
+#: Tolerance when none is given. The fine-grid residual is set by the interval holding the inflection,
+#: where ``|v| -> 2`` and ``k ~ A / ln(1/|A|)`` (not smooth), and falls only slowly with the mesh
+#: (ring, w/L = 0.1: 5.9e-2, 3.2e-3, 3.4e-4 on 16, 32, 64 intervals of one phase B) while the energy
+#: converges fast (61.31069416, 61.31032208, 61.31032410); so the residual bound is 1e-3, not the
+#: package's 1e-4, and every solution carries its residual.
+DEFAULT_TOLERANCE = Tolerance(residual=1e-3)
+
+
+def _kf(name: str) -> float:
+    return rodloop.STIFFNESS_FACTOR["A" if name == "A" else "B"]
+
+
+def _guess(tr: Transcription, sol, width: float) -> np.ndarray:
+    """The Sadowsky solution ``sol`` on the Wunderlich phases, ``eta = t/k`` smoothed over the width, ``p_eta = 0``."""
+    trs = transcribe(sad._declaration_of(sol), sol.mesh)
+    ps = sad._params(trs, delta=sol.delta, beta=sad._ROD_BETA, c=sad._ROD_C, lam=1.0)
+    pn = dict(zip(trs.problem.parameters, ps))
+    w = np.zeros(tr.n)
+    for name, i in tr.scalar.items():
+        w[i] = getattr(sol, name)
+    spans = wdecl.phase_spans(tr, w, width)
+    mid = 0.5 * (sol.s1 + sol.s2)
+    for name, ph in tr.phases.items():
+        start, length = spans[name]
+        s = start + length * ph.xi_points()
+        z = np.zeros((len(s), len(wdecl.STATES)))
+        if name == "A":
+            zs = trs.phases["A"].interpolate(sol.w, s / sol.s1)[0]
+        else:
+            zs = trs.phases["B"].interpolate(sol.w, (s - sol.s1) / (sol.s2 - sol.s1))[0]
+        u = phys.blended_curvature(zs[:, 10:13].T, _kf(name), pn["beta"], pn["c"], pn["lam"])
+        eta = u[2] / np.where(np.abs(u[1]) > 1e-12, u[1], 1e-12)
+        if name != "A":  # the switch at B's midpoint: eta from +-1 to -+1, spread over the width
+            near = np.abs(s - mid) < 2 * width
+            eta = np.where(near, eta * np.abs(np.tanh((s - mid) / width)), eta)
+        z[:, :13] = zs
+        z[:, 13] = eta
+        w[ph.block] = z.ravel()
+    return w
+
+
+def _declaration(delta: float, half_twists: int):
+    return (wdecl.wunderlich_ring_declaration if delta == 0.0 else wdecl.wunderlich_declaration)(half_twists)
+
+
+def wunderlich_fields(tr: Transcription, w: np.ndarray, width: float) -> dict:
+    """Arc length, ``k``, ``t``, ``eta``, ``v``, the energy density, the Hamiltonian and the phase at the stored points."""
+    spans = wdecl.phase_spans(tr, w, width)
+    out = {key: [] for key in ("s", "k", "t", "eta", "v", "density", "H", "phase")}
+    for name, ph in tr.phases.items():
+        z = ph.values(w)
+        cv = wdecl.controls([z[:, i] for i in range(z.shape[1])], _kf(name), width, lib=phys.NUMPY)
+        start, length = spans[name]
+        d3 = np.array(rod.rotation(z[:, 3:7].T)[2])
+        H = (np.sum(d3.T * z[:, 7:10], axis=1) + z[:, 11] * cv["k"] + z[:, 12] * cv["t"]
+             + z[:, 14] * cv["v"] / width - cv["density"])
+        for key, val in (("s", start + length * ph.xi_points()), ("k", cv["k"]), ("t", cv["t"]),
+                         ("eta", z[:, 13]), ("v", cv["v"]), ("density", cv["density"]), ("H", H),
+                         ("phase", np.full(len(z), name))):
+            out[key].append(val)
+    return {key: np.concatenate(v) for key, v in out.items()}
+
+
+def build_wunderlich_solution(tr: Transcription, w: np.ndarray, delta: float, half_twists: int, width: float,
+                              tol: Tolerance, status: str, writhe_points: int = 1200) -> "sad.RibbonSolution":
+    """Derived quantities of a certified Wunderlich decision vector ``w``."""
+    ode, viol = tr.certify(w, delta, width)
+    spans = wdecl.phase_spans(tr, w, width)
+    ring = "s1" not in tr.scalar
+    s1, s2 = (0.0, 1.0) if ring else (float(w[tr.scalar["s1"]]), float(w[tr.scalar["s2"]]))
+    energy = twist = 0.0
+    for name, ph in tr.phases.items():
+        def c(z, name=name):
+            return wdecl.controls([z[:, i] for i in range(z.shape[1])], _kf(name), width, lib=phys.NUMPY)
+        energy += spans[name][1] * ph.quadrature(w, lambda z: c(z)["density"])
+        twist += spans[name][1] * ph.quadrature(w, lambda z: c(z)["t"])
+    twist /= 2 * math.pi
+
+    def polygon(n: int) -> np.ndarray:
+        parts = []
+        for name, ph in tr.phases.items():
+            m = max(2, int(round(n * spans[name][1] / (s2 if not ring else 1.0))))
+            parts.append(ph.interpolate(w, np.arange(m) / m)[0][:, :3])
+        return np.concatenate(parts)
+
+    wr = rod.writhe(polygon, writhe_points)
+    f = wunderlich_fields(tr, w, width)
+    k = f["k"]
+    switches = tuple(float(0.5 * (f["s"][i] + f["s"][i + 1])) for i in np.where(np.sign(k[1:]) * np.sign(k[:-1]) < 0)[0]
+                     if f["phase"][i] == f["phase"][i + 1])
+    if ring:
+        gp = ge = float("nan")
+    else:
+        iA = np.where(f["phase"] == "A")[0][-1]
+        iB = np.where(f["phase"] == "B1")[0][0]
+        WA, WB = f["density"][iA] / 2.0, f["density"][iB]  # A's own layer: half the bilayer's density
+        gp, ge = WB - WA, f["H"][iB] - f["H"][iA]
+    return sad.RibbonSolution(
+        model="wunderlich", width=float(width), delta=float(delta), half_twists=int(half_twists), s1=s1, s2=s2,
+        gamma_paper=float(gp), gamma_energy=float(ge), energy=float(energy), twist=float(twist), writhe=float(wr),
+        link=float(twist + wr), min_k=float(np.min(np.abs(k))),
+        max_t_over_k=float(np.max(np.abs(f["eta"]))), switches=switches, switch_on_mesh_point=True,
+        residual=float(np.max(ode)), violation=float(viol), mesh=tr.mesh, tolerance=tol, status=status, w=w.copy(),
+        max_abs_v=float(np.max(np.abs(f["v"]))))
+
+
+def _solve_at(tr: Transcription, w0: np.ndarray, delta: float, width: float, tol: Tolerance) -> np.ndarray:
+    return solve(tr, (delta, width), w0, tolerance=tol, ipopt=True).w
+
+
+def solve_wunderlich(delta: float, half_twists: int, width: float, mesh: Mesh | None = None,
+                     tolerance: Tolerance | None = None, writhe_points: int = 1200) -> "sad.RibbonSolution":
+    """The Wunderlich ribbon's loop at overlap ``delta`` and width ``w/L = width > 0`` (see the module docstring).
+
+    Raises
+    ------
+    RibbonSolveError
+        If a step of the path fails (its status says which).
+    """
+    mesh = mesh or DEFAULT_MESH
+    tol = tolerance or DEFAULT_TOLERANCE
+    try:
+        base = sad.solve_ribbon(delta, half_twists, 0.0, writhe_points=8)
+        tr = transcribe(_declaration(delta, half_twists), mesh)
+        w0 = _guess(tr, base, width if half_twists else WIDTH_START)
+        if half_twists == 0:
+            w = _solve_at(tr, w0, delta, width, tol)
+            status = "planar loop embedded, Newton"
+        else:
+            try:
+                w = _solve_at(tr, w0, delta, width, tol)
+                status = f"Sadowsky loop, eta smoothed over w/L={width:g}, Newton/IPOPT"
+            except ProblemSolveError:
+                w = _solve_at(tr, _guess(tr, base, WIDTH_START), delta, WIDTH_START, tol)
+                w = sad._follow(tr, w, (delta, WIDTH_START), "width", width, tol)
+                status = f"Sadowsky loop, Newton/IPOPT at w/L={WIDTH_START:g}, continuation in width"
+    except (ContinuationFailed, ProblemSolveError) as exc:
+        raise sad.RibbonSolveError(delta, half_twists, width, str(exc)) from None
+    return build_wunderlich_solution(tr, w, delta, half_twists, width, tol, status, writhe_points)
+
+
+def wunderlich_curve(deltas, half_twists: int, width: float, mesh: Mesh | None = None,
+                     tolerance: Tolerance | None = None, writhe_points: int = 1200) -> list:
+    """Wunderlich loops at the monotone overlaps ``deltas``, each continued from the last in delta."""
+    first = solve_wunderlich(deltas[0], half_twists, width, mesh=mesh, tolerance=tolerance, writhe_points=writhe_points)
+    tol, out = first.tolerance, [first]
+    tr = transcribe(_declaration(deltas[0], half_twists), first.mesh)
+    w = first.w
+    for d_prev, d in zip(deltas, deltas[1:]):
+        try:
+            w = sad._follow(tr, w, (d_prev, width), "delta", d, tol)
+        except ContinuationFailed as exc:
+            raise sad.RibbonSolveError(d, half_twists, width, f"continuation from delta={d_prev:.6g}: {exc}") from None
+        out.append(build_wunderlich_solution(tr, w, d, half_twists, width, tol, "continuation in delta", writhe_points))
+    return out
