@@ -31,6 +31,9 @@ def add_twisted_arguments(p: argparse.ArgumentParser) -> None:
                    help="in-plane to out-of-plane bending stiffness, (w/t)^2 (1 - nu^2) (with --half-twists; default 100)")
     p.add_argument("--c", type=finite_float, default=None,
                    help="torsional to bending stiffness, 2 (1 - nu) (with --half-twists; default 1)")
+    from .ribbon import add_ribbon_arguments
+
+    add_ribbon_arguments(p)
 
 
 def check_twisted_arguments(args: argparse.Namespace, plot: bool = False) -> bool:
@@ -38,6 +41,9 @@ def check_twisted_arguments(args: argparse.Namespace, plot: bool = False) -> boo
 
     ``plot``: whether the command can draw the twisted loop (``atl curve`` can, ``atl solve`` cannot).
     """
+    from .ribbon import wants_ribbon
+
+    wants_ribbon(args)  # a bad --model/--width combination: one line
     if args.half_twists is None:
         if args.beta is not None or args.c is not None:
             raise ValueError("--beta and --c need --half-twists (they are the twisted loop's stiffness ratios)")
@@ -56,6 +62,10 @@ def run_twisted(args: argparse.Namespace, mesh) -> int:
     """Solve the twisted loop named by ``args`` on ``mesh`` and print its summary or JSON (exit status 0)."""
     from atl_ocp.solving.twisted import solve_twisted
 
+    from .ribbon import run_ribbon, wants_ribbon
+
+    if wants_ribbon(args):
+        return run_ribbon(args, mesh)
     beta = 100.0 if args.beta is None else args.beta
     c = 1.0 if args.c is None else args.c
     sol = solve_twisted(args.delta, args.tau, args.half_twists, beta, c, mesh=mesh)
@@ -96,6 +106,10 @@ def run_twisted_curve(args: argparse.Namespace, mesh, default_tau: list) -> int:
     from atl_ocp.solving.twisted import MAX_TAU, twisted_curve
     from atl_ocp.solving.twisted_thick import thick_curve
 
+    from .ribbon import run_ribbon_curve, wants_ribbon
+
+    if wants_ribbon(args):
+        return run_ribbon_curve(args, mesh, default_tau)
     tau = 0.0 if args.tau == default_tau else args.tau[0]
     if args.tau != default_tau and len(args.tau) != 1:
         raise ValueError(f"--half-twists takes one --tau, got --tau {' '.join(map(str, args.tau))}")

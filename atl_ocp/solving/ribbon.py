@@ -107,6 +107,10 @@ class RibbonSolution:
         The path that produced it.
     w : ndarray
         Decision vector.
+    max_abs_v : float
+        ``max |v|``, ``v = (w/L) eta'`` (Wunderlich; 2 is the edge singularity; 0 for Sadowsky).
+    tau : float
+        Thickness (always 0: the ribbon is solved at zero thickness).
     """
 
     model: str
@@ -134,6 +138,7 @@ class RibbonSolution:
     stable: bool | None = None
     smallest_eigenvalue: float = float("nan")
     max_abs_v: float = 0.0
+    tau: float = 0.0
 
     def gamma(self, criterion: str = "paper") -> float:
         """Limiting adhesion strength ``G_c L^2/K`` under ``criterion`` ("paper" or "energy")."""
