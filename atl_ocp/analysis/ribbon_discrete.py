@@ -41,7 +41,7 @@ from atl_ocp.physics import ribbon as phys
 from atl_ocp.physics import rod
 from atl_ocp.analysis.twisted_rods import _circle, _edges
 
-__all__ = ["DiscreteRibbonResult", "minimise_ribbon"]
+__all__ = ["DiscreteRibbonResult", "minimise_ribbon", "frames_at_edges", "rod_stability"]
 
 
 @dataclass(frozen=True)
@@ -99,22 +99,34 @@ def _smooth_eta(x0: np.ndarray, us, Q, h: np.ndarray, width: float) -> np.ndarra
     return eta
 
 
+def frames_at_edges(tr, w: np.ndarray, spans: dict, h: np.ndarray) -> np.ndarray:
+    """Unit quaternions (4, N) of a collocation solution at the midpoints of edges ``h`` along the ring A + B.
+
+    ``spans``: ``{phase: (start, length)}`` in arc length (a start for a discrete minimiser only).
+    """
+    s = np.cumsum(h) - 0.5 * h
+    out = np.zeros((4, len(h)))
+    names = list(spans)
+    for i, si in enumerate(s):
+        name = next((n for n in names if spans[n][0] <= si < spans[n][0] + spans[n][1]), names[-1])
+        start, length = spans[name]
+        q = tr.phases[name].interpolate(w, np.array([(si - start) / length]))[0][0][3:7]
+        out[:, i] = q / np.linalg.norm(q)
+    return out
+
+
 def _start_from_solution(sol, h: np.ndarray) -> np.ndarray:
-    """Quaternions (4, N) of a collocation solution at the edge midpoints (a start only)."""
+    """Quaternions (4, N) of a ribbon collocation solution at the edge midpoints (a start only)."""
     from atl_ocp.ocp.transcription import transcribe
+    from atl_ocp.problems import ribbon_wunderlich as wdecl
     from atl_ocp.solving.ribbon import _declaration_of
 
     tr = transcribe(_declaration_of(sol), sol.mesh)
-    s = np.cumsum(h) - 0.5 * h
-    out = np.zeros((4, len(h)))
-    for i, si in enumerate(s):
-        if "A" in tr.phases and si < sol.s1:
-            z = tr.phases["A"].interpolate(sol.w, np.array([si / sol.s1]))[0][0]
-        else:
-            z = tr.phases["B"].interpolate(sol.w, np.array([(si - sol.s1) / (sol.s2 - sol.s1)]))[0][0]
-        q = z[3:7]
-        out[:, i] = q / np.linalg.norm(q)
-    return out
+    if sol.model == "wunderlich":
+        spans = wdecl.phase_spans(tr, sol.w, sol.width)
+    else:
+        spans = {"B": (0.0, 1.0)} if sol.delta == 0.0 else {"A": (0.0, sol.s1), "B": (sol.s1, sol.s2 - sol.s1)}
+    return frames_at_edges(tr, sol.w, spans, h)
 
 
 def minimise_ribbon(delta: float, half_twists: int, width: float = 0.0, edges: int = 200,
@@ -232,3 +244,23 @@ def minimise_ribbon(delta: float, half_twists: int, width: float = 0.0, edges: i
                                 max_t_over_k=float(np.max(np.abs(t) / np.maximum(np.abs(k), 1e-300))),
                                 min_k=float(np.min(np.abs(k))), quaternions=xs[:4 * N].reshape(N, 4), status=status,
                                 max_abs_v=float(np.max(np.abs(v_all))), v_at_bound=len(active))
+
+
+def rod_stability(sol, edges: int = 100) -> tuple[float, float]:
+    """``(smallest eigenvalue, discrete energy)`` of the Kirchhoff rod's twisted loop ``sol`` (zero thickness).
+
+    The discrete rod (:func:`atl_ocp.analysis.twisted_rods.minimise_discrete`) is started from the
+    collocation solution's frames, so it stays on its equilibrium; the caller compares the energies
+    to make sure it did.
+    """
+    from atl_ocp.analysis.twisted_rods import minimise_discrete
+    from atl_ocp.ocp.transcription import transcribe
+    from atl_ocp.problems import twisted as tdecl
+
+    decl = tdecl.ring_declaration if sol.delta == 0.0 else tdecl.twisted_declaration
+    tr = transcribe(decl(sol.half_twists), sol.mesh)
+    spans = {"B": (0.0, 1.0)} if sol.delta == 0.0 else {"A": (0.0, sol.s1), "B": (sol.s1, sol.s2 - sol.s1)}
+    _, h, _ = _edges(sol.delta, int(edges))
+    start = frames_at_edges(tr, sol.w, spans, h).T
+    d = minimise_discrete(sol.delta, sol.half_twists, sol.beta, sol.c, edges=int(edges), start=start)
+    return d.min_eigenvalue, d.energy

@@ -10,7 +10,30 @@ __all__ = ["add_twisted_arguments", "check_twisted_arguments", "run_twisted", "r
 
 #: Keys that ``atl solve --half-twists N --json`` prints, in order.
 TWISTED_JSON_KEYS = ("delta", "tau", "half_twists", "beta", "c", "s1", "s2", "gamma_paper", "gamma_energy",
-                     "energy", "twist", "writhe", "link", "residual", "status", "mesh")
+                     "energy", "twist", "writhe", "link", "stable", "smallest_eigenvalue", "residual", "status", "mesh")
+#: Edges of the discrete rod whose second variation labels a zero-thickness answer's stability.
+STABILITY_EDGES = 100
+
+
+def _stability(sol) -> tuple:
+    """``(stable, smallest eigenvalue, note)`` at fixed overlap from the discrete rod (tau = 0 only)."""
+    if sol.tau > 0:
+        return None, None, "not computed at tau > 0"
+    from atl_ocp.analysis.ribbon_discrete import rod_stability
+
+    try:
+        ev, e = rod_stability(sol, STABILITY_EDGES)
+    except RuntimeError as exc:
+        return None, None, f"not computed (discrete rod: {str(exc)[:80]})"
+    if e < sol.energy * (1 - 2e-2):
+        # a minimiser started on this equilibrium descended far below it (its own discretisation error is
+        # about 1e-3 relative on 100 edges): the equilibrium is not a local minimum
+        return False, None, (f"UNSTABLE at fixed overlap: the discrete rod ({STABILITY_EDGES} edges) started on it "
+                             f"descends to another state of energy {e:.6g} ({100 * (1 - e / sol.energy):.1f} % lower)")
+    if abs(e - sol.energy) > 2e-2 * sol.energy:
+        return None, None, f"not computed (the discrete rod went to another state, energy {e:.6g})"
+    return bool(ev > 0), float(ev), (f"{'STABLE' if ev > 0 else 'UNSTABLE'} at fixed overlap (smallest eigenvalue "
+                                     f"{ev:.4g}, discrete rod of {STABILITY_EDGES} edges)")
 
 
 def _half_twists(text: str) -> int:
@@ -69,7 +92,8 @@ def run_twisted(args: argparse.Namespace, mesh) -> int:
     beta = 100.0 if args.beta is None else args.beta
     c = 1.0 if args.c is None else args.c
     sol = solve_twisted(args.delta, args.tau, args.half_twists, beta, c, mesh=mesh)
-    d = _json_ready(sol.summary())
+    stable, ev, note = _stability(sol)
+    d = _json_ready({**sol.summary(), "stable": stable, "smallest_eigenvalue": ev})
     if args.json:
         print(json.dumps({k: d[k] for k in TWISTED_JSON_KEYS}))
         return 0
@@ -81,6 +105,7 @@ def run_twisted(args: argparse.Namespace, mesh) -> int:
                              if sol.gamma_energy == sol.gamma_energy else "none: a fold in delta"),
             ("energy", f"{sol.energy:.12g}   (K/L)"), ("twist", f"{sol.twist:.9f}"),
             ("writhe", f"{sol.writhe:.9f}"), ("link", f"{sol.link:.9f}   (twist + writhe; n/2 = {sol.half_twists / 2:g})"),
+            ("stability", note),
             ("residual", f"{sol.residual:.2e}   (tolerance {sol.tolerance.residual:.0e}, fine grid)"),
             ("solver", sol.status),
             ("mesh", f"{sol.mesh.intervals} intervals x degree {sol.mesh.degree} ({sol.mesh.scheme}) per phase")]

@@ -410,3 +410,38 @@ def ribbon_curve(deltas, half_twists: int = 1, width: float = 0.0, mesh: Mesh | 
         out.append(build_ribbon_solution(tr, w, _params(tr, delta=d, beta=_ROD_BETA, c=_ROD_C, lam=1.0), d,
                                          half_twists, tol, "continuation in delta", writhe_points))
     return out
+
+
+def ribbon_surface(sol: RibbonSolution, points: int = 400) -> dict:
+    """Samples along the ring A + B for drawing the strip: ``s, r, d2, d3, eta, k, eta_prime`` (rows per sample).
+
+    The developable strip is ``r(s) + x (d2 + eta d3)``, ``|x| <= w/2`` (its rulings); for the
+    Sadowsky ribbon ``eta = t/k`` (``w/L -> 0``: draw it at any small width).
+    """
+    from atl_ocp.problems import ribbon_wunderlich as wdecl
+
+    tr = transcribe(_declaration_of(sol), sol.mesh)
+    if sol.model == "wunderlich":
+        spans = wdecl.phase_spans(tr, sol.w, sol.width)
+    else:
+        spans = {"B": (0.0, 1.0)} if sol.delta == 0.0 else {"A": (0.0, sol.s1), "B": (sol.s1, sol.s2 - sol.s1)}
+    out = {key: [] for key in ("s", "r", "d2", "d3", "eta", "k", "eta_prime")}
+    total = sum(length for _, length in spans.values())
+    for name, ph in tr.phases.items():
+        start, length = spans[name]
+        m = max(4, int(round(points * length / total)))
+        xi = np.arange(m) / m
+        z, dz = ph.interpolate(sol.w, xi)
+        R = rod.rotation(z[:, 3:7].T)
+        kf = rodloop.STIFFNESS_FACTOR["A" if name == "A" else "B"]
+        if sol.model == "wunderlich":
+            cv = wdecl.controls([z[:, i] for i in range(z.shape[1])], kf, sol.width, lib=phys.NUMPY)
+            k, eta, deta = cv["k"], z[:, 13], cv["v"] / sol.width
+        else:
+            u = phys.blended_curvature(z[:, 10:13].T, kf, _ROD_BETA, _ROD_C, 1.0)
+            k, eta = u[1], u[2] / np.where(np.abs(u[1]) > 1e-300, u[1], 1e-300)
+            deta = np.gradient(eta, start + length * xi) if m > 2 else np.zeros(m)
+        for key, val in (("s", start + length * xi), ("r", z[:, :3]), ("d2", np.array(R[1]).T),
+                         ("d3", np.array(R[2]).T), ("eta", eta), ("k", k), ("eta_prime", deta)):
+            out[key].append(val)
+    return {key: np.concatenate(v) for key, v in out.items()}

@@ -1,0 +1,38 @@
+"""Time a 200-point ribbon (Sadowsky) Moebius curve against the planar loop's curve, per point, in one run.
+
+Usage: PYTHONPATH=. python scripts/bench_ribbon.py [points] [width]
+Prints seconds per point and their ratio: the planar curve (trace_limit_curve, tau = 0, Mesh(16, 5)) and
+the ribbon curve (ribbon_curve, n = 1, delta in [0.02, 0.45], its cold start included), the latter once with
+the writhe reduced to 8 vertices (the equilibria alone) and once with the default writhe (1200/2400 vertices).
+The ribbon's CasADi functions are built (or loaded from the disk cache) before the clock starts.
+"""
+
+import sys
+import time
+
+import numpy as np
+
+from atl_ocp.ocp.collocation import Mesh
+from atl_ocp.solving.continuation import trace_limit_curve
+from atl_ocp.solving.ribbon import ribbon_curve, solve_ribbon
+
+points = int(sys.argv[1]) if len(sys.argv) > 1 else 200
+width = float(sys.argv[2]) if len(sys.argv) > 2 else 0.0
+mesh = Mesh(16, 5)
+deltas = np.linspace(0.02, 0.45, points)
+solve_ribbon(0.2, 1, width, writhe_points=8)  # builds (or loads) the compiled functions
+trace_limit_curve(0.0, delta_min=0.02, delta_max=0.45, points=10, mesh=mesh)
+
+t = time.perf_counter()
+trace_limit_curve(0.0, delta_min=0.02, delta_max=0.45, points=points, mesh=mesh)
+planar = (time.perf_counter() - t) / points
+t = time.perf_counter()
+ribbon_curve(deltas, half_twists=1, width=width, writhe_points=8)
+bare = (time.perf_counter() - t) / points
+t = time.perf_counter()
+sols = ribbon_curve(deltas, half_twists=1, width=width)
+full = (time.perf_counter() - t) / points
+print(f"{points} points, w/L = {width:g}: planar {planar * 1e3:.1f} ms/point; ribbon equilibria {bare * 1e3:.1f} ms/point "
+      f"(ratio {bare / planar:.1f}); ribbon with writhe {full * 1e3:.1f} ms/point (ratio {full / planar:.1f}); "
+      f"max |link - 1/2| = {max(abs(s.link - 0.5) for s in sols):.2e}; gamma_paper {sols[0].gamma_paper:.6g} to "
+      f"{sols[-1].gamma_paper:.6g}")
