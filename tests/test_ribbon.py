@@ -151,10 +151,19 @@ def test_untwisted_wunderlich_ribbon_is_the_planar_loop():
 
 @pytest.mark.slow
 def test_wunderlich_energy_criterion_is_the_peeling_derivative():
-    """The Hamiltonian jump at s1 (gamma_energy) equals e'(delta)(1 - delta) - e along the family at fixed w/L."""
+    """The Hamiltonian jump at s1 (gamma_energy) equals e_delta (1 - delta) - e - omega e_omega, omega = w/L.
+
+    Peeling shortens the loop at fixed physical width, so w/L moves with L (as tau does with thickness):
+    the energy release is ``dE/dDelta + dE/dL`` with ``E = (K/L) e(Delta/L, w/L)``.
+    """
+    from atl_ocp.solving.ribbon_wunderlich import continued
+
     delta, h, width = 0.2, 1e-4, 0.1
-    lo, mid, hi = ribbon_curve([delta - h, delta, delta + h], half_twists=1, width=width, writhe_points=8)
-    g_fd = (hi.energy - lo.energy) / (2 * h) * (1 - delta) - mid.energy
+    mid = solve_ribbon(delta, half_twists=1, width=width, writhe_points=8)
+    e = {key: continued(mid, delta + dd, width + dw).energy
+         for key, (dd, dw) in {"d+": (h, 0), "d-": (-h, 0), "w+": (0, h), "w-": (0, -h)}.items()}
+    e_delta, e_omega = (e["d+"] - e["d-"]) / (2 * h), (e["w+"] - e["w-"]) / (2 * h)
+    g_fd = e_delta * (1 - delta) - mid.energy - width * e_omega
     assert abs(g_fd - mid.gamma("energy")) < 1e-5 * mid.gamma("energy")
     assert mid.max_abs_v > 1.99  # the edge singularity at the inflection
 

@@ -204,6 +204,11 @@ def minimise_ribbon(delta: float, half_twists: int, width: float = 0.0, edges: i
     gv = ca.vertcat(*cons)
     if eta is None:
         xs0 = x0.T.ravel()
+    elif getattr(start, "model", None) == "wunderlich":  # the collocation's own eta at the joints
+        from atl_ocp.solving.ribbon import ribbon_surface
+
+        f = ribbon_surface(start, points=4 * N)
+        xs0 = np.r_[x0.T.ravel(), np.interp(np.cumsum(h), f["s"], f["eta"])]
     else:
         xs0 = np.r_[x0.T.ravel(), _smooth_eta(x0, us, Q, h, width)]
     ng = gv.shape[0]

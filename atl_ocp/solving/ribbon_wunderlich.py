@@ -187,3 +187,18 @@ def wunderlich_curve(deltas, half_twists: int, width: float, mesh: Mesh | None =
             raise sad.RibbonSolveError(d, half_twists, width, f"continuation from delta={d_prev:.6g}: {exc}") from None
         out.append(build_wunderlich_solution(tr, w, d, half_twists, width, tol, "continuation in delta", writhe_points))
     return out
+
+
+def continued(sol: "sad.RibbonSolution", delta: float | None = None, width: float | None = None,
+              writhe_points: int = 8) -> "sad.RibbonSolution":
+    """The Wunderlich solution ``sol`` continued to another overlap and/or width (delta first)."""
+    tr = transcribe(_declaration(sol.delta, sol.half_twists), sol.mesh)
+    w, d, wd = sol.w, sol.delta, sol.width
+    try:
+        if delta is not None and delta != d:
+            w, d = sad._follow(tr, w, (d, wd), "delta", float(delta), sol.tolerance), float(delta)
+        if width is not None and width != wd:
+            w, wd = sad._follow(tr, w, (d, wd), "width", float(width), sol.tolerance), float(width)
+    except ContinuationFailed as exc:
+        raise sad.RibbonSolveError(d, sol.half_twists, wd, str(exc)) from None
+    return build_wunderlich_solution(tr, w, d, sol.half_twists, wd, sol.tolerance, "continuation", writhe_points)
