@@ -2,7 +2,7 @@
 
 Usage: PYTHONPATH=. python scripts/bench_ribbon.py [points] [width]
 Prints seconds per point and their ratio: the planar curve (trace_limit_curve, tau = 0, Mesh(16, 5)) and
-the ribbon curve (ribbon_curve, n = 1, delta in [0.02, 0.45], its cold start included), the latter once with
+the ribbon curve (ribbon_curve, n = 1, delta in [0.02, 0.23], its cold start included), the latter once with
 the writhe reduced to 8 vertices (the equilibria alone) and once with the default writhe (1200/2400 vertices).
 The ribbon's CasADi functions are built (or loaded from the disk cache) before the clock starts.
 """
@@ -19,12 +19,13 @@ from atl_ocp.solving.ribbon import ribbon_curve, solve_ribbon
 points = int(sys.argv[1]) if len(sys.argv) > 1 else 200
 width = float(sys.argv[2]) if len(sys.argv) > 2 else 0.0
 mesh = Mesh(16, 5)
-deltas = np.linspace(0.02, 0.45, points)
+DELTA_MAX = 0.23  # the Sadowsky family as computed ends at delta = 0.2374 (docs/ribbon.md)
+deltas = np.linspace(0.02, DELTA_MAX, points)
 solve_ribbon(0.2, 1, width, writhe_points=8)  # builds (or loads) the compiled functions
-trace_limit_curve(0.0, delta_min=0.02, delta_max=0.45, points=10, mesh=mesh)
+trace_limit_curve(0.0, delta_min=0.02, delta_max=DELTA_MAX, points=10, mesh=mesh)
 
 t = time.perf_counter()
-trace_limit_curve(0.0, delta_min=0.02, delta_max=0.45, points=points, mesh=mesh)
+trace_limit_curve(0.0, delta_min=0.02, delta_max=DELTA_MAX, points=points, mesh=mesh)
 planar = (time.perf_counter() - t) / points
 t = time.perf_counter()
 ribbon_curve(deltas, half_twists=1, width=width, writhe_points=8)

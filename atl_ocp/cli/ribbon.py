@@ -19,6 +19,8 @@ RIBBON_CSV_KEYS = ("width", "delta", "half_twists", "s1", "s2", "gamma_paper", "
 MAX_WIDTH = 0.6
 #: Edges of the discrete ribbon whose second variation labels ``atl solve``'s answer.
 STABILITY_EDGES = 100
+#: Default last overlap of a curve with w/L = 0 (docs/ribbon.md, "Where the families end").
+SADOWSKY_DELTA_MAX = 0.23
 #: Most widths ``atl curve`` takes.
 MAX_WIDTHS = 8
 
@@ -116,7 +118,10 @@ def run_ribbon_curve(args: argparse.Namespace, mesh, default_tau: list) -> int:
         raise ValueError("--data is not available with --half-twists")
     if args.points < 2:
         raise ValueError(f"--points must be at least 2, got {args.points}")
-    delta_max = 0.45 if args.delta_max is None else args.delta_max
+    widths = [0.0] if args.width is None else args.width
+    # the Sadowsky family as computed ends at delta = 0.2374 (a sliding arc on |t| > |k| begins there)
+    default_max = SADOWSKY_DELTA_MAX if 0.0 in widths else 0.45
+    delta_max = default_max if args.delta_max is None else args.delta_max
     if not 0.0 < args.delta_min < delta_max < 0.5:
         raise ValueError(f"need 0 < --delta-min < --delta-max < 0.5, got {args.delta_min:g}, {delta_max:g}")
     check_output_path(args.out)
