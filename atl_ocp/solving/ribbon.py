@@ -174,18 +174,38 @@ def check_ribbon_inputs(delta: float, half_twists: int, width: float) -> None:
         raise ValueError("half_twists = 0 needs delta > 0 (the untwisted ring is the circle, not solved here)")
 
 
-def _follow(tr: Transcription, w: np.ndarray, p0: tuple, name: str, target: float,
-            tol: Tolerance) -> np.ndarray:
-    """Continue the certified solution ``w`` at ``p0`` in parameter ``name`` to ``target``.
+def _follow(tr: Transcription, w: np.ndarray, p0: tuple, name: str, target, tol: Tolerance):
+    """Continue the certified solution ``w`` at ``p0`` in parameter ``name`` to ``target`` (a value or a list).
 
-    The one place where this module continues anything: today the layer's
-    natural continuation (:func:`atl_ocp.ocp.continuation.natural`), to be
-    replaced by the layer's path-following engine. Raises ``ContinuationFailed``.
+    The one place where the ribbon code continues anything (to be replaced by the layer's
+    path-following engine). Today: for each target a secant predictor from the last two points and
+    the layer's certified Newton solve (:func:`atl_ocp.ocp.solve.solve`, no IPOPT); where that fails,
+    the layer's natural continuation (:func:`atl_ocp.ocp.continuation.natural`, step halving) from
+    the last point. Returns the decision vector at a single target, or one per target for a list.
+    Raises ``ContinuationFailed``.
     """
+    from atl_ocp.ocp.solve import ProblemSolveError, solve
+
     k = tr.problem.parameter_index(name)
-    if p0[k] == target:
-        return w
-    return natural(tr, w, p0, k, [target], tolerance=tol).w[-1]
+    single = np.ndim(target) == 0
+    targets = [float(t) for t in np.atleast_1d(target)]
+    p = list(p0)
+    out, prev = [], None  # prev: (value, w) before the current point, for the secant
+    value = float(p0[k])
+    for t in targets:
+        if t == value:
+            out.append(w)
+            continue
+        guess = w if prev is None else w + (w - prev[1]) * ((t - value) / (value - prev[0]))
+        p[k] = t
+        try:
+            w_new = solve(tr, tuple(p), guess, tolerance=tol, ipopt=False).w
+        except ProblemSolveError:
+            p[k] = value
+            w_new = natural(tr, w, tuple(p), k, [t], tolerance=tol).w[-1]
+        prev, w, value = (value, w), w_new, t
+        out.append(w)
+    return out[-1] if single else out
 
 
 def _declaration_of(sol: "RibbonSolution"):
@@ -397,19 +417,18 @@ def ribbon_curve(deltas, half_twists: int = 1, width: float = 0.0, mesh: Mesh | 
         return wunderlich_curve(deltas, half_twists, width, mesh=mesh, tolerance=tolerance,
                                 writhe_points=writhe_points)
     first = solve_ribbon(deltas[0], half_twists, 0.0, mesh=mesh, tolerance=tolerance, writhe_points=writhe_points)
-    tol, out = first.tolerance, [first]
+    tol = first.tolerance
     tr = transcribe(decl.sadowsky_declaration(int(half_twists)), first.mesh)
-    w = first.w
-    for d_prev, d in zip(deltas, deltas[1:]):
+    for d in deltas[1:]:
         check_ribbon_inputs(d, half_twists, 0.0)
-        p = _params(tr, delta=d_prev, beta=_ROD_BETA, c=_ROD_C, lam=1.0)
-        try:
-            w = _follow(tr, w, p, "delta", d, tol)
-        except ContinuationFailed as exc:
-            raise RibbonSolveError(d, half_twists, 0.0, f"continuation from delta={d_prev:.6g}: {exc}") from None
-        out.append(build_ribbon_solution(tr, w, _params(tr, delta=d, beta=_ROD_BETA, c=_ROD_C, lam=1.0), d,
-                                         half_twists, tol, "continuation in delta", writhe_points))
-    return out
+    p = _params(tr, delta=deltas[0], beta=_ROD_BETA, c=_ROD_C, lam=1.0)
+    try:
+        ws = _follow(tr, first.w, p, "delta", deltas[1:], tol) if len(deltas) > 1 else []
+    except ContinuationFailed as exc:
+        raise RibbonSolveError(deltas[-1], half_twists, 0.0, f"continuation in delta from {deltas[0]:.6g}: {exc}") from None
+    return [first] + [build_ribbon_solution(tr, w, _params(tr, delta=d, beta=_ROD_BETA, c=_ROD_C, lam=1.0), d,
+                                            half_twists, tol, "continuation in delta", writhe_points)
+                      for d, w in zip(deltas[1:], ws)]
 
 
 def ribbon_surface(sol: RibbonSolution, points: int = 400) -> dict:

@@ -177,16 +177,15 @@ def wunderlich_curve(deltas, half_twists: int, width: float, mesh: Mesh | None =
                      tolerance: Tolerance | None = None, writhe_points: int = 1200) -> list:
     """Wunderlich loops at the monotone overlaps ``deltas``, each continued from the last in delta."""
     first = solve_wunderlich(deltas[0], half_twists, width, mesh=mesh, tolerance=tolerance, writhe_points=writhe_points)
-    tol, out = first.tolerance, [first]
+    tol = first.tolerance
     tr = transcribe(_declaration(deltas[0], half_twists), first.mesh)
-    w = first.w
-    for d_prev, d in zip(deltas, deltas[1:]):
-        try:
-            w = sad._follow(tr, w, (d_prev, width), "delta", d, tol)
-        except ContinuationFailed as exc:
-            raise sad.RibbonSolveError(d, half_twists, width, f"continuation from delta={d_prev:.6g}: {exc}") from None
-        out.append(build_wunderlich_solution(tr, w, d, half_twists, width, tol, "continuation in delta", writhe_points))
-    return out
+    try:
+        ws = sad._follow(tr, first.w, (deltas[0], width), "delta", list(deltas[1:]), tol) if len(deltas) > 1 else []
+    except ContinuationFailed as exc:
+        raise sad.RibbonSolveError(deltas[-1], half_twists, width,
+                                   f"continuation in delta from {deltas[0]:.6g}: {exc}") from None
+    return [first] + [build_wunderlich_solution(tr, w, d, half_twists, width, tol, "continuation in delta",
+                                                writhe_points) for d, w in zip(deltas[1:], ws)]
 
 
 def continued(sol: "sad.RibbonSolution", delta: float | None = None, width: float | None = None,
