@@ -177,3 +177,16 @@ def test_discrete_wunderlich_agrees_with_the_collocation():
     res = [minimise_ribbon(0.0, 1, 0.1, edges=N, start=start) for N in (100, 200)]
     err = [r.energy - sol.energy for r in res]
     assert abs(err[1]) < abs(err[0]) and abs(err[1]) < 1e-3 * sol.energy
+
+
+def test_rod_answers_carry_their_stability(capsys):
+    """The issue's n = 2, beta = 10 loop (energy 71.716) is labelled unstable; the Moebius rod loop stable."""
+    rc, out = _cli(["solve", "--half-twists", "2", "--beta", "10", "--delta", "0.2", "--json"], capsys)
+    d = json.loads(out.out)
+    assert rc == 0 and abs(d["energy"] - 71.716) < 1e-3 and abs(d["link"] - 1.0) < 1e-6
+    assert d["stable"] is False and d["smallest_eigenvalue"] is None
+    rc, out = _cli(["solve", "--half-twists", "2", "--beta", "10", "--delta", "0.2"], capsys)
+    assert "UNSTABLE at fixed overlap" in out.out
+    rc, out = _cli(["solve", "--half-twists", "1", "--beta", "100", "--delta", "0.2", "--json"], capsys)
+    d = json.loads(out.out)
+    assert d["stable"] is True and d["smallest_eigenvalue"] > 0
