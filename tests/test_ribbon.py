@@ -9,7 +9,7 @@ import pytest
 from atl_ocp.ocp.collocation import Mesh
 from atl_ocp.physics import ribbon as phys
 from atl_ocp.solving.ribbon import RibbonSolveError, ribbon_curve, solve_ribbon
-from atl_ocp.solving.solve import solve_loop
+from atl_ocp.solving.loop.solve import solve_loop
 
 
 def test_sadowsky_moment_inverse_is_the_gradient_of_the_density():

@@ -107,7 +107,7 @@ def run_ribbon_curve(args: argparse.Namespace, mesh, default_tau: list) -> int:
     import numpy as np
 
     from atl_ocp.io import atomic_write_text, check_output_path
-    from atl_ocp.solving.continuation import trace_limit_curve
+    from atl_ocp.solving.loop.continuation import trace_limit_curve
     from atl_ocp.solving.ribbon import ribbon_curve
 
     if args.tau != default_tau and any(t != 0.0 for t in args.tau):

@@ -4,7 +4,7 @@ Declarations: :mod:`atl_ocp.problems.ribbon` (corrected Sadowsky, ``w/L = 0``)
 and :mod:`atl_ocp.problems.ribbon_wunderlich` (``w/L > 0``). Paths to a
 solution, every step a certified Newton solve of the layer:
 
-- ``half_twists = 0``: the planar loop (:func:`~atl_ocp.solving.solve.solve_loop`)
+- ``half_twists = 0``: the planar loop (:func:`~atl_ocp.solving.loop.solve.solve_loop`)
   embedded in 3-D: it is the Sadowsky ribbon's equilibrium as it stands
   (no twist: the density is the elastica's), corrected by Newton.
 - ``half_twists >= 1``: the Kirchhoff rod's twisted loop
@@ -32,7 +32,7 @@ from atl_ocp.physics import ribbon as phys
 from atl_ocp.physics import rod
 from atl_ocp.problems import ribbon as decl
 from atl_ocp.problems import twisted as rodloop
-from atl_ocp.solving.solve import SolveError, Tolerance
+from atl_ocp.solving.loop.solve import SolveError, Tolerance
 
 __all__ = ["RibbonSolution", "RibbonSolveError", "solve_ribbon", "ribbon_curve", "DEFAULT_MESH",
            "MAX_HALF_TWISTS", "ribbon_fields"]
@@ -227,7 +227,7 @@ def _sadowsky_start(delta: float, half_twists: int, mesh: Mesh, tol: Tolerance) 
 
     if half_twists == 0:
         from atl_ocp.problems.loop import loop_problem
-        from atl_ocp.solving.solve import solve_loop
+        from atl_ocp.solving.loop.solve import solve_loop
 
         tr = transcribe(decl.sadowsky_declaration(0), mesh)
         planar = solve_loop(delta, 0.0, mesh=mesh)

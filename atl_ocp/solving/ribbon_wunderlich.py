@@ -24,7 +24,7 @@ from atl_ocp.problems import ribbon as sdecl
 from atl_ocp.problems import ribbon_wunderlich as wdecl
 from atl_ocp.problems import twisted as rodloop
 from atl_ocp.solving import ribbon as sad
-from atl_ocp.solving.solve import Tolerance
+from atl_ocp.solving.loop.solve import Tolerance
 
 __all__ = ["solve_wunderlich", "wunderlich_curve", "wunderlich_fields", "WIDTH_START", "DEFAULT_MESH"]
 
