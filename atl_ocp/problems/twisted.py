@@ -38,7 +38,7 @@ from atl_ocp.ocp.declaration import FreeBoundaryProblem, Phase
 from atl_ocp.ocp.transcription import Transcription
 from atl_ocp.physics import rod
 
-__all__ = ["twisted_declaration", "closure_quaternion", "circle_guess", "planar_guess",
+__all__ = ["twisted_declaration", "twisted_conditions", "twisted_admissible", "closure_quaternion", "circle_guess", "planar_guess",
            "phase_curvature", "STIFFNESS_FACTOR", "ring_declaration",
            "quaternion_norm_defect"]
 
@@ -51,7 +51,7 @@ def closure_quaternion(half_twists: int) -> list[float]:
     return rod.quat_mul(list(rod.Q_START), rod.axis_angle((0.0, 0.0, 1.0), half_twists * math.pi))
 
 
-def _conditions_for(half_twists: int, ring: bool = False):
+def twisted_conditions(half_twists: int, ring: bool = False):
     target_right = rod.axis_angle((0.0, 0.0, 1.0), half_twists * math.pi)
 
     def conditions(ends, q, p) -> list:
@@ -72,7 +72,7 @@ def _conditions_for(half_twists: int, ring: bool = False):
     return conditions
 
 
-def _admissible(tr: Transcription, w: np.ndarray, p) -> str:
+def twisted_admissible(tr: Transcription, w: np.ndarray, p) -> str:
     s1, s2 = w[tr.scalar["s1"]], w[tr.scalar["s2"]]
     if not (0.0 <= s1 < s2 <= 1.0):
         return f"free boundaries out of order (s1={s1:.6g}, s2={s2:.6g})"
@@ -97,9 +97,9 @@ def twisted_declaration(half_twists: int) -> FreeBoundaryProblem:
         ),
         unknowns=("s1", "s2"),
         parameters=("delta", "beta", "c"),
-        conditions=_conditions_for(half_twists),
+        conditions=twisted_conditions(half_twists),
         guess=lambda tr, p: circle_guess(tr, float(p[0]), float(p[1]), float(p[2]), half_twists),
-        admissible=_admissible,
+        admissible=twisted_admissible,
     )
 
 
@@ -115,7 +115,7 @@ def ring_declaration(half_twists: int) -> FreeBoundaryProblem:
         phases=(Phase("B", rod.STATES, lambda z, q, p: rod.rhs(z, p.beta, p.c, 1.0), lambda q, p: 1.0),),
         unknowns=(),
         parameters=("delta", "beta", "c"),
-        conditions=_conditions_for(half_twists, ring=True),
+        conditions=twisted_conditions(half_twists, ring=True),
         guess=lambda tr, p: circle_guess(tr, 0.0, float(p[1]), float(p[2]), half_twists),
     )
 

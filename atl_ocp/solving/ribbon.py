@@ -1,0 +1,106 @@
+"""Solving the adhesive loop of a ribbon: :func:`solve_ribbon` and :func:`ribbon_curve` choose the model by the width.
+
+``w/L = 0``: the corrected Sadowsky ribbon (:mod:`atl_ocp.solving.ribbon_sadowsky`);
+``w/L > 0``: the Wunderlich ribbon (:mod:`atl_ocp.solving.ribbon_wunderlich`).
+A solution's stability at fixed overlap comes from the discrete ribbon's
+second variation (:func:`label_stability`, :mod:`atl_ocp.analysis.ribbon_discrete`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+from atl_ocp.analysis.ribbon_discrete import minimise_ribbon
+from atl_ocp.ocp.collocation import Mesh
+from atl_ocp.ocp.tolerance import Tolerance
+from atl_ocp.physics import ribbon as phys
+from atl_ocp.solving.ribbon_sadowsky import (  # noqa: F401  (the public names of the ribbon)
+    DEFAULT_MESH,
+    MAX_HALF_TWISTS,
+    RibbonSolution,
+    RibbonSolveError,
+    check_ribbon_inputs,
+    ribbon_fields,
+    ribbon_surface,
+    sadowsky_curve,
+    solve_sadowsky,
+)
+from atl_ocp.solving.ribbon_wunderlich import solve_wunderlich, wunderlich_curve
+
+__all__ = ["RibbonSolution", "RibbonSolveError", "solve_ribbon", "ribbon_curve", "label_stability", "ribbon_surface",
+           "DEFAULT_MESH", "MAX_HALF_TWISTS"]
+
+
+def solve_ribbon(delta: float, half_twists: int = 1, width: float = 0.0, mesh: Mesh | None = None,
+                 tolerance: Tolerance | None = None, writhe_points: int = 1200,
+                 stability: int | None = None) -> RibbonSolution:
+    """Solve the adhesive loop of a ribbon (zero thickness).
+
+    Parameters
+    ----------
+    delta : float
+        Overlap in [0, 1/2) (zero: the free ring, a Moebius band for ``half_twists = 1``).
+    half_twists : int
+        Half-twists ``n`` in [0, :data:`MAX_HALF_TWISTS`].
+    width : float
+        ``w/L`` in [0, 1): 0 the corrected Sadowsky ribbon, positive the Wunderlich ribbon.
+    mesh : Mesh, optional
+        Discretisation (:data:`DEFAULT_MESH`).
+    tolerance : Tolerance, optional
+        Certification tolerances.
+    writhe_points : int
+        Vertices of the coarser writhe polygon.
+    stability : int, optional
+        Edges of the discrete ribbon whose second variation labels the solution
+        (:func:`label_stability`); None: not computed.
+
+    Returns
+    -------
+    RibbonSolution
+
+    Raises
+    ------
+    ValueError
+        On bad input.
+    RibbonSolveError
+        If a step of the path fails.
+    """
+    delta, width = float(delta), phys.check_width(width)
+    check_ribbon_inputs(delta, half_twists, width)
+    if width > 0.0:
+        sol = solve_wunderlich(delta, int(half_twists), width, mesh=mesh, tolerance=tolerance,
+                               writhe_points=writhe_points)
+    else:
+        sol = solve_sadowsky(delta, int(half_twists), mesh=mesh, tolerance=tolerance, writhe_points=writhe_points)
+    if stability:
+        sol = label_stability(sol, int(stability))
+    return sol
+
+
+def label_stability(sol: RibbonSolution, edges: int) -> RibbonSolution:
+    """``sol`` with ``stable`` and ``smallest_eigenvalue`` from the discrete ribbon's second variation."""
+    d = minimise_ribbon(sol.delta, sol.half_twists, sol.width, edges=edges, start=sol)
+    return replace(sol, stable=bool(d.min_eigenvalue > 0), smallest_eigenvalue=float(d.min_eigenvalue))
+
+
+def ribbon_curve(deltas, half_twists: int = 1, width: float = 0.0, mesh: Mesh | None = None,
+                 tolerance: Tolerance | None = None, writhe_points: int = 1200) -> list[RibbonSolution]:
+    """Equilibria at the monotone overlaps ``deltas``, each continued from the last (the engine's natural method).
+
+    Raises
+    ------
+    ValueError
+        If ``deltas`` is not a strictly monotone sequence of positive overlaps, or the width is out of range.
+    RibbonSolveError
+        Where the continuation fails (e.g. at a fold in delta).
+    """
+    deltas = [float(d) for d in deltas]
+    if not deltas or any((b - a) * (deltas[-1] - deltas[0]) <= 0 for a, b in zip(deltas, deltas[1:])):
+        raise ValueError("deltas must be a non-empty strictly monotone sequence")
+    if any(d <= 0 for d in deltas):
+        raise ValueError("a ribbon curve needs delta > 0 at every point")
+    width = phys.check_width(width)
+    if width > 0.0:
+        return wunderlich_curve(deltas, half_twists, width, mesh=mesh, tolerance=tolerance,
+                                writhe_points=writhe_points)
+    return sadowsky_curve(deltas, half_twists, mesh=mesh, tolerance=tolerance, writhe_points=writhe_points)
