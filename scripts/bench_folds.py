@@ -12,7 +12,7 @@ and on; and down in tau towards delta = 1/2.
 - atl_ocp, in process (its CasADi functions built by a first, untimed upward leg):
 
   - *fold*: the loop solved at delta = 0.3 and followed by pseudo-arclength
-    to its first fold (what :func:`~atl_ocp.solving.folds.trace_fold_curve`
+    to its first fold (what :func:`~atl_ocp.solving.loop.folds.trace_fold_curve`
     does first);
   - *span*: from that fold up in tau, through the cusp and back down to
     ``tau = 0.056``: trace_fold_curve's own one-way loop (the layer's
@@ -112,8 +112,8 @@ def first_fold(tol):
     """The fold of the family in delta at tau_start, found as trace_fold_curve finds it: ``(P, delta, w, points)``."""
     from atl_ocp.ocp.engine import follow
     from atl_ocp.problems.loop import loop_problem
-    from atl_ocp.solving.solution import loop_start
-    from atl_ocp.solving.solve import DEFAULT_MESH, solve_loop
+    from atl_ocp.solving.loop.solution import loop_start
+    from atl_ocp.solving.loop.solve import DEFAULT_MESH, solve_loop
 
     P = loop_problem(DEFAULT_MESH)
     loop = solve_loop(DELTA_START, TAU_START, mesh=DEFAULT_MESH, tolerance=tol)
@@ -129,8 +129,8 @@ def upward(P, delta, w, tol, *, whole: bool = False):
 
     ``whole``: not stopped (the leg as trace_fold_curve follows it). Returns ``(tau values, why it ended)``.
     """
-    import atl_ocp.solving.folds as folds
-    from atl_ocp.solving.solve import TAU_MAX
+    import atl_ocp.solving.loop.folds as folds
+    from atl_ocp.solving.loop.solve import TAU_MAX
 
     top = [-math.inf]
 
@@ -150,7 +150,7 @@ def upward(P, delta, w, tol, *, whole: bool = False):
 def write_start(path: Path) -> dict:
     """atl_ocp's loop at (DELTA_START, TAU_START), sampled on [0, 1], as AUTO's start data; its PAR."""
     from atl_ocp.problems.loop import loop_problem
-    from atl_ocp.solving.solve import DEFAULT_MESH, solve_loop
+    from atl_ocp.solving.loop.solve import DEFAULT_MESH, solve_loop
 
     loop = solve_loop(DELTA_START, TAU_START)
     P, t = loop_problem(DEFAULT_MESH), np.linspace(0.0, 1.0, 201)
@@ -320,7 +320,7 @@ def main() -> None:
         print(f"bench_folds: skipped: {why}")
         return
     from atl_ocp.ocp.tolerance import Tolerance
-    from atl_ocp.solving.folds import trace_fold_curve
+    from atl_ocp.solving.loop.folds import trace_fold_curve
 
     tol = Tolerance()
     print(f"{os.cpu_count()} cores; load average " + " ".join(f"{x:.2f}" for x in os.getloadavg()))
