@@ -158,10 +158,13 @@ class FoldCurve:
     end : str
         Why the curve ends.
     turning_points : tuple of int
-        Indices of points where the curve turns back in ``p_j`` (cusps of
-        the family in ``p_k``).
+        Indices of the first points after each place where the curve turns
+        back in ``p_j`` (cusps of the family in ``p_k``).
     tolerance : Tolerance
         The tolerances every point satisfies.
+    turning_values : tuple of (float, float)
+        ``(p_k, p_j)`` at each turn itself, located between the points where
+        the tangent's ``p_j`` component vanishes.
     """
 
     parameters: tuple
@@ -172,6 +175,7 @@ class FoldCurve:
     end: str
     turning_points: tuple
     tolerance: Tolerance
+    turning_values: tuple = ()
 
 
 def _factorise(A: sps.csc_matrix):
@@ -363,11 +367,12 @@ def fold_curve(tr: Transcription, w0: np.ndarray, p0: Sequence[float], k: int | 
     name_j = tr.problem.parameters[j]
     opts = ContinuationOptions(arclength_step=step, arclength_max_step=max_step, arclength_min_step=min(step, 1e-8),
                                arclength_iterations=10)
-    stepper = Arclength(system, X, t, opts, conv, (j_min, j_max), record, stop=stop_X, refine_folds=False,
+    stepper = Arclength(system, X, t, opts, conv, (j_min, j_max), record, stop=stop_X, refine_folds=True,
                         on_accept=system.refresh, describe=lambda v, digits=10: f"{name_j}={v:.{digits}g}")
     end = run(stepper, opts.steps("arclength"), 100 * max_points)
     if stepper.kind == "bounds":
         end = f"{name_j} reached {stepper.bound:g}"
     P = np.array(pts)
     return FoldCurve((tr.problem.parameters[k], name_j), P[:, n:], P[:, :n], np.array(res), np.array(Gs), end,
-                     tuple(i + 1 for _, i in stepper.folds), tol)
+                     tuple(i + 1 for _, i in stepper.folds), tol,
+                     tuple((float(Xf[n]), float(Xf[n + 1])) for Xf, _ in stepper.folds))

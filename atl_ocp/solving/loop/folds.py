@@ -94,7 +94,7 @@ def _one_way(P, w, p, tol, tau_max, refine, direction):
         first = 1 if rows else 0  # the restart point repeats the last point of the coarser mesh
         for i in range(first, len(fc.values)):
             rows.append((fc.values[i, 0], fc.values[i, 1], fc.w[i], fc.residual[i], P))
-        turns += [float(fc.values[i, 1]) for i in fc.turning_points]
+        turns += [float(v[1]) for v in fc.turning_values]
         end = fc.end
         # a loss of certification or of convergence may be the mesh's: go on from the last point on a finer one
         if not fc.end.startswith("loss of") or level == refine:
