@@ -269,6 +269,12 @@ class Fit:
 
 
 
+def _strip_px(cl: Centreline) -> float:
+    """The single layer's thickness in pixels: from the grey-level profile when resolved, else as traced."""
+    w = getattr(cl, "width_px", math.nan)
+    return float(w) if getattr(cl, "width_resolved", False) and math.isfinite(w) and w > 0 else cl.thickness_px
+
+
 def _rms(prob: _Problem, p: np.ndarray) -> float:
     """RMS midline distance in pixels."""
     return float(np.sqrt(np.mean(prob.blocks(p)["midline"] ** 2)))
@@ -294,7 +300,7 @@ def _start(cl: Centreline, loops: _Loops, tau: float | None, delta0: float | Non
     """
     import dataclasses
 
-    t_px = cl.thickness_px
+    t_px = _strip_px(cl)
     d0 = float(np.clip(cl.delta_estimate if delta0 is None else delta0, DELTA_MIN + 1e-3, 0.45))
     # tau from the photograph's thickness over L, L = the centreline's length over its length in L (~ 1 - delta)
     t0 = float(np.clip(t_px * (1.0 - d0) / cl.length_px, 1e-3, TAU_MAX)) if tau is None else float(tau)
@@ -374,7 +380,7 @@ def fit(
     loops = _Loops(mesh, tolerance, guess)
     mesh_used = mesh or DEFAULT_MESH
     tol = tolerance or Tolerance()
-    t_px = cl.thickness_px
+    t_px = _strip_px(cl)
     threshold_px = min(DISTANCE_THRESHOLD * t_px, DISTANCE_THRESHOLD_PX)
     reason = ""
     if not np.any(cl.layers == 2):
@@ -382,6 +388,8 @@ def fit(
     elif cl.delta_estimate >= 0.45 or np.count_nonzero((cl.layers == 1) & _fit_mask(cl)) < 0.1 * cl.s.size:
         reason = (f"the double layer covers {cl.overlap_fraction:.0%} of the ring: more than the overlap of a loop "
                   "of this model can (delta < 1/2)")
+    elif tau is None and not getattr(cl, "width_resolved", True) and cl.width_reason:
+        reason = cl.width_reason
     if reason:
         return Fit(delta=math.nan, delta_std=math.nan, tau=math.nan if tau is None else float(tau), tau_std=math.nan,
                    overhang=math.nan, overhang_std=math.nan, tau_fixed=tau is not None, has_overhang=False,

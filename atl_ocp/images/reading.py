@@ -170,6 +170,24 @@ class Centreline:
     step, smooth_window, curvature_window, sigma : float or int
         Settings that produced it: resampling step (px), centreline and
         curvature moving-average windows (points), pre-blur (px).
+    width_px, width_std_px : float
+        Single-layer width measured from the grey levels across the strip
+        (:mod:`atl_ocp.images.profile`, unbiased by the blur), px, and its
+        standard error. ``thickness_px`` is the distance between the traced
+        faces, which a blur widens on a thin strip.
+    widths : ndarray, shape (n,)
+        That width at each point, in units of the measured length (NaN where
+        the strip's profile is not clear of its other parts).
+    blur_px : float
+        The blur measured on the profile (camera, pixels and pre-blur), px.
+    width_resolved : bool
+        The width is measured to within :data:`~atl_ocp.images.profile.WIDTH_RESOLVED`.
+    width_reason : str
+        Why not ("" when resolved).
+    contrast : float
+        The single layer's height in the normalised grey levels the outline
+        is traced on (table 0, traced at 1/2): above 1 on a thin strip,
+        whose blurred peak is all the reader's threshold sees.
     """
 
     s: np.ndarray = field(repr=False)
@@ -192,6 +210,13 @@ class Centreline:
     smooth_window: int
     curvature_window: int
     sigma: float
+    width_px: float = float("nan")
+    width_std_px: float = float("nan")
+    widths: np.ndarray = field(default=None, repr=False)
+    blur_px: float = float("nan")
+    width_resolved: bool = False
+    width_reason: str = ""
+    contrast: float = float("nan")
 
     @property
     def curvature_mean(self) -> float:
@@ -385,6 +410,14 @@ def extract_centreline(
     thick_med = ndimage.median_filter(thick, size=max(3, int(np.median(thick) / step) | 1), mode="wrap")
     t_single = _single_thickness(thick_med)
     double = thick_med > 1.5 * t_single
+    # ... or better from the area under the grey levels' profile across the strip, which the blur keeps:
+    # exactly twice on the overlap, where the traced faces of a thin strip are less than twice as far apart
+    tube = _profile_tube(f, corner, pts, thick, filled & ~hole, sigma)
+    traced_ratio = float(np.median(thick[double]) / np.median(thick[~double])) if double.any() and (~double).any() else 0.0
+    if not 1.8 <= traced_ratio <= 2.25:
+        by_area = _layers_by_area(tube.per_length, tube.clear, thick / t_single, step, t_single)
+        if by_area is not None:
+            double = by_area
     runs = [r for r in _runs(double) if r[1] * step >= t_single]
     double[:] = False
     if runs:
@@ -392,6 +425,8 @@ def extract_centreline(
         double[(start + np.arange(length)) % n] = True
     if (~double).any():
         t_single = float(np.median(thick[~double]))
+
+    width = _profile_width(tube, double, thick, step, t_single, sigma)
 
     ring_px = n * step
     sw = _odd(max(t_single, ring_px / 60) / step, 3) if smooth_window is None else int(smooth_window)
@@ -424,6 +459,7 @@ def extract_centreline(
         if _signed_area(pts[:, 0], -pts[:, 1]) > 0:  # counterclockwise on screen -> reverse
             order = np.roll(order[::-1], 1)
     pts, thick, double = pts[order], thick[order], double[order]
+    widths = width.widths_px[order]
 
     smooth = moving_average(pts, sw)
     chords = np.hypot(*(np.roll(smooth, -1, axis=0) - smooth).T)
@@ -444,7 +480,57 @@ def extract_centreline(
         delta_estimate=overlap / (1.0 + overlap), orientation=orientation,
         points_px=smooth, inner_px=inner, outer_px=outer, image_shape=(int(grey.shape[0]), int(grey.shape[1])),
         step=float(step), smooth_window=sw, curvature_window=cw, sigma=float(sigma),
+        width_px=width.width_px, width_std_px=width.width_std_px, widths=widths / length, blur_px=width.blur_px,
+        width_resolved=width.resolved, width_reason=width.reason, contrast=width.contrast,
     )
+
+
+def _blur_guess(sigma: float) -> float:
+    return float(np.hypot(max(sigma, 0.5), 1.0))
+
+
+def _profile_tube(f, corner, pts, thick, strip, sigma):
+    from atl_ocp.images.profile import profile_areas
+
+    return profile_areas(f, corner, pts, thick, strip, blur_guess=_blur_guess(sigma))
+
+
+def _layers_by_area(per_length, clear, ratio, step, t_single):
+    """Double layer where the profile's area is about twice the single layer's; None if it does not split so.
+
+    Where the profile is not clear of other parts of the strip, the traced
+    thickness ratio stands in. A strip seen by its edges (the edge route) has
+    no such area: its areas do not split into one and two, and None is returned.
+    """
+    a = per_length[clear & np.isfinite(per_length)]
+    if a.size < 0.3 * per_length.size:
+        return None
+    level = _single_thickness(a)
+    if not (level > 0 and np.any(a > 1.6 * level) and np.median(a[a > 1.5 * level]) / level > 1.6):
+        return None
+    r = np.where(clear & np.isfinite(per_length), per_length / level, ratio)
+    r = ndimage.median_filter(r, size=max(5, int(2 * t_single / step) | 1), mode="wrap")
+    return r > 1.5
+
+
+def _profile_width(tube, double, thick, step, t_single, sigma):
+    """The strip's width from its profile (:func:`atl_ocp.images.profile.measure_width`), points kept away
+    from the changes of layer and from the tail (thickness far from its layer's)."""
+    from atl_ocp.images.profile import measure_width
+
+    n = double.size
+    change = np.flatnonzero(double != np.roll(double, 1))
+    keep = np.ones(n, dtype=bool)
+    margin = int(np.ceil((1.5 * t_single + tube.reach + 2.0) / step))
+    for c in change:
+        keep[(c + np.arange(-margin, margin + 1)) % n] = False
+    # the tail and wedges: a thickness far from its layer's own median (on a thin strip the traced double
+    # layer is less than twice the traced single one: the faces of both are widened by the same blur)
+    for cls in (False, True):
+        m = double == cls
+        if m.any():
+            keep[m] &= np.abs(thick[m] / np.median(thick[m]) - 1.0) < 0.25
+    return measure_width(tube, double, keep, blur_guess=_blur_guess(sigma))
 
 
 def _odd(x: float, minimum: int) -> int:

@@ -105,13 +105,28 @@ class _Problem:
         # away from the changes of layer (as compare), and where the strip is one or two layers thick
         # within THICKNESS_TOLERANCE: not where the overhang D lies on B or a narrow wedge between them
         # opens (there the midline is neither B's centreline nor the A/C interface)
-        thick = cl.thickness * self.lpx / cl.thickness_px
-        layered = (np.abs(thick - 1.0) < THICKNESS_TOLERANCE) | (np.abs(thick - 2.0) < THICKNESS_TOLERANCE)
-        self.fit = _fit_mask(cl) & layered
+        self.fit = _fit_mask(cl) & _layered(cl)
         self.img = cl.points[self.fit]
         single = (cl.layers == 1) & self.fit
-        self.thick_px = cl.thickness[single] * self.lpx
+        # the strip's width from its grey-level profile (unbiased by the blur) where it was measured;
+        # the traced faces' distance only for a photograph read by its edges
+        self.width_common_px = 0.0
+        if getattr(cl, "width_resolved", False) and cl.widths is not None:
+            w = cl.widths[single] * self.lpx
+            self.thick_px = w[np.isfinite(w)]
+            self.width_common_px = float(cl.width_std_px)
+        else:
+            self.thick_px = cl.thickness[single] * self.lpx
         self.tail = _tail_points(cl)
+        # the tail's traced outline lies outside its true faces and beyond its tip by what the blur
+        # of a thin strip moves the traced level (0 on a sharp, thick strip)
+        self.side_px, self.end_px = 0.0, 0.0
+        if getattr(cl, "width_resolved", False):
+            from atl_ocp.images.profile import traced_offsets
+
+            side, end = traced_offsets(cl.width_px, cl.blur_px, cl.contrast)
+            self.side_px = side if math.isfinite(side) else 0.0
+            self.end_px = end if math.isfinite(end) else 0.0
         self.has_tail = self.tail.shape[0] > 0
         self.weights = {"midline": 1.0, "thickness": 1.0, "tail": 1.0}
         self._midline: tuple = (None, None)
@@ -167,7 +182,8 @@ class _Problem:
             n = np.array([-e[1], e[0]])
             rel = self.tail - root
             a, b = rel @ e, rel @ n
-            dx, dy = a - ell * c, np.abs(b) - 0.5 * tau * c
+            dx = a - ell * c - self.end_px / self.lpx
+            dy = np.abs(b) - 0.5 * tau * c - self.side_px / self.lpx
             sdf = np.hypot(np.maximum(dx, 0), np.maximum(dy, 0)) + np.minimum(np.maximum(dx, dy), 0)
             out["tail"] = sdf * self.lpx
         return out
@@ -186,6 +202,34 @@ class _Problem:
             lo.append(0.0)
             hi.append(OVERHANG_MAX)
         return np.r_[lo, -np.inf, -np.inf, -np.inf, -np.inf], np.r_[hi, np.inf, np.inf, np.inf, np.inf]
+
+
+def _layered(cl: Centreline) -> np.ndarray:
+    """Points one or two layers thick: each layer's traced thickness within THICKNESS_TOLERANCE single
+    thicknesses of its own median (not where the overhang D lies on B or a wedge between them opens).
+
+    Each layer against its own median: on a thin strip the traced faces of both layers are widened by
+    the same blur, so the overlap is traced less than twice as thick as the single layer.
+    """
+    from scipy import ndimage
+
+    t_true = cl.thickness_px
+    if getattr(cl, "width_resolved", False) and math.isfinite(cl.width_px):
+        t_true = cl.width_px
+    thick = cl.thickness * cl.length_px
+    # smoothed over the centreline's own window: a wedge opening moves the smoothed midline as far
+    win = max(3, int(cl.smooth_window) | 1)
+    sm = ndimage.median_filter(thick, size=win, mode="wrap")
+    bad = np.zeros(thick.size, dtype=bool)
+    for k in (1, 2):
+        m = cl.layers == k
+        if m.any():
+            dev = sm[m] - np.median(sm[m])
+            spread = 1.4826 * float(np.median(np.abs(dev)))
+            bad[m] = np.abs(dev) > max(THICKNESS_TOLERANCE * t_true, 3.0 * spread)
+    # and the points the smoothing window reaches from there
+    reach = win // 2 + int(round(t_true / cl.step))
+    return ~ndimage.binary_dilation(bad, iterations=max(reach, 1)) if bad.any() else ~bad
 
 
 def _tail_points(cl: Centreline) -> np.ndarray:
@@ -278,6 +322,10 @@ def _covariance(prob: _Problem, J: np.ndarray, r: np.ndarray, bandwidth: float, 
         for a in range(0, v, step):
             col = Jk[a:a + step].sum(axis=0)
             omega += e2 * np.outer(col, col)
+        if k == "thickness" and prob.width_common_px > 0:
+            # the profile's width is the area over the contrast A_1: A_1's error is common to every point
+            col = Jk.sum(axis=0)
+            omega += prob.width_common_px ** 2 * prob.weights[k] * np.outer(col, col)
     return Hi @ omega @ Hi
 
 
