@@ -106,6 +106,7 @@ from atl_ocp.images.residuals import (
     _rotation,
     _solve,
     _tail_frame,
+    Camera,
 )
 from atl_ocp.solving.solve import DEFAULT_MESH, TAU_MAX, SolveError, Tolerance, max_overlap
 
@@ -219,6 +220,19 @@ class Fit:
     covariance: np.ndarray = field(default=None, repr=False)
     mesh: Mesh = DEFAULT_MESH
     tolerance: Tolerance = Tolerance()
+    camera: str = "none"
+    camera_values: dict = field(default_factory=dict)
+    focal_px: float | None = None
+
+    @property
+    def tilt_deg(self) -> tuple[float, float, float]:
+        """``(tilt, its standard error, direction of the near side)`` in degrees (focal camera); NaN otherwise."""
+        if self.camera != "focal" or not self.camera_values:
+            return math.nan, math.nan, math.nan
+        (tx, sx), (ty, sy) = self.camera_values["tilt_x"], self.camera_values["tilt_y"]
+        t = math.hypot(tx, ty)
+        sd = math.hypot(tx * sx, ty * sy) / t if t > 0 else math.hypot(sx, sy) / math.sqrt(2)
+        return math.degrees(t), math.degrees(sd), math.degrees(math.atan2(ty, tx))
 
     @property
     def covariance_delta_tau(self) -> np.ndarray:
@@ -263,7 +277,9 @@ class Fit:
             "has_overhang": self.has_overhang, "scale": self.scale, "L_px": self.L_px,
             "reflected": self.reflected, "noise_px": dict(self.noise_px), "correlation": dict(self.correlation),
             "points": dict(self.points), "second_minimum": None if self.second is None else list(self.second),
-            "evaluations": self.evaluations,
+            "evaluations": self.evaluations, "camera": self.camera, "focal_px": self.focal_px,
+            "camera_parameters": {k: list(v) for k, v in self.camera_values.items()},
+            "tilt_deg": None if not math.isfinite(self.tilt_deg[0]) else list(self.tilt_deg),
             "mesh": {"intervals": self.mesh.intervals, "degree": self.mesh.degree, "scheme": self.mesh.scheme},
         }
 
@@ -292,7 +308,7 @@ def _mirror(cl: Centreline) -> Centreline:
 
 
 def _start(cl: Centreline, loops: _Loops, tau: float | None, delta0: float | None, overhang0: float | None,
-           ordered: bool = True, passes: int = 2):
+           ordered: bool = True, passes: int = 2, camera: Camera | None = None):
     """Initial alignment (:func:`compare`) and the two-pass local fit from the photograph's own estimates.
 
     ``ordered=False``: the alignment ignores where the photograph's s starts
@@ -311,7 +327,7 @@ def _start(cl: Centreline, loops: _Loops, tau: float | None, delta0: float | Non
     reflected = bool(cmp0.reflected)
     R0 = Q0 @ np.diag([1.0, -1.0 if reflected else 1.0])
     angle0 = math.atan2(R0[1, 0], R0[0, 0])
-    prob = _Problem(cl, loops, None if tau is None else float(tau), reflected)
+    prob = _Problem(cl, loops, None if tau is None else float(tau), reflected, _fresh(camera))
     ell0 = 0.0
     if prob.has_tail:
         if overhang0 is not None:
@@ -327,6 +343,13 @@ def _start(cl: Centreline, loops: _Loops, tau: float | None, delta0: float | Non
     return prob, p, info
 
 
+def _fresh(camera: Camera | None) -> Camera:
+    """A copy of the camera (each problem attaches its own to its centreline)."""
+    if camera is None:
+        return Camera("none")
+    return Camera(camera.mode, camera.focal_px, camera.fixed)
+
+
 def fit(
     centreline: Centreline,
     tau: float | None = None,
@@ -338,6 +361,8 @@ def fit(
     bandwidth: float = 0.25,
     mesh: Mesh | None = None,
     tolerance: Tolerance | None = None,
+    camera: str = "none",
+    focal_px: float | None = None,
 ) -> Fit:
     """Fit the model loop to a photograph's centreline (see the module notes).
 
@@ -362,6 +387,15 @@ def fit(
         a fraction of each block's points.
     mesh, tolerance : optional
         Of the solves (defaults of :func:`~atl_ocp.solving.solve.solve_loop`).
+    camera : {"none", "general", "focal"}
+        How the table is seen (:class:`~atl_ocp.images.residuals.Camera`):
+        square on; through any homography near the identity (four more
+        parameters); or a pinhole camera of focal length ``focal_px`` whose
+        principal point is the photograph's centre, tilted by two angles.
+        The camera's parameters are fitted with the rest, so what the
+        photograph cannot tell from delta widens delta's standard error.
+    focal_px : float, optional
+        The focal length in pixels, for ``camera="focal"``.
 
     Returns
     -------
@@ -377,6 +411,7 @@ def fit(
     if tau is not None and not (math.isfinite(tau) and 0.0 <= tau <= TAU_MAX):
         raise ValueError(f"tau must be in [0, {TAU_MAX}], got {tau!r}")
     cl = centreline
+    cam = Camera(camera, focal_px)
     loops = _Loops(mesh, tolerance, guess)
     mesh_used = mesh or DEFAULT_MESH
     tol = tolerance or Tolerance()
@@ -395,7 +430,7 @@ def fit(
                    overhang=math.nan, overhang_std=math.nan, tau_fixed=tau is not None, has_overhang=False,
                    scale=math.nan, L_px=math.nan, angle=math.nan, reflected=False, shift=np.full(2, np.nan),
                    verdict="poor", reason=reason, mesh=mesh_used, tolerance=tol)
-    prob, p, info = _start(cl, loops, tau, delta0, overhang0)
+    prob, p, info = _start(cl, loops, tau, delta0, overhang0, camera=cam)
     mirrored = False
     # The reader may have taken the overlap's ends the wrong way round (then compare pairs the curves
     # from the wrong end, in the wrong sense): if the fit is poor, start from an alignment that does
@@ -403,7 +438,7 @@ def fit(
     for mirror, ordered in ((False, False), (True, True), (True, False)):
         if _rms(prob, p) <= threshold_px:
             break
-        trial = _start(_mirror(cl) if mirror else cl, loops, tau, delta0, overhang0, ordered, passes=1)
+        trial = _start(_mirror(cl) if mirror else cl, loops, tau, delta0, overhang0, ordered, passes=1, camera=cam)
         if _rms(trial[0], trial[1]) < _rms(prob, p):
             prob, mirrored = trial[0], mirror
             p, info = _local_fit(prob, trial[1])  # the weighted pass from there
@@ -417,10 +452,10 @@ def fit(
             _, tau_s, ell_s, c_s, a_s, t_s = prob.unpack(p)
             if not (DELTA_MIN + 0.005 < delta_s < 0.95 * max_overlap(tau_s)):
                 continue
-            trial = _Problem(prob.cl, loops, prob.tau_fixed, prob.reflected)
+            trial = _Problem(prob.cl, loops, prob.tau_fixed, prob.reflected, _fresh(cam))
             trial.weights = dict(prob.weights)
             try:
-                q, _ = _solve(trial, trial.pack(delta_s, tau_s, ell_s, c_s, a_s, t_s))
+                q, _ = _solve(trial, trial.pack(delta_s, tau_s, ell_s, c_s, a_s, t_s, prob.camera_params(p)))
             except SolveError:
                 continue
             found.append((float(np.sum(trial.residual(q) ** 2)), q))
@@ -442,12 +477,16 @@ def fit(
         reflected = not reflected
         R = F @ _rotation(ang_f, prob.reflected) @ np.diag([1.0, -1.0 if reflected else 1.0])
         ang_f, sh_f = math.atan2(R[1, 0], R[0, 0]), F @ np.asarray(sh_f)
+    camera_values = {}
+    flip = {"tilt_x", "e2", "g1"} if mirrored else set()
+    for name, v in zip(prob.camera.names, prob.camera_params(p)):
+        camera_values[name] = ((-1.0 if name in flip else 1.0) * float(v), float(sd[name]))
     blocks = prob.blocks(p)
     dist_px = float(np.sqrt(np.mean(blocks["midline"] ** 2)))
     L_px = c_f * cl.length_px
     verdict, reason = "good", ""
     lo, hi = prob.bounds(0.0)
-    for j, name in enumerate(names[: p.size - 4]):
+    for j, name in enumerate(names[: prob.physical]):
         span = hi[j] - lo[j]
         at_lo = p[j] - lo[j] < 1e-4 * span
         if at_lo and name == "overhang":
@@ -475,5 +514,5 @@ def fit(
         threshold=threshold_px / L_px, cost=float(r @ r), noise_px=info["noise"], correlation=info["correlation"],
         points={k: int(v.size) for k, v in blocks.items()}, verdict=verdict, reason=reason, second=second,
         evaluations=loops.solves, solution=loops(delta_f, tau_f), parameters=tuple(names), covariance=cov,
-        mesh=mesh_used, tolerance=tol,
+        mesh=mesh_used, tolerance=tol, camera=cam.mode, camera_values=camera_values, focal_px=focal_px,
     )

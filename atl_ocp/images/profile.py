@@ -36,9 +36,14 @@ the centre, as in Steger's correction).
   is the same strip twice, ``2 w`` wide with the same blur: its variance is
   ``s^2 + w^2/3``, and the difference ``w^2/4`` does not depend on the blur.
   The model is fitted to the pooled profiles of the single layer and of the
-  overlap at once (their own heights ``A_1``, ``A_2``, so that a translucent
-  strip whose overlap is darker is read too; common ``w`` and ``s``), by
-  least squares on the pixels' values binned by distance.
+  overlap at once (a common height ``A`` and blur ``s``, each its own width,
+  since a tilted camera foreshortens the overlap, on one side of the loop,
+  otherwise than the single layer's median), by least squares on the pixels'
+  values binned by distance, each profile first scaled to its layer's median
+  width (the area per length is the width times the common height). A strip
+  whose overlap is darker than its single layer (translucent tape) breaks the
+  common height: its thickness is then right only where it is several blurs
+  wide (the plateau shows ``A``).
 
 Where it stops
 --------------
@@ -80,7 +85,7 @@ class WidthProfile:
     contrast : float
         Height ``A_1`` of the single layer's bar in the normalised levels.
     contrast_double : float
-        ``A_2``, the overlap's.
+        The overlap's height (the same ``A``: one height is fitted).
     widths_px : ndarray, shape (n,)
         Width at each centreline point (area over ``A_1``), px; NaN where
         the tube is not clear of other parts of the strip.
@@ -289,7 +294,13 @@ def measure_width(
         if m.sum() < 50:
             out[k] = None
             continue
-        idx = np.round(d[m] / bins).astype(int)
+        # each profile scaled to the layer's median width (the area per length is the width times the
+        # common contrast): widths that vary along the ring (a tilted camera foreshortens them by
+        # several per cent) would otherwise pool into sloped shoulders, read as a higher contrast
+        pts_k = np.flatnonzero((layers == k) & np.isfinite(per_length) & (per_length > 0))
+        ref = float(np.median(per_length[pts_k])) if pts_k.size else 1.0
+        scale = np.clip(ref / np.where(np.isfinite(per_length) & (per_length > 0), per_length, ref), 0.7, 1.4)
+        idx = np.round(d[m] * scale[j[m]] / bins).astype(int)
         i0 = idx.min()
         cnt = np.bincount(idx - i0)
         s1 = np.bincount(idx - i0, weights=excess[m])
@@ -308,29 +319,32 @@ def measure_width(
     has2 = out[2] is not None
 
     def model(p):
-        A1, A2, w, s, o1, o2 = p
-        r = [(bar_profile(x1, w, s, A1, o1) - m1)]
+        A, w1, w2, s, o1, o2 = p
+        r = [(bar_profile(x1, w1, s, A, o1) - m1)]
         if has2:
             x2, m2 = out[2][0], out[2][1]
-            r.append(bar_profile(x2, 2 * w, s, A2, o2) - m2)
+            r.append(bar_profile(x2, w2, s, A, o2) - m2)
         return r
 
-    wts = [np.sqrt(n1 / np.maximum(np.median(v1), 1e-12))]
+    # each bin by its count over the scatter of single pixels (at least a grey level of 1 %: in a clean
+    # picture the scatter is the profiles' residual spread, not noise)
+    wts = [np.sqrt(n1 / max(float(np.median(v1)), 1e-4))]
     if has2:
-        wts.append(np.sqrt(out[2][2] / np.maximum(np.median(out[2][3]), 1e-12)))
+        wts.append(np.sqrt(out[2][2] / max(float(np.median(out[2][3])), 1e-4)))
 
     def resid(p):
         return np.concatenate([w_ * r for w_, r in zip(wts, model(p))])
 
-    p0 = np.array([1.0, 1.0, w0, max(blur_guess, 0.5), 0.0, 0.0])
-    lo = np.array([0.05, 0.05, 0.2, 0.2, -3.0, -3.0])
-    hi = np.array([5.0, 5.0, max(8 * t_med, 10.0), 20.0, 3.0, 3.0])
+    p0 = np.array([1.0, w0, 2 * w0, max(blur_guess, 0.5), 0.0, 0.0])
+    lo = np.array([0.05, 0.2, 0.4, 0.2, -3.0, -3.0])
+    hi = np.array([5.0, max(8 * t_med, 10.0), max(16 * t_med, 20.0), 20.0, 3.0, 3.0])
     best = None
     for w_start in (w0, 0.6 * w0, 1.5 * w0):
         q0 = p0.copy()
-        q0[2] = float(np.clip(w_start, lo[2] * 1.01, hi[2] * 0.99))
-        q0[0] = q0[1] = float(np.clip(w0 / q0[2], 0.06, 4.9))
-        sol = least_squares(resid, q0, bounds=(lo, hi), x_scale=np.r_[0.1, 0.1, 0.1, 0.1, 0.1, 0.1])
+        q0[1] = float(np.clip(w_start, lo[1] * 1.01, hi[1] * 0.99))
+        q0[2] = 2 * q0[1]
+        q0[0] = float(np.clip(w0 / q0[1], 0.06, 4.9))
+        sol = least_squares(resid, q0, bounds=(lo, hi), x_scale="jac", ftol=1e-12, xtol=1e-12, gtol=1e-12, max_nfev=400)
         if best is None or sol.cost < best.cost:
             best = sol
     p = best.x
@@ -341,11 +355,12 @@ def measure_width(
         cov = np.linalg.inv(J.T @ J) * max(chi2_red, 1.0)
         # the bins of one profile are not independent of a misfit of the model's shape: the reduced
         # chi^2 scales the covariance (a profile the model does not describe widens the error)
-        w_std_fit = float(np.sqrt(max(cov[2, 2], 0.0)))
+        w_std_fit = float(np.sqrt(max(cov[1, 1], 0.0)))
         a_std = float(np.sqrt(max(cov[0, 0], 0.0)))
     except np.linalg.LinAlgError:
         w_std_fit, a_std = math.inf, math.inf
-    A1, A2, w_fit, s, o1, _ = p
+    A1, w_fit, _, s, o1, _ = p
+    A2 = A1
     widths = per_length / A1
     sel = keep & clear & np.isfinite(widths) & ~double
     w_area = float(np.median(widths[sel])) if sel.any() else w_fit

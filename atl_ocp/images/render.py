@@ -87,6 +87,10 @@ class Rendered:
         The placement: model (x, y) in L maps to ``p = matrix @ (x, y) +
         offset`` with y up, then to pixel (column, row) = (p_x, rows - 1 - p_y)
         (see :meth:`to_pixels`).
+    tilt : tuple or None
+        ``(M, h, c0)`` of the tilted camera's homography applied to ``p``
+        (pixels, y up; :func:`~atl_ocp.images.residuals.tilt_homography`), or
+        None for a camera square onto the table.
     """
 
     image: np.ndarray = field(repr=False)
@@ -98,6 +102,7 @@ class Rendered:
     mirror: bool
     matrix: np.ndarray = field(repr=False, default_factory=lambda: np.full((2, 2), np.nan))
     offset: np.ndarray = field(repr=False, default_factory=lambda: np.full(2, np.nan))
+    tilt: tuple | None = field(repr=False, default=None)
 
     def to_pixels(self, points: np.ndarray) -> np.ndarray:
         """Map model points (n, 2) in units of L to pixel (column, row).
@@ -114,6 +119,10 @@ class Rendered:
             which has no model placement.
         """
         p = np.asarray(points, dtype=float) @ self.matrix.T + self.offset
+        if self.tilt is not None:
+            from atl_ocp.images.residuals import _warp
+
+            p = _warp(p, *self.tilt)
         return np.column_stack([p[:, 0], (self.image.shape[0] - 1) - p[:, 1]])
 
 
@@ -310,6 +319,9 @@ def render_loop(
     shape: tuple[int, int] | None = None,
     position: tuple[float, float] = (0.5, 0.5),
     margin: float = 20.0,
+    tilt: float = 0.0,
+    tilt_direction: float = 0.0,
+    focal_px: float | None = None,
     **photo: Any,
 ) -> Rendered:
     """Draw a :class:`~atl_ocp.solving.solve.LoopSolution` as a synthetic photograph.
@@ -338,6 +350,20 @@ def render_loop(
         (left to right) and y (bottom to top).
     margin : float
         Margin in pixels when ``shape`` is not given.
+    tilt : float
+        Tilt of the table's plane in degrees, in [0, 60): a pinhole camera of
+        focal length ``focal_px`` whose principal point is the frame's centre
+        sees the loop placed as above through the homography of
+        :func:`~atl_ocp.images.residuals.tilt_homography` (the near side
+        larger, the far side smaller; the loop foreshortened by about cos(tilt)
+        across the tilt's axis). A frame of automatic size grows about its
+        centre to hold the tilted loop.
+    tilt_direction : float
+        Direction of the near side in degrees, counter-clockwise from +x
+        (y up on the display).
+    focal_px : float, optional
+        Focal length in pixels; default 1.2 times the larger side of the frame
+        before the tilt (a normal lens).
     **photo
         Passed to :func:`render_bands`: ``supersample, foreground,
         background, blur, noise, texture, colour, seed`` and the photographic
@@ -384,15 +410,54 @@ def render_loop(
         y = np.r_[C.y[-3:-1], dy]
         bands.append(_faces(x, y, np.r_[C.theta[-3:-1], np.full(q.size, th)], t))
         strip.append(np.column_stack([dx[1:], dy[1:]]))
+    if not (np.isfinite(tilt) and 0.0 <= tilt < 60.0):
+        raise ValueError(f"tilt must be in [0, 60) degrees, got {tilt}")
+    if focal_px is not None and not (np.isfinite(focal_px) and focal_px > 0):
+        raise ValueError(f"focal_px must be a positive number of pixels, got {focal_px}")
     place = _Placement(px_per_L, rotation, mirror)
+    auto = shape is None
     shape = place.fit(np.vstack(bands), margin, position, shape)
-    polys = [quad for b in bands for quad in _quads(place(b))]
+    homography = None
+    if tilt > 0:
+        from atl_ocp.images.residuals import _warp, tilt_homography
+
+        rows, cols = shape
+        f_px = 1.2 * max(rows, cols) if focal_px is None else float(focal_px)
+        a = np.deg2rad(tilt_direction)
+        theta = np.deg2rad(tilt) * np.array([np.cos(a), np.sin(a)])
+        centre = np.array([0.5 * (cols - 1), 0.5 * (rows - 1)])
+        M, h, _ = tilt_homography(theta, f_px, centre)
+        up = np.vstack(bands) @ place.M.T + place.offset
+        warped = _warp(up, M, h, centre)
+        if auto:  # grow the frame about its centre (the principal point stays the centre)
+            half = np.max(np.abs(warped - centre), axis=0) + margin
+            new_shape = (int(2 * np.ceil(half[1]) + 1), int(2 * np.ceil(half[0]) + 1))
+        else:
+            new_shape = shape
+            lo, hi = warped.min(axis=0), warped.max(axis=0)
+            if np.any(lo < 0) or hi[0] > cols - 1 or hi[1] > rows - 1:
+                raise ValueError(f"the tilted loop does not fit in a {rows} x {cols} image")
+        shift = np.array([0.5 * (new_shape[1] - 1), 0.5 * (new_shape[0] - 1)]) - centre
+        place.offset = place.offset + shift
+        place.rows = new_shape[0]
+        homography = (M, h, centre + shift)
+        shape = new_shape
+
+    def to_px(points: np.ndarray) -> np.ndarray:
+        if homography is None:
+            return place(points)
+        from atl_ocp.images.residuals import _warp
+
+        p = _warp(points @ place.M.T + place.offset, *homography)
+        return np.column_stack([p[:, 0], (place.rows - 1) - p[:, 1]])
+
+    polys = [quad for b in bands for quad in _quads(to_px(b))]
     img = render_bands(polys, shape, **photo)
     vm = visible_midline(solution)
     return Rendered(
-        image=img, midline_px=place(np.column_stack([vm.x, vm.y])), strip_px=place(np.vstack(strip)),
+        image=img, midline_px=to_px(np.column_stack([vm.x, vm.y])), strip_px=to_px(np.vstack(strip)),
         px_per_L=float(px_per_L), thickness_px=float(t * px_per_L), rotation=float(rotation), mirror=bool(mirror),
-        matrix=place.M.copy(), offset=place.offset.copy(),
+        matrix=place.M.copy(), offset=place.offset.copy(), tilt=homography,
     )
 
 

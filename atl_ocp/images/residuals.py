@@ -99,8 +99,11 @@ class _Loops:
 class _Problem:
     """The residuals of one photograph as a function of the parameters."""
 
-    def __init__(self, cl: Centreline, loops: _Loops, tau_fixed: float | None, reflected: bool):
+    def __init__(self, cl: Centreline, loops: _Loops, tau_fixed: float | None, reflected: bool,
+                 camera: Camera | None = None):
         self.cl, self.loops, self.tau_fixed, self.reflected = cl, loops, tau_fixed, reflected
+        self.camera = camera if camera is not None else Camera("none")
+        self.camera.attach(cl)
         self.lpx = cl.length_px
         # away from the changes of layer (as compare), and where the strip is one or two layers thick
         # within THICKNESS_TOLERANCE: not where the overhang D lies on B or a narrow wedge between them
@@ -112,11 +115,17 @@ class _Problem:
         # the traced faces' distance only for a photograph read by its edges
         self.width_common_px = 0.0
         if getattr(cl, "width_resolved", False) and cl.widths is not None:
-            w = cl.widths[single] * self.lpx
-            self.thick_px = w[np.isfinite(w)]
+            w = cl.widths * self.lpx
+            single &= np.isfinite(w)
+            self.thick_px = w[single]
             self.width_common_px = float(cl.width_std_px)
         else:
             self.thick_px = cl.thickness[single] * self.lpx
+        # where the thickness is measured, and the photograph's normal there (a tilted camera
+        # foreshortens the strip's constant width by the local scale across it)
+        self.thick_xy = cl.points[single]
+        tg = cl.tangent[single]
+        self.thick_n = np.column_stack([-tg[:, 1], tg[:, 0]]) / np.maximum(np.hypot(*tg.T), 1e-12)[:, None]
         self.tail = _tail_points(cl)
         # the tail's traced outline lies outside its true faces and beyond its tip by what the blur
         # of a thin strip moves the traced level (0 on a sharp, thick strip)
@@ -137,7 +146,12 @@ class _Problem:
             self._midline = (sol, smoothed_midline(sol, self.cl.s.size, self.cl.smooth_window))
         return self._midline[1]
 
-    # parameter vector: delta, [tau], [overhang], log c, angle, tx, ty
+    # parameter vector: delta, [tau], [overhang], log c, angle, tx, ty, [the camera's]
+    def camera_params(self, p: np.ndarray) -> np.ndarray:
+        """The camera's parameters (empty for a square camera)."""
+        k = self.camera.size
+        return p[p.size - k:] if k else p[:0]
+
     def unpack(self, p: np.ndarray) -> tuple[float, float, float, float, float, np.ndarray]:
         i = 0
         delta = p[i]; i += 1  # noqa: E702
@@ -151,23 +165,30 @@ class _Problem:
             ell = 0.0
         return float(delta), float(tau), float(ell), float(math.exp(p[i])), float(p[i + 1]), p[i + 2:i + 4]
 
-    def pack(self, delta, tau, ell, c, angle, t) -> np.ndarray:
+    def pack(self, delta, tau, ell, c, angle, t, camera=None) -> np.ndarray:
         p = [delta]
         if self.tau_fixed is None:
             p.append(tau)
         if self.has_tail:
             p.append(ell)
-        return np.r_[p, math.log(c), angle, t]
+        cam = np.zeros(self.camera.size) if camera is None else np.asarray(camera, float)
+        return np.r_[p, math.log(c), angle, t, cam]
 
     def names(self) -> list[str]:
         return ["delta"] + (["tau"] if self.tau_fixed is None else []) + (["overhang"] if self.has_tail else []) + \
-            ["log_scale", "angle", "tx", "ty"]
+            ["log_scale", "angle", "tx", "ty"] + list(self.camera.names)
+
+    @property
+    def physical(self) -> int:
+        """Number of the model's own parameters (delta, tau, overhang) at the start of the vector."""
+        return 1 + (self.tau_fixed is None) + self.has_tail
 
     def blocks(self, p: np.ndarray) -> dict[str, np.ndarray]:
         delta, tau, ell, c, angle, t = self.unpack(p)
         sol = self.loops(delta, tau)
         Q = _rotation(angle, self.reflected)
-        model = c * self.midline(sol) @ Q.T + t
+        M, h, c0 = self.camera.map(self.camera_params(p))
+        model = _warp(c * self.midline(sol) @ Q.T + t, M, h, c0)
         _, si, fr = _nearest_on_polyline(self.img, model)
         nxt = (si + 1) % model.shape[0]
         seg = model[nxt] - model[si]
@@ -175,12 +196,12 @@ class _Problem:
         nrm = np.column_stack([-seg[:, 1], seg[:, 0]]) / np.maximum(np.hypot(*seg.T), 1e-300)[:, None]
         out = {"midline": np.sum((self.img - near) * nrm, axis=1) * self.lpx}
         if self.tau_fixed is None:
-            out["thickness"] = self.thick_px - tau * c * self.lpx
+            out["thickness"] = self.thick_px - tau * c * self.lpx * _across(self.thick_xy, self.thick_n, M, h, c0)
         if self.has_tail:
             root, e = _tail_frame(sol)
             root, e = c * Q @ root + t, Q @ e
             n = np.array([-e[1], e[0]])
-            rel = self.tail - root
+            rel = _unwarp(self.tail, M, h, c0) - root
             a, b = rel @ e, rel @ n
             dx = a - ell * c - self.end_px / self.lpx
             dy = np.abs(b) - 0.5 * tau * c - self.side_px / self.lpx
@@ -201,7 +222,145 @@ class _Problem:
         if self.has_tail:
             lo.append(0.0)
             hi.append(OVERHANG_MAX)
-        return np.r_[lo, -np.inf, -np.inf, -np.inf, -np.inf], np.r_[hi, np.inf, np.inf, np.inf, np.inf]
+        clo, chi = self.camera.bounds()
+        return np.r_[lo, -np.inf, -np.inf, -np.inf, -np.inf, clo], np.r_[hi, np.inf, np.inf, np.inf, np.inf, chi]
+
+    def scales(self) -> np.ndarray:
+        """Typical sizes of the parameters (least squares' x_scale)."""
+        return np.r_[[0.01] + ([0.001] if self.tau_fixed is None else []) + ([0.01] if self.has_tail else []),
+                     1e-3, 1e-3, 1e-3, 1e-3, self.camera.scales()]
+
+    def steps(self) -> np.ndarray:
+        """Central-difference steps of the Jacobian."""
+        return np.r_[[1e-4] + ([1e-5] if self.tau_fixed is None else []) + ([1e-4] if self.has_tail else []),
+                     1e-5, 1e-5, 1e-5, 1e-5, self.camera.steps()]
+
+
+def _warp(y: np.ndarray, M: np.ndarray, h: np.ndarray, c0: np.ndarray) -> np.ndarray:
+    """The plane's homography ``c0 + M u / (1 + h.u)``, ``u = y - c0`` (the identity for M = I, h = 0)."""
+    u = y - c0
+    return c0 + (u @ M.T) / (1.0 + u @ h)[:, None]
+
+
+def _unwarp(x: np.ndarray, M: np.ndarray, h: np.ndarray, c0: np.ndarray) -> np.ndarray:
+    """The inverse of :func:`_warp`: ``u = (M - v h^T)^-1 v``, ``v = x - c0``."""
+    v = x - c0
+    A = M[None, :, :] - v[:, :, None] * h[None, None, :]
+    return c0 + np.linalg.solve(A, v[:, :, None])[:, :, 0]
+
+
+def _across(x: np.ndarray, n: np.ndarray, M: np.ndarray, h: np.ndarray, c0: np.ndarray) -> np.ndarray:
+    """How much the homography widens a band whose image normal at ``x`` is ``n``: ``|J^T n|``.
+
+    J is the homography's Jacobian, taken at the image point (its
+    variation over a strip's width is of second order).
+    """
+    u = _unwarp(x, M, h, c0) - c0
+    den = 1.0 + u @ h
+    Mu = u @ M.T
+    # J = M / den - (M u) h^T / den^2 ;  J^T n = M^T n / den - h (Mu . n) / den^2
+    jt = (n @ M) / den[:, None] - h[None, :] * (np.sum(Mu * n, axis=1) / den**2)[:, None]
+    return np.hypot(*jt.T)
+
+
+class Camera:
+    """How the table's plane is seen: square on, or tilted (a planar homography).
+
+    ``"none"``: the camera looks square onto the table (no parameters).
+    ``"general"``: any homography near the identity beyond the similarity the
+    fit places the model with: ``M = I + [[e1, e2], [e2, -e1]]`` (a stretch
+    along one direction, the affine part of a tilt, about cos(theta)) and
+    ``h = (g1, g2)`` (the keystone, about sin(theta) / f), about the
+    photograph's centreline's centroid; four parameters.
+    ``"focal"``: a pinhole camera of focal length ``focal_px`` (pixels) with
+    its principal point at the photograph's centre, the table's normal tilted
+    by the angle ``|theta|`` towards the direction of ``theta = (theta_x,
+    theta_y)`` (the near side; x right, y up); two parameters.
+    ``"fixed"``: a known homography ``(M, h, c0)``, no parameters.
+    """
+
+    def __init__(self, mode: str = "none", focal_px: float | None = None, fixed: tuple | None = None):
+        if mode not in ("none", "general", "focal", "fixed"):
+            raise ValueError(f"camera mode must be none, general, focal or fixed, got {mode!r}")
+        if mode == "focal" and not (focal_px is not None and math.isfinite(focal_px) and focal_px > 0):
+            raise ValueError(f"a focal camera needs a positive focal length in pixels, got {focal_px!r}")
+        self.mode, self.focal_px, self.fixed = mode, focal_px, fixed
+        self.names = {"none": (), "fixed": (), "general": ("e1", "e2", "g1", "g2"),
+                      "focal": ("tilt_x", "tilt_y")}[mode]
+        self.size = len(self.names)
+        self.centre = np.zeros(2)
+        self.lpx = 1.0
+
+    def attach(self, cl: Centreline) -> None:
+        """Take the centre (and the units) from the photograph's centreline."""
+        self.lpx = float(cl.length_px)
+        if self.mode == "focal":
+            rows, cols = cl.image_shape
+            # the centreline's x is its pixel column over the length (negated in a mirror image)
+            sign = -1.0 if np.mean(cl.points_px[:, 0]) < 0 else 1.0
+            self.centre = np.array([sign * 0.5 * (cols - 1), 0.5 * (rows - 1)]) / self.lpx
+        else:
+            self.centre = np.array([float(np.mean(cl.x)), float(np.mean(cl.y))])
+
+    def map(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(M, h, c0)`` of the homography for parameters ``q``."""
+        if self.mode == "general":
+            e1, e2, g1, g2 = q
+            return np.array([[1.0 + e1, e2], [e2, 1.0 - e1]]), np.array([g1, g2]), self.centre
+        if self.mode == "focal":
+            return tilt_homography(q, self.focal_px / self.lpx, self.centre)
+        if self.mode == "fixed" and self.fixed is not None:
+            return self.fixed
+        return np.eye(2), np.zeros(2), self.centre
+
+    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        if self.mode == "general":
+            return np.r_[-0.2, -0.2, -np.inf, -np.inf], np.r_[0.2, 0.2, np.inf, np.inf]
+        if self.mode == "focal":
+            return np.full(2, -0.7), np.full(2, 0.7)
+        return np.empty(0), np.empty(0)
+
+    def scales(self) -> np.ndarray:
+        return np.full(self.size, 1e-3 if self.mode == "general" else 1e-2)
+
+    def steps(self) -> np.ndarray:
+        return np.full(self.size, 1e-5 if self.mode == "general" else 1e-4)
+
+    def tilt(self, q: np.ndarray) -> tuple[float, float]:
+        """Tilt angle and the direction of the near side, degrees (focal camera); NaN otherwise."""
+        if self.mode != "focal":
+            return math.nan, math.nan
+        return math.degrees(math.hypot(*q)), math.degrees(math.atan2(q[1], q[0]))
+
+
+def tilt_homography(theta: np.ndarray, focal: float, centre: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(M, h, c0)`` of a pinhole camera looking at a plane whose normal is tilted by ``theta``.
+
+    A point ``u`` of the plane (from the foot of the principal ray, in the
+    units of ``focal``) is seen at ``(u + (cos t - 1)(u.n) n) / (1 - sin t (u.n) / focal)``
+    (``t = |theta|``, ``n = theta / t``; the side ``u.n > 0`` is nearer the
+    camera, so larger), with the plane's scale absorbed in the similarity.
+
+    Parameters
+    ----------
+    theta : array of 2 floats
+        The tilt vector, radians.
+    focal : float
+        Focal length in the units of the plane's coordinates.
+    centre : ndarray, shape (2,)
+        The principal point in those units.
+
+    Returns
+    -------
+    M, h, c0 : ndarray
+    """
+    th = np.asarray(theta, float)
+    t = float(math.hypot(*th))
+    sinc = math.sin(t) / t if t > 1e-12 else 1.0
+    vers = (1.0 - math.cos(t)) / t**2 if t > 1e-8 else 0.5
+    M = np.eye(2) - vers * np.outer(th, th)
+    h = -sinc * th / focal
+    return M, h, np.asarray(centre, float)
 
 
 def _layered(cl: Centreline) -> np.ndarray:
@@ -247,7 +406,12 @@ def _tail_points(cl: Centreline) -> np.ndarray:
 
     outer = cl.outer_px
     d, _ = cKDTree(cl.inner_px).query(outer)
-    far = d > TAIL_DISTANCE * cl.thickness_px
+    limit = TAIL_DISTANCE * cl.thickness_px
+    if np.any(cl.layers == 2):
+        # and beyond the thickest overlap seen (a tilted camera magnifies its near side, where the
+        # overlap may be traced thicker than 2.2 median single thicknesses)
+        limit = max(limit, 1.1 * float(np.percentile(cl.thickness[cl.layers == 2], 95)) * cl.length_px)
+    far = d > limit
     if not far.any():
         return np.empty((0, 2))
     start, length = max(_runs(far), key=lambda r: r[1])
@@ -259,21 +423,31 @@ def _tail_points(cl: Centreline) -> np.ndarray:
     return np.column_stack([pts[:, 0], (rows - 1) - pts[:, 1]]) / cl.length_px
 
 
-def _solve(prob: _Problem, p0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def _solve(prob: _Problem, p0: np.ndarray, free: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Least squares from ``p0``; only the parameters where ``free`` is true move (all by default)."""
     lo, hi = prob.bounds(0.0)
     p0 = np.clip(p0, lo + 1e-9, hi - 1e-9)
-    x_scale = np.r_[[0.01] + ([0.001] if prob.tau_fixed is None else []) + ([0.01] if prob.has_tail else []),
-                    1e-3, 1e-3, 1e-3, 1e-3]
-    sol = least_squares(prob.residual, p0, bounds=(lo, hi), x_scale=x_scale, diff_step=1e-6,
+    x_scale = prob.scales()
+    if free is None:
+        free = np.ones(p0.size, dtype=bool)
+    base = p0.copy()
+
+    def residual(q):
+        full = base.copy()
+        full[free] = q
+        return prob.residual(full)
+
+    sol = least_squares(residual, p0[free], bounds=(lo[free], hi[free]), x_scale=x_scale[free], diff_step=1e-6,
                         xtol=1e-10, ftol=1e-10, gtol=1e-10, max_nfev=200)
-    return sol.x, sol.fun
+    out = base.copy()
+    out[free] = sol.x
+    return out, sol.fun
 
 
 def _jacobian(prob: _Problem, p: np.ndarray) -> np.ndarray:
     """Central differences of the weighted residuals (steps well above the solver's tolerance)."""
     lo, hi = prob.bounds(0.0)
-    steps = np.r_[[1e-4] + ([1e-5] if prob.tau_fixed is None else []) + ([1e-4] if prob.has_tail else []),
-                  1e-5, 1e-5, 1e-5, 1e-5]
+    steps = prob.steps()
     cols = []
     for j, h in enumerate(steps):
         a, b = p.copy(), p.copy()
@@ -332,6 +506,11 @@ def _covariance(prob: _Problem, J: np.ndarray, r: np.ndarray, bandwidth: float, 
 def _local_fit(prob: _Problem, p0: np.ndarray, passes: int = 2) -> tuple[np.ndarray, dict]:
     """Two passes: unit weights, then weights from the measured noise of each block (``passes=1``: the first only)."""
     prob.weights = {k: 1.0 for k in prob.weights}
+    if prob.camera.size:
+        # a tilted camera: first the placement and the camera, the loop held at the photograph's own
+        # estimates (a strong keystone fitted by delta alone leads to another minimum), then all
+        pose = np.arange(p0.size) >= prob.physical
+        p0, _ = _solve(prob, p0, pose)
     p, _ = _solve(prob, p0)
     noise, corr = _measure_noise(prob, p)
     if passes < 2:
