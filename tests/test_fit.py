@@ -149,17 +149,25 @@ def test_not_a_loop_gets_a_poor_verdict(tmp_path, name):
     assert row["delta"] is None or result.verdict == "poor"
 
 
-def test_a_stretched_loop_is_not_a_loop_of_the_model():
+def test_a_stretched_loop_is_not_a_loop_of_the_model_seen_square_on():
     # a model loop stretched by 6 % along one axis of the picture: still one ring with an overlap and
-    # a clean outline, but no loop of the model has its shape; the best fit is far over the threshold
+    # a clean outline, but no loop of the model has its shape seen square on (the best fit is far over
+    # the threshold); seen through any planar homography it is (a stretch e1 = -0.03 along the rows is
+    # the affine part of a camera tilted by about 20 degrees), and the fit finds that stretch
     from skimage.transform import resize
 
     _, r = _photo(0.2, 0.015, 0.0, 7, px_per_L=2300.0)
     rows, cols = r.image.shape
     stretched = resize(r.image, (int(rows * 1.06), cols), order=1, anti_aliasing=False)
-    f = fit(extract_centreline(stretched), restarts=False)
+    cl = extract_centreline(stretched)
+    f = fit(cl, restarts=False, camera="none")
     assert f.verdict == "poor" and "rms from the best model loop" in f.reason
     assert f.distance > f.threshold
+    g = fit(cl, restarts=False, camera="general")
+    assert g.verdict == "good", g.reason
+    e1, e1_std = g.camera_values["e1"]
+    assert abs(e1 - (1 - 1.06) / (1 + 1.06)) < max(3 * e1_std, 2e-3)  # M = I + diag(e1, -e1): rows by (1 - e1)/(1 + e1)
+    assert abs(g.delta - 0.2) < 0.005
 
 
 # ---------------------------------------------------------------------------

@@ -74,7 +74,29 @@ def register(sub: argparse._SubParsersAction) -> None:
     g.add_argument("--jobs", type=bounded_int(1, 64), default=1,
                    help="worker processes for many photographs, 1 to 64 (default 1)")
     g.add_argument("--no-restarts", action="store_true", help="skip the search for a second minimum (faster)")
+    add_camera_arguments(g)
     p.set_defaults(func=run)
+
+
+#: Range of --focal-px (pixels).
+FOCAL_PX = (10.0, 1e6)
+
+
+def add_camera_arguments(g) -> None:
+    """``--focal-px`` and ``--square``: how the camera saw the table (shared with ``atl track``).
+
+    Parameters
+    ----------
+    g : argparse group or parser
+    """
+    c = g.add_mutually_exclusive_group()
+    c.add_argument("--focal-px", type=bounded_float(*FOCAL_PX),
+                   help=f"the camera's focal length in pixels, in [{FOCAL_PX[0]:g}, {FOCAL_PX[1]:g}] (its principal "
+                        "point the photograph's centre): fit the table's tilt as two angles. Default: any tilt, as a "
+                        "planar homography of four more parameters (what the photograph cannot tell from delta "
+                        "widens delta's error)")
+    c.add_argument("--square", action="store_true",
+                   help="the camera looked square onto the table: fit no tilt (smaller errors; wrong if it was tilted)")
 
 
 #: The strip's properties for G_c: flag, keyword of photo_adhesion, help.
@@ -125,12 +147,21 @@ def fit_options(args: argparse.Namespace) -> dict:
             else:
                 check_positive(name, physics[name])
             check_std(f"{name}_std", physics[f"{name}_std"])
-    if args.tau is not None:
-        from atl_ocp.solving.solve import TAU_MAX
+    from atl_ocp.solving.solve import TAU_MAX
 
+    tau, tau_source = args.tau, "--tau" if args.tau is not None else None
+    if args.tau is not None:
         if not 0.0 <= args.tau <= TAU_MAX:
             raise ValueError(f"--tau must be in [0, {TAU_MAX}], got {args.tau:g}")
-    return {"tau": args.tau, "physics": physics, "restarts": not args.no_restarts,
+    elif physics is not None:
+        # the strip's thickness and length fix tau = t/L: use it (the photograph need not resolve t)
+        tau, tau_source = physics["thickness"] / physics["length"], "--thickness/--length"
+        if not 0.0 < tau <= TAU_MAX:
+            raise ValueError(f"--thickness/--length = {tau:g} is not a thickness t/L in (0, {TAU_MAX}]")
+        physics["tau_from_inputs"] = True
+    camera = "none" if getattr(args, "square", False) else ("focal" if getattr(args, "focal_px", None) else "general")
+    return {"tau": tau, "tau_source": tau_source, "physics": physics, "restarts": not args.no_restarts,
+            "camera": camera, "focal_px": getattr(args, "focal_px", None),
             "extract": {"step": args.step, "smooth_window": args.smooth_window,
                         "curvature_window": args.curvature_window, "sigma": args.sigma}}
 
@@ -283,6 +314,24 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
+def _strip_px(cl) -> float:
+    from atl_ocp.images.fit import _strip_px as strip
+
+    return strip(cl)
+
+
+def _camera_line(result) -> str:
+    """The camera's line of ``atl image --fit``."""
+    if result.camera == "none":
+        return "square onto the table (--square: no tilt fitted)"
+    if result.camera == "focal":
+        t, sd, d = result.tilt_deg
+        return f"tilted {t:.2f} +- {sd:.2f} deg, near side towards {d:.0f} deg (focal length {result.focal_px:g} px)"
+    v = result.camera_values
+    return ("any tilt (planar homography): stretch " + ", ".join(f"{k} = {v[k][0]:.2e} +- {v[k][1]:.1e}" for k in ("e1", "e2"))
+            + "; keystone " + ", ".join(f"{k} = {v[k][0]:.3g} +- {v[k][1]:.2g}" for k in ("g1", "g2")) + " per length")
+
+
 def run_fit(args: argparse.Namespace) -> int:
     """``atl image --fit``: one photograph (text or JSON, optional figure) or many (a CSV table).
 
@@ -365,11 +414,14 @@ def run_fit(args: argparse.Namespace) -> int:
     if result is not None and row["delta"] is not None:
         lines += [
             f"  delta     = {result.delta:.5f} +- {result.delta_std:.5f}",
-            f"  tau       = {result.tau:.5f} +- {result.tau_std:.5f}" + ("   (held fixed)" if result.tau_fixed else ""),
-            f"  overhang  = {result.overhang:.5f} +- {result.overhang_std:.5f} L" +
-            ("" if result.has_overhang else "   (no tail on the photograph)"),
+            (f"  tau       = {result.tau:.5f}   (held fixed: {opts.get('tau_source') or 'given'})" if result.tau_fixed
+             else f"  tau       = {result.tau:.5f} +- {result.tau_std:.5f}"),
+            (f"  overhang  = {result.overhang:.5f} +- {result.overhang_std:.5f} L" if result.has_overhang else
+             f"  overhang  < {result.overhang_below:.4f} L   (not resolved: no tail on the photograph; a shorter "
+             f"one does not show at {_strip_px(cl):.1f} px thick)"),
             f"  distance  = {result.distance_px:.3f} px rms ({result.distance:.2e} L; poor above {result.threshold:.2e} L)",
             f"  L         = {result.L_px:.1f} px; cost {result.cost:.1f}; {result.evaluations} loops solved",
+            f"  camera    : {_camera_line(result)}",
         ]
     if adhesion is not None:
         word = "=" if adhesion.bound == "equal" else ">="

@@ -6,7 +6,7 @@ import argparse
 import json
 
 from .common import finite_float, positive_int
-from .image import PHYSICS, fit_options, progress_bar
+from .image import PHYSICS, add_camera_arguments, fit_options, progress_bar
 
 
 #: Default bound on the number of frames fitted (a fit takes seconds).
@@ -47,6 +47,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--curvature-window", type=positive_int, help="curvature moving average, points (default: auto)")
     p.add_argument("--sigma", type=finite_float, default=1.0, help="pre-blur in pixels (default 1)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
+    add_camera_arguments(p)
     p.set_defaults(func=run, no_restarts=True, tau=None)
 
 

@@ -76,6 +76,7 @@ def photo_adhesion(
     width_std: float = 0.0,
     youngs_modulus_std: float = 0.0,
     poisson_ratio_std: float = 0.0,
+    tau_from_inputs: bool = False,
 ) -> PhotoAdhesion:
     """G_c (J/m^2) from a fit of a photograph and the strip's properties (SI units).
 
@@ -96,6 +97,10 @@ def photo_adhesion(
         Adhesion criterion.
     length_std, ..., poisson_ratio_std : float, optional
         Standard errors of the inputs, >= 0.
+    tau_from_inputs : bool
+        The fit held ``tau = thickness / length``: then t and L enter G_c
+        through gamma_c(delta, t/L) too, and their errors are propagated
+        through both.
 
     Returns
     -------
@@ -127,6 +132,10 @@ def photo_adhesion(
     var_fit = float(grad @ result.covariance_delta_tau @ grad) * (K / L**2) ** 2
     dlnG = {"length": -2.0 / L, "thickness": 3.0 / t, "width": 1.0 / w, "youngs_modulus": 1.0 / E,
             "poisson_ratio": 2.0 * nu / (1.0 - nu**2)}
+    if tau_from_inputs:
+        # d ln G / d t and d L through tau = t / L as well: gamma_tau (tau / t) / gamma and -gamma_tau (tau / L) / gamma
+        dlnG["thickness"] += gt * result.tau / (t * g)
+        dlnG["length"] -= gt * result.tau / (L * g)
     contrib = {"fit": math.sqrt(max(var_fit, 0.0))}
     contrib.update({n: G * dlnG[n] * sig[n] for n in dlnG})
     G_std = math.sqrt(sum(c * c for c in contrib.values()))

@@ -25,7 +25,7 @@ __all__ = ["ROW_KEYS", "expand_photos", "fit_photo", "fit_many", "Track", "track
 
 #: Columns of the table of fits, in order.
 ROW_KEYS = ("file", "verdict", "reason", "delta", "delta_std", "tau", "tau_std", "overhang", "overhang_std",
-            "distance", "G_c", "G_c_std", "bound", "criterion")
+            "distance", "G_c", "G_c_std", "bound", "criterion", "overhang_below")
 #: File name endings read as photographs when a directory is given.
 IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".tif", ".tiff")
 
@@ -89,6 +89,10 @@ def fit_row(result, adhesion=None, name: str = "", criterion: str | None = None)
     row["G_c_std"] = None if adhesion is None else adhesion.G_c_std
     row["bound"] = None if adhesion is None else adhesion.bound
     row["criterion"] = criterion
+    below = float(getattr(result, "overhang_below", math.nan))
+    row["overhang_below"] = _fmt(below)
+    if math.isfinite(below):  # no tail seen: the overhang is below what the photograph resolves, not 0 +- 0
+        row["overhang"] = row["overhang_std"] = None
     return row
 
 
@@ -105,7 +109,8 @@ def fit_photo(
         ``tau`` (held fixed), ``physics`` (keyword arguments of
         :func:`~atl_ocp.images.adhesion.photo_adhesion` except the fit),
         ``extract`` (of :func:`~atl_ocp.images.reading.extract_centreline`),
-        ``guess`` (a LoopSolution), ``restarts``.
+        ``guess`` (a LoopSolution), ``restarts``, ``camera`` and ``focal_px``
+        (of :func:`~atl_ocp.images.fit.fit`).
     image : ndarray, optional
         The picture itself (e.g. a video's frame), instead of reading ``path``.
 
@@ -139,7 +144,8 @@ def fit_photo(
     except ImageError as exc:
         return {**empty, "verdict": "poor", "reason": str(exc)}, None, None, None
     try:
-        result = fit(cl, o.get("tau"), guess=o.get("guess"), restarts=o.get("restarts", True))
+        result = fit(cl, o.get("tau"), guess=o.get("guess"), restarts=o.get("restarts", True),
+                     camera=o.get("camera", "general"), focal_px=o.get("focal_px"))
     except (SolveError, ValueError) as exc:
         return {**empty, "verdict": "failed", "reason": str(exc).splitlines()[0]}, cl, None, None
     adhesion = None

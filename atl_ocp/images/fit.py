@@ -107,6 +107,8 @@ from atl_ocp.images.residuals import (
     _solve,
     _tail_frame,
     Camera,
+    SolveBudget,
+    MAX_SOLVES,
 )
 from atl_ocp.solving.solve import DEFAULT_MESH, TAU_MAX, SolveError, Tolerance, max_overlap
 
@@ -142,7 +144,7 @@ class Fit:
         Thickness t/L and its standard error (0 when held fixed).
     overhang, overhang_std : float
         Length of the overhang D in units of L and its standard error (0 and 0
-        when the photograph shows no tail).
+        when the photograph shows no tail: then see ``overhang_below``).
     tau_fixed : bool
         ``tau`` was given, not fitted.
     has_overhang : bool
@@ -189,6 +191,19 @@ class Fit:
     mesh : Mesh
     tolerance : Tolerance
         Of the solves.
+    camera : str
+        How the table was seen (:class:`~atl_ocp.images.residuals.Camera`).
+    camera_values : dict
+        The camera's fitted parameters, name to (value, standard error), in
+        the photograph's frame.
+    focal_px : float or None
+        The focal length given for a ``"focal"`` camera.
+    overhang_below : float
+        Without a tail on the photograph: the shortest overhang this loop
+        would show at this thickness in pixels and blur
+        (:func:`~atl_ocp.images.residuals.shortest_overhang`), in L. A tail
+        shorter than that is not resolved: the loop has ``overhang <
+        overhang_below`` (NaN when a tail is seen).
     """
 
     delta: float
@@ -223,6 +238,7 @@ class Fit:
     camera: str = "none"
     camera_values: dict = field(default_factory=dict)
     focal_px: float | None = None
+    overhang_below: float = math.nan
 
     @property
     def tilt_deg(self) -> tuple[float, float, float]:
@@ -280,6 +296,7 @@ class Fit:
             "evaluations": self.evaluations, "camera": self.camera, "focal_px": self.focal_px,
             "camera_parameters": {k: list(v) for k, v in self.camera_values.items()},
             "tilt_deg": None if not math.isfinite(self.tilt_deg[0]) else list(self.tilt_deg),
+            "overhang_below": None if not math.isfinite(self.overhang_below) else self.overhang_below,
             "mesh": {"intervals": self.mesh.intervals, "degree": self.mesh.degree, "scheme": self.mesh.scheme},
         }
 
@@ -361,8 +378,9 @@ def fit(
     bandwidth: float = 0.25,
     mesh: Mesh | None = None,
     tolerance: Tolerance | None = None,
-    camera: str = "none",
+    camera: str = "general",
     focal_px: float | None = None,
+    max_solves: int = MAX_SOLVES,
 ) -> Fit:
     """Fit the model loop to a photograph's centreline (see the module notes).
 
@@ -396,6 +414,9 @@ def fit(
         photograph cannot tell from delta widens delta's standard error.
     focal_px : float, optional
         The focal length in pixels, for ``camera="focal"``.
+    max_solves : int
+        Most loops solved (:data:`~atl_ocp.images.residuals.MAX_SOLVES`); a fit
+        that needs more is ``"poor"``, "not fitted within the budget".
 
     Returns
     -------
@@ -412,7 +433,7 @@ def fit(
         raise ValueError(f"tau must be in [0, {TAU_MAX}], got {tau!r}")
     cl = centreline
     cam = Camera(camera, focal_px)
-    loops = _Loops(mesh, tolerance, guess)
+    loops = _Loops(mesh, tolerance, guess, max_solves)
     mesh_used = mesh or DEFAULT_MESH
     tol = tolerance or Tolerance()
     t_px = _strip_px(cl)
@@ -425,11 +446,24 @@ def fit(
                   "of this model can (delta < 1/2)")
     elif tau is None and not getattr(cl, "width_resolved", True) and cl.width_reason:
         reason = cl.width_reason
+    if not reason:
+        try:
+            return _fit(cl, tau, delta0, overhang0, restarts, bandwidth, mesh_used, tol, cam, loops, t_px,
+                        threshold_px, focal_px)
+        except SolveBudget as exc:
+            reason = (f"{exc}: the photograph is not fitted by a loop of this model within the budget "
+                      f"(the model cannot explain it)")
     if reason:
         return Fit(delta=math.nan, delta_std=math.nan, tau=math.nan if tau is None else float(tau), tau_std=math.nan,
                    overhang=math.nan, overhang_std=math.nan, tau_fixed=tau is not None, has_overhang=False,
                    scale=math.nan, L_px=math.nan, angle=math.nan, reflected=False, shift=np.full(2, np.nan),
-                   verdict="poor", reason=reason, mesh=mesh_used, tolerance=tol)
+                   verdict="poor", reason=reason, mesh=mesh_used, tolerance=tol, evaluations=loops.solves,
+                   camera=cam.mode, focal_px=focal_px)
+
+
+def _fit(cl, tau, delta0, overhang0, restarts, bandwidth, mesh_used, tol, cam, loops, t_px, threshold_px,
+         focal_px) -> Fit:
+    """The fit proper (see :func:`fit`)."""
     prob, p, info = _start(cl, loops, tau, delta0, overhang0, camera=cam)
     mirrored = False
     # The reader may have taken the overlap's ends the wrong way round (then compare pairs the curves
@@ -493,6 +527,9 @@ def fit(
             continue  # a tail shorter than its root's hidden part: no bound of the model
         if at_lo or hi[j] - p[j] < 1e-4 * span:
             verdict, reason = "poor", f"{name} at the bound {lo[j] if at_lo else hi[j]:.4g} of its range"
+    for name in names[: prob.physical]:
+        if not (math.isfinite(sd[name]) and sd[name] > 0):
+            verdict, reason = "poor", f"the photograph does not determine {name} (its standard error is {sd[name]:.3g})"
     if dist_px > threshold_px:
         verdict, reason = "poor", (f"the photograph's midline is {dist_px:.2f} px rms from the best model loop, more than "
                                    f"the threshold {threshold_px:.2f} px: not a loop of this model")
@@ -506,7 +543,13 @@ def fit(
                 if verdict == "good":
                     verdict, reason = "poor", (f"a second minimum at delta = {dq:.4f} fits as well "
                                                f"(cost {cq:.1f} against {best_cost:.1f}, {dpx:.2f} px rms): the photograph does not decide delta")
+    below = math.nan
+    if not prob.has_tail:
+        from atl_ocp.images.residuals import shortest_overhang, tail_limit_px
+
+        below = shortest_overhang(loops(delta_f, tau_f), L_px, tail_limit_px(cl), prob.side_px, cl.thickness_px)
     return Fit(
+        overhang_below=below,
         delta=delta_f, delta_std=float(sd["delta"]), tau=tau_f, tau_std=float(sd.get("tau", 0.0)),
         overhang=ell_f, overhang_std=float(sd.get("overhang", 0.0)), tau_fixed=tau is not None,
         has_overhang=prob.has_tail, scale=c_f, L_px=L_px, angle=ang_f, reflected=reflected,

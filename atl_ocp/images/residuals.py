@@ -66,13 +66,24 @@ def _autocorrelation_length(r: np.ndarray) -> float:
     return float(max(total, 1.0))
 
 
-class _Loops:
-    """Loops solved so far, each warm-starting the next from the nearest one."""
+#: Most loops one fit may solve (a photograph the model cannot explain sent the restarts through 6044
+#: solves, 123-186 s); at about 30 ms a warm solve, this bounds a fit to about 20 s on this machine.
+MAX_SOLVES = 600
 
-    def __init__(self, mesh: Mesh | None, tolerance: Tolerance | None, seed: LoopSolution | None = None):
+
+class SolveBudget(RuntimeError):
+    """A fit used up its budget of loop solves (:data:`MAX_SOLVES`)."""
+
+
+class _Loops:
+    """Loops solved so far, each warm-starting the next from the nearest one (at most ``max_solves``)."""
+
+    def __init__(self, mesh: Mesh | None, tolerance: Tolerance | None, seed: LoopSolution | None = None,
+                 max_solves: int = MAX_SOLVES):
         self.mesh, self.tolerance = mesh, tolerance
         self.cache: dict[tuple[float, float], LoopSolution] = {}
         self.solves = 0
+        self.max_solves = int(max_solves)
         if seed is not None:
             self.cache[(seed.delta, seed.tau)] = seed
 
@@ -83,6 +94,8 @@ class _Loops:
         guess = None
         if self.cache:
             guess = min(self.cache.values(), key=lambda s: abs(s.delta - delta) + abs(s.tau - tau))
+        if self.solves >= self.max_solves:
+            raise SolveBudget(f"stopped after {self.solves} loop solves without a fit (at most {self.max_solves})")
         self.solves += 1
         try:
             sol = solve_loop(delta, tau, guess=guess, mesh=self.mesh, tolerance=self.tolerance)
@@ -391,6 +404,60 @@ def _layered(cl: Centreline) -> np.ndarray:
     return ~ndimage.binary_dilation(bad, iterations=max(reach, 1)) if bad.any() else ~bad
 
 
+def tail_limit_px(cl: Centreline) -> float:
+    """How far (px) from the inner boundary the outline must lie to be read as the tail (:func:`_tail_points`)."""
+    limit = TAIL_DISTANCE * cl.thickness_px
+    if np.any(cl.layers == 2):
+        # and beyond the thickest overlap seen (a tilted camera magnifies its near side, where the
+        # overlap may be traced thicker than 2.2 median single thicknesses)
+        limit = max(limit, 1.1 * float(np.percentile(cl.thickness[cl.layers == 2], 95)) * cl.length_px)
+    return float(limit)
+
+
+def shortest_overhang(sol: LoopSolution, L_px: float, limit_px: float, side_px: float, run_px: float) -> float:
+    """The shortest overhang D (units of L) that the reader would see on a photograph of ``sol``.
+
+    D continues C from s = 1 along its tangent; its outer face lifts off the
+    ring as B curves away under it. The reader sees a tail where the traced
+    outline (the outer face, ``side_px`` outside it) lies more than
+    ``limit_px`` from the inner boundary, over at least ``run_px`` of outline
+    (:func:`_tail_points`): so a tail is seen once it reaches ``run_px``
+    beyond the first point of its outer face that is that far out. This
+    depends on the loop (how fast B falls away), on the thickness in pixels
+    and, through ``side_px`` and the traced thickness in ``limit_px``, on the blur.
+
+    Parameters
+    ----------
+    sol : LoopSolution
+        The fitted loop.
+    L_px : float
+        L in pixels.
+    limit_px, side_px, run_px : float
+        As above (px).
+
+    Returns
+    -------
+    float
+        The shortest visible overhang in units of L (:data:`OVERHANG_MAX` if none up to it is seen).
+    """
+    tau = float(sol.tau)
+    th = float(sol.C.theta[-1])
+    e = np.array([math.sin(th), math.cos(th)])
+    d1 = np.array([math.cos(th), -math.sin(th)])
+    A, B = sol.A, sol.B
+    inner = np.vstack([np.column_stack([A.x + 0.5 * tau * np.cos(A.theta), A.y - 0.5 * tau * np.sin(A.theta)]),
+                       np.column_stack([B.x + 0.5 * tau * np.cos(B.theta), B.y - 0.5 * tau * np.sin(B.theta)])])
+    a = np.linspace(0.0, OVERHANG_MAX, 4001)
+    face = np.array([sol.C.x[-1], sol.C.y[-1]])[None, :] + a[:, None] * e - 0.5 * tau * d1
+    from scipy.spatial import cKDTree
+
+    dist = cKDTree(inner).query(face)[0] * L_px + side_px
+    far = np.flatnonzero(dist > limit_px)
+    if far.size == 0:
+        return float(OVERHANG_MAX)
+    return float(min(a[far[0]] + run_px / L_px, OVERHANG_MAX))
+
+
 def _tail_points(cl: Centreline) -> np.ndarray:
     """Outer-boundary points of the tail, in the photograph's (x, y) units (empty if there is none).
 
@@ -406,12 +473,7 @@ def _tail_points(cl: Centreline) -> np.ndarray:
 
     outer = cl.outer_px
     d, _ = cKDTree(cl.inner_px).query(outer)
-    limit = TAIL_DISTANCE * cl.thickness_px
-    if np.any(cl.layers == 2):
-        # and beyond the thickest overlap seen (a tilted camera magnifies its near side, where the
-        # overlap may be traced thicker than 2.2 median single thicknesses)
-        limit = max(limit, 1.1 * float(np.percentile(cl.thickness[cl.layers == 2], 95)) * cl.length_px)
-    far = d > limit
+    far = d > tail_limit_px(cl)
     if not far.any():
         return np.empty((0, 2))
     start, length = max(_runs(far), key=lambda r: r[1])
