@@ -110,7 +110,7 @@ PHYSICS = (
 
 #: Keys of ``atl image --fit --json``, first.
 FIT_KEYS = ("delta", "delta_std", "tau", "tau_std", "overhang", "overhang_std", "distance", "G_c", "G_c_std",
-            "bound", "criterion", "verdict", "reason")
+            "bound", "criterion", "verdict", "reason", "overhang_below")
 
 
 def fit_options(args: argparse.Namespace) -> dict:
@@ -401,6 +401,7 @@ def run_fit(args: argparse.Namespace) -> int:
         plot_image_comparison(grey, cl, args.plot, comparison=comparison, solution=None if result is None else result.solution,
                               tail=tail, fit=result)
     out = {k: row[k] for k in FIT_KEYS}
+    out["tau_source"] = opts.get("tau_source") or "fitted"
     if result is not None:
         out["fit"] = result.summary()
     if adhesion is not None:

@@ -48,8 +48,9 @@ the centre, as in Steger's correction).
 Where it stops
 --------------
 The fit's standard error of ``w`` (from the binned residuals, their scatter
-measured) gives the resolution: a width resolved to better than
-:data:`WIDTH_RESOLVED` (relative) is used. Below, the photograph does not
+measured), with the error of the blur's shape (:data:`WIDTH_SHAPE`), gives
+the resolution: a width resolved to better than :data:`WIDTH_RESOLVED`
+(relative) is used. Below, the photograph does not
 show the strip's thickness and a fit of ``tau`` is refused with that reason
 (give ``--tau``, or ``--thickness`` with ``--length``).
 """
@@ -65,8 +66,13 @@ from scipy.special import ndtr
 
 __all__ = ["WidthProfile", "measure_width", "profile_areas", "traced_offsets", "WIDTH_RESOLVED", "bar_profile"]
 
-#: Largest relative standard error of the width for it to count as resolved.
-WIDTH_RESOLVED = 0.03
+#: Largest relative standard error of the width for it to count as resolved (then within 10 % at 2 sigma).
+WIDTH_RESOLVED = 0.05
+#: The blur's shape, which the Gaussian of the model only approximates (a defocus disk, a motion streak,
+#: JPEG's blocks), biases the contrast of a strip not much wider than the blur: by 3-6 % at w ~ s on
+#: photographs of tests/second_renderer.py, within 0.3 % at w ~ 12 s. Its relative standard error is
+#: taken as WIDTH_SHAPE (s / w)^2, common to every point.
+WIDTH_SHAPE = 0.04
 #: Background band beyond the profile's window, in pixels.
 BACKGROUND_PX = 4.0
 
@@ -367,6 +373,7 @@ def measure_width(
     # the width is the area over A_1: its error is A_1's (relative), common to every point
     w_std = float(w_area * a_std / A1) if np.isfinite(a_std) else math.inf
     w_std = max(w_std, w_std_fit * w_area / max(w_fit, 1e-9) if np.isfinite(w_std_fit) else math.inf)
+    w_std = float(math.hypot(w_std, WIDTH_SHAPE * (s / max(w_fit, 1e-9)) ** 2 * w_area))
     resolved = bool(np.isfinite(w_std) and w_std <= WIDTH_RESOLVED * w_area and (has2 or w_fit > 3 * s))
     reason = ""
     if not resolved:

@@ -553,7 +553,12 @@ def _covariance(prob: _Problem, J: np.ndarray, r: np.ndarray, bandwidth: float, 
             gl = g[:-lag].T @ g[lag:]
             om += (1.0 - lag / b) * (gl + gl.T)
         omega += om
-        e2 = e_sys[k] ** 2 * prob.weights[k]
+        e_k = e_sys[k]
+        if k == "tail" and systematic is None:
+            # the traced outline's offsets on a thin, blurred strip (side_px, end_px) come from the
+            # Gaussian blur of the width's model; the blur's true shape moves them by up to about half
+            e_k = math.hypot(e_k, 0.5 * (abs(prob.side_px) + abs(prob.end_px)))
+        e2 = e_k ** 2 * prob.weights[k]
         step = v if k == "tail" else run  # the tail's outline errs as one (its tip, its sides)
         for a in range(0, v, step):
             col = Jk[a:a + step].sum(axis=0)
