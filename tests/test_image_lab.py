@@ -15,7 +15,7 @@ import pytest
 
 from atl_ocp.images.fit import fit
 from atl_ocp.images.profile import bar_profile, traced_offsets
-from atl_ocp.images.reading import extract_centreline
+from atl_ocp.images.reading import ImageError, extract_centreline
 from atl_ocp.images.render import render_loop
 from atl_ocp.solving.solve import solve_loop
 from second_renderer import photograph
@@ -129,3 +129,88 @@ def test_cli_tau_from_thickness_and_length(tmp_path, capsys):
     data = json.loads(capsys.readouterr().out)
     assert data["verdict"] == "good" and abs(data["tau"] / 0.006 - 1) < 0.03
     assert data["overhang"] is None and data["overhang_below"] > 0
+
+
+def _binomial_bounds(p0: float, n: int, k: float = 3.0) -> tuple[float, float]:
+    sd = float(np.sqrt(p0 * (1 - p0) / n))
+    return p0 - k * sd, p0 + k * sd
+
+
+def _lab_photo(k: int):
+    """Photograph k of the coverage set: either renderer, 2-20 px thick, tilted up to 10 degrees, blurred, noisy, JPEG."""
+    import io
+
+    from PIL import Image
+
+    rng = np.random.default_rng(5000 + k)
+    delta = float(rng.uniform(0.12, 0.3))
+    t_px = [2.0, 3.0, 5.0, 10.0, 20.0][k % 5]
+    px_per_L = float(rng.uniform(1800, 2400))
+    tau = t_px / px_per_L
+    overhang = float(rng.uniform(0.05, 0.1)) if k % 3 else 0.0
+    tilt = 0.0 if k % 4 == 0 else float(rng.uniform(1, 10))
+    direction, rotation = float(rng.uniform(0, 360)), float(rng.uniform(-180, 180))
+    sol = solve_loop(delta, tau)
+    if k % 2:
+        kind = ["disk", "gauss", "motion"][k % 3]
+        img, _, _ = photograph(sol, px_per_L, overhang=overhang, rotation=rotation, mirror=bool(k % 4 == 1),
+                               tilt=tilt, tilt_direction=direction, blur=(kind, float(rng.uniform(0.7, 1.5))),
+                               noise=float(rng.uniform(0.01, 0.04)), jpeg=[None, 90, 70][k % 3],
+                               gradient=float(rng.uniform(0, 0.3)), seed=k)
+    else:
+        r = render_loop(sol, px_per_L=px_per_L, overhang=overhang, rotation=rotation, mirror=bool(k % 4 == 2),
+                        tilt=tilt, tilt_direction=direction, blur=float(rng.uniform(0.7, 1.5)),
+                        noise=float(rng.uniform(0.01, 0.05)), gradient=float(rng.uniform(0, 0.4)),
+                        gradient_angle=float(rng.uniform(0, 360)), seed=k)
+        img = r.image
+        if k % 3 == 0:  # JPEG at quality 75
+            buf = io.BytesIO()
+            Image.fromarray((np.clip(img, 0, 1) * 255 + 0.5).astype(np.uint8)).save(buf, format="JPEG", quality=75)
+            img = np.asarray(Image.open(io.BytesIO(buf.getvalue())), float) / 255.0
+    return img, delta, tau, overhang
+
+
+@pytest.mark.slow
+def test_error_bars_hold_on_laboratory_photographs():
+    """delta, tau and the overhang within 1 and 2 reported standard errors at the normal rates.
+
+    40 photographs (fixed seeds), half from each renderer, strips 2-20 px thick, two thirds with an
+    overhang, three quarters through a camera tilted by 1-10 degrees (fitted as any planar homography:
+    the photograph alone), blur, noise, uneven light, JPEG. Each rate must lie within three binomial
+    standard deviations of the normal rate; no good fit may be more than 4 standard errors or 0.005 off.
+    """
+    from scipy.stats import norm
+
+    z = {"delta": [], "tau": [], "overhang": []}
+    poor = []
+    for k in range(40):
+        img, delta, tau, overhang = _lab_photo(k)
+        try:
+            cl = extract_centreline(img)
+        except ImageError as exc:  # a refusal, with its reason, is an honest answer
+            poor.append((k, str(exc)))
+            continue
+        f = fit(cl, restarts=False)
+        if f.verdict != "good":
+            poor.append((k, f.reason))
+            continue
+        assert abs(f.delta - delta) < 0.005 and abs(f.tau / tau - 1) < 0.1, k
+        z["delta"].append((f.delta - delta) / f.delta_std)
+        z["tau"].append((f.tau - tau) / f.tau_std)
+        if overhang and f.has_overhang:
+            z["overhang"].append((f.overhang - overhang) / f.overhang_std)
+        print(k, f"z delta {z['delta'][-1]:+.2f} tau {z['tau'][-1]:+.2f}", f"overhang {z['overhang'][-1]:+.2f}"
+              if overhang and f.has_overhang else "", flush=True)
+    print("poor:", poor)
+    assert len(poor) <= 8, poor
+    failures = []
+    for name, values in z.items():
+        a = np.abs(values)
+        assert np.all(a < 4), (name, values)
+        for m in (1, 2):
+            rate, p0 = float(np.mean(a < m)), float(norm.cdf(m) - norm.cdf(-m))
+            lo, hi = _binomial_bounds(p0, a.size)
+            print(f"{name}: {a.size} photographs, within {m} sigma {rate:.2f} (normal {p0:.3f}, allowed {lo:.2f}-{hi:.2f})")
+            if not lo <= rate <= hi:
+                failures.append((name, m, rate, lo, hi))
+    assert not failures, failures

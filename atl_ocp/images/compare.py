@@ -20,7 +20,7 @@ if TYPE_CHECKING:  # pragma: no cover
     from atl_ocp.images.reading import Centreline
     from atl_ocp.solving.solve import LoopSolution
 
-__all__ = ["Comparison", "VisibleMidline", "compare", "visible_midline", "smoothed_midline"]
+__all__ = ["Comparison", "VisibleMidline", "compare", "visible_midline", "smoothed_midline", "resample_smooth"]
 
 
 @dataclass(frozen=True)
@@ -88,7 +88,8 @@ def visible_midline(solution: LoopSolution) -> VisibleMidline:
     return VisibleMidline(x, y, u, region, s_model, arc[:-1] / arc[-1], float(arc[-1]))
 
 
-def smoothed_midline(solution: LoopSolution, points: int, window: int, *, subdivisions: int = 8) -> np.ndarray:
+def smoothed_midline(solution: LoopSolution, points: int, window: int, *, subdivisions: int = 8,
+                     unsmoothed: bool = False) -> np.ndarray:
     """The model's visible midline as :func:`~atl_ocp.images.reading.extract_centreline` reports it.
 
     The reader samples the photograph's midpoints at equal steps of arc
@@ -119,6 +120,10 @@ def smoothed_midline(solution: LoopSolution, points: int, window: int, *, subdiv
         Moving-average window in points: the centreline's ``smooth_window``.
     subdivisions : int
         Hermite points per interval between the solution's samples.
+    unsmoothed : bool
+        Return the densified curve itself, before sampling and smoothing
+        (for a photograph through a tilted camera, which is smoothed after
+        the camera's homography: :func:`resample_smooth`).
 
     Returns
     -------
@@ -147,11 +152,29 @@ def smoothed_midline(solution: LoopSolution, points: int, window: int, *, subdiv
         dense = (h00 * P[:-1, None] + h10 * h * T[:-1, None] + h01 * P[1:, None] + h11 * h * T[1:, None])
         pieces += [dense.reshape(-1, 2), P[-1:]]
     curve = np.vstack(pieces)
+    return curve if unsmoothed else resample_smooth(curve, points, window)
+
+
+def resample_smooth(curve: np.ndarray, points: int, window: int) -> np.ndarray:
+    """A closed curve sampled at ``points`` equal steps of its arc length from its first point, then
+    averaged over ``window`` points (what the reader does to a photograph's midpoints).
+
+    Parameters
+    ----------
+    curve : ndarray, shape (m, 2)
+        Dense points of the closed curve.
+    points, window : int
+        As :func:`smoothed_midline`.
+
+    Returns
+    -------
+    ndarray, shape (points, 2)
+    """
     closed = np.vstack([curve, curve[:1]])
     arc = np.r_[0.0, np.cumsum(np.hypot(*np.diff(closed, axis=0).T))]
-    t = np.linspace(0.0, arc[-1], points, endpoint=False)
+    t = np.linspace(0.0, arc[-1], int(points), endpoint=False)
     sampled = np.column_stack([np.interp(t, arc, closed[:, 0]), np.interp(t, arc, closed[:, 1])])
-    return moving_average(sampled, window)
+    return moving_average(sampled, int(window))
 
 
 @dataclass(frozen=True)
@@ -248,13 +271,17 @@ def _procrustes(m: np.ndarray, x: np.ndarray) -> tuple[float, np.ndarray, np.nda
     return c, Q, xc - c * Q @ mc, res
 
 
-def _nearest_on_polyline(p: np.ndarray, poly: np.ndarray, closed: bool = True):
-    """For each point of ``p``: distance to the polyline, segment index and fraction."""
+def _nearest_on_polyline(p: np.ndarray, poly: np.ndarray, closed: bool = True, candidates: int = 8):
+    """For each point of ``p``: distance to the polyline, segment index and fraction.
+
+    The segments next to the ``candidates`` nearest vertices are searched (8: also long segments,
+    such as the midline's steps; 3 suffice for points away from them on a curve sampled densely).
+    """
     a = poly
     b = np.roll(poly, -1, axis=0) if closed else poly[1:]
     a = a if closed else poly[:-1]
     tree = cKDTree(a)
-    k = min(8, a.shape[0])
+    k = min(int(candidates), a.shape[0])
     _, cand = tree.query(p, k=k)
     cand = np.atleast_2d(cand)
     best_d = np.full(p.shape[0], np.inf)

@@ -130,6 +130,10 @@ DISTANCE_THRESHOLD_PX = 0.5
 SECOND_MINIMUM_LEVEL = 0.99
 #: Two minima are distinct if their deltas differ by more than this (and 5 standard errors).
 DISTINCT_DELTA = 0.01
+#: Largest rms (px) of the midline's residuals averaged over 1/40 of the ring (and at least the
+#: reader's smoothing window) for a good fit: a structure on scales that long is a misfit the model
+#: cannot remove (its standard errors would not see it: at the optimum it is orthogonal to the Jacobian).
+STRUCTURE_PX = 0.06
 
 
 @dataclass(frozen=True)
@@ -486,10 +490,14 @@ def _fit(cl, tau, delta0, overhang0, restarts, bandwidth, mesh_used, tol, cam, l
             _, tau_s, ell_s, c_s, a_s, t_s = prob.unpack(p)
             if not (DELTA_MIN + 0.005 < delta_s < 0.95 * max_overlap(tau_s)):
                 continue
-            trial = _Problem(prob.cl, loops, prob.tau_fixed, prob.reflected, _fresh(cam))
+            # the other start with the camera held where the best fit put it (cheaper; the minimum it
+            # finds is then taken up with the camera free, below, only if it is clearly better)
+            held = Camera("fixed", fixed=prob.camera.map(prob.camera_params(p)))
+            trial = _Problem(prob.cl, loops, prob.tau_fixed, prob.reflected, held)
             trial.weights = dict(prob.weights)
             try:
-                q, _ = _solve(trial, trial.pack(delta_s, tau_s, ell_s, c_s, a_s, t_s, prob.camera_params(p)))
+                q, _ = _solve(trial, trial.pack(delta_s, tau_s, ell_s, c_s, a_s, t_s))
+                q = np.r_[q, prob.camera_params(p)]
             except SolveError:
                 continue
             found.append((float(np.sum(trial.residual(q) ** 2)), q))
@@ -530,6 +538,15 @@ def _fit(cl, tau, delta0, overhang0, restarts, bandwidth, mesh_used, tol, cam, l
     for name in names[: prob.physical]:
         if not (math.isfinite(sd[name]) and sd[name] > 0):
             verdict, reason = "poor", f"the photograph does not determine {name} (its standard error is {sd[name]:.3g})"
+    mid = blocks["midline"]
+    from scipy import ndimage
+
+    window = min(max(3, int(cl.smooth_window), mid.size // 40), mid.size)
+    structure_px = float(np.sqrt(np.mean(ndimage.uniform_filter1d(mid, window, mode="wrap") ** 2)))
+    if structure_px > STRUCTURE_PX:
+        verdict, reason = "poor", (f"the photograph's midline departs from the best model loop by {structure_px:.2f} px "
+                                   f"rms over runs of {window} points (more than {STRUCTURE_PX} px): a misfit the "
+                                   "model does not explain")
     if dist_px > threshold_px:
         verdict, reason = "poor", (f"the photograph's midline is {dist_px:.2f} px rms from the best model loop, more than "
                                    f"the threshold {threshold_px:.2f} px: not a loop of this model")

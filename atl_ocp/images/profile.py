@@ -30,7 +30,8 @@ the centre, as in Steger's correction).
   interpolation of grey levels. So ``w = area / A`` at every point, with
   only ``A`` from the model.
 * **The contrast A, from the shapes of one and two layers.** A strip several
-  blurs wide shows ``A`` as its plateau. A thin one does not: its profile is
+  blurs wide shows ``A`` as its plateau, and ``A`` is the median there
+  (whatever the blur's shape). A thin one does not: its profile is
   nearly the blur's own, ``A w`` in area and ``s^2 + w^2/12`` in variance, so
   ``A``, ``w`` and ``s`` cannot be told apart from one layer. The overlap
   is the same strip twice, ``2 w`` wide with the same blur: its variance is
@@ -366,6 +367,18 @@ def measure_width(
     except np.linalg.LinAlgError:
         w_std_fit, a_std = math.inf, math.inf
     A1, w_fit, _, s, o1, _ = p
+    # A strip wider than the blur's reach on both sides shows its height as a plateau: take it there
+    # (whatever the blur's shape), the median over the pixels of the single layer's core
+    core_half = 0.5 * w_fit - 3.0 * s - 1.0
+    if core_half > 1.0:
+        m = use & (layers[j] == 1) & (np.abs(d) < core_half)
+        if m.sum() >= 100:
+            vals = excess[m]
+            A_plateau = float(np.median(vals))
+            spread = 1.4826 * float(np.median(np.abs(vals - A_plateau)))
+            # neighbouring pixels share noise through the blur: about (2 s + 1)^2 pixels per independent value
+            a_std = max(spread * math.sqrt((2 * s + 1) ** 2 / m.sum()), 1e-4 * A_plateau)
+            A1 = A_plateau
     A2 = A1
     widths = per_length / A1
     sel = keep & clear & np.isfinite(widths) & ~double

@@ -12,7 +12,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 from scipy.optimize import least_squares
 
-from atl_ocp.images.compare import _fit_mask, _nearest_on_polyline, smoothed_midline
+from atl_ocp.images.compare import _fit_mask, _nearest_on_polyline, resample_smooth, smoothed_midline
 from atl_ocp.solving.solve import TAU_MAX, SolveError, Tolerance, max_overlap, solve_loop
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -153,6 +153,12 @@ class _Problem:
         self.weights = {"midline": 1.0, "thickness": 1.0, "tail": 1.0}
         self._midline: tuple = (None, None)
 
+    def dense(self, sol: LoopSolution) -> np.ndarray:
+        """The model's visible midline densified, not yet sampled nor smoothed (model units)."""
+        if getattr(self, "_dense", (None, None))[0] is not sol:
+            self._dense = (sol, smoothed_midline(sol, self.cl.s.size, self.cl.smooth_window, unsmoothed=True))
+        return self._dense[1]
+
     def midline(self, sol: LoopSolution) -> np.ndarray:
         """The model's visible midline smoothed as the reader smoothed this photograph's (model units)."""
         if self._midline[0] is not sol:
@@ -201,8 +207,15 @@ class _Problem:
         sol = self.loops(delta, tau)
         Q = _rotation(angle, self.reflected)
         M, h, c0 = self.camera.map(self.camera_params(p))
-        model = _warp(c * self.midline(sol) @ Q.T + t, M, h, c0)
-        _, si, fr = _nearest_on_polyline(self.img, model)
+        if self.camera.mode == "none":
+            model = c * self.midline(sol) @ Q.T + t
+        else:
+            # through a tilted camera the reader's equal steps and moving average are the photograph's,
+            # not the table's (the scale varies by several per cent across the loop): warp, then smooth
+            model = resample_smooth(_warp(c * self.dense(sol) @ Q.T + t, M, h, c0), self.cl.s.size,
+                                    self.cl.smooth_window)
+        # the fitted points lie away from the midline's steps (_fit_mask): the nearest 3 vertices suffice
+        _, si, fr = _nearest_on_polyline(self.img, model, candidates=3)
         nxt = (si + 1) % model.shape[0]
         seg = model[nxt] - model[si]
         near = model[si] + fr[:, None] * seg
