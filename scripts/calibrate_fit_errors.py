@@ -45,7 +45,7 @@ def collect(seed: int, n: int) -> list[dict]:
             delta, tau = float(rng.uniform(0.1, 0.3)), float(rng.uniform(0.008, 0.02))
             overhang = float(rng.uniform(0.05, 0.1)) if k % 3 else 0.0
             _, r = _photo(delta, tau, overhang, seed * 100 + k)
-            f = F.fit(extract_centreline(r.image), restarts=False)
+            f = F.fit(extract_centreline(r.image), restarts=False, camera="none")  # square on, as calibrated
             rows.append(dict(truth=(delta, tau, overhang), fit=(f.delta, f.tau, f.overhang), **captured))
             print(f"{k + 1}/{n}", f.verdict, flush=True)
     finally:

@@ -266,7 +266,9 @@ def test_standard_errors_cover_the_truth():
         delta, tau = float(rng.uniform(0.1, 0.3)), float(rng.uniform(0.008, 0.02))
         overhang = float(rng.uniform(0.05, 0.1)) if k % 3 else 0.0
         _, r = _photo(delta, tau, overhang, 1000 + k)
-        f = fit(extract_centreline(r.image), restarts=False)
+        # square on, as these photographs are and as SYSTEMATIC_PX was calibrated; a tilted camera's
+        # coverage is tests/test_image_lab.py's
+        f = fit(extract_centreline(r.image), restarts=False, camera="none")
         assert f.verdict == "good", f.reason
         assert abs(f.delta - delta) < 0.005 and abs(f.tau - tau) < 0.1 * tau
         z["delta"].append((f.delta - delta) / f.delta_std)

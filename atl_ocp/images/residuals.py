@@ -230,7 +230,10 @@ class _Problem:
             rel = _unwarp(self.tail, M, h, c0) - root
             a, b = rel @ e, rel @ n
             dx = a - ell * c - self.end_px / self.lpx
-            dy = np.abs(b) - 0.5 * tau * c - self.side_px / self.lpx
+            # the tail's sides at the single layer's traced half thickness: they place the tail, and leave
+            # tau to the thickness (a thin strip's traced sides lie outside its faces by what the blur's
+            # shape makes them, which would otherwise pass into tau)
+            dy = np.abs(b) - 0.5 * self.cl.thickness_px / self.lpx
             sdf = np.hypot(np.maximum(dx, 0), np.maximum(dy, 0)) + np.minimum(np.maximum(dx, dy), 0)
             out["tail"] = sdf * self.lpx
         return out
@@ -568,9 +571,9 @@ def _covariance(prob: _Problem, J: np.ndarray, r: np.ndarray, bandwidth: float, 
         omega += om
         e_k = e_sys[k]
         if k == "tail" and systematic is None:
-            # the traced outline's offsets on a thin, blurred strip (side_px, end_px) come from the
-            # Gaussian blur of the width's model; the blur's true shape moves them by up to about half
-            e_k = math.hypot(e_k, 0.5 * (abs(prob.side_px) + abs(prob.end_px)))
+            # the traced tip's offset on a thin, blurred strip (end_px) comes from the Gaussian blur of
+            # the width's model; the blur's true shape moves it by up to about half
+            e_k = math.hypot(e_k, 0.5 * abs(prob.end_px))
         e2 = e_k ** 2 * prob.weights[k]
         step = v if k == "tail" else run  # the tail's outline errs as one (its tip, its sides)
         for a in range(0, v, step):
