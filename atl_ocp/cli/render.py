@@ -39,6 +39,12 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="illumination gradient: light times 1 +- light/2 across the frame (default 0)")
     p.add_argument("--light-angle", type=finite_float, default=0.0, help="direction of the gradient in degrees")
     p.add_argument("--vignetting", type=finite_float, default=0.0, help="light times 1 - v rho^2 (default 0)")
+    p.add_argument("--tilt", type=finite_float, default=0.0,
+                   help="tilt of the table's plane in degrees, in [0, 60) (default 0: the camera square on)")
+    p.add_argument("--tilt-direction", type=finite_float, default=0.0,
+                   help="direction of the tilt's near side, degrees counter-clockwise from +x (default 0)")
+    p.add_argument("--focal-px", type=finite_float,
+                   help="the tilted camera's focal length in pixels (default 1.2 times the frame's larger side)")
     p.add_argument("--colour", action="store_true", help="RGB picture")
     p.add_argument("--seed", type=int, default=0, help="seed of the noise (default 0; frame k uses seed + k)")
     p.add_argument("--frames", type=positive_int, help="number of frames along the opening path")
@@ -118,7 +124,8 @@ def run(args: argparse.Namespace) -> int:
         _check_image_name(args.out)
         sol = solve_loop(args.delta, args.tau)
         r = render_loop(sol, px_per_L=args.px_per_L, overhang=args.overhang, rotation=args.angle, mirror=args.mirror,
-                        shape=tuple(args.size) if args.size else None, seed=args.seed, **photo)
+                        shape=tuple(args.size) if args.size else None, seed=args.seed, tilt=args.tilt,
+                        tilt_direction=args.tilt_direction, focal_px=args.focal_px, **photo)
         _save(args.out, r.image)
         out = {"file": args.out, "delta": args.delta, "tau": args.tau, "overhang": args.overhang,
                "px_per_L": args.px_per_L, "shape": list(r.image.shape[:2]), "thickness_px": r.thickness_px}
@@ -162,7 +169,8 @@ def run(args: argparse.Namespace) -> int:
             sol = solve_loop(d, t, guess=sol) if sol is not None else solve_loop(d, t)
             r = render_loop(sol, px_per_L=args.px_per_L * (1 - x), overhang=x / (1 - x), rotation=args.angle,
                             mirror=args.mirror, shape=shape[0], margin=20.0 + 0.5 * args.px_per_L * x_end,
-                            seed=args.seed + k, **photo)
+                            seed=args.seed + k, tilt=args.tilt, tilt_direction=args.tilt_direction,
+                            focal_px=args.focal_px, **photo)
             shape[0] = r.image.shape[:2]
             rows.append({"file": name, "x": float(x), "delta": float(d), "tau": float(t),
                          "overhang": float(x / (1 - x))})

@@ -51,10 +51,26 @@ other photographs. On the calibration photographs the noise alone gives
 standard errors too small: the errors are a median 1.7 (delta), 1.2 (tau)
 and 2.0 (overhang) of them. The cost is ``sum_k w_k r_k^2``.
 
+Camera
+------
+The model is placed on the photograph by a similarity and, unless
+``camera="none"``, seen through a planar homography
+(:class:`~atl_ocp.images.residuals.Camera`): any homography near the identity
+(``"general"``, the default: four more parameters, a stretch and a keystone)
+or a pinhole camera of known focal length tilted by two angles
+(``"focal"``). The strip's constant width is foreshortened by the
+homography's local scale across it (the thickness residual), the tail is read
+in the table's frame. The camera's parameters are fitted with the rest, so
+what the photograph cannot tell from delta is in delta's standard error.
+
 Verdict
 -------
 ``"poor"`` with a reason when: no double layer is found (a loop of this
 model always shows its overlap), or one that covers nearly all the ring;
+the strip's width is not resolved and ``tau`` is not given; the fit needs
+more than ``max_solves`` loop solves; a standard error of delta, tau or the
+overhang is not finite; the midline departs from the model loop on long
+scales (:data:`STRUCTURE_PX`);
 the RMS midline distance exceeds the threshold; a parameter ends at a
 bound of its range; or a fit from another start (``delta`` 0.08 lower and
 higher) ends at a different minimum whose cost exceeds the best one's by
