@@ -414,7 +414,8 @@ def extract_centreline(
     # exactly twice on the overlap, where the traced faces of a thin strip are less than twice as far apart
     tube = _profile_tube(f, corner, pts, thick, filled & ~hole, sigma)
     traced_ratio = float(np.median(thick[double]) / np.median(thick[~double])) if double.any() and (~double).any() else 0.0
-    if not 1.8 <= traced_ratio <= 2.25:
+    # (a double layer of a few points is noise on a thin strip, not an overlap: the area decides then too)
+    if not 1.8 <= traced_ratio <= 2.25 or double.mean() < 0.03:
         by_area = _layers_by_area(tube.per_length, tube.clear, thick / t_single, step, t_single)
         if by_area is not None:
             double = by_area
