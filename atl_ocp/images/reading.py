@@ -375,6 +375,7 @@ def extract_centreline(
     name = str(image) if isinstance(image, (str, os.PathLike)) else "array"
     grey = load_image(image)
     f, obj, filled, hole = _segment(grey, float(sigma), name)
+    lit = _evenly_lit(grey, float(sigma), obj, filled, hole, f)
 
     # Work in the object's bounding box (with a margin) and split the strip by which side is
     # nearer: the hole or the background.
@@ -383,6 +384,7 @@ def extract_centreline(
     r0, r1 = max(rows_.min() - pad, 0), min(rows_.max() + pad + 1, grey.shape[0])
     c0, c1 = max(cols_.min() - pad, 0), min(cols_.max() + pad + 1, grey.shape[1])
     f, filled, hole = f[r0:r1, c0:c1], filled[r0:r1, c0:c1], hole[r0:r1, c0:c1]
+    lit = lit[r0:r1, c0:c1]
     d_hole = ndimage.distance_transform_edt(~hole)
     d_out = ndimage.distance_transform_edt(filled)
     inner_side = np.where(d_hole <= d_out, f, 1.0)
@@ -412,7 +414,7 @@ def extract_centreline(
     double = thick_med > 1.5 * t_single
     # ... or better from the area under the grey levels' profile across the strip, which the blur keeps:
     # exactly twice on the overlap, where the traced faces of a thin strip are less than twice as far apart
-    tube = _profile_tube(f, corner, pts, thick, filled & ~hole, sigma)
+    tube = _profile_tube(lit, corner, pts, thick, filled & ~hole, sigma)
     traced_ratio = float(np.median(thick[double]) / np.median(thick[~double])) if double.any() and (~double).any() else 0.0
     # (a double layer of a few points is noise on a thin strip, not an overlap: the area decides then too)
     if not 1.8 <= traced_ratio <= 2.25 or double.mean() < 0.03:
@@ -484,6 +486,28 @@ def extract_centreline(
         width_px=width.width_px, width_std_px=width.width_std_px, widths=widths / length, blur_px=width.blur_px,
         width_resolved=width.resolved, width_reason=width.reason, contrast=width.contrast,
     )
+
+
+def _evenly_lit(grey, sigma, obj, filled, hole, f):
+    """The grey levels divided by the table's light, normalised (table 0, strip 1): for the strip's profile.
+
+    Light multiplies: the strip's contrast under a lamp to one side is larger where the table is
+    brighter. Its width is its profile's area over its contrast, so the profile is read on the
+    picture divided by the table's light (:func:`~atl_ocp.images.segment._background`, fitted to
+    the table), whichever version separated the loop. ``f`` itself where that light is not positive.
+    """
+    g = ndimage.gaussian_filter(grey, sigma) if sigma > 0 else grey
+    light = _background(g)
+    if not light.min() > 0.05 * max(float(np.abs(light).max()), 1e-12):
+        return f
+    h = g / light
+    table = ~ndimage.binary_dilation(filled, iterations=3) | (hole & ~ndimage.binary_dilation(~hole, iterations=3))
+    if not table.any() or not obj.any():
+        return f
+    lo, hi = float(np.median(h[table])), float(np.median(h[obj]))
+    if abs(hi - lo) < 1e-9:
+        return f
+    return (h - lo) / (hi - lo)
 
 
 def _blur_guess(sigma: float) -> float:
