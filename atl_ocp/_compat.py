@@ -1,7 +1,7 @@
 """Old flat module paths (``atl_ocp.solve``, ``atl_ocp.model``, ...) as aliases of the new ones.
 
 Kept for one release after the layout by layer (0.2.0): ``import
-atl_ocp.solve`` gives the very module ``atl_ocp.solving.solve``. New code
+atl_ocp.solve`` gives the very module ``atl_ocp.solving.loop.solve``. New code
 should import from the subpackages.
 """
 
@@ -18,8 +18,8 @@ ALIASES: dict[str, str] = {
     "atl_ocp.problem": "atl_ocp.problems.loop",
     "atl_ocp.reduced": "atl_ocp.ocp.reduced",
     "atl_ocp.newton": "atl_ocp.ocp.newton",
-    "atl_ocp.solve": "atl_ocp.solving.solve",
-    "atl_ocp.continuation": "atl_ocp.solving.continuation",
+    "atl_ocp.solve": "atl_ocp.solving.loop.solve",
+    "atl_ocp.continuation": "atl_ocp.solving.loop.continuation",
     "atl_ocp.energy": "atl_ocp.analysis.energy",
     "atl_ocp.energy_release": "atl_ocp.analysis.energy_release",
     "atl_ocp.stability": "atl_ocp.analysis.stability",

@@ -2,7 +2,7 @@
 
 CasADi checks for signals while IPOPT iterates, turns the exception a Python
 signal handler raises into a warning and returns a failed solve, after which
-the fallback chain of :func:`~atl_ocp.solving.solve.solve_loop` would go on.
+the fallback chain of :func:`~atl_ocp.solving.loop.solve.solve_loop` would go on.
 The ``atl`` command's SIGINT and SIGALRM handlers call :func:`note` before
 raising; the solver calls :func:`check` after every IPOPT call and raises the
 noted exception again. Without such handlers (library use) nothing changes.

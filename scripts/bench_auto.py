@@ -10,7 +10,7 @@ Both trace the ``t/L = 0.03`` curve at the 225 overlaps
 - atl_ocp: the whole command ``atl curve --tau 0.03 --delta-min 0.002
   --delta-max 0.45 --points 225`` in a fresh process (imports, builds of the
   CasADi functions, the curve, the CSV and the figure), and its in-process
-  trace (:func:`~atl_ocp.solving.continuation.trace_limit_curve` after a
+  trace (:func:`~atl_ocp.solving.loop.continuation.trace_limit_curve` after a
   first one built everything);
 - AUTO-07p: the same 17-condition BVP (regions A and B stacked on [0, 1]
   with the parameters s1, s2, H_C; analytic Jacobians, ``JAC=1``) written as

@@ -23,7 +23,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from atl_ocp.analysis import contact, polyline  # noqa: E402
 from atl_ocp.analysis.contact import _strip, self_contact  # noqa: E402
-from atl_ocp.solving.continuation import trace_limit_curve  # noqa: E402
+from atl_ocp.solving.loop.continuation import trace_limit_curve  # noqa: E402
 
 
 def loops(tau: float):

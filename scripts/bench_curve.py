@@ -50,9 +50,9 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from atl_ocp import Mesh, solve_loop  # noqa: E402
 from atl_ocp import model  # noqa: E402
 from atl_ocp.ocp.collocation import lagrange_basis  # noqa: E402
-from atl_ocp.solving.continuation import ContinuationOptions, trace_limit_curve  # noqa: E402
+from atl_ocp.solving.loop.continuation import ContinuationOptions, trace_limit_curve  # noqa: E402
 from atl_ocp.problems.loop import loop_problem  # noqa: E402
-from atl_ocp.solving.solve import SolveError, Tolerance  # noqa: E402
+from atl_ocp.solving.loop.solve import SolveError, Tolerance  # noqa: E402
 
 TARGET = 1e-7
 

@@ -48,7 +48,7 @@ def main() -> None:
     opts = parser.parse_args()
     sys.path.insert(0, str(ROOT))
     from atl_ocp.plotting.views import CurveView
-    from atl_ocp.solving.continuation import trace_limit_curve
+    from atl_ocp.solving.loop.continuation import trace_limit_curve
 
     curve = trace_limit_curve(0.03, delta_min=0.002, delta_max=0.45, points=225)
     env = dict(os.environ, OPENBLAS_NUM_THREADS="1",

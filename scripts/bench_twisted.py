@@ -12,7 +12,7 @@ import time
 import numpy as np
 
 from atl_ocp.ocp.collocation import Mesh
-from atl_ocp.solving.continuation import trace_limit_curve
+from atl_ocp.solving.loop.continuation import trace_limit_curve
 from atl_ocp.solving.twisted import twisted_curve
 
 points = int(sys.argv[1]) if len(sys.argv) > 1 else 200

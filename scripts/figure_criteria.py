@@ -1,6 +1,6 @@
 """Figure of both adhesion criteria's limiting curves for tau = 0 and 0.03: docs/criteria.png.
 
-Sweeps :func:`atl_ocp.solving.solve.solve_loop` in delta with warm starts, evaluates
+Sweeps :func:`atl_ocp.solving.loop.solve.solve_loop` in delta with warm starts, evaluates
 ``gamma("paper")`` and ``gamma("energy")`` with stability and self-contact of
 every loop, and adds, at tau = 0.03, the energy criterion of the independent
 minimiser held at fixed interface overlap (Richardson-extrapolated from 200 and
@@ -22,7 +22,7 @@ limit_blas_threads()  # before NumPy loads: the stability tests' small dense alg
 import numpy as np  # noqa: E402
 
 from atl_ocp.analysis.energy import minimise_energy  # noqa: E402
-from atl_ocp.solving.solve import SolveError, max_overlap, solve_loop  # noqa: E402
+from atl_ocp.solving.loop.solve import SolveError, max_overlap, solve_loop  # noqa: E402
 
 
 def sweep(tau: float, deltas: np.ndarray) -> dict:

@@ -19,7 +19,7 @@ from atl_ocp.analysis.twisted_rods import minimise_discrete
 from atl_ocp.ocp.collocation import Mesh
 from atl_ocp.analysis.twisted_thick_direct import minimise_thick_direct
 from atl_ocp.plotting.twisted import plot_ribbon, plot_twisted_panels
-from atl_ocp.solving.continuation import trace_limit_curve
+from atl_ocp.solving.loop.continuation import trace_limit_curve
 from atl_ocp.solving.twisted import TwistedSolveError, solve_twisted, twisted_curve
 from atl_ocp.solving.twisted_thick import explore_thick
 

@@ -27,7 +27,7 @@ from second_renderer import photograph  # noqa: E402
 from atl_ocp.images.fit import fit  # noqa: E402
 from atl_ocp.images.reading import ImageError, extract_centreline  # noqa: E402
 from atl_ocp.images.render import render_loop  # noqa: E402
-from atl_ocp.solving.solve import solve_loop  # noqa: E402
+from atl_ocp.solving.loop.solve import solve_loop  # noqa: E402
 
 # thickness px, tilt deg, blur (kind, px), noise, JPEG quality, overhang, renderer
 ROWS = [

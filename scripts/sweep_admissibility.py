@@ -19,7 +19,7 @@ import time
 import numpy as np
 
 from atl_ocp.analysis.contact import self_contact
-from atl_ocp.solving.solve import SolveError, max_overlap, solve_loop
+from atl_ocp.solving.loop.solve import SolveError, max_overlap, solve_loop
 
 
 class _Overtime(BaseException):

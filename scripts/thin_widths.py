@@ -8,7 +8,7 @@ import sys
 
 from atl_ocp.images.reading import extract_centreline
 from atl_ocp.images.render import render_loop
-from atl_ocp.solving.solve import solve_loop
+from atl_ocp.solving.loop.solve import solve_loop
 
 tau = float(sys.argv[1]) if len(sys.argv) > 1 else 0.002
 sol = solve_loop(0.2, tau)

@@ -7,7 +7,7 @@ Each row: delta, planar gamma_paper, then per beta gamma_paper, gamma_energy, wr
 import sys
 import time
 
-from atl_ocp.solving.solve import solve_loop
+from atl_ocp.solving.loop.solve import solve_loop
 from atl_ocp.solving.twisted import TwistedSolveError, solve_twisted
 
 BETAS = tuple(float(b) for b in sys.argv[1].split(",")) if len(sys.argv) > 1 else (10.0, 100.0, 1000.0)

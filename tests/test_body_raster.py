@@ -13,7 +13,7 @@ import sys
 
 import pytest
 
-from atl_ocp.solving.solve import solve_loop
+from atl_ocp.solving.loop.solve import solve_loop
 
 sys.path.insert(0, os.path.dirname(__file__))
 import raster_body  # noqa: E402

@@ -71,7 +71,7 @@ def test_a_solve_still_imports_the_solver():
 
 def test_default_mesh_arguments_match_the_solver():
     from atl_ocp.cli.common import DEFAULT_MESH_ARGS
-    from atl_ocp.solving.solve import DEFAULT_MESH
+    from atl_ocp.solving.loop.solve import DEFAULT_MESH
 
     assert DEFAULT_MESH_ARGS == (DEFAULT_MESH.intervals, DEFAULT_MESH.degree, DEFAULT_MESH.scheme)
 

@@ -16,7 +16,7 @@ import pytest
 from atl_ocp.analysis.contact import self_contact
 from atl_ocp.analysis import polyline
 from atl_ocp.analysis.polyline import Segments, first_crossing
-from atl_ocp.solving.solve import RegionFields, solve_loop
+from atl_ocp.solving.loop.solve import RegionFields, solve_loop
 from contact_reference import _basin, _crossings, _point_segment_distance, self_contact_dense
 
 

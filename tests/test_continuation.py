@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from atl_ocp import Mesh, solve_loop
-from atl_ocp.solving.continuation import (
+from atl_ocp.solving.loop.continuation import (
     ContinuationError,
     ContinuationOptions,
     LimitCurve,
@@ -17,7 +17,7 @@ from atl_ocp.solving.continuation import (
 )
 from atl_ocp.ocp.newton import NewtonCorrector, NewtonOptions
 from atl_ocp.problems.loop import loop_problem
-from atl_ocp.solving.solve import DEFAULT_MESH, Tolerance, max_overlap
+from atl_ocp.solving.loop.solve import DEFAULT_MESH, Tolerance, max_overlap
 
 
 def _assert_matches_cold(curve: LimitCurve, indices=None):
@@ -274,7 +274,7 @@ def test_newton_respects_a_tighter_constraint_tolerance():
 
 
 def test_no_sliver_steps_and_hermite_only_for_short_extrapolation(monkeypatch):
-    from atl_ocp.solving.continuation import _Natural
+    from atl_ocp.solving.loop.continuation import _Natural
 
     seen = []
     orig = _Natural.step
@@ -300,7 +300,7 @@ def test_no_sliver_steps_and_hermite_only_for_short_extrapolation(monkeypatch):
 
 def test_predictor_is_the_quintic_hermite_on_equal_steps_and_the_cubic_otherwise():
     from atl_ocp.ocp.collocation import lagrange_basis
-    from atl_ocp.solving.continuation import _Natural, _hermite_weights
+    from atl_ocp.solving.loop.continuation import _Natural, _hermite_weights
 
     def cubic(d0, d1, d):  # the cubic Hermite through (d0, d1) of f, at d
         a, b = _hermite_weights([d0, d1], d)

@@ -7,7 +7,7 @@ import pytest
 from atl_ocp.cli import main
 from atl_ocp.analysis.crosscheck import cross_check, observed_orders
 from atl_ocp.analysis.energy import minimise_energy
-from atl_ocp.solving.solve import solve_loop
+from atl_ocp.solving.loop.solve import solve_loop
 
 
 @pytest.mark.parametrize("tau", [0.0, 0.01, 0.03])

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from atl_ocp.analysis.energy_release import energy_sensitivity, gamma_energy, peeling_ratio
-from atl_ocp.solving.solve import solve_loop
+from atl_ocp.solving.loop.solve import solve_loop
 
 
 def _peeling_fd(sol, h: float = 2e-4) -> float:
@@ -80,7 +80,7 @@ def test_sensitivity_energy_is_solution_energy():
 # --- the independent energy minimiser -------------------------------------------------------
 
 from atl_ocp.analysis.energy import minimise_energy  # noqa: E402
-from atl_ocp.solving.solve import SolveError  # noqa: E402
+from atl_ocp.solving.loop.solve import SolveError  # noqa: E402
 
 
 def test_minimiser_tau0_kinematics_exact():

@@ -13,7 +13,7 @@ from atl_ocp.cli.figure_process import FigureProcess, _exception, _reply
 
 @pytest.fixture(scope="module")
 def curves():
-    from atl_ocp.solving.continuation import trace_limit_curve
+    from atl_ocp.solving.loop.continuation import trace_limit_curve
 
     return [trace_limit_curve(0.03, delta_min=0.05, delta_max=0.3, points=12)]
 

@@ -14,7 +14,7 @@ from matplotlib.colors import to_rgba  # noqa: E402
 from matplotlib.lines import Line2D  # noqa: E402
 
 from atl_ocp.plotting.labels import DELTA, GAMMA, TAU, Once, legend_outside, tau_label  # noqa: E402
-from atl_ocp.solving.solve import solve_loop  # noqa: E402
+from atl_ocp.solving.loop.solve import solve_loop  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -105,7 +105,7 @@ def test_loop_grid_has_one_legend_below(tmp_path):
 
 def test_state_space_figure(tmp_path):
     from atl_ocp.plotting.state import draw_state_space
-    from atl_ocp.solving.continuation import trace_limit_curve
+    from atl_ocp.solving.loop.continuation import trace_limit_curve
     from atl_ocp.statespace.experiments import read_experiments
 
     curves = [trace_limit_curve(0.05, delta_min=0.44, points=3)]

@@ -10,7 +10,7 @@ from atl_ocp.ocp.continuation import ContinuationOptions, explore
 from atl_ocp.ocp.folds import fold_curve
 from atl_ocp.ocp.tolerance import Tolerance
 from atl_ocp.problems.loop import loop_problem
-from atl_ocp.solving.solve import DEFAULT_MESH
+from atl_ocp.solving.loop.solve import DEFAULT_MESH
 
 
 def _fold(tau):
@@ -40,7 +40,7 @@ def test_fold_curve_refuses_a_point_that_is_not_a_fold():
 
 @pytest.mark.slow
 def test_loop_fold_curve_from_0021_has_a_cusp():
-    from atl_ocp.solving.folds import trace_fold_curve
+    from atl_ocp.solving.loop.folds import trace_fold_curve
 
     fc = trace_fold_curve(0.021)
     assert fc.tau[0] == pytest.approx(0.021) and len(fc.turning_tau) == 1

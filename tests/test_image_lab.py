@@ -17,7 +17,7 @@ from atl_ocp.images.fit import fit
 from atl_ocp.images.profile import bar_profile, traced_offsets
 from atl_ocp.images.reading import ImageError, extract_centreline
 from atl_ocp.images.render import render_loop
-from atl_ocp.solving.solve import solve_loop
+from atl_ocp.solving.loop.solve import solve_loop
 from second_renderer import photograph
 
 

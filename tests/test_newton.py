@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from atl_ocp import Mesh, solve_loop
-from atl_ocp.solving.continuation import _hermite_weights
+from atl_ocp.solving.loop.continuation import _hermite_weights
 from atl_ocp.ocp.newton import NewtonCorrector, NewtonOptions
 from atl_ocp.problems.loop import loop_problem
 
@@ -89,7 +89,7 @@ def test_step_without_tangent_is_bitwise_the_tangent_free_function():
     tangent-free compiled step, bit for bit (so a process loads one compiled step)."""
     import numpy as np
 
-    from atl_ocp.solving.solve import DEFAULT_MESH, loop_problem, solve_loop
+    from atl_ocp.solving.loop.solve import DEFAULT_MESH, loop_problem, solve_loop
 
     problem = loop_problem(DEFAULT_MESH)
     sol = solve_loop(0.2, 0.03)

@@ -167,7 +167,7 @@ def test_loop_functions_round_trip(tmp_path):
     """The loop's certificate and Newton step, loaded from the cache, give the built ones' values."""
     from atl_ocp.ocp.collocation import Mesh
     from atl_ocp.problems.loop import LoopProblem
-    from atl_ocp.solving.solve import solve_loop
+    from atl_ocp.solving.loop.solve import solve_loop
 
     mesh = Mesh(3, 8)
     P = LoopProblem(mesh)

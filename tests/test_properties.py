@@ -17,7 +17,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from atl_ocp.cli import main
-from atl_ocp.solving.solve import SolveError, max_overlap, solve_loop
+from atl_ocp.solving.loop.solve import SolveError, max_overlap, solve_loop
 
 settings.register_profile("atl-default", derandomize=True, deadline=None, database=None,
                           suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow])

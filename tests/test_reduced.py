@@ -23,7 +23,7 @@ def test_reduced_conditions_are_the_full_conditions_at_the_expanded_vector(mesh)
     R = P.reduced
     assert R.n == P.n - sum(len(q) * mesh.intervals * mesh.degree for q in R.quadrature.values())
     s = solve_loop(0.25, 0.03, mesh=Mesh(12, 5))
-    from atl_ocp.solving.solve import transfer_vector
+    from atl_ocp.solving.loop.solve import transfer_vector
 
     w0 = transfer_vector(loop_problem(s.mesh), s.w, P)
     rng = np.random.default_rng(1)

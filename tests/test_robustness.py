@@ -11,7 +11,7 @@ import pytest
 from atl_ocp.analysis.contact import self_contact
 from atl_ocp.cli import main
 from atl_ocp.ocp.collocation import Mesh
-from atl_ocp.solving.solve import SolveError, Tolerance, solve_loop
+from atl_ocp.solving.loop.solve import SolveError, Tolerance, solve_loop
 
 
 def _run(capsys, *argv):
@@ -72,7 +72,7 @@ def test_overlap_just_inside_and_outside():
 
 def test_known_crossing_of_a_drawn_shape():
     """A circle of circumference 1 - delta with B run straight through the overlap crosses it."""
-    from atl_ocp.solving.solve import RegionFields
+    from atl_ocp.solving.loop.solve import RegionFields
 
     sol = solve_loop(0.2, 0.03)
     A = sol.A
@@ -329,8 +329,8 @@ def test_failure_hint_names_what_was_tried_and_what_next(given, last, expected):
 
 def test_family_trace_stopped_beyond_delta_answers_as_the_whole_trace():
     """The branch check traces the family only two points beyond the delta asked: the same points up to there."""
-    from atl_ocp.solving import branch
-    from atl_ocp.solving.solution import DEFAULT_MESH
+    from atl_ocp.solving.loop import branch
+    from atl_ocp.solving.loop.solution import DEFAULT_MESH
 
     tol = Tolerance()
     part = branch._trace_family(0.03, DEFAULT_MESH, tol, 0.2, natural=False)
@@ -345,8 +345,8 @@ def test_family_trace_stopped_beyond_delta_answers_as_the_whole_trace():
 def test_natural_family_trace_answers_as_the_pseudo_arclength_one(tau, delta):
     """The branch check's natural trace (compiled steps, no SciPy) gives the family's s1 at delta as the
     pseudo-arclength trace does (to its cubic interpolation), and passes through delta itself."""
-    from atl_ocp.solving import branch
-    from atl_ocp.solving.solution import DEFAULT_MESH
+    from atl_ocp.solving.loop import branch
+    from atl_ocp.solving.loop.solution import DEFAULT_MESH
 
     tol = Tolerance()
     nat = branch._trace_natural(tau, DEFAULT_MESH, tol, delta)
@@ -361,8 +361,8 @@ def test_natural_family_trace_answers_as_the_pseudo_arclength_one(tau, delta):
 def test_natural_family_trace_gives_way_at_a_fold():
     """Below a fold of the family the natural trace fails and the pseudo-arclength one decides (the same
     refusal, naming the fold, as before)."""
-    from atl_ocp.solving import branch
-    from atl_ocp.solving.solution import DEFAULT_MESH
+    from atl_ocp.solving.loop import branch
+    from atl_ocp.solving.loop.solution import DEFAULT_MESH
 
     tol = Tolerance()
     assert branch._trace_natural(0.1, DEFAULT_MESH, tol, 0.3) is None  # the family folds at 0.2401

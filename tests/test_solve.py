@@ -8,7 +8,7 @@ import pytest
 from atl_ocp import Mesh, SolveError, Tolerance, max_overlap, solve_loop
 from atl_ocp.problems.loop import loop_problem
 from atl_ocp.physics.loop import STATES_A, STATES_B
-from atl_ocp.solving.solve import ode_residual, ode_residual_detail
+from atl_ocp.solving.loop.solve import ode_residual, ode_residual_detail
 
 
 @pytest.mark.parametrize("delta", [0.001, 0.01, 0.1, 0.25, 0.4, 0.49])
@@ -176,7 +176,7 @@ def test_mesh_refined_when_residual_too_large():
 
 def test_cold_start_fallback_delta_homotopy_reaches_the_same_loop():
     # the fallback used when the circle guess fails: continuation in delta from delta = 0.2
-    from atl_ocp.solving.solve import _delta_homotopy
+    from atl_ocp.solving.loop.solve import _delta_homotopy
 
     P = loop_problem(Mesh())
     for delta in (0.001, 0.49):

@@ -11,7 +11,7 @@ import pytest
 from atl_ocp.cli.solve import solution_json
 from atl_ocp.analysis.contact import self_contact
 from atl_ocp.analysis.energy import minimise_energy
-from atl_ocp.solving.solve import RegionFields, solve_loop
+from atl_ocp.solving.loop.solve import RegionFields, solve_loop
 from atl_ocp.analysis.stability import energy_stability, loop_stability
 
 TAU0_CURVE = (0.005, 0.02, 0.1, 0.2, 0.3, 0.4, 0.45, 0.48)

@@ -9,9 +9,9 @@ from atl_ocp.ocp.transcription import transcribe
 from atl_ocp.physics import rod
 from atl_ocp.problems import twisted as decl
 from atl_ocp.problems.loop import loop_problem
-from atl_ocp.solving.solve import solve_loop
+from atl_ocp.solving.loop.solve import solve_loop
 from atl_ocp.ocp.collocation import Mesh
-from atl_ocp.solving.solve import Tolerance
+from atl_ocp.solving.loop.solve import Tolerance
 from atl_ocp.solving.twisted import TwistedSolveError, build_solution, solve_twisted
 
 

@@ -38,7 +38,7 @@ import numpy as np
 from atl_ocp.analysis.polyline import Segments, first_crossing
 
 if TYPE_CHECKING:  # pragma: no cover
-    from atl_ocp.solving.solve import LoopSolution
+    from atl_ocp.solving.loop.solve import LoopSolution
 
 __all__ = ["Contact", "Violation", "self_contact", "CROSSING_TOLERANCE"]
 
@@ -319,7 +319,7 @@ def self_contact(sol: "LoopSolution", *, overhang: float = 0.0) -> Contact:
 def admissibility_warning(delta: float, tau: float, *, overhang: float = 0.0, mesh=None) -> str:
     """Why the loop at ``(delta, tau)`` cannot stand behind a G_c: empty if it is physical and principal.
 
-    Solves the loop (:func:`~atl_ocp.solving.solve.solve_loop`, principal branch) and tests its body
+    Solves the loop (:func:`~atl_ocp.solving.loop.solve.solve_loop`, principal branch) and tests its body
     with the overhang included (:func:`self_contact`).
 
     Parameters
@@ -336,7 +336,7 @@ def admissibility_warning(delta: float, tau: float, *, overhang: float = 0.0, me
     str
         ``""``, or one line saying what is wrong (unphysical, another branch, or no loop).
     """
-    from atl_ocp.solving.solve import SolveError, solve_loop
+    from atl_ocp.solving.loop.solve import SolveError, solve_loop
 
     try:
         sol = solve_loop(delta, tau, mesh=mesh)

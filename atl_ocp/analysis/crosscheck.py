@@ -27,7 +27,7 @@ from atl_ocp.ocp.collocation import Mesh
 from atl_ocp.analysis.energy import DEFAULT_ELEMENTS, FRONTS, EnergySolution, energy_problem, minimise_energy, solution_from
 from atl_ocp.analysis.energy_release import energy_sensitivity
 from atl_ocp.problems.loop import loop_problem
-from atl_ocp.solving.solve import LoopSolution, SolveError, solve_loop
+from atl_ocp.solving.loop.solve import LoopSolution, SolveError, solve_loop
 from atl_ocp.analysis.stability import polish_kkt
 
 __all__ = ["CrossCheck", "CheckRow", "cross_check", "observed_orders", "ROW_NAMES"]

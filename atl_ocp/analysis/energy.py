@@ -51,7 +51,7 @@ from atl_ocp.analysis.energy_problem import (  # noqa: F401  (re-exported: their
     _trapezoid_increments,
     energy_problem,
 )
-from atl_ocp.solving.solve import SolveError, check_inputs
+from atl_ocp.solving.loop.solve import SolveError, check_inputs
 
 __all__ = [
     "CONSTRAINT_NAMES",
@@ -217,7 +217,7 @@ def minimise_energy(
     Parameters
     ----------
     delta : float
-        Overlap along the A/C interface (same range as :func:`atl_ocp.solving.solve.solve_loop`).
+        Overlap along the A/C interface (same range as :func:`atl_ocp.solving.loop.solve.solve_loop`).
     tau : float, optional
         Thickness.
     n : int, optional

@@ -36,7 +36,7 @@ from atl_ocp.ocp.sensitivity import integral_function, integral_sensitivity
 from atl_ocp.problems.loop import loop_problem
 
 if TYPE_CHECKING:  # pragma: no cover
-    from atl_ocp.solving.solve import LoopSolution
+    from atl_ocp.solving.loop.solve import LoopSolution
 
 __all__ = ["EnergySensitivity", "energy_sensitivity", "gamma_energy", "peeling_ratio", "gamma_from_sensitivity",
            "ENERGY_INTEGRANDS"]

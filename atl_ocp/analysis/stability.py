@@ -7,7 +7,7 @@ of the constraints, is positive definite. Its smallest eigenvalue is reported
 in the L2 metric of the angle (node weights h), so it converges with the mesh
 to the smallest eigenvalue of the continuous second variation.
 
-A :class:`~atl_ocp.solving.solve.LoopSolution` is first transferred to the energy
+A :class:`~atl_ocp.solving.loop.solve.LoopSolution` is first transferred to the energy
 discretisation (its angle sampled at the nodes) and polished by Newton's
 method on the KKT system, which converges to the nearby stationary point
 whether or not it is a minimum. The BVP's equilibria are stationary points of
@@ -28,7 +28,7 @@ from atl_ocp.analysis.energy import EnergyProblem, EnergySolution, energy_proble
 if TYPE_CHECKING:  # pragma: no cover
     from typing import Sequence
 
-    from atl_ocp.solving.solve import LoopSolution
+    from atl_ocp.solving.loop.solve import LoopSolution
 
 #: Elements per region of the energy discretisation used for a LoopSolution.
 STABILITY_ELEMENTS = 100

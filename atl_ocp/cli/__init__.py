@@ -89,13 +89,13 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _is_solve_error(exc: BaseException) -> bool:
-    """Whether ``exc`` is a :class:`~atl_ocp.solving.solve.SolveError` or a :class:`~atl_ocp.ocp.solve.ProblemSolveError`.
+    """Whether ``exc`` is a :class:`~atl_ocp.solving.loop.solve.SolveError` or a :class:`~atl_ocp.ocp.solve.ProblemSolveError`.
 
     Looked up in :data:`sys.modules` so that ``atl --help`` and argument errors
     never import the solver (and NumPy, SciPy, CasADi): a SolveError can only
     have been raised once its module was imported.
     """
-    for name, cls in (("atl_ocp.solving.solve", "SolveError"), ("atl_ocp.ocp.solve", "ProblemSolveError")):
+    for name, cls in (("atl_ocp.solving.loop.solve", "SolveError"), ("atl_ocp.ocp.solve", "ProblemSolveError")):
         module = sys.modules.get(name)
         if module is not None and isinstance(exc, getattr(module, cls)):
             return True

@@ -57,7 +57,7 @@ def run(args: argparse.Namespace) -> int:
         If a solve fails.
     """
     from atl_ocp.analysis.crosscheck import cross_check
-    from atl_ocp.solving.solve import solve_loop
+    from atl_ocp.solving.loop.solve import solve_loop
 
     if args.n < 4:
         raise ValueError(f"--n must be at least 4, got {args.n}")

@@ -21,13 +21,13 @@ __all__ = ["finite_float", "positive_int", "bounded_float", "bounded_int", "add_
 
 #: The default mesh's (intervals, degree, scheme), spelled here so that building
 #: the parser imports no solver (``atl --help`` stays fast); a test checks that
-#: they equal :data:`atl_ocp.solving.solve.DEFAULT_MESH`.
+#: they equal :data:`atl_ocp.solving.loop.solve.DEFAULT_MESH`.
 DEFAULT_MESH_ARGS: tuple[int, int, str] = (12, 5, "legendre")
 #: Lengths in metres accepted (a physical range).
 SI_LENGTH = (1e-9, 1e3)
 #: Young's moduli in pascals accepted (soft gels to diamond).
 MODULUS = (1e3, 1e12)
-#: Largest --intervals (:data:`atl_ocp.solving.inputs.MAX_INTERVALS`).
+#: Largest --intervals (:data:`atl_ocp.solving.loop.inputs.MAX_INTERVALS`).
 MAX_INTERVALS = 200
 
 
@@ -174,7 +174,7 @@ def mesh_from_args(args: argparse.Namespace, *, auto: bool = False) -> Mesh | No
     Mesh or None
     """
     from atl_ocp.ocp.collocation import Mesh
-    from atl_ocp.solving.solve import DEFAULT_MESH
+    from atl_ocp.solving.loop.solve import DEFAULT_MESH
 
     given = (args.intervals, args.degree, args.scheme)
     if auto and all(v is None for v in given):

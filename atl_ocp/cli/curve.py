@@ -136,8 +136,8 @@ def run(args: argparse.Namespace) -> int:
 def _run(args: argparse.Namespace, figure) -> int:
     from tqdm import tqdm
 
-    from atl_ocp.solving.continuation import trace_limit_curve, trace_limit_curves, write_curves_csv
-    from atl_ocp.solving.solve import check_inputs
+    from atl_ocp.solving.loop.continuation import trace_limit_curve, trace_limit_curves, write_curves_csv
+    from atl_ocp.solving.loop.solve import check_inputs
 
     if len(args.tau) > MAX_TAUS:
         raise ValueError(f"--tau takes at most {MAX_TAUS} thicknesses, got {len(args.tau)}")
@@ -181,7 +181,7 @@ def _run(args: argparse.Namespace, figure) -> int:
         bar.close()
     fold = None
     if args.folds:
-        from atl_ocp.solving.folds import trace_fold_curve
+        from atl_ocp.solving.loop.folds import trace_fold_curve
 
         fold = trace_fold_curve(0.021, mesh=mesh)
     wall = time.perf_counter() - t0

@@ -39,7 +39,7 @@ def run(args: argparse.Namespace) -> int:
         If ``--out`` is not a writable figure file name.
     """
     from atl_ocp.plotting.loops import plot_loops
-    from atl_ocp.solving.solve import solve_loop
+    from atl_ocp.solving.loop.solve import solve_loop
 
     from atl_ocp.io import check_output_path
 

@@ -147,7 +147,7 @@ def fit_options(args: argparse.Namespace) -> dict:
             else:
                 check_positive(name, physics[name])
             check_std(f"{name}_std", physics[f"{name}_std"])
-    from atl_ocp.solving.solve import TAU_MAX
+    from atl_ocp.solving.loop.solve import TAU_MAX
 
     tau, tau_source = args.tau, "--tau" if args.tau is not None else None
     if args.tau is not None:
@@ -264,7 +264,7 @@ def run(args: argparse.Namespace) -> int:
         raise ValueError("--tau needs --delta (the model loop is given by both)")
     solution = None
     if args.delta is not None:
-        from atl_ocp.solving.solve import check_inputs, solve_loop
+        from atl_ocp.solving.loop.solve import check_inputs, solve_loop
 
         check_inputs(args.delta, 0.0 if args.tau is None else args.tau)
     grey = load_image(args.photo)

@@ -369,7 +369,7 @@ def run(args: argparse.Namespace) -> int:
         figure file name.
     """
     from atl_ocp.statespace.gamma_table import load_table
-    from atl_ocp.solving.solve import Tolerance
+    from atl_ocp.solving.loop.solve import Tolerance
 
     if args.plot is not None:
         from atl_ocp.io import check_output_path

@@ -106,7 +106,7 @@ def run(args: argparse.Namespace) -> int:
     import numpy as np
 
     from atl_ocp.images.render import render_loop
-    from atl_ocp.solving.solve import check_inputs, solve_loop
+    from atl_ocp.solving.loop.solve import check_inputs, solve_loop
 
     check_inputs(args.delta, args.tau)
     for name, v in (("--noise", args.noise), ("--blur", args.blur), ("--vignetting", args.vignetting)):

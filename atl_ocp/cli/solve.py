@@ -11,7 +11,7 @@ from .common import add_mesh_arguments, bounded_float, finite_float, mesh_from_a
 from .twisted import add_twisted_arguments, check_twisted_arguments, run_twisted
 
 if TYPE_CHECKING:  # pragma: no cover
-    from atl_ocp.solving.solve import LoopSolution
+    from atl_ocp.solving.loop.solve import LoopSolution
 
 #: Keys that ``atl solve --json`` always prints.
 JSON_KEYS = ("delta", "tau", "s1", "s2", "H_C", "u_A_s1", "u_B_s1", "gamma_paper", "energy",
@@ -51,7 +51,7 @@ def solution_json(sol: LoopSolution) -> dict:
     -------
     dict
         :data:`JSON_KEYS` first, then the rest of
-        :meth:`~atl_ocp.solving.solve.LoopSolution.summary` and its ``json_extras``.
+        :meth:`~atl_ocp.solving.loop.solve.LoopSolution.summary` and its ``json_extras``.
     """
     d = sol.summary()
     out = {k: d[k] for k in JSON_KEYS}
@@ -63,7 +63,7 @@ def solution_json(sol: LoopSolution) -> dict:
 
 
 def format_summary(sol: LoopSolution) -> str:
-    """A readable multi-line summary of a :class:`~atl_ocp.solving.solve.LoopSolution`.
+    """A readable multi-line summary of a :class:`~atl_ocp.solving.loop.solve.LoopSolution`.
 
     Parameters
     ----------
@@ -145,7 +145,7 @@ def run(args: argparse.Namespace) -> int:
         If a solve fails.
     """
     from atl_ocp.io import check_output_path
-    from atl_ocp.solving.solve import solve_loop
+    from atl_ocp.solving.loop.solve import solve_loop
 
     if check_twisted_arguments(args):
         return run_twisted(args, mesh_from_args(args))

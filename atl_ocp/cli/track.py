@@ -81,7 +81,7 @@ def _limiting_curve(delta0: float, gamma0: float, tau0: float, criterion: str):
     """``(delta, gamma_c)`` at 40 points of the opening path (each at its own thickness), by warm-started solves."""
     import numpy as np
 
-    from atl_ocp.solving.solve import SolveError, solve_loop
+    from atl_ocp.solving.loop.solve import SolveError, solve_loop
     from atl_ocp.statespace.paths import opening_path
 
     pred = opening_path(float(delta0), float(gamma0), float(tau0), samples=41)
@@ -163,7 +163,7 @@ def run(args: argparse.Namespace) -> int:
     last = int(np.flatnonzero(ok)[-1])
     gamma0 = args.gamma
     if gamma0 is None:  # the last frame sits on the limiting curve: gamma_c there, scaled back to L0
-        from atl_ocp.solving.solve import solve_loop
+        from atl_ocp.solving.loop.solve import solve_loop
 
         sol = solve_loop(tr.delta[last], tr.rows[last]["tau"])
         gamma0 = sol.gamma(args.criterion) / (1.0 - tr.x[last]) ** 2

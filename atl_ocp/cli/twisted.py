@@ -92,7 +92,7 @@ def run_twisted_curve(args: argparse.Namespace, mesh, default_tau: list) -> int:
     import numpy as np
 
     from atl_ocp.io import atomic_write_text, check_output_path
-    from atl_ocp.solving.continuation import trace_limit_curve
+    from atl_ocp.solving.loop.continuation import trace_limit_curve
     from atl_ocp.solving.twisted import MAX_TAU, twisted_curve
     from atl_ocp.solving.twisted_thick import thick_curve
 

@@ -126,7 +126,7 @@ def fit_photo(
     from atl_ocp.images.adhesion import photo_adhesion
     from atl_ocp.images.fit import fit
     from atl_ocp.images.reading import ImageError, extract_centreline, load_image
-    from atl_ocp.solving.solve import SolveError
+    from atl_ocp.solving.loop.solve import SolveError
 
     o = dict(options or {})
     physics = o.get("physics")

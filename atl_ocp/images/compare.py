@@ -18,7 +18,7 @@ from atl_ocp.images.curvature import moving_average
 
 if TYPE_CHECKING:  # pragma: no cover
     from atl_ocp.images.reading import Centreline
-    from atl_ocp.solving.solve import LoopSolution
+    from atl_ocp.solving.loop.solve import LoopSolution
 
 __all__ = ["Comparison", "VisibleMidline", "compare", "visible_midline", "smoothed_midline", "resample_smooth"]
 
@@ -59,7 +59,7 @@ class VisibleMidline:
 
 
 def visible_midline(solution: LoopSolution) -> VisibleMidline:
-    """The midline of a :class:`~atl_ocp.solving.solve.LoopSolution`'s outline.
+    """The midline of a :class:`~atl_ocp.solving.loop.solve.LoopSolution`'s outline.
 
     See :class:`VisibleMidline`.
 

@@ -6,7 +6,7 @@
 over the model's ``delta``, ``tau`` and overhang length and over the rotation,
 scale and shift that place it on the photograph (the reflection is decided
 by :func:`~atl_ocp.images.compare.compare` at the start). Every evaluation
-solves the loop (:func:`~atl_ocp.solving.solve.solve_loop`, warm-started from
+solves the loop (:func:`~atl_ocp.solving.loop.solve.solve_loop`, warm-started from
 the nearest loop solved so far); there is no table.
 
 Residuals (all in pixels)
@@ -126,12 +126,12 @@ from atl_ocp.images.residuals import (
     SolveBudget,
     MAX_SOLVES,
 )
-from atl_ocp.solving.solve import DEFAULT_MESH, TAU_MAX, SolveError, Tolerance, max_overlap
+from atl_ocp.solving.loop.solve import DEFAULT_MESH, TAU_MAX, SolveError, Tolerance, max_overlap
 
 if TYPE_CHECKING:  # pragma: no cover
     from atl_ocp.images.reading import Centreline
     from atl_ocp.ocp.collocation import Mesh
-    from atl_ocp.solving.solve import LoopSolution
+    from atl_ocp.solving.loop.solve import LoopSolution
 
 __all__ = ["Fit", "fit", "DISTANCE_THRESHOLD", "TAIL_DISTANCE", "DELTA_MIN", "OVERHANG_MAX", "SYSTEMATIC_PX",
            "DISTANCE_THRESHOLD_PX"]
@@ -424,7 +424,7 @@ def fit(
         Bandwidth of the Newey-West estimate of the residuals' covariance, as
         a fraction of each block's points.
     mesh, tolerance : optional
-        Of the solves (defaults of :func:`~atl_ocp.solving.solve.solve_loop`).
+        Of the solves (defaults of :func:`~atl_ocp.solving.loop.solve.solve_loop`).
     camera : {"none", "general", "focal"}
         How the table is seen (:class:`~atl_ocp.images.residuals.Camera`):
         square on; through any homography near the identity (four more

@@ -61,7 +61,7 @@ overlap it is the A/C interface ``r_I = r_A - (tau/2) d1_A`` with curvature
 between the two. It runs once around, so its length is about
 ``delta + (s2 - s1)`` in units of L (the overlap is seen once), not ``L``.
 :func:`visible_midline` builds this curve from a
-:class:`~atl_ocp.solving.solve.LoopSolution`; it is what :func:`compare` aligns to the
+:class:`~atl_ocp.solving.loop.solve.LoopSolution`; it is what :func:`compare` aligns to the
 photograph, and what the tests compare with.
 
 Orientation: the arc length starts at the inner free end of the strip

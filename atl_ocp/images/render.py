@@ -26,7 +26,7 @@ from scipy import ndimage
 from atl_ocp.images.compare import visible_midline
 
 if TYPE_CHECKING:  # pragma: no cover
-    from atl_ocp.solving.solve import LoopSolution
+    from atl_ocp.solving.loop.solve import LoopSolution
 
 __all__ = ["Rendered", "render_loop", "render_bands", "render_ring", "drawn_solution", "RENDER_CHORD_PX"]
 
@@ -324,7 +324,7 @@ def render_loop(
     focal_px: float | None = None,
     **photo: Any,
 ) -> Rendered:
-    """Draw a :class:`~atl_ocp.solving.solve.LoopSolution` as a synthetic photograph.
+    """Draw a :class:`~atl_ocp.solving.loop.solve.LoopSolution` as a synthetic photograph.
 
     Parameters
     ----------

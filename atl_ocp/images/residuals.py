@@ -13,12 +13,12 @@ import numpy as np
 from scipy.optimize import least_squares
 
 from atl_ocp.images.compare import _fit_mask, _nearest_on_polyline, resample_smooth, smoothed_midline
-from atl_ocp.solving.solve import TAU_MAX, SolveError, Tolerance, max_overlap, solve_loop
+from atl_ocp.solving.loop.solve import TAU_MAX, SolveError, Tolerance, max_overlap, solve_loop
 
 if TYPE_CHECKING:  # pragma: no cover
     from atl_ocp.images.reading import Centreline
     from atl_ocp.ocp.collocation import Mesh
-    from atl_ocp.solving.solve import LoopSolution
+    from atl_ocp.solving.loop.solve import LoopSolution
 
 #: Outer-boundary points farther than this many thicknesses from the inner boundary are the tail's.
 TAIL_DISTANCE = 2.2

@@ -11,7 +11,7 @@
   ``p_k`` with that predictor and certified Newton steps.
 
 Nothing here knows which problem it continues; a client (for the loop
-:func:`atl_ocp.solving.continuation.trace_limit_curve`) turns the vectors
+:func:`atl_ocp.solving.loop.continuation.trace_limit_curve`) turns the vectors
 into its own solutions. Fold curves in two parameters are in
 :mod:`atl_ocp.ocp.folds`.
 """

@@ -21,7 +21,7 @@ with its sparse Jacobian ``jac_w``, in two ways:
   fast, and the kept LU gives the tangent ``dw/dp`` at one back-substitution.
 
 A converged vector is certified by the problem's client (for the loop
-:func:`atl_ocp.solving.solve.build_solution`) before it becomes a solution.
+:func:`atl_ocp.solving.loop.solve.build_solution`) before it becomes a solution.
 """
 
 from __future__ import annotations
@@ -53,7 +53,7 @@ class NewtonOptions:
         Converged when the largest absolute condition violation ``max |g|`` is
         at most ``tol``. The round-off floor of ``g`` is about 1e-11 (forces
         reach O(10^3)); the default equals IPOPT's tolerance in
-        :class:`~atl_ocp.solving.solve.Tolerance`.
+        :class:`~atl_ocp.solving.loop.solve.Tolerance`.
     max_iter : int
         Largest number of Newton steps.
     max_growth : float

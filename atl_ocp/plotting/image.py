@@ -26,7 +26,7 @@ if TYPE_CHECKING:  # pragma: no cover
     from matplotlib.axes import Axes
 
     from atl_ocp.images.fit import Fit
-    from atl_ocp.solving.solve import LoopSolution
+    from atl_ocp.solving.loop.solve import LoopSolution
 
 __all__ = ["plot_image_comparison", "draw_photo", "draw_centrelines", "draw_curvatures"]
 

@@ -11,7 +11,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from atl_ocp.io import atomic_save  # noqa: E402
-from atl_ocp.solving.solve import LoopSolution, RegionFields  # noqa: E402
+from atl_ocp.solving.loop.solve import LoopSolution, RegionFields  # noqa: E402
 from atl_ocp.plotting.labels import DELTA, GAMMA, TAU, legend_outside  # noqa: E402
 
 if TYPE_CHECKING:  # pragma: no cover

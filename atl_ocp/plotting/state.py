@@ -25,7 +25,7 @@ from atl_ocp.plotting.labels import DELTA, GAMMA, TAU, legend_outside, log_axis,
 if TYPE_CHECKING:  # pragma: no cover
     from matplotlib.axes import Axes
 
-    from atl_ocp.solving.continuation import LimitCurve
+    from atl_ocp.solving.loop.continuation import LimitCurve
     from atl_ocp.statespace.experiments import Experiments
 
 __all__ = ["draw_state_space", "plot_state_space", "OUTCOME_STYLE", "CurveView", "FoldCurveView", "DATA_MODULES"]
@@ -107,7 +107,7 @@ def plot_state_space(curves: Sequence[LimitCurve], path: str | os.PathLike, *,
     title : str, optional
         Figure title; a default one otherwise.
     fold_curve : LoopFoldCurve or FoldCurveView, optional
-        The fold curve (:func:`atl_ocp.solving.folds.trace_fold_curve`):
+        The fold curve (:func:`atl_ocp.solving.loop.folds.trace_fold_curve`):
         its fold points drawn in the state space, and a second panel of the
         fold curve in the (delta, tau) plane.
     """

@@ -16,7 +16,7 @@ __all__ = ["CurveView", "FoldCurveView"]
 
 @dataclass(frozen=True)
 class CurveView:
-    """What the state-space figure draws of a :class:`~atl_ocp.solving.curves.LimitCurve`.
+    """What the state-space figure draws of a :class:`~atl_ocp.solving.loop.curves.LimitCurve`.
 
     A curve and its view draw the same figure; the view pickles without the
     solver's modules (for :mod:`atl_ocp.plotting.worker`).
@@ -48,7 +48,7 @@ class CurveView:
 
 @dataclass(frozen=True)
 class FoldCurveView:
-    """What the state-space figure draws of a :class:`~atl_ocp.solving.folds.LoopFoldCurve` (see :class:`CurveView`).
+    """What the state-space figure draws of a :class:`~atl_ocp.solving.loop.folds.LoopFoldCurve` (see :class:`CurveView`).
 
     Parameters
     ----------

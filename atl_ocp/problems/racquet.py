@@ -21,7 +21,7 @@ is unloaded), the criterion ``chi u(0)^2/2 = 1``, continuity at ``s_w``,
 
 Solving it (:func:`solve_racquet`, :func:`racquet_factor_curve`,
 :func:`racquet_fold`, :class:`RacquetSolution`) is
-:mod:`atl_ocp.solving.racquet`, as the loop's is :mod:`atl_ocp.solving.solve`;
+:mod:`atl_ocp.solving.racquet`, as the loop's is :mod:`atl_ocp.solving.loop.solve`;
 those names are also importable from here (imported on first use).
 """
 

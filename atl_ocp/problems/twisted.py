@@ -164,7 +164,7 @@ def circle_guess(tr: Transcription, delta: float, beta: float, c: float, half_tw
 
 
 def planar_guess(tr: Transcription, planar, planar_tr: Transcription) -> np.ndarray:
-    """The planar loop ``planar`` (a :class:`~atl_ocp.solving.solve.LoopSolution` at tau = 0) embedded in 3-D.
+    """The planar loop ``planar`` (a :class:`~atl_ocp.solving.loop.solve.LoopSolution` at tau = 0) embedded in 3-D.
 
     ``r = (x, y, 0)``, the frame rotated by theta about d2, the force
     ``n1 d1 + n3 d3`` and the body moment ``(0, k u, 0)``; an equilibrium

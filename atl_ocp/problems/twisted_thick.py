@@ -183,7 +183,7 @@ def thick_declaration(half_twists: int) -> FreeBoundaryProblem:
 
 
 def planar_thick_guess(tr: Transcription, planar, planar_tr: Transcription) -> np.ndarray:
-    """The planar loop with thickness ``planar`` (a :class:`~atl_ocp.solving.solve.LoopSolution`) embedded in 3-D."""
+    """The planar loop with thickness ``planar`` (a :class:`~atl_ocp.solving.loop.solve.LoopSolution`) embedded in 3-D."""
     from atl_ocp.physics.loop import mbar
 
     H_C = float(planar.w[planar_tr.scalar["H_C"]])

@@ -6,7 +6,7 @@ solution, each step a Newton solve on the collocation system of the layer
 (:meth:`~atl_ocp.ocp.transcription.Transcription.newton`), certified on the
 fine grid:
 
-- ``half_twists = 0``: the planar loop (:func:`~atl_ocp.solving.solve.solve_loop`)
+- ``half_twists = 0``: the planar loop (:func:`~atl_ocp.solving.loop.solve.solve_loop`)
   embedded in 3-D, corrected at the requested ``beta`` and ``c``.
 - ``half_twists >= 1``: the uniformly twisted circle of the isotropic rod
   (``beta = 1``) at a small overlap, then a homotopy in ``beta`` (in
@@ -26,7 +26,7 @@ from atl_ocp.ocp.solve import ProblemSolveError, solve
 from atl_ocp.ocp.transcription import Transcription, transcribe
 from atl_ocp.physics import rod
 from atl_ocp.problems import twisted as decl
-from atl_ocp.solving.solve import SolveError, Tolerance
+from atl_ocp.solving.loop.solve import SolveError, Tolerance
 
 __all__ = ["TwistedSolution", "TwistedSolveError", "solve_twisted", "twisted_curve", "build_solution",
            "DEFAULT_MESH", "MAX_HALF_TWISTS"]
@@ -45,7 +45,7 @@ _NEWTON = NewtonOptions(tol=1e-10, max_iter=25, max_growth=10.0)
 class TwistedSolveError(SolveError):
     """The twisted loop was not solved: the inputs, the step that failed and its status.
 
-    A :class:`~atl_ocp.solving.solve.SolveError` (so the command line reports it in one line, exit 1)
+    A :class:`~atl_ocp.solving.loop.solve.SolveError` (so the command line reports it in one line, exit 1)
     with ``half_twists``, ``beta`` and ``c`` besides ``delta``, ``tau = 0``, ``status`` and ``residual``.
     """
 
@@ -213,7 +213,7 @@ def _continue(tr: Transcription, w: np.ndarray, p0: tuple, p1: tuple, tol: Toler
 
 def _planar_start(tr: Transcription, delta: float, beta: float, c: float, tol: Tolerance):
     from atl_ocp.problems.loop import loop_problem
-    from atl_ocp.solving.solve import solve_loop
+    from atl_ocp.solving.loop.solve import solve_loop
 
     if delta <= 0.0:
         return None, "the planar loop needs delta > 0"

@@ -3,7 +3,7 @@
 Paths, each step a Newton solve of the layer certified on the fine grid:
 
 - ``half_twists = 0``: the planar loop with thickness
-  (:func:`~atl_ocp.solving.solve.solve_loop` at the same ``delta, tau``)
+  (:func:`~atl_ocp.solving.loop.solve.solve_loop` at the same ``delta, tau``)
   embedded in 3-D and corrected at the requested ``beta`` and ``c``;
 - ``half_twists >= 1``: the zero-thickness twisted loop
   (:func:`~atl_ocp.solving.twisted.solve_twisted`) as the start at a small
@@ -36,7 +36,7 @@ from atl_ocp.ocp.transcription import Transcription, transcribe
 from atl_ocp.physics import rod
 from atl_ocp.problems import twisted as thin
 from atl_ocp.problems import twisted_thick as decl
-from atl_ocp.solving.solve import Tolerance
+from atl_ocp.solving.loop.solve import Tolerance
 from atl_ocp.solving.twisted import (DEFAULT_MESH, MAX_TAU, TwistedSolution, TwistedSolveError, _continue, _newton,
                                      check_twisted_inputs)
 
@@ -251,7 +251,7 @@ def solve_twisted_thick(delta: float, tau: float, half_twists: int = 1, beta: fl
 
     if half_twists == 0:
         from atl_ocp.problems.loop import loop_problem
-        from atl_ocp.solving.solve import solve_loop
+        from atl_ocp.solving.loop.solve import solve_loop
 
         planar = solve_loop(delta, tau, mesh=mesh)
         w, why = _newton(tr, decl.planar_thick_guess(tr, planar, loop_problem(mesh)), (delta, tau, beta, c), tol)

@@ -34,7 +34,7 @@ from atl_ocp.ocp.collocation import Mesh
 from atl_ocp.statespace.inputs import bending_stiffness, check_poisson_ratio, check_positive, check_std
 from atl_ocp.statespace.racquet import RACQUET_FACTOR, RacquetResult, racquet_adhesion, racquet_measurement
 from atl_ocp.statespace.gamma_table import GammaTable, load_table, solve_near
-from atl_ocp.solving.solve import DEFAULT_MESH, TAU_MAX, LoopSolution, Tolerance, max_overlap
+from atl_ocp.solving.loop.solve import DEFAULT_MESH, TAU_MAX, LoopSolution, Tolerance, max_overlap
 
 __all__ = [
     "AdhesionResult",
@@ -154,7 +154,7 @@ def gamma_partials(
     delta, tau : float
         The point, inside the model's range.
     criterion : {"paper", "energy"}
-        Which gamma_c (:meth:`~atl_ocp.solving.solve.LoopSolution.gamma`).
+        Which gamma_c (:meth:`~atl_ocp.solving.loop.solve.LoopSolution.gamma`).
     solution : LoopSolution
         The loop solved at ``(delta, tau)``.
     mesh : Mesh

@@ -12,7 +12,7 @@ from typing import Callable
 import numpy as np
 
 from atl_ocp.ocp.collocation import Mesh
-from atl_ocp.solving.solve import DEFAULT_MESH, LoopSolution, SolveError, Tolerance, solve_loop
+from atl_ocp.solving.loop.solve import DEFAULT_MESH, LoopSolution, SolveError, Tolerance, solve_loop
 from atl_ocp.statespace.gamma_data import GammaTable, TableSpec, _check_criterion
 
 __all__ = ["build_table", "gamma_c_zero_overlap", "solve_near", "ZERO_LIMIT_DELTAS"]
@@ -73,8 +73,8 @@ def gamma_c_zero_overlap(
     criterion : {"paper", "energy"}, optional
         Adhesion criterion.
     mesh, tolerance : optional
-        Of the solves (defaults :data:`~atl_ocp.solving.solve.DEFAULT_MESH` and
-        :class:`~atl_ocp.solving.solve.Tolerance` ``()``).
+        Of the solves (defaults :data:`~atl_ocp.solving.loop.solve.DEFAULT_MESH` and
+        :class:`~atl_ocp.solving.loop.solve.Tolerance` ``()``).
     guess : LoopSolution, optional
         Warm start of the first solve (at the largest of the overlaps).
 
@@ -159,9 +159,9 @@ def build_table(
     Parameters
     ----------
     criterion : {"paper", "energy"}
-        Adhesion criterion (:meth:`~atl_ocp.solving.solve.LoopSolution.gamma`).
+        Adhesion criterion (:meth:`~atl_ocp.solving.loop.solve.LoopSolution.gamma`).
     mesh, tolerance : optional
-        Passed to every :func:`~atl_ocp.solving.solve.solve_loop`.
+        Passed to every :func:`~atl_ocp.solving.loop.solve.solve_loop`.
     spec : TableSpec, optional
         Grid; the default covers tau in [0, 0.2].
     progress : callable, optional

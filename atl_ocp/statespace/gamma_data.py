@@ -14,7 +14,7 @@ import numpy as np
 from scipy.interpolate import CubicSpline
 
 from atl_ocp.ocp.collocation import Mesh, lagrange_basis
-from atl_ocp.solving.solve import TAU_MAX, Tolerance, max_overlap
+from atl_ocp.solving.loop.solve import TAU_MAX, Tolerance, max_overlap
 
 __all__ = ["TableSpec", "GammaTable", "FORMAT_VERSION"]
 

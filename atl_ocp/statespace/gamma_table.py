@@ -4,7 +4,7 @@ An opening loop of finite thickness crosses limiting curves of changing
 thickness (``tau = tau0/(1 - x)`` grows as it peels), so classifying it needs
 ``gamma_c`` on the whole ``(delta, tau)`` plane. :func:`build_table` traces
 it once for one criterion, mesh and tolerance by warm-started sweeps of
-:func:`~atl_ocp.solving.solve.solve_loop` (one sweep in delta per thickness row),
+:func:`~atl_ocp.solving.loop.solve.solve_loop` (one sweep in delta per thickness row),
 and :func:`load_table` keeps it in a JSON file in the user's cache directory,
 rebuilt whenever the mesh, tolerance, criterion, grid or package version
 stored in the file differ from the ones asked for.
@@ -29,7 +29,7 @@ from typing import Callable
 
 from atl_ocp.io import atomic_write_text
 from atl_ocp.ocp.collocation import Mesh
-from atl_ocp.solving.solve import DEFAULT_MESH, Tolerance
+from atl_ocp.solving.loop.solve import DEFAULT_MESH, Tolerance
 from atl_ocp.statespace.gamma_build import ZERO_LIMIT_DELTAS, build_table, gamma_c_zero_overlap, solve_near
 from atl_ocp.statespace.gamma_data import FORMAT_VERSION, GammaTable, TableSpec, _check_criterion, _metadata
 
@@ -118,8 +118,8 @@ def load_table(
     criterion : {"paper", "energy"}
         Adhesion criterion.
     mesh, tolerance : optional
-        Of every solve (defaults :data:`~atl_ocp.solving.solve.DEFAULT_MESH` and
-        :class:`~atl_ocp.solving.solve.Tolerance` ``()``).
+        Of every solve (defaults :data:`~atl_ocp.solving.loop.solve.DEFAULT_MESH` and
+        :class:`~atl_ocp.solving.loop.solve.Tolerance` ``()``).
     spec : TableSpec, optional
         Grid; the default covers tau in [0, 0.2].
     cache_dir : str or path-like, optional

@@ -13,7 +13,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from atl_ocp.solving.solve import TAU_MAX, max_overlap
+from atl_ocp.solving.loop.solve import TAU_MAX, max_overlap
 
 if TYPE_CHECKING:  # pragma: no cover
     from numpy.typing import ArrayLike

@@ -32,7 +32,7 @@ from scipy.optimize import brentq
 
 from atl_ocp.ocp.collocation import Mesh
 from atl_ocp.statespace.gamma_table import GammaTable, gamma_c_zero_overlap, load_table, solve_near
-from atl_ocp.solving.solve import DEFAULT_MESH, TAU_MAX, LoopSolution, SolveError, Tolerance
+from atl_ocp.solving.loop.solve import DEFAULT_MESH, TAU_MAX, LoopSolution, SolveError, Tolerance
 from atl_ocp.statespace.opening import (SCALING_Y0, Path, PathOutOfRange, _x_of_delta, check_imposed_state,
                                         opening_path, path_family, path_state, scaling_relation)
 

@@ -22,7 +22,7 @@ from atl_ocp.ocp.folds import fold_curve
 from atl_ocp.ocp.tolerance import Tolerance
 from atl_ocp.physics import loop as model
 from atl_ocp.problems.loop import loop_problem
-from atl_ocp.solving.solve import DEFAULT_MESH, TAU_MAX, SolveError, check_inputs, max_overlap, solve_loop
+from atl_ocp.solving.loop.solve import DEFAULT_MESH, TAU_MAX, SolveError, check_inputs, max_overlap, solve_loop
 
 __all__ = ["LoopFoldCurve", "trace_fold_curve"]
 
@@ -87,7 +87,7 @@ def trace_fold_curve(tau_start: float = 0.021, tau_max: float = TAU_MAX, *, mesh
         Thickness at which the fold is first found (the family must fold
         there before delta = 1/2; at tau = 0 it does not).
     tau_max : float, optional
-        Largest thickness (default :data:`~atl_ocp.solving.solve.TAU_MAX`).
+        Largest thickness (default :data:`~atl_ocp.solving.loop.solve.TAU_MAX`).
     mesh : Mesh, optional
         Starting discretisation.
     tolerance : Tolerance, optional

@@ -1,6 +1,6 @@
 """Validation of the API's arguments: numbers that are numbers, meshes that are meshes.
 
-Shared by :func:`~atl_ocp.solving.solve.solve_loop`, :class:`~atl_ocp.solving.solve.Tolerance`
+Shared by :func:`~atl_ocp.solving.loop.solve.solve_loop`, :class:`~atl_ocp.solving.loop.solve.Tolerance`
 and the command line. Strings, bytes, bools and arrays are refused where a number is expected
 (``TypeError``); numbers out of range are refused with ``ValueError``; every message names the
 argument, what it got and what is allowed.
@@ -92,7 +92,7 @@ def as_int(value: Any, name: str, lo: int, hi: int) -> int:
 
 
 def check_tolerance(tol: Any) -> None:
-    """Check a :class:`~atl_ocp.solving.solve.Tolerance`: every field a finite positive number.
+    """Check a :class:`~atl_ocp.solving.loop.solve.Tolerance`: every field a finite positive number.
 
     Parameters
     ----------
@@ -113,7 +113,7 @@ def check_tolerance(tol: Any) -> None:
 
 def check_solve_arguments(*, guess: Any, mesh: Any, tolerance: Any, samples: Any, refine: Any, solver: Any,
                           branch: Any) -> int:
-    """Check the keyword arguments of :func:`~atl_ocp.solving.solve.solve_loop`; return ``refine`` resolved.
+    """Check the keyword arguments of :func:`~atl_ocp.solving.loop.solve.solve_loop`; return ``refine`` resolved.
 
     Parameters
     ----------
@@ -131,8 +131,8 @@ def check_solve_arguments(*, guess: Any, mesh: Any, tolerance: Any, samples: Any
         Naming the argument and what is allowed.
     """
     from atl_ocp.ocp.collocation import Mesh
-    from atl_ocp.solving.branch import BRANCHES
-    from atl_ocp.solving.solve import LoopSolution, Tolerance
+    from atl_ocp.solving.loop.branch import BRANCHES
+    from atl_ocp.solving.loop.solve import LoopSolution, Tolerance
 
     if guess is not None and not isinstance(guess, LoopSolution):
         raise TypeError(f"guess must be a LoopSolution or None, got {type(guess).__name__}")

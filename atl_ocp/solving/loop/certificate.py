@@ -1,7 +1,7 @@
 """The certificate of a loop: the fine-grid ODE residual and the conditions' violation, and the wrapping.
 
 :func:`build_solution` certifies a converged decision vector and wraps it as a
-:class:`~atl_ocp.solving.solution.LoopSolution`; :func:`ode_residual_detail`
+:class:`~atl_ocp.solving.loop.solution.LoopSolution`; :func:`ode_residual_detail`
 is the NumPy reference of the compiled certificate
 (:meth:`~atl_ocp.ocp.transcription.Transcription.certify`).
 """
@@ -16,7 +16,7 @@ from atl_ocp.physics import loop as model
 from atl_ocp.ocp.collocation import check_grid
 from atl_ocp.ocp.tolerance import Tolerance
 from atl_ocp.problems.loop import BC_NAMES, LoopProblem
-from atl_ocp.solving.solution import LoopSolution, SolveError
+from atl_ocp.solving.loop.solution import LoopSolution, SolveError
 
 __all__ = ["build_solution", "ode_residual", "ode_residual_detail"]
 

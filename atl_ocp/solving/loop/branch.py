@@ -28,11 +28,11 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from atl_ocp.solving.solve import SolveError, loop_problem
+from atl_ocp.solving.loop.solve import SolveError, loop_problem
 
 if TYPE_CHECKING:  # pragma: no cover
     from atl_ocp.ocp.collocation import Mesh
-    from atl_ocp.solving.solve import LoopSolution, Tolerance
+    from atl_ocp.solving.loop.solve import LoopSolution, Tolerance
 
 __all__ = ["Family", "principal_family", "select_branch", "label_solution", "from_family", "BRANCHES", "DELTA_START", "S1_MATCH"]
 
@@ -143,7 +143,7 @@ JUMP_GUARD = 0.5
 def _trace_natural(tau: float, mesh: "Mesh", tolerance: "Tolerance", until: float) -> Family | None:
     """The family up to two points beyond ``until`` by natural continuation in delta, or None.
 
-    The compiled Newton steps of :func:`~atl_ocp.solving.continuation.trace_limit_curve` (no IPOPT
+    The compiled Newton steps of :func:`~atl_ocp.solving.loop.continuation.trace_limit_curve` (no IPOPT
     fallback, no SciPy), from :data:`DELTA_START` through points :data:`NATURAL_SPACING` apart, one of
     them ``until`` itself, to ``until + NATURAL_SPACING``. A step whose correction is more than
     :data:`JUMP_GUARD` times the step is refused, as a corrector that may have left the branch. None
@@ -151,8 +151,8 @@ def _trace_natural(tau: float, mesh: "Mesh", tolerance: "Tolerance", until: floa
     jump), or when the points beyond ``until`` pass the cap: the pseudo-arclength trace decides then.
     """
     from atl_ocp.ocp.continuation import ContinuationOptions
-    from atl_ocp.solving.continuation import _Natural
-    from atl_ocp.solving.solve import max_overlap, solve_loop
+    from atl_ocp.solving.loop.continuation import _Natural
+    from atl_ocp.solving.loop.solve import max_overlap, solve_loop
 
     opts = replace(ContinuationOptions(), ipopt_fallback=False)
     beyond = [until + NATURAL_SPACING / 2, until + NATURAL_SPACING]
@@ -187,7 +187,7 @@ def _trace_family(tau: float, mesh: "Mesh", tolerance: "Tolerance", until: float
         if fam is not None:
             return fam
     from atl_ocp.ocp.continuation import ContinuationOptions, explore
-    from atl_ocp.solving.solve import solve_loop
+    from atl_ocp.solving.loop.solve import solve_loop
 
     problem = loop_problem(mesh)
     opts = ContinuationOptions()
@@ -227,7 +227,7 @@ def select_branch(sol: "LoopSolution", branch: str, mesh: "Mesh", samples: int =
     sol : LoopSolution
         A certified cold-start solution.
     branch : {"principal", "other", "any"}
-        What the caller asked for (see :func:`~atl_ocp.solving.solve.solve_loop`).
+        What the caller asked for (see :func:`~atl_ocp.solving.loop.solve.solve_loop`).
     mesh : Mesh
         The mesh asked for (the family is traced on it first).
     samples : int, optional
@@ -247,7 +247,7 @@ def select_branch(sol: "LoopSolution", branch: str, mesh: "Mesh", samples: int =
         ``"principal"``, or ``branch`` is ``"other"`` and the solution is on
         the principal branch.
     """
-    from atl_ocp.solving.solve import solve_loop
+    from atl_ocp.solving.loop.solve import solve_loop
 
     if branch == "any" or sol.tau == 0.0:
         return replace(sol, branch="principal" if sol.tau == 0.0 else "unchecked")
@@ -284,7 +284,7 @@ def select_branch(sol: "LoopSolution", branch: str, mesh: "Mesh", samples: int =
     if branch == "other":
         return replace(sol, branch=f"other (s1={sol.s1:.6g}; the principal loop has s1={s1_family:.6g})")
     # another branch below the fold: re-solve from the family's nearest point, on the solution's mesh
-    from atl_ocp.solving.solve import build_solution
+    from atl_ocp.solving.loop.solve import build_solution
 
     problem = loop_problem(fam.mesh)
     guess = build_solution(problem, fam.nearest_below(delta), None, float(fam.delta[max(
@@ -300,7 +300,7 @@ def select_branch(sol: "LoopSolution", branch: str, mesh: "Mesh", samples: int =
 
 def label_solution(sol: "LoopSolution", branch: str, guess: "LoopSolution | None", mesh: "Mesh",
                    samples: int = 201) -> "LoopSolution":
-    """The branch label of a solution of :func:`~atl_ocp.solving.solve.solve_loop` (see :func:`select_branch`).
+    """The branch label of a solution of :func:`~atl_ocp.solving.loop.solve.solve_loop` (see :func:`select_branch`).
 
     A warm start keeps its guess's label (``"unchecked"`` if it has none); a cold start is checked.
 
@@ -356,8 +356,8 @@ def from_family(delta: float, tau: float, mesh: "Mesh", tolerance: "Tolerance", 
         ``"beyond a fold"`` naming the fold if the family folds below
         ``delta``; ``"family ended"`` if its trace ended before ``delta``.
     """
-    from atl_ocp.solving.inputs import MAX_INTERVALS
-    from atl_ocp.solving.solve import build_solution, solve_loop
+    from atl_ocp.solving.loop.inputs import MAX_INTERVALS
+    from atl_ocp.solving.loop.solve import build_solution, solve_loop
 
     for m in (mesh, mesh.refined(2)):  # a trace that lost its certificate on a coarse mesh may fold on a finer one
         fam = principal_family(tau, m, tolerance)

@@ -7,14 +7,14 @@ overlap, the critical adhesion strength ``gamma`` (paper's Figure 4) in a
 
 How it works
 ------------
-1. One loop is solved cold at ``delta_min`` (:func:`~atl_ocp.solving.solve.solve_loop`:
+1. One loop is solved cold at ``delta_min`` (:func:`~atl_ocp.solving.loop.solve.solve_loop`:
    a circle at ``tau = 0``, then homotopy in thickness up to ``tau``).
 2. If ``delta_max`` is None the end of the family is found first by
    pseudo-arclength continuation in ``(w, delta)`` (the arclength condition is
    appended to the collocation system, so the corrector passes folds). This
    exploration works on the :class:`~atl_ocp.problems.loop.LoopProblem` directly
    and so may go beyond the public cap ``delta < (1 - tau)/2``
-   (:func:`~atl_ocp.solving.solve.max_overlap`); it stops at a fold (the family turns
+   (:func:`~atl_ocp.solving.loop.solve.max_overlap`); it stops at a fold (the family turns
    back in ``delta``), where region B's length ``1 - 2 delta`` reaches zero,
    or where the corrector loses convergence or certification. ``delta_end``
    is the first of: the fold, that loss, and the cap (less ``end_margin``);
@@ -31,7 +31,7 @@ How it works
    fallback). Steps
    grow after easy corrections and halve after a failed or slow one, and
    every requested ``delta`` is hit exactly. Each point is certified by
-   :func:`~atl_ocp.solving.solve.build_solution`.
+   :func:`~atl_ocp.solving.loop.solve.build_solution`.
 
 If a requested point cannot be reached, :class:`ContinuationError` says where
 and why; no point is skipped.
@@ -54,7 +54,7 @@ from atl_ocp.ocp.continuation import (  # noqa: F401  (hermite_weights: old name
     hermite_weights as _hermite_weights,
 )
 from atl_ocp.ocp.newton import NewtonCorrector
-from atl_ocp.solving.curves import (  # noqa: F401  (re-exported: their old home)
+from atl_ocp.solving.loop.curves import (  # noqa: F401  (re-exported: their old home)
     CRITERIA,
     CSV_COLUMNS,
     CSV_UNITS,
@@ -65,7 +65,7 @@ from atl_ocp.solving.curves import (  # noqa: F401  (re-exported: their old home
     write_curves_csv,
 )
 from atl_ocp.problems.loop import LoopProblem, loop_problem
-from atl_ocp.solving.solve import (
+from atl_ocp.solving.loop.solve import (
     DEFAULT_MESH,
     LoopSolution,
     SolveError,
@@ -296,7 +296,7 @@ def trace_limit_curve(
     callback : callable, optional
         ``callback(i, solution)`` after point ``i`` is solved.
     mesh : Mesh, optional
-        Discretisation (:data:`~atl_ocp.solving.solve.DEFAULT_MESH`).
+        Discretisation (:data:`~atl_ocp.solving.loop.solve.DEFAULT_MESH`).
     tolerance : Tolerance, optional
         Certification tolerances.
     options : ContinuationOptions, optional

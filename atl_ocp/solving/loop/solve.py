@@ -3,10 +3,10 @@
 :func:`solve_loop` poses the paper's BVP on a :class:`~atl_ocp.ocp.collocation.Mesh`
 (cached NLP, ``delta`` and ``tau`` as parameters), solves it with IPOPT from a
 circle-like guess or a previous solution, and returns a frozen
-:class:`~atl_ocp.solving.solution.LoopSolution` that carries its own check:
+:class:`~atl_ocp.solving.loop.solution.LoopSolution` that carries its own check:
 the residual of the ODEs on a fine grid that is not the collocation grid, and
 of the boundary conditions. The result types and the certificate are in
-:mod:`atl_ocp.solving.solution` (also importable from here).
+:mod:`atl_ocp.solving.loop.solution` (also importable from here).
 """
 
 from __future__ import annotations
@@ -22,8 +22,8 @@ import numpy as np
 from atl_ocp.ocp.collocation import Mesh
 from atl_ocp.ocp.tolerance import Tolerance
 from atl_ocp.problems.loop import LoopProblem, circle_guess, loop_problem
-from atl_ocp.solving.certificate import build_solution, ode_residual, ode_residual_detail  # noqa: F401
-from atl_ocp.solving.solution import (  # noqa: F401  (re-exported: the old home of these names)
+from atl_ocp.solving.loop.certificate import build_solution, ode_residual, ode_residual_detail  # noqa: F401
+from atl_ocp.solving.loop.solution import (  # noqa: F401  (re-exported: the old home of these names)
     DEFAULT_MESH,
     TAU_MAX,
     LoopSolution,
@@ -421,7 +421,7 @@ def solve_loop(
         ``status`` names the solver of its last step.
     branch : {"principal", "other", "any"}, optional
         Which branch of the family a cold solve (no ``guess``) must return
-        (:func:`atl_ocp.solving.branch.select_branch`): ``"principal"`` (the
+        (:func:`atl_ocp.solving.loop.branch.select_branch`): ``"principal"`` (the
         family connected to the circle; a loop from beyond a fold is re-solved
         from the family or, past the fold, refused), ``"other"`` (a loop off
         that family, on purpose; labelled), ``"any"`` (no check). A warm
@@ -441,7 +441,7 @@ def solve_loop(
     TypeError
         If an argument has the wrong type (a string, bytes, bool or array for a number).
     """
-    from atl_ocp.solving.inputs import check_solve_arguments
+    from atl_ocp.solving.loop.inputs import check_solve_arguments
 
     delta, tau = check_inputs(delta, tau)
     refine = check_solve_arguments(guess=guess, mesh=mesh, tolerance=tolerance, samples=samples, refine=refine,
@@ -471,7 +471,7 @@ def solve_loop(
             first = SolveError(delta, tau, status, viol, _cold_failure(problem, w, tau, reached), mesh=mesh)
             if reached is None or branch == "other":
                 raise first
-            from atl_ocp.solving.branch import DELTA_START, from_family
+            from atl_ocp.solving.loop.branch import DELTA_START, from_family
 
             if delta <= DELTA_START:
                 raise first
@@ -487,7 +487,7 @@ def solve_loop(
                                      mesh=problem.mesh) from None
                 raise
         else:
-            from atl_ocp.solving.branch import S1_MATCH, label_solution
+            from atl_ocp.solving.loop.branch import S1_MATCH, label_solution
 
             if carried is not None and abs(sol.s1 - carried.s1) <= 10 * S1_MATCH:
                 return replace(sol, branch=carried.branch)  # the same loop, checked on the default mesh

@@ -1,7 +1,7 @@
 """A solved, certified loop: :class:`LoopSolution`, its fields and the input checks.
 
-:func:`atl_ocp.solving.certificate.build_solution` certifies a converged
-decision vector and wraps it; solving is :mod:`atl_ocp.solving.solve`.
+:func:`atl_ocp.solving.loop.certificate.build_solution` certifies a converged
+decision vector and wraps it; solving is :mod:`atl_ocp.solving.loop.solve`.
 """
 
 from __future__ import annotations
@@ -166,7 +166,7 @@ class LoopSolution:
     samples : int
         Number of arc-length samples of each region's fields.
     branch : str
-        Which branch of the family the loop is on (:mod:`atl_ocp.solving.branch`):
+        Which branch of the family the loop is on (:mod:`atl_ocp.solving.loop.branch`):
         ``"principal"`` (connected to the circle at small delta), ``"other
         (...)"``, ``"unverified (...)"``, ``"unchecked"``; empty when built
         outside :func:`solve_loop`.
@@ -392,7 +392,7 @@ def check_inputs(delta: float, tau: float) -> tuple[float, float]:
     TypeError
         If either is not a real number (a string, bytes, bool or array).
     """
-    from atl_ocp.solving.inputs import as_real
+    from atl_ocp.solving.loop.inputs import as_real
 
     tau_f = as_real(tau, "tau")
     if not math.isfinite(tau_f) or not 0.0 <= tau_f <= TAU_MAX:

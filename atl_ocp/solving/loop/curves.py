@@ -14,7 +14,7 @@ import numpy as np
 
 from atl_ocp.ocp.collocation import Mesh
 from atl_ocp.ocp.tolerance import Tolerance
-from atl_ocp.solving.solve import DEFAULT_MESH
+from atl_ocp.solving.loop.solve import DEFAULT_MESH
 
 __all__ = ["LimitCurve", "Fold", "write_curves_csv", "read_curves_csv", "CSV_COLUMNS", "CSV_UNITS", "CRITERIA"]
 
