@@ -54,6 +54,14 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="direction of the gradient in degrees, in [-3600, 3600]")
     p.add_argument("--vignetting", type=bounded_float(0.0, 1.0), default=0.0,
                    help="light times 1 - v rho^2, v in [0, 1] (default 0)")
+    p.add_argument("--tilt", type=bounded_float(0.0, 59.999), default=0.0,
+                   help="tilt of the table's plane in degrees, in [0, 60) (default 0: the camera square on)")
+    p.add_argument("--tilt-direction", type=bounded_float(-3600.0, 3600.0), default=0.0,
+                   help="direction of the tilt's near side, degrees counter-clockwise from +x, in [-3600, 3600] "
+                        "(default 0)")
+    p.add_argument("--focal-px", type=bounded_float(1.0, 1e6),
+                   help="the tilted camera's focal length in pixels, in [1, 1e6] (default 1.2 times the frame's "
+                        "larger side)")
     p.add_argument("--colour", action="store_true", help="RGB picture")
     p.add_argument("--seed", type=bounded_int(0, 2**32 - 1 - MAX_FRAMES), default=0,
                    help=f"seed of the noise, 0 to 2^32-{MAX_FRAMES + 1} (default 0; frame k uses seed + k)")
@@ -180,7 +188,8 @@ def run(args: argparse.Namespace) -> int:
         _check_image_name(args.out)
         sol = solve_loop(args.delta, args.tau)
         r = render_loop(sol, px_per_L=args.px_per_L, overhang=args.overhang, rotation=args.angle, mirror=args.mirror,
-                        shape=tuple(args.size) if args.size else None, seed=args.seed, **photo)
+                        shape=tuple(args.size) if args.size else None, seed=args.seed, tilt=args.tilt,
+                        tilt_direction=args.tilt_direction, focal_px=args.focal_px, **photo)
         _save(args.out, r.image)
         out = {"file": args.out, "delta": args.delta, "tau": args.tau, "overhang": args.overhang,
                "px_per_L": args.px_per_L, "shape": list(r.image.shape[:2]), "thickness_px": r.thickness_px}
@@ -222,7 +231,8 @@ def run(args: argparse.Namespace) -> int:
             sol = solve_loop(d, t, guess=sol) if sol is not None else solve_loop(d, t)
             r = render_loop(sol, px_per_L=args.px_per_L * (1 - x), overhang=x / (1 - x), rotation=args.angle,
                             mirror=args.mirror, shape=shape[0], margin=20.0 + 0.5 * args.px_per_L * x_end,
-                            seed=args.seed + k, **photo)
+                            seed=args.seed + k, tilt=args.tilt, tilt_direction=args.tilt_direction,
+                            focal_px=args.focal_px, **photo)
             shape[0] = r.image.shape[:2]
             rows.append({"file": name, "x": float(x), "delta": float(d), "tau": float(t),
                          "overhang": float(x / (1 - x))})

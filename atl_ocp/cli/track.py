@@ -6,7 +6,7 @@ import argparse
 import json
 
 from .common import bounded_float, bounded_int
-from .image import MAX_SIGMA, MAX_WINDOW, MODULUS, PHYSICS, SI_LENGTH, fit_options, progress_bar
+from .image import MAX_SIGMA, MAX_WINDOW, MODULUS, PHYSICS, SI_LENGTH, add_camera_arguments, fit_options, progress_bar
 
 
 #: Default bound on the number of frames fitted (a fit takes seconds), and the largest --max-frames.
@@ -57,6 +57,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--sigma", type=bounded_float(0.0, MAX_SIGMA), default=1.0,
                    help=f"pre-blur in pixels, in [0, {MAX_SIGMA:g}] (default 1)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
+    add_camera_arguments(p)
     p.set_defaults(func=run, no_restarts=True, tau=None)
 
 

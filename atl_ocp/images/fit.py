@@ -51,10 +51,26 @@ other photographs. On the calibration photographs the noise alone gives
 standard errors too small: the errors are a median 1.7 (delta), 1.2 (tau)
 and 2.0 (overhang) of them. The cost is ``sum_k w_k r_k^2``.
 
+Camera
+------
+The model is placed on the photograph by a similarity and, unless
+``camera="none"``, seen through a planar homography
+(:class:`~atl_ocp.images.residuals.Camera`): any homography near the identity
+(``"general"``, the default: four more parameters, a stretch and a keystone)
+or a pinhole camera of known focal length tilted by two angles
+(``"focal"``). The strip's constant width is foreshortened by the
+homography's local scale across it (the thickness residual), the tail is read
+in the table's frame. The camera's parameters are fitted with the rest, so
+what the photograph cannot tell from delta is in delta's standard error.
+
 Verdict
 -------
 ``"poor"`` with a reason when: no double layer is found (a loop of this
 model always shows its overlap), or one that covers nearly all the ring;
+the strip's width is not resolved and ``tau`` is not given; the fit needs
+more than ``max_solves`` loop solves; a standard error of delta, tau or the
+overhang is not finite; the midline departs from the model loop on long
+scales (:data:`STRUCTURE_PX`);
 the RMS midline distance exceeds the threshold; a parameter ends at a
 bound of its range; or a fit from another start (``delta`` 0.08 lower and
 higher) ends at a different minimum whose cost exceeds the best one's by
@@ -106,6 +122,9 @@ from atl_ocp.images.residuals import (
     _rotation,
     _solve,
     _tail_frame,
+    Camera,
+    SolveBudget,
+    MAX_SOLVES,
 )
 from atl_ocp.solving.loop.solve import DEFAULT_MESH, TAU_MAX, SolveError, Tolerance, max_overlap
 
@@ -127,6 +146,10 @@ DISTANCE_THRESHOLD_PX = 0.5
 SECOND_MINIMUM_LEVEL = 0.99
 #: Two minima are distinct if their deltas differ by more than this (and 5 standard errors).
 DISTINCT_DELTA = 0.01
+#: Largest rms (px) of the midline's residuals averaged over 1/40 of the ring (and at least the
+#: reader's smoothing window) for a good fit: a structure on scales that long is a misfit the model
+#: cannot remove (its standard errors would not see it: at the optimum it is orthogonal to the Jacobian).
+STRUCTURE_PX = 0.06
 
 
 @dataclass(frozen=True)
@@ -141,7 +164,7 @@ class Fit:
         Thickness t/L and its standard error (0 when held fixed).
     overhang, overhang_std : float
         Length of the overhang D in units of L and its standard error (0 and 0
-        when the photograph shows no tail).
+        when the photograph shows no tail: then see ``overhang_below``).
     tau_fixed : bool
         ``tau`` was given, not fitted.
     has_overhang : bool
@@ -188,6 +211,19 @@ class Fit:
     mesh : Mesh
     tolerance : Tolerance
         Of the solves.
+    camera : str
+        How the table was seen (:class:`~atl_ocp.images.residuals.Camera`).
+    camera_values : dict
+        The camera's fitted parameters, name to (value, standard error), in
+        the photograph's frame.
+    focal_px : float or None
+        The focal length given for a ``"focal"`` camera.
+    overhang_below : float
+        Without a tail on the photograph: the shortest overhang this loop
+        would show at this thickness in pixels and blur
+        (:func:`~atl_ocp.images.residuals.shortest_overhang`), in L. A tail
+        shorter than that is not resolved: the loop has ``overhang <
+        overhang_below`` (NaN when a tail is seen).
     """
 
     delta: float
@@ -219,6 +255,20 @@ class Fit:
     covariance: np.ndarray = field(default=None, repr=False)
     mesh: Mesh = DEFAULT_MESH
     tolerance: Tolerance = Tolerance()
+    camera: str = "none"
+    camera_values: dict = field(default_factory=dict)
+    focal_px: float | None = None
+    overhang_below: float = math.nan
+
+    @property
+    def tilt_deg(self) -> tuple[float, float, float]:
+        """``(tilt, its standard error, direction of the near side)`` in degrees (focal camera); NaN otherwise."""
+        if self.camera != "focal" or not self.camera_values:
+            return math.nan, math.nan, math.nan
+        (tx, sx), (ty, sy) = self.camera_values["tilt_x"], self.camera_values["tilt_y"]
+        t = math.hypot(tx, ty)
+        sd = math.hypot(tx * sx, ty * sy) / t if t > 0 else math.hypot(sx, sy) / math.sqrt(2)
+        return math.degrees(t), math.degrees(sd), math.degrees(math.atan2(ty, tx))
 
     @property
     def covariance_delta_tau(self) -> np.ndarray:
@@ -263,10 +313,19 @@ class Fit:
             "has_overhang": self.has_overhang, "scale": self.scale, "L_px": self.L_px,
             "reflected": self.reflected, "noise_px": dict(self.noise_px), "correlation": dict(self.correlation),
             "points": dict(self.points), "second_minimum": None if self.second is None else list(self.second),
-            "evaluations": self.evaluations,
+            "evaluations": self.evaluations, "camera": self.camera, "focal_px": self.focal_px,
+            "camera_parameters": {k: list(v) for k, v in self.camera_values.items()},
+            "tilt_deg": None if not math.isfinite(self.tilt_deg[0]) else list(self.tilt_deg),
+            "overhang_below": None if not math.isfinite(self.overhang_below) else self.overhang_below,
             "mesh": {"intervals": self.mesh.intervals, "degree": self.mesh.degree, "scheme": self.mesh.scheme},
         }
 
+
+
+def _strip_px(cl: Centreline) -> float:
+    """The single layer's thickness in pixels: from the grey-level profile when resolved, else as traced."""
+    w = getattr(cl, "width_px", math.nan)
+    return float(w) if getattr(cl, "width_resolved", False) and math.isfinite(w) and w > 0 else cl.thickness_px
 
 
 def _rms(prob: _Problem, p: np.ndarray) -> float:
@@ -286,7 +345,7 @@ def _mirror(cl: Centreline) -> Centreline:
 
 
 def _start(cl: Centreline, loops: _Loops, tau: float | None, delta0: float | None, overhang0: float | None,
-           ordered: bool = True, passes: int = 2):
+           ordered: bool = True, passes: int = 2, camera: Camera | None = None):
     """Initial alignment (:func:`compare`) and the two-pass local fit from the photograph's own estimates.
 
     ``ordered=False``: the alignment ignores where the photograph's s starts
@@ -294,7 +353,7 @@ def _start(cl: Centreline, loops: _Loops, tau: float | None, delta0: float | Non
     """
     import dataclasses
 
-    t_px = cl.thickness_px
+    t_px = _strip_px(cl)
     d0 = float(np.clip(cl.delta_estimate if delta0 is None else delta0, DELTA_MIN + 1e-3, 0.45))
     # tau from the photograph's thickness over L, L = the centreline's length over its length in L (~ 1 - delta)
     t0 = float(np.clip(t_px * (1.0 - d0) / cl.length_px, 1e-3, TAU_MAX)) if tau is None else float(tau)
@@ -305,7 +364,7 @@ def _start(cl: Centreline, loops: _Loops, tau: float | None, delta0: float | Non
     reflected = bool(cmp0.reflected)
     R0 = Q0 @ np.diag([1.0, -1.0 if reflected else 1.0])
     angle0 = math.atan2(R0[1, 0], R0[0, 0])
-    prob = _Problem(cl, loops, None if tau is None else float(tau), reflected)
+    prob = _Problem(cl, loops, None if tau is None else float(tau), reflected, _fresh(camera))
     ell0 = 0.0
     if prob.has_tail:
         if overhang0 is not None:
@@ -321,6 +380,13 @@ def _start(cl: Centreline, loops: _Loops, tau: float | None, delta0: float | Non
     return prob, p, info
 
 
+def _fresh(camera: Camera | None) -> Camera:
+    """A copy of the camera (each problem attaches its own to its centreline)."""
+    if camera is None:
+        return Camera("none")
+    return Camera(camera.mode, camera.focal_px, camera.fixed)
+
+
 def fit(
     centreline: Centreline,
     tau: float | None = None,
@@ -332,6 +398,9 @@ def fit(
     bandwidth: float = 0.25,
     mesh: Mesh | None = None,
     tolerance: Tolerance | None = None,
+    camera: str = "general",
+    focal_px: float | None = None,
+    max_solves: int = MAX_SOLVES,
 ) -> Fit:
     """Fit the model loop to a photograph's centreline (see the module notes).
 
@@ -356,6 +425,18 @@ def fit(
         a fraction of each block's points.
     mesh, tolerance : optional
         Of the solves (defaults of :func:`~atl_ocp.solving.loop.solve.solve_loop`).
+    camera : {"none", "general", "focal"}
+        How the table is seen (:class:`~atl_ocp.images.residuals.Camera`):
+        square on; through any homography near the identity (four more
+        parameters); or a pinhole camera of focal length ``focal_px`` whose
+        principal point is the photograph's centre, tilted by two angles.
+        The camera's parameters are fitted with the rest, so what the
+        photograph cannot tell from delta widens delta's standard error.
+    focal_px : float, optional
+        The focal length in pixels, for ``camera="focal"``.
+    max_solves : int
+        Most loops solved (:data:`~atl_ocp.images.residuals.MAX_SOLVES`); a fit
+        that needs more is ``"poor"``, "not fitted within the budget".
 
     Returns
     -------
@@ -371,10 +452,11 @@ def fit(
     if tau is not None and not (math.isfinite(tau) and 0.0 <= tau <= TAU_MAX):
         raise ValueError(f"tau must be in [0, {TAU_MAX}], got {tau!r}")
     cl = centreline
-    loops = _Loops(mesh, tolerance, guess)
+    cam = Camera(camera, focal_px)
+    loops = _Loops(mesh, tolerance, guess, max_solves)
     mesh_used = mesh or DEFAULT_MESH
     tol = tolerance or Tolerance()
-    t_px = cl.thickness_px
+    t_px = _strip_px(cl)
     threshold_px = min(DISTANCE_THRESHOLD * t_px, DISTANCE_THRESHOLD_PX)
     reason = ""
     if not np.any(cl.layers == 2):
@@ -382,12 +464,27 @@ def fit(
     elif cl.delta_estimate >= 0.45 or np.count_nonzero((cl.layers == 1) & _fit_mask(cl)) < 0.1 * cl.s.size:
         reason = (f"the double layer covers {cl.overlap_fraction:.0%} of the ring: more than the overlap of a loop "
                   "of this model can (delta < 1/2)")
+    elif tau is None and not getattr(cl, "width_resolved", True) and cl.width_reason:
+        reason = cl.width_reason
+    if not reason:
+        try:
+            return _fit(cl, tau, delta0, overhang0, restarts, bandwidth, mesh_used, tol, cam, loops, t_px,
+                        threshold_px, focal_px)
+        except SolveBudget as exc:
+            reason = (f"{exc}: the photograph is not fitted by a loop of this model within the budget "
+                      f"(the model cannot explain it)")
     if reason:
         return Fit(delta=math.nan, delta_std=math.nan, tau=math.nan if tau is None else float(tau), tau_std=math.nan,
                    overhang=math.nan, overhang_std=math.nan, tau_fixed=tau is not None, has_overhang=False,
                    scale=math.nan, L_px=math.nan, angle=math.nan, reflected=False, shift=np.full(2, np.nan),
-                   verdict="poor", reason=reason, mesh=mesh_used, tolerance=tol)
-    prob, p, info = _start(cl, loops, tau, delta0, overhang0)
+                   verdict="poor", reason=reason, mesh=mesh_used, tolerance=tol, evaluations=loops.solves,
+                   camera=cam.mode, focal_px=focal_px)
+
+
+def _fit(cl, tau, delta0, overhang0, restarts, bandwidth, mesh_used, tol, cam, loops, t_px, threshold_px,
+         focal_px) -> Fit:
+    """The fit proper (see :func:`fit`)."""
+    prob, p, info = _start(cl, loops, tau, delta0, overhang0, camera=cam)
     mirrored = False
     # The reader may have taken the overlap's ends the wrong way round (then compare pairs the curves
     # from the wrong end, in the wrong sense): if the fit is poor, start from an alignment that does
@@ -395,7 +492,7 @@ def fit(
     for mirror, ordered in ((False, False), (True, True), (True, False)):
         if _rms(prob, p) <= threshold_px:
             break
-        trial = _start(_mirror(cl) if mirror else cl, loops, tau, delta0, overhang0, ordered, passes=1)
+        trial = _start(_mirror(cl) if mirror else cl, loops, tau, delta0, overhang0, ordered, passes=1, camera=cam)
         if _rms(trial[0], trial[1]) < _rms(prob, p):
             prob, mirrored = trial[0], mirror
             p, info = _local_fit(prob, trial[1])  # the weighted pass from there
@@ -409,10 +506,14 @@ def fit(
             _, tau_s, ell_s, c_s, a_s, t_s = prob.unpack(p)
             if not (DELTA_MIN + 0.005 < delta_s < 0.95 * max_overlap(tau_s)):
                 continue
-            trial = _Problem(prob.cl, loops, prob.tau_fixed, prob.reflected)
+            # the other start with the camera held where the best fit put it (cheaper; the minimum it
+            # finds is then taken up with the camera free, below, only if it is clearly better)
+            held = Camera("fixed", fixed=prob.camera.map(prob.camera_params(p)))
+            trial = _Problem(prob.cl, loops, prob.tau_fixed, prob.reflected, held)
             trial.weights = dict(prob.weights)
             try:
                 q, _ = _solve(trial, trial.pack(delta_s, tau_s, ell_s, c_s, a_s, t_s))
+                q = np.r_[q, prob.camera_params(p)]
             except SolveError:
                 continue
             found.append((float(np.sum(trial.residual(q) ** 2)), q))
@@ -434,18 +535,34 @@ def fit(
         reflected = not reflected
         R = F @ _rotation(ang_f, prob.reflected) @ np.diag([1.0, -1.0 if reflected else 1.0])
         ang_f, sh_f = math.atan2(R[1, 0], R[0, 0]), F @ np.asarray(sh_f)
+    camera_values = {}
+    flip = {"tilt_x", "e2", "g1"} if mirrored else set()
+    for name, v in zip(prob.camera.names, prob.camera_params(p)):
+        camera_values[name] = ((-1.0 if name in flip else 1.0) * float(v), float(sd[name]))
     blocks = prob.blocks(p)
     dist_px = float(np.sqrt(np.mean(blocks["midline"] ** 2)))
     L_px = c_f * cl.length_px
     verdict, reason = "good", ""
     lo, hi = prob.bounds(0.0)
-    for j, name in enumerate(names[: p.size - 4]):
+    for j, name in enumerate(names[: prob.physical]):
         span = hi[j] - lo[j]
         at_lo = p[j] - lo[j] < 1e-4 * span
         if at_lo and name == "overhang":
             continue  # a tail shorter than its root's hidden part: no bound of the model
         if at_lo or hi[j] - p[j] < 1e-4 * span:
             verdict, reason = "poor", f"{name} at the bound {lo[j] if at_lo else hi[j]:.4g} of its range"
+    for name in names[: prob.physical]:
+        if not (math.isfinite(sd[name]) and sd[name] > 0):
+            verdict, reason = "poor", f"the photograph does not determine {name} (its standard error is {sd[name]:.3g})"
+    mid = blocks["midline"]
+    from scipy import ndimage
+
+    window = min(max(3, int(cl.smooth_window), mid.size // 40), mid.size)
+    structure_px = float(np.sqrt(np.mean(ndimage.uniform_filter1d(mid, window, mode="wrap") ** 2)))
+    if structure_px > STRUCTURE_PX:
+        verdict, reason = "poor", (f"the photograph's midline departs from the best model loop by {structure_px:.2f} px "
+                                   f"rms over runs of {window} points (more than {STRUCTURE_PX} px): a misfit the "
+                                   "model does not explain")
     if dist_px > threshold_px:
         verdict, reason = "poor", (f"the photograph's midline is {dist_px:.2f} px rms from the best model loop, more than "
                                    f"the threshold {threshold_px:.2f} px: not a loop of this model")
@@ -459,7 +576,13 @@ def fit(
                 if verdict == "good":
                     verdict, reason = "poor", (f"a second minimum at delta = {dq:.4f} fits as well "
                                                f"(cost {cq:.1f} against {best_cost:.1f}, {dpx:.2f} px rms): the photograph does not decide delta")
+    below = math.nan
+    if not prob.has_tail:
+        from atl_ocp.images.residuals import shortest_overhang, tail_limit_px
+
+        below = shortest_overhang(loops(delta_f, tau_f), L_px, tail_limit_px(cl), prob.side_px, cl.thickness_px)
     return Fit(
+        overhang_below=below,
         delta=delta_f, delta_std=float(sd["delta"]), tau=tau_f, tau_std=float(sd.get("tau", 0.0)),
         overhang=ell_f, overhang_std=float(sd.get("overhang", 0.0)), tau_fixed=tau is not None,
         has_overhang=prob.has_tail, scale=c_f, L_px=L_px, angle=ang_f, reflected=reflected,
@@ -467,5 +590,5 @@ def fit(
         threshold=threshold_px / L_px, cost=float(r @ r), noise_px=info["noise"], correlation=info["correlation"],
         points={k: int(v.size) for k, v in blocks.items()}, verdict=verdict, reason=reason, second=second,
         evaluations=loops.solves, solution=loops(delta_f, tau_f), parameters=tuple(names), covariance=cov,
-        mesh=mesh_used, tolerance=tol,
+        mesh=mesh_used, tolerance=tol, camera=cam.mode, camera_values=camera_values, focal_px=focal_px,
     )

@@ -12,7 +12,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 from scipy.optimize import least_squares
 
-from atl_ocp.images.compare import _fit_mask, _nearest_on_polyline, smoothed_midline
+from atl_ocp.images.compare import _fit_mask, _nearest_on_polyline, resample_smooth, smoothed_midline
 from atl_ocp.solving.loop.solve import TAU_MAX, SolveError, Tolerance, max_overlap, solve_loop
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -66,13 +66,24 @@ def _autocorrelation_length(r: np.ndarray) -> float:
     return float(max(total, 1.0))
 
 
-class _Loops:
-    """Loops solved so far, each warm-starting the next from the nearest one."""
+#: Most loops one fit may solve (a photograph the model cannot explain sent the restarts through 6044
+#: solves, 123-186 s); at about 30 ms a warm solve, this bounds a fit to about 20 s on this machine.
+MAX_SOLVES = 600
 
-    def __init__(self, mesh: Mesh | None, tolerance: Tolerance | None, seed: LoopSolution | None = None):
+
+class SolveBudget(RuntimeError):
+    """A fit used up its budget of loop solves (:data:`MAX_SOLVES`)."""
+
+
+class _Loops:
+    """Loops solved so far, each warm-starting the next from the nearest one (at most ``max_solves``)."""
+
+    def __init__(self, mesh: Mesh | None, tolerance: Tolerance | None, seed: LoopSolution | None = None,
+                 max_solves: int = MAX_SOLVES):
         self.mesh, self.tolerance = mesh, tolerance
         self.cache: dict[tuple[float, float], LoopSolution] = {}
         self.solves = 0
+        self.max_solves = int(max_solves)
         if seed is not None:
             self.cache[(seed.delta, seed.tau)] = seed
 
@@ -83,6 +94,8 @@ class _Loops:
         guess = None
         if self.cache:
             guess = min(self.cache.values(), key=lambda s: abs(s.delta - delta) + abs(s.tau - tau))
+        if self.solves >= self.max_solves:
+            raise SolveBudget(f"stopped after {self.solves} loop solves without a fit (at most {self.max_solves})")
         self.solves += 1
         try:
             sol = solve_loop(delta, tau, guess=guess, mesh=self.mesh, tolerance=self.tolerance)
@@ -99,22 +112,52 @@ class _Loops:
 class _Problem:
     """The residuals of one photograph as a function of the parameters."""
 
-    def __init__(self, cl: Centreline, loops: _Loops, tau_fixed: float | None, reflected: bool):
+    def __init__(self, cl: Centreline, loops: _Loops, tau_fixed: float | None, reflected: bool,
+                 camera: Camera | None = None):
         self.cl, self.loops, self.tau_fixed, self.reflected = cl, loops, tau_fixed, reflected
+        self.camera = camera if camera is not None else Camera("none")
+        self.camera.attach(cl)
         self.lpx = cl.length_px
         # away from the changes of layer (as compare), and where the strip is one or two layers thick
         # within THICKNESS_TOLERANCE: not where the overhang D lies on B or a narrow wedge between them
         # opens (there the midline is neither B's centreline nor the A/C interface)
-        thick = cl.thickness * self.lpx / cl.thickness_px
-        layered = (np.abs(thick - 1.0) < THICKNESS_TOLERANCE) | (np.abs(thick - 2.0) < THICKNESS_TOLERANCE)
-        self.fit = _fit_mask(cl) & layered
+        self.fit = _fit_mask(cl) & _layered(cl)
         self.img = cl.points[self.fit]
         single = (cl.layers == 1) & self.fit
-        self.thick_px = cl.thickness[single] * self.lpx
+        # the strip's width from its grey-level profile (unbiased by the blur) where it was measured;
+        # the traced faces' distance only for a photograph read by its edges
+        self.width_common_px = 0.0
+        if getattr(cl, "width_resolved", False) and cl.widths is not None:
+            w = cl.widths * self.lpx
+            single &= np.isfinite(w)
+            self.thick_px = w[single]
+            self.width_common_px = float(cl.width_std_px)
+        else:
+            self.thick_px = cl.thickness[single] * self.lpx
+        # where the thickness is measured, and the photograph's normal there (a tilted camera
+        # foreshortens the strip's constant width by the local scale across it)
+        self.thick_xy = cl.points[single]
+        tg = cl.tangent[single]
+        self.thick_n = np.column_stack([-tg[:, 1], tg[:, 0]]) / np.maximum(np.hypot(*tg.T), 1e-12)[:, None]
         self.tail = _tail_points(cl)
+        # the tail's traced outline lies outside its true faces and beyond its tip by what the blur
+        # of a thin strip moves the traced level (0 on a sharp, thick strip)
+        self.side_px, self.end_px = 0.0, 0.0
+        if getattr(cl, "width_resolved", False):
+            from atl_ocp.images.profile import traced_offsets
+
+            side, end = traced_offsets(cl.width_px, cl.blur_px, cl.contrast)
+            self.side_px = side if math.isfinite(side) else 0.0
+            self.end_px = end if math.isfinite(end) else 0.0
         self.has_tail = self.tail.shape[0] > 0
         self.weights = {"midline": 1.0, "thickness": 1.0, "tail": 1.0}
         self._midline: tuple = (None, None)
+
+    def dense(self, sol: LoopSolution) -> np.ndarray:
+        """The model's visible midline densified, not yet sampled nor smoothed (model units)."""
+        if getattr(self, "_dense", (None, None))[0] is not sol:
+            self._dense = (sol, smoothed_midline(sol, self.cl.s.size, self.cl.smooth_window, unsmoothed=True))
+        return self._dense[1]
 
     def midline(self, sol: LoopSolution) -> np.ndarray:
         """The model's visible midline smoothed as the reader smoothed this photograph's (model units)."""
@@ -122,7 +165,12 @@ class _Problem:
             self._midline = (sol, smoothed_midline(sol, self.cl.s.size, self.cl.smooth_window))
         return self._midline[1]
 
-    # parameter vector: delta, [tau], [overhang], log c, angle, tx, ty
+    # parameter vector: delta, [tau], [overhang], log c, angle, tx, ty, [the camera's]
+    def camera_params(self, p: np.ndarray) -> np.ndarray:
+        """The camera's parameters (empty for a square camera)."""
+        k = self.camera.size
+        return p[p.size - k:] if k else p[:0]
+
     def unpack(self, p: np.ndarray) -> tuple[float, float, float, float, float, np.ndarray]:
         i = 0
         delta = p[i]; i += 1  # noqa: E702
@@ -136,38 +184,56 @@ class _Problem:
             ell = 0.0
         return float(delta), float(tau), float(ell), float(math.exp(p[i])), float(p[i + 1]), p[i + 2:i + 4]
 
-    def pack(self, delta, tau, ell, c, angle, t) -> np.ndarray:
+    def pack(self, delta, tau, ell, c, angle, t, camera=None) -> np.ndarray:
         p = [delta]
         if self.tau_fixed is None:
             p.append(tau)
         if self.has_tail:
             p.append(ell)
-        return np.r_[p, math.log(c), angle, t]
+        cam = np.zeros(self.camera.size) if camera is None else np.asarray(camera, float)
+        return np.r_[p, math.log(c), angle, t, cam]
 
     def names(self) -> list[str]:
         return ["delta"] + (["tau"] if self.tau_fixed is None else []) + (["overhang"] if self.has_tail else []) + \
-            ["log_scale", "angle", "tx", "ty"]
+            ["log_scale", "angle", "tx", "ty"] + list(self.camera.names)
+
+    @property
+    def physical(self) -> int:
+        """Number of the model's own parameters (delta, tau, overhang) at the start of the vector."""
+        return 1 + (self.tau_fixed is None) + self.has_tail
 
     def blocks(self, p: np.ndarray) -> dict[str, np.ndarray]:
         delta, tau, ell, c, angle, t = self.unpack(p)
         sol = self.loops(delta, tau)
         Q = _rotation(angle, self.reflected)
-        model = c * self.midline(sol) @ Q.T + t
-        _, si, fr = _nearest_on_polyline(self.img, model)
+        M, h, c0 = self.camera.map(self.camera_params(p))
+        if self.camera.mode == "none":
+            model = c * self.midline(sol) @ Q.T + t
+        else:
+            # through a tilted camera the reader's equal steps and moving average are the photograph's,
+            # not the table's (the scale varies by several per cent across the loop): warp, then smooth
+            model = resample_smooth(_warp(c * self.dense(sol) @ Q.T + t, M, h, c0), self.cl.s.size,
+                                    self.cl.smooth_window)
+        # the fitted points lie away from the midline's steps (_fit_mask): the nearest 3 vertices suffice
+        _, si, fr = _nearest_on_polyline(self.img, model, candidates=3)
         nxt = (si + 1) % model.shape[0]
         seg = model[nxt] - model[si]
         near = model[si] + fr[:, None] * seg
         nrm = np.column_stack([-seg[:, 1], seg[:, 0]]) / np.maximum(np.hypot(*seg.T), 1e-300)[:, None]
         out = {"midline": np.sum((self.img - near) * nrm, axis=1) * self.lpx}
         if self.tau_fixed is None:
-            out["thickness"] = self.thick_px - tau * c * self.lpx
+            out["thickness"] = self.thick_px - tau * c * self.lpx * _across(self.thick_xy, self.thick_n, M, h, c0)
         if self.has_tail:
             root, e = _tail_frame(sol)
             root, e = c * Q @ root + t, Q @ e
             n = np.array([-e[1], e[0]])
-            rel = self.tail - root
+            rel = _unwarp(self.tail, M, h, c0) - root
             a, b = rel @ e, rel @ n
-            dx, dy = a - ell * c, np.abs(b) - 0.5 * tau * c
+            dx = a - ell * c - self.end_px / self.lpx
+            # the tail's sides at the single layer's traced half thickness: they place the tail, and leave
+            # tau to the thickness (a thin strip's traced sides lie outside its faces by what the blur's
+            # shape makes them, which would otherwise pass into tau)
+            dy = np.abs(b) - 0.5 * self.cl.thickness_px / self.lpx
             sdf = np.hypot(np.maximum(dx, 0), np.maximum(dy, 0)) + np.minimum(np.maximum(dx, dy), 0)
             out["tail"] = sdf * self.lpx
         return out
@@ -185,7 +251,227 @@ class _Problem:
         if self.has_tail:
             lo.append(0.0)
             hi.append(OVERHANG_MAX)
-        return np.r_[lo, -np.inf, -np.inf, -np.inf, -np.inf], np.r_[hi, np.inf, np.inf, np.inf, np.inf]
+        clo, chi = self.camera.bounds()
+        return np.r_[lo, -np.inf, -np.inf, -np.inf, -np.inf, clo], np.r_[hi, np.inf, np.inf, np.inf, np.inf, chi]
+
+    def scales(self) -> np.ndarray:
+        """Typical sizes of the parameters (least squares' x_scale)."""
+        return np.r_[[0.01] + ([0.001] if self.tau_fixed is None else []) + ([0.01] if self.has_tail else []),
+                     1e-3, 1e-3, 1e-3, 1e-3, self.camera.scales()]
+
+    def steps(self) -> np.ndarray:
+        """Central-difference steps of the Jacobian."""
+        return np.r_[[1e-4] + ([1e-5] if self.tau_fixed is None else []) + ([1e-4] if self.has_tail else []),
+                     1e-5, 1e-5, 1e-5, 1e-5, self.camera.steps()]
+
+
+def _warp(y: np.ndarray, M: np.ndarray, h: np.ndarray, c0: np.ndarray) -> np.ndarray:
+    """The plane's homography ``c0 + M u / (1 + h.u)``, ``u = y - c0`` (the identity for M = I, h = 0)."""
+    u = y - c0
+    return c0 + (u @ M.T) / (1.0 + u @ h)[:, None]
+
+
+def _unwarp(x: np.ndarray, M: np.ndarray, h: np.ndarray, c0: np.ndarray) -> np.ndarray:
+    """The inverse of :func:`_warp`: ``u = (M - v h^T)^-1 v``, ``v = x - c0``."""
+    v = x - c0
+    A = M[None, :, :] - v[:, :, None] * h[None, None, :]
+    return c0 + np.linalg.solve(A, v[:, :, None])[:, :, 0]
+
+
+def _across(x: np.ndarray, n: np.ndarray, M: np.ndarray, h: np.ndarray, c0: np.ndarray) -> np.ndarray:
+    """How much the homography widens a band whose image normal at ``x`` is ``n``: ``|J^T n|``.
+
+    J is the homography's Jacobian, taken at the image point (its
+    variation over a strip's width is of second order).
+    """
+    u = _unwarp(x, M, h, c0) - c0
+    den = 1.0 + u @ h
+    Mu = u @ M.T
+    # J = M / den - (M u) h^T / den^2 ;  J^T n = M^T n / den - h (Mu . n) / den^2
+    jt = (n @ M) / den[:, None] - h[None, :] * (np.sum(Mu * n, axis=1) / den**2)[:, None]
+    return np.hypot(*jt.T)
+
+
+class Camera:
+    """How the table's plane is seen: square on, or tilted (a planar homography).
+
+    ``"none"``: the camera looks square onto the table (no parameters).
+    ``"general"``: any homography near the identity beyond the similarity the
+    fit places the model with: ``M = I + [[e1, e2], [e2, -e1]]`` (a stretch
+    along one direction, the affine part of a tilt, about cos(theta)) and
+    ``h = (g1, g2)`` (the keystone, about sin(theta) / f), about the
+    photograph's centreline's centroid; four parameters.
+    ``"focal"``: a pinhole camera of focal length ``focal_px`` (pixels) with
+    its principal point at the photograph's centre, the table's normal tilted
+    by the angle ``|theta|`` towards the direction of ``theta = (theta_x,
+    theta_y)`` (the near side; x right, y up); two parameters.
+    ``"fixed"``: a known homography ``(M, h, c0)``, no parameters.
+    """
+
+    def __init__(self, mode: str = "none", focal_px: float | None = None, fixed: tuple | None = None):
+        if mode not in ("none", "general", "focal", "fixed"):
+            raise ValueError(f"camera mode must be none, general, focal or fixed, got {mode!r}")
+        if mode == "focal" and not (focal_px is not None and math.isfinite(focal_px) and focal_px > 0):
+            raise ValueError(f"a focal camera needs a positive focal length in pixels, got {focal_px!r}")
+        self.mode, self.focal_px, self.fixed = mode, focal_px, fixed
+        self.names = {"none": (), "fixed": (), "general": ("e1", "e2", "g1", "g2"),
+                      "focal": ("tilt_x", "tilt_y")}[mode]
+        self.size = len(self.names)
+        self.centre = np.zeros(2)
+        self.lpx = 1.0
+
+    def attach(self, cl: Centreline) -> None:
+        """Take the centre (and the units) from the photograph's centreline."""
+        self.lpx = float(cl.length_px)
+        if self.mode == "focal":
+            rows, cols = cl.image_shape
+            # the centreline's x is its pixel column over the length (negated in a mirror image)
+            sign = -1.0 if np.mean(cl.points_px[:, 0]) < 0 else 1.0
+            self.centre = np.array([sign * 0.5 * (cols - 1), 0.5 * (rows - 1)]) / self.lpx
+        else:
+            self.centre = np.array([float(np.mean(cl.x)), float(np.mean(cl.y))])
+
+    def map(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(M, h, c0)`` of the homography for parameters ``q``."""
+        if self.mode == "general":
+            e1, e2, g1, g2 = q
+            return np.array([[1.0 + e1, e2], [e2, 1.0 - e1]]), np.array([g1, g2]), self.centre
+        if self.mode == "focal":
+            return tilt_homography(q, self.focal_px / self.lpx, self.centre)
+        if self.mode == "fixed" and self.fixed is not None:
+            return self.fixed
+        return np.eye(2), np.zeros(2), self.centre
+
+    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        if self.mode == "general":
+            return np.r_[-0.2, -0.2, -np.inf, -np.inf], np.r_[0.2, 0.2, np.inf, np.inf]
+        if self.mode == "focal":
+            return np.full(2, -0.7), np.full(2, 0.7)
+        return np.empty(0), np.empty(0)
+
+    def scales(self) -> np.ndarray:
+        return np.full(self.size, 1e-3 if self.mode == "general" else 1e-2)
+
+    def steps(self) -> np.ndarray:
+        return np.full(self.size, 1e-5 if self.mode == "general" else 1e-4)
+
+    def tilt(self, q: np.ndarray) -> tuple[float, float]:
+        """Tilt angle and the direction of the near side, degrees (focal camera); NaN otherwise."""
+        if self.mode != "focal":
+            return math.nan, math.nan
+        return math.degrees(math.hypot(*q)), math.degrees(math.atan2(q[1], q[0]))
+
+
+def tilt_homography(theta: np.ndarray, focal: float, centre: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(M, h, c0)`` of a pinhole camera looking at a plane whose normal is tilted by ``theta``.
+
+    A point ``u`` of the plane (from the foot of the principal ray, in the
+    units of ``focal``) is seen at ``(u + (cos t - 1)(u.n) n) / (1 - sin t (u.n) / focal)``
+    (``t = |theta|``, ``n = theta / t``; the side ``u.n > 0`` is nearer the
+    camera, so larger), with the plane's scale absorbed in the similarity.
+
+    Parameters
+    ----------
+    theta : array of 2 floats
+        The tilt vector, radians.
+    focal : float
+        Focal length in the units of the plane's coordinates.
+    centre : ndarray, shape (2,)
+        The principal point in those units.
+
+    Returns
+    -------
+    M, h, c0 : ndarray
+    """
+    th = np.asarray(theta, float)
+    t = float(math.hypot(*th))
+    sinc = math.sin(t) / t if t > 1e-12 else 1.0
+    vers = (1.0 - math.cos(t)) / t**2 if t > 1e-8 else 0.5
+    M = np.eye(2) - vers * np.outer(th, th)
+    h = -sinc * th / focal
+    return M, h, np.asarray(centre, float)
+
+
+def _layered(cl: Centreline) -> np.ndarray:
+    """Points one or two layers thick: each layer's traced thickness within THICKNESS_TOLERANCE single
+    thicknesses of its own median (not where the overhang D lies on B or a wedge between them opens).
+
+    Each layer against its own median: on a thin strip the traced faces of both layers are widened by
+    the same blur, so the overlap is traced less than twice as thick as the single layer.
+    """
+    from scipy import ndimage
+
+    t_true = cl.thickness_px
+    if getattr(cl, "width_resolved", False) and math.isfinite(cl.width_px):
+        t_true = cl.width_px
+    thick = cl.thickness * cl.length_px
+    # smoothed over the centreline's own window: a wedge opening moves the smoothed midline as far
+    win = max(3, int(cl.smooth_window) | 1)
+    sm = ndimage.median_filter(thick, size=win, mode="wrap")
+    bad = np.zeros(thick.size, dtype=bool)
+    for k in (1, 2):
+        m = cl.layers == k
+        if m.any():
+            dev = sm[m] - np.median(sm[m])
+            spread = 1.4826 * float(np.median(np.abs(dev)))
+            bad[m] = np.abs(dev) > max(THICKNESS_TOLERANCE * t_true, 3.0 * spread)
+    # and the points the smoothing window reaches from there
+    reach = win // 2 + int(round(t_true / cl.step))
+    return ~ndimage.binary_dilation(bad, iterations=max(reach, 1)) if bad.any() else ~bad
+
+
+def tail_limit_px(cl: Centreline) -> float:
+    """How far (px) from the inner boundary the outline must lie to be read as the tail (:func:`_tail_points`)."""
+    limit = TAIL_DISTANCE * cl.thickness_px
+    if np.any(cl.layers == 2):
+        # and beyond the thickest overlap seen (a tilted camera magnifies its near side, where the
+        # overlap may be traced thicker than 2.2 median single thicknesses)
+        limit = max(limit, 1.1 * float(np.percentile(cl.thickness[cl.layers == 2], 95)) * cl.length_px)
+    return float(limit)
+
+
+def shortest_overhang(sol: LoopSolution, L_px: float, limit_px: float, side_px: float, run_px: float) -> float:
+    """The shortest overhang D (units of L) that the reader would see on a photograph of ``sol``.
+
+    D continues C from s = 1 along its tangent; its outer face lifts off the
+    ring as B curves away under it. The reader sees a tail where the traced
+    outline (the outer face, ``side_px`` outside it) lies more than
+    ``limit_px`` from the inner boundary, over at least ``run_px`` of outline
+    (:func:`_tail_points`): so a tail is seen once it reaches ``run_px``
+    beyond the first point of its outer face that is that far out. This
+    depends on the loop (how fast B falls away), on the thickness in pixels
+    and, through ``side_px`` and the traced thickness in ``limit_px``, on the blur.
+
+    Parameters
+    ----------
+    sol : LoopSolution
+        The fitted loop.
+    L_px : float
+        L in pixels.
+    limit_px, side_px, run_px : float
+        As above (px).
+
+    Returns
+    -------
+    float
+        The shortest visible overhang in units of L (:data:`OVERHANG_MAX` if none up to it is seen).
+    """
+    tau = float(sol.tau)
+    th = float(sol.C.theta[-1])
+    e = np.array([math.sin(th), math.cos(th)])
+    d1 = np.array([math.cos(th), -math.sin(th)])
+    A, B = sol.A, sol.B
+    inner = np.vstack([np.column_stack([A.x + 0.5 * tau * np.cos(A.theta), A.y - 0.5 * tau * np.sin(A.theta)]),
+                       np.column_stack([B.x + 0.5 * tau * np.cos(B.theta), B.y - 0.5 * tau * np.sin(B.theta)])])
+    a = np.linspace(0.0, OVERHANG_MAX, 4001)
+    face = np.array([sol.C.x[-1], sol.C.y[-1]])[None, :] + a[:, None] * e - 0.5 * tau * d1
+    from scipy.spatial import cKDTree
+
+    dist = cKDTree(inner).query(face)[0] * L_px + side_px
+    far = np.flatnonzero(dist > limit_px)
+    if far.size == 0:
+        return float(OVERHANG_MAX)
+    return float(min(a[far[0]] + run_px / L_px, OVERHANG_MAX))
 
 
 def _tail_points(cl: Centreline) -> np.ndarray:
@@ -203,7 +489,7 @@ def _tail_points(cl: Centreline) -> np.ndarray:
 
     outer = cl.outer_px
     d, _ = cKDTree(cl.inner_px).query(outer)
-    far = d > TAIL_DISTANCE * cl.thickness_px
+    far = d > tail_limit_px(cl)
     if not far.any():
         return np.empty((0, 2))
     start, length = max(_runs(far), key=lambda r: r[1])
@@ -215,21 +501,31 @@ def _tail_points(cl: Centreline) -> np.ndarray:
     return np.column_stack([pts[:, 0], (rows - 1) - pts[:, 1]]) / cl.length_px
 
 
-def _solve(prob: _Problem, p0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def _solve(prob: _Problem, p0: np.ndarray, free: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Least squares from ``p0``; only the parameters where ``free`` is true move (all by default)."""
     lo, hi = prob.bounds(0.0)
     p0 = np.clip(p0, lo + 1e-9, hi - 1e-9)
-    x_scale = np.r_[[0.01] + ([0.001] if prob.tau_fixed is None else []) + ([0.01] if prob.has_tail else []),
-                    1e-3, 1e-3, 1e-3, 1e-3]
-    sol = least_squares(prob.residual, p0, bounds=(lo, hi), x_scale=x_scale, diff_step=1e-6,
+    x_scale = prob.scales()
+    if free is None:
+        free = np.ones(p0.size, dtype=bool)
+    base = p0.copy()
+
+    def residual(q):
+        full = base.copy()
+        full[free] = q
+        return prob.residual(full)
+
+    sol = least_squares(residual, p0[free], bounds=(lo[free], hi[free]), x_scale=x_scale[free], diff_step=1e-6,
                         xtol=1e-10, ftol=1e-10, gtol=1e-10, max_nfev=200)
-    return sol.x, sol.fun
+    out = base.copy()
+    out[free] = sol.x
+    return out, sol.fun
 
 
 def _jacobian(prob: _Problem, p: np.ndarray) -> np.ndarray:
     """Central differences of the weighted residuals (steps well above the solver's tolerance)."""
     lo, hi = prob.bounds(0.0)
-    steps = np.r_[[1e-4] + ([1e-5] if prob.tau_fixed is None else []) + ([1e-4] if prob.has_tail else []),
-                  1e-5, 1e-5, 1e-5, 1e-5]
+    steps = prob.steps()
     cols = []
     for j, h in enumerate(steps):
         a, b = p.copy(), p.copy()
@@ -273,17 +569,31 @@ def _covariance(prob: _Problem, J: np.ndarray, r: np.ndarray, bandwidth: float, 
             gl = g[:-lag].T @ g[lag:]
             om += (1.0 - lag / b) * (gl + gl.T)
         omega += om
-        e2 = e_sys[k] ** 2 * prob.weights[k]
+        e_k = e_sys[k]
+        if k == "tail" and systematic is None:
+            # the traced tip's offset on a thin, blurred strip (end_px) comes from the Gaussian blur of
+            # the width's model; the blur's true shape moves it by up to about half
+            e_k = math.hypot(e_k, 0.5 * abs(prob.end_px))
+        e2 = e_k ** 2 * prob.weights[k]
         step = v if k == "tail" else run  # the tail's outline errs as one (its tip, its sides)
         for a in range(0, v, step):
             col = Jk[a:a + step].sum(axis=0)
             omega += e2 * np.outer(col, col)
+        if k == "thickness" and prob.width_common_px > 0:
+            # the profile's width is the area over the contrast A_1: A_1's error is common to every point
+            col = Jk.sum(axis=0)
+            omega += prob.width_common_px ** 2 * prob.weights[k] * np.outer(col, col)
     return Hi @ omega @ Hi
 
 
 def _local_fit(prob: _Problem, p0: np.ndarray, passes: int = 2) -> tuple[np.ndarray, dict]:
     """Two passes: unit weights, then weights from the measured noise of each block (``passes=1``: the first only)."""
     prob.weights = {k: 1.0 for k in prob.weights}
+    if prob.camera.size:
+        # a tilted camera: first the placement and the camera, the loop held at the photograph's own
+        # estimates (a strong keystone fitted by delta alone leads to another minimum), then all
+        pose = np.arange(p0.size) >= prob.physical
+        p0, _ = _solve(prob, p0, pose)
     p, _ = _solve(prob, p0)
     noise, corr = _measure_noise(prob, p)
     if passes < 2:
