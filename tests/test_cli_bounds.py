@@ -126,7 +126,7 @@ def test_fold_curve_csv(tmp_path):
     a = np.array
     fold = types.SimpleNamespace(delta=a([0.47, 0.48]), tau=a([0.021, 0.03]), gamma=a([900.0, 950.0]), s1=a([0.4, 0.41]),
                                  s2=a([0.5, 0.51]), H_C=a([1.0, 2.0]), beyond_cap=a([False, True]),
-                                 residual=a([1e-12, 2e-12]), intervals=a([12, 24]), mesh=Mesh(), end="a cusp")
+                                 residual=a([1e-12, 2e-12]), intervals=a([12, 24]), mesh=Mesh(), end="a cusp", start=0)
     _write_fold_csv(fold, tmp_path / "f.csv")
     rows = list(csv.DictReader(line for line in (tmp_path / "f.csv").open() if not line.startswith("#")))
     assert [float(r["delta"]) for r in rows] == [0.47, 0.48] and rows[1]["beyond_cap"] == "True"

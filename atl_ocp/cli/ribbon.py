@@ -122,15 +122,16 @@ def run_ribbon_curve(args: argparse.Namespace, mesh, default_tau: list) -> int:
     # the Sadowsky family as computed ends at delta = 0.2374 (a sliding arc on |t| > |k| begins there)
     default_max = SADOWSKY_DELTA_MAX if 0.0 in widths else 0.45
     delta_max = default_max if args.delta_max is None else args.delta_max
-    if not 0.0 < args.delta_min < delta_max < 0.5:
-        raise ValueError(f"need 0 < --delta-min < --delta-max < 0.5, got {args.delta_min:g}, {delta_max:g}")
+    delta_min = 0.001 if args.delta_min is None else args.delta_min
+    if not 0.0 < delta_min < delta_max < 0.5:
+        raise ValueError(f"need 0 < --delta-min < --delta-max < 0.5, got {delta_min:g}, {delta_max:g}")
     check_output_path(args.out)
     check_output_path(args.plot, figure=True)
     from .common import mesh_from_args
 
     mesh = mesh_from_args(args, auto=True)  # none given: the ribbon's own default mesh
     widths = [0.0] if args.width is None else args.width
-    deltas = np.linspace(args.delta_min, delta_max, args.points)
+    deltas = np.linspace(delta_min, delta_max, args.points)
     curves = {w: ribbon_curve(deltas, args.half_twists, w, mesh=mesh) for w in widths}
     rows = [",".join(RIBBON_CSV_KEYS)]
     for sols in curves.values():
@@ -139,7 +140,7 @@ def run_ribbon_curve(args: argparse.Namespace, mesh, default_tau: list) -> int:
             rows.append(",".join("" if d[k] is None else (repr(d[k]) if isinstance(d[k], float) else str(d[k]))
                                  for k in RIBBON_CSV_KEYS))
     atomic_write_text(args.out, "\n".join(rows) + "\n")
-    planar = trace_limit_curve(0.0, delta_min=args.delta_min, delta_max=delta_max, points=args.points, mesh=mesh,
+    planar = trace_limit_curve(0.0, delta_min=delta_min, delta_max=delta_max, points=args.points, mesh=mesh,
                                criterion=args.criterion[0])
     from atl_ocp.plotting.twisted import plot_twisted_curves
 

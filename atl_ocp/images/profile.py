@@ -65,7 +65,8 @@ import numpy as np
 from scipy import ndimage
 from scipy.special import ndtr
 
-__all__ = ["WidthProfile", "measure_width", "profile_areas", "traced_offsets", "WIDTH_RESOLVED", "bar_profile"]
+__all__ = ["WidthProfile", "measure_width", "profile_areas", "traced_offsets", "WIDTH_RESOLVED", "bar_profile",
+           "evenly_lit", "blur_from_sigma", "profile_tube", "profile_width"]
 
 #: Largest relative standard error of the width for it to count as resolved (then within 10 % at 2 sigma).
 WIDTH_RESOLVED = 0.05
@@ -396,3 +397,55 @@ def measure_width(
     return WidthProfile(width_px=w_area, width_std_px=w_std, blur_px=float(s), contrast=float(A1),
                         contrast_double=float(A2), widths_px=np.where(clear, widths, np.nan),
                         centre_offset_px=float(o1), resolved=resolved, reason=reason)
+
+
+def evenly_lit(grey, sigma, obj, filled, hole, f):
+    """The grey levels divided by the table's light, normalised (table 0, strip 1): for the strip's profile.
+
+    Light multiplies: the strip's contrast under a lamp to one side is larger where the table is
+    brighter. Its width is its profile's area over its contrast, so the profile is read on the
+    picture divided by the table's light (:func:`~atl_ocp.images.segment._background`, fitted to
+    the table), whichever version separated the loop. ``f`` itself where that light is not positive.
+    """
+    g = ndimage.gaussian_filter(grey, sigma) if sigma > 0 else grey
+    from atl_ocp.images.segment import _background  # local: segment imports nothing of this module
+
+    light = _background(g)
+    if not light.min() > 0.05 * max(float(np.abs(light).max()), 1e-12):
+        return f
+    h = g / light
+    table = ~ndimage.binary_dilation(filled, iterations=3) | (hole & ~ndimage.binary_dilation(~hole, iterations=3))
+    if not table.any() or not obj.any():
+        return f
+    lo, hi = float(np.median(h[table])), float(np.median(h[obj]))
+    if abs(hi - lo) < 1e-9:
+        return f
+    return (h - lo) / (hi - lo)
+
+
+def blur_from_sigma(sigma: float) -> float:
+    return float(np.hypot(max(sigma, 0.5), 1.0))
+
+
+def profile_tube(f, corner, pts, thick, strip, sigma):
+
+    return profile_areas(f, corner, pts, thick, strip, blur_guess=blur_from_sigma(sigma))
+
+
+def profile_width(tube, double, thick, step, t_single, sigma):
+    """The strip's width from its profile (:func:`atl_ocp.images.profile.measure_width`), points kept away
+    from the changes of layer and from the tail (thickness far from its layer's)."""
+
+    n = double.size
+    change = np.flatnonzero(double != np.roll(double, 1))
+    keep = np.ones(n, dtype=bool)
+    margin = int(np.ceil((1.5 * t_single + tube.reach + 2.0) / step))
+    for c in change:
+        keep[(c + np.arange(-margin, margin + 1)) % n] = False
+    # the tail and wedges: a thickness far from its layer's own median (on a thin strip the traced double
+    # layer is less than twice the traced single one: the faces of both are widened by the same blur)
+    for cls in (False, True):
+        m = double == cls
+        if m.any():
+            keep[m] &= np.abs(thick[m] / np.median(thick[m]) - 1.0) < 0.25
+    return measure_width(tube, double, keep, blur_guess=blur_from_sigma(sigma))

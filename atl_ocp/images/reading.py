@@ -94,6 +94,7 @@ from atl_ocp.images.compare import (  # noqa: F401
     visible_midline,
 )
 from atl_ocp.images.curvature import discrete_curvature, moving_average  # noqa: F401
+from atl_ocp.images.profile import evenly_lit, profile_tube, profile_width
 from atl_ocp.images.segment import (  # noqa: F401
     ImageError,
     _background,
@@ -375,7 +376,7 @@ def extract_centreline(
     name = str(image) if isinstance(image, (str, os.PathLike)) else "array"
     grey = load_image(image)
     f, obj, filled, hole = _segment(grey, float(sigma), name)
-    lit = _evenly_lit(grey, float(sigma), obj, filled, hole, f)
+    lit = evenly_lit(grey, float(sigma), obj, filled, hole, f)
 
     # Work in the object's bounding box (with a margin) and split the strip by which side is
     # nearer: the hole or the background.
@@ -414,7 +415,7 @@ def extract_centreline(
     double = thick_med > 1.5 * t_single
     # ... or better from the area under the grey levels' profile across the strip, which the blur keeps:
     # exactly twice on the overlap, where the traced faces of a thin strip are less than twice as far apart
-    tube = _profile_tube(lit, corner, pts, thick, filled & ~hole, sigma)
+    tube = profile_tube(lit, corner, pts, thick, filled & ~hole, sigma)
     traced_ratio = float(np.median(thick[double]) / np.median(thick[~double])) if double.any() and (~double).any() else 0.0
     # (a double layer of a few points is noise on a thin strip, not an overlap: the area decides then too)
     if not 1.8 <= traced_ratio <= 2.25 or double.mean() < 0.03:
@@ -429,7 +430,7 @@ def extract_centreline(
     if (~double).any():
         t_single = float(np.median(thick[~double]))
 
-    width = _profile_width(tube, double, thick, step, t_single, sigma)
+    width = profile_width(tube, double, thick, step, t_single, sigma)
 
     ring_px = n * step
     sw = _odd(max(t_single, ring_px / 60) / step, 3) if smooth_window is None else int(smooth_window)
@@ -488,38 +489,6 @@ def extract_centreline(
     )
 
 
-def _evenly_lit(grey, sigma, obj, filled, hole, f):
-    """The grey levels divided by the table's light, normalised (table 0, strip 1): for the strip's profile.
-
-    Light multiplies: the strip's contrast under a lamp to one side is larger where the table is
-    brighter. Its width is its profile's area over its contrast, so the profile is read on the
-    picture divided by the table's light (:func:`~atl_ocp.images.segment._background`, fitted to
-    the table), whichever version separated the loop. ``f`` itself where that light is not positive.
-    """
-    g = ndimage.gaussian_filter(grey, sigma) if sigma > 0 else grey
-    light = _background(g)
-    if not light.min() > 0.05 * max(float(np.abs(light).max()), 1e-12):
-        return f
-    h = g / light
-    table = ~ndimage.binary_dilation(filled, iterations=3) | (hole & ~ndimage.binary_dilation(~hole, iterations=3))
-    if not table.any() or not obj.any():
-        return f
-    lo, hi = float(np.median(h[table])), float(np.median(h[obj]))
-    if abs(hi - lo) < 1e-9:
-        return f
-    return (h - lo) / (hi - lo)
-
-
-def _blur_guess(sigma: float) -> float:
-    return float(np.hypot(max(sigma, 0.5), 1.0))
-
-
-def _profile_tube(f, corner, pts, thick, strip, sigma):
-    from atl_ocp.images.profile import profile_areas
-
-    return profile_areas(f, corner, pts, thick, strip, blur_guess=_blur_guess(sigma))
-
-
 def _layers_by_area(per_length, clear, ratio, step, t_single):
     """Double layer where the profile's area is about twice the single layer's; None if it does not split so.
 
@@ -536,26 +505,6 @@ def _layers_by_area(per_length, clear, ratio, step, t_single):
     r = np.where(clear & np.isfinite(per_length), per_length / level, ratio)
     r = ndimage.median_filter(r, size=max(5, int(2 * t_single / step) | 1), mode="wrap")
     return r > 1.5
-
-
-def _profile_width(tube, double, thick, step, t_single, sigma):
-    """The strip's width from its profile (:func:`atl_ocp.images.profile.measure_width`), points kept away
-    from the changes of layer and from the tail (thickness far from its layer's)."""
-    from atl_ocp.images.profile import measure_width
-
-    n = double.size
-    change = np.flatnonzero(double != np.roll(double, 1))
-    keep = np.ones(n, dtype=bool)
-    margin = int(np.ceil((1.5 * t_single + tube.reach + 2.0) / step))
-    for c in change:
-        keep[(c + np.arange(-margin, margin + 1)) % n] = False
-    # the tail and wedges: a thickness far from its layer's own median (on a thin strip the traced double
-    # layer is less than twice the traced single one: the faces of both are widened by the same blur)
-    for cls in (False, True):
-        m = double == cls
-        if m.any():
-            keep[m] &= np.abs(thick[m] / np.median(thick[m]) - 1.0) < 0.25
-    return measure_width(tube, double, keep, blur_guess=_blur_guess(sigma))
 
 
 def _odd(x: float, minimum: int) -> int:

@@ -94,7 +94,7 @@ class Rendered:
         (see :meth:`to_pixels`).
     tilt : tuple or None
         ``(M, h, c0)`` of the tilted camera's homography applied to ``p``
-        (pixels, y up; :func:`~atl_ocp.images.residuals.tilt_homography`), or
+        (pixels, y up; :func:`~atl_ocp.images.camera.tilt_homography`), or
         None for a camera square onto the table.
     """
 
@@ -125,7 +125,7 @@ class Rendered:
         """
         p = np.asarray(points, dtype=float) @ self.matrix.T + self.offset
         if self.tilt is not None:
-            from atl_ocp.images.residuals import _warp
+            from atl_ocp.images.camera import warp as _warp
 
             p = _warp(p, *self.tilt)
         return np.column_stack([p[:, 0], (self.image.shape[0] - 1) - p[:, 1]])
@@ -368,7 +368,7 @@ def render_loop(
         Tilt of the table's plane in degrees, in [0, 60): a pinhole camera of
         focal length ``focal_px`` whose principal point is the frame's centre
         sees the loop placed as above through the homography of
-        :func:`~atl_ocp.images.residuals.tilt_homography` (the near side
+        :func:`~atl_ocp.images.camera.tilt_homography` (the near side
         larger, the far side smaller; the loop foreshortened by about cos(tilt)
         across the tilt's axis). A frame of automatic size grows about its
         centre to hold the tilted loop.
@@ -433,7 +433,7 @@ def render_loop(
     shape = place.fit(np.vstack(bands), margin, position, shape)
     homography = None
     if tilt > 0:
-        from atl_ocp.images.residuals import _warp, tilt_homography
+        from atl_ocp.images.camera import tilt_homography, warp as _warp
 
         rows, cols = shape
         f_px = 1.2 * max(rows, cols) if focal_px is None else float(focal_px)
@@ -460,7 +460,7 @@ def render_loop(
     def to_px(points: np.ndarray) -> np.ndarray:
         if homography is None:
             return place(points)
-        from atl_ocp.images.residuals import _warp
+        from atl_ocp.images.camera import warp as _warp
 
         p = _warp(points @ place.M.T + place.offset, *homography)
         return np.column_stack([p[:, 0], (place.rows - 1) - p[:, 1]])

@@ -34,7 +34,7 @@ from atl_ocp.ocp.arclength import Arclength, FamilySystem, scaled_weights, with_
 from atl_ocp.ocp.branch import Branch, BranchFold, FollowError, Point, Points as _Points
 from atl_ocp.ocp.corrector import Corrected, correct_point
 from atl_ocp.ocp.newton import NewtonOptions
-from atl_ocp.ocp.predictor import Predictor
+from atl_ocp.ocp.predictor import HISTORY, Predictor
 from atl_ocp.ocp.solve import Solved
 from atl_ocp.ocp.tolerance import Tolerance
 from atl_ocp.ocp.transcription import Transcription
@@ -74,9 +74,15 @@ class ContinuationOptions:
         the tangent (:meth:`~atl_ocp.ocp.predictor.Predictor.predict_at`);
         ``"lagrange"``, the same polynomials through the points' values alone,
         no tangent (:meth:`~atl_ocp.ocp.predictor.Predictor.extrapolate`), for
-        a family whose Jacobian is nearly singular at its start; ``"last"``,
+        a family whose Jacobian is nearly singular at its start; ``"secant"``,
+        the same of degree one (a homotopy over decades of a stiffness,
+        where higher degrees overshoot); ``"last"``,
         the last point itself (a homotopy from a guess whose history says
         nothing of the path).
+    log_predictor : bool
+        The value predictors (``"lagrange"``, ``"secant"``) extrapolate in the
+        logarithm of the parameter (a positive stiffness ratio followed over
+        decades); the steps stay in the parameter itself.
     accept_stalled : bool
         Accept Newton's iterate when it stopped above its own stopping
         tolerance but within ``tolerance.constraints`` (on fine meshes the
@@ -113,7 +119,7 @@ class ContinuationOptions:
     slow_iterations: int = 6
     ipopt_fallback: bool = True
     corrector: Literal["newton", "newton-lu", "ipopt"] = "newton"
-    predictor: Literal["hermite", "lagrange", "last"] = "hermite"
+    predictor: Literal["hermite", "lagrange", "secant", "last"] = "hermite"
     end_margin: float = 1e-4
     arclength_step: float = 0.05
     arclength_max_step: float = 0.5
@@ -122,11 +128,12 @@ class ContinuationOptions:
     arclength_iterations: int = 8
     jump_guard: float | None = None
     accept_stalled: bool = False
+    log_predictor: bool = False
     newton: NewtonOptions = field(default_factory=NewtonOptions)
 
     def __post_init__(self) -> None:
-        if self.predictor not in ("hermite", "lagrange", "last"):
-            raise ValueError(f"predictor must be 'hermite', 'lagrange' or 'last', got {self.predictor!r}")
+        if self.predictor not in ("hermite", "lagrange", "secant", "last"):
+            raise ValueError(f"predictor must be 'hermite', 'lagrange', 'secant' or 'last', got {self.predictor!r}")
         if self.corrector not in ("newton", "newton-lu", "ipopt"):
             raise ValueError(f"corrector must be 'newton', 'newton-lu' or 'ipopt', got {self.corrector!r}")
         if not (0 < self.min_step <= self.initial_step <= self.max_step):
@@ -134,6 +141,8 @@ class ContinuationOptions:
         if not (0 < self.arclength_min_step <= self.arclength_step <= self.arclength_max_step):
             raise ValueError("arclength steps must satisfy 0 < arclength_min_step <= arclength_step <= "
                              "arclength_max_step")
+        if self.log_predictor and self.predictor not in ("lagrange", "secant"):
+            raise ValueError("log_predictor needs the 'lagrange' or 'secant' predictor")
         if not (self.grow >= 1.0 and self.arclength_grow >= 1.0):
             raise ValueError("grow and arclength_grow must be at least 1")
 
@@ -243,8 +252,10 @@ class _Natural:
         self.last_failure = ""
         if self.opts.predictor == "last":
             guess, self.pred.tangent_free = self.w, True
-        elif self.opts.predictor == "lagrange":
-            guess = self.pred.extrapolate(self.value, self.w, nxt)
+        elif self.opts.predictor in ("lagrange", "secant"):
+            x = math.log if self.opts.log_predictor else float
+            guess = self.pred.extrapolate(x(self.value), self.w, x(nxt),
+                                          1 if self.opts.predictor == "secant" else HISTORY - 1)
         else:
             guess = self.pred.predict_at(self.value, self.w, self.dw, nxt, self.tangent)
         c = correct_point(self.tr, self.nc, guess, self.w, pn, self.tol, self.opts,
@@ -262,7 +273,7 @@ class _Natural:
     def advance(self) -> str:
         nxt, w, dw, cert, corr, status = self.new
         self.value, self.w, self.dw, self.cert, self.corr, self.status = nxt, w, dw, cert, corr, status
-        self.pred.push(nxt, w, dw)
+        self.pred.push(math.log(nxt) if self.opts.log_predictor else nxt, w, dw)
         return ""
 
     def exhausted(self, h: float) -> str:

@@ -85,19 +85,20 @@ class Predictor:
             out = self._weights[key] = make()
         return out
 
-    def extrapolate(self, value0: float, w0: np.ndarray, value: float) -> np.ndarray:
+    def extrapolate(self, value0: float, w0: np.ndarray, value: float, degree: int = HISTORY - 1) -> np.ndarray:
         """Predictor at ``value`` from the last points' values alone (no tangents): Lagrange extrapolation.
 
-        The polynomial through as many of the last points as keep the
-        extrapolation weights usable (:func:`lagrange_checked`), down to the
-        secant through two; the last point itself when it is the only one.
+        The polynomial through as many of the last points (at most
+        ``degree + 1``) as keep the extrapolation weights usable
+        (:func:`lagrange_checked`), down to the secant through two; the last
+        point itself when it is the only one.
         For families whose tangent is not to be trusted (near a singular
         Jacobian, as at a symmetry).
         """
         if not self.pd or self.pd[-1] != value0:
             self.push(value0, w0, None, reset=True)
         self.tangent_free = True
-        for m in range(len(self.pd), 1, -1):
+        for m in range(min(len(self.pd), degree + 1), 1, -1):
             nodes = self.pd[-m:]
             c, ok = lagrange_checked(nodes, value)
             if ok:

@@ -208,8 +208,8 @@ def leg(parameter: str, a: float, b: float, steps: int, *, log: bool = False, gr
     """The leg from ``parameter = a`` to ``b`` of the twisted loops' paths.
 
     ``steps`` sets the first step (``1/steps`` of the way); ``log`` steps
-    through ``steps`` geometrically spaced values (a stiffness ratio over
-    decades); ``grow=False`` never lets a step exceed ``1/steps`` of the way
+    geometrically in the parameter (a stiffness ratio over decades), each
+    step's fraction of the way 1.5 times the last; ``grow=False`` never lets a step exceed ``1/steps`` of the way
     (a long Newton jump can land on another branch of equilibria). Newton
     with SciPy's sparse LU, no IPOPT, predictors from the points' values
     (at ``beta = 1`` the isotropic rod's Jacobian is nearly singular, and a
@@ -217,7 +217,14 @@ def leg(parameter: str, a: float, b: float, steps: int, *, log: bool = False, gr
     """
     span = abs(b - a)
     if log:
-        targets = [float(v) for v in np.geomspace(a, b, steps + 1)[1:]]
+        # geometric in the parameter, the fraction of the way growing 1.5-fold from 1/steps (with grow) as a
+        # stiffness homotopy over decades takes it; each target reached from the last
+        fractions, f, h = [], 0.0, 1.0 / steps
+        while f < 1.0 - 1e-12:
+            f = min(1.0, f + h)
+            fractions.append(f)
+            h = h * 1.5 if grow else h
+        targets = [float(a * (b / a) ** f) for f in fractions]
         first = largest = span
     elif grow:
         targets, first, largest = [b], span / steps, span
@@ -226,8 +233,8 @@ def leg(parameter: str, a: float, b: float, steps: int, *, log: bool = False, gr
         first = largest = span / steps
     targets[-1] = b
     opts = ContinuationOptions(initial_step=first, max_step=largest, min_step=min(first, 1e-4 * span / steps),
-                               grow=1.5, corrector="newton-lu", predictor="lagrange", ipopt_fallback=False,
-                               newton=_NEWTON)
+                               grow=1.5, corrector="newton-lu", predictor="secant", ipopt_fallback=False,
+                               log_predictor=log, newton=_NEWTON)
     return Leg(parameter, tuple(targets), opts, name)
 
 
