@@ -244,6 +244,7 @@ def test_cli_racquet(capsys, tmp_path):
         assert err.count("\n") == 1 and "Traceback" not in err
 
 
+@pytest.mark.slow
 def test_racquet_root_near_the_fold():
     """W/t = 2.3, just above the least 2.241: Newton's steps overshoot the fold and are drawn back."""
     r = racquet_measurement(2.3 * T, T, E, NU, criterion="paper")
