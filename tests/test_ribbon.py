@@ -190,3 +190,15 @@ def test_rod_answers_carry_their_stability(capsys):
     rc, out = _cli(["solve", "--half-twists", "1", "--beta", "100", "--delta", "0.2", "--json"], capsys)
     d = json.loads(out.out)
     assert d["stable"] is True and d["smallest_eigenvalue"] > 0
+
+
+def test_a_ribbon_solution_answers_in_its_problems_names():
+    """A RibbonSolution is a layer Solution: its unknowns, parameters and states by name."""
+    from atl_ocp.ocp.solution import Solution
+
+    sol = solve_ribbon(0.2, 1, 0.0, writhe_points=8)
+    assert isinstance(sol, Solution)
+    assert sol.value("s1") == pytest.approx(sol.s1, abs=1e-15) and sol.value("delta") == 0.2
+    assert sol.length() == pytest.approx(sol.s2, rel=1e-12)
+    s, x = sol.sample("x", 5)
+    assert len(s) == 5 and np.all(np.isfinite(x))

@@ -25,6 +25,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from atl_ocp.ocp.collocation import Mesh
+from atl_ocp.ocp.solution import Solution
 from atl_ocp.ocp.engine import ContinuationOptions, FollowError, follow
 from atl_ocp.ocp.newton_options import NewtonOptions
 from atl_ocp.ocp.solve import ProblemSolveError, solved
@@ -59,7 +60,7 @@ class RibbonSolveError(SolveError):
 
 
 @dataclass(frozen=True)
-class RibbonSolution:
+class RibbonSolution(Solution):
     """An equilibrium of the adhesive loop of a ribbon (zero thickness).
 
     Attributes
@@ -140,6 +141,16 @@ class RibbonSolution:
     smallest_eigenvalue: float = float("nan")
     max_abs_v: float = 0.0
     tau: float = 0.0
+
+    def transcription(self) -> Transcription:
+        """The ribbon problem this solution solves (Sadowsky or Wunderlich, ring or loop)."""
+        return transcribe(declaration_of(self), self.mesh)
+
+    def parameter_values(self) -> tuple[float, ...]:
+        """``(delta, width)`` for the Wunderlich ribbon, ``(delta, beta, c, lam = 1)`` for Sadowsky."""
+        if self.model == "wunderlich":
+            return (self.delta, self.width)
+        return (self.delta, ROD_BETA, ROD_C, 1.0)
 
     def gamma(self, criterion: str = "paper") -> float:
         """Limiting adhesion strength ``G_c L^2/D`` under ``criterion`` ("paper" or "energy")."""
