@@ -83,7 +83,7 @@ class DiscreteRibbonResult:
     v_at_bound: int = 0
 
 
-#: Bound on |v| = (w/L) |eta'| in the discrete Wunderlich problem (the density is singular at 2).
+#: Bound on ``|v| = (w/L) |eta'|`` in the discrete Wunderlich problem (the density is singular at 2).
 _V_MAX = 2.0 - 1e-6
 
 

@@ -113,7 +113,7 @@ def _rhs(kf: float):
 
 
 #: B is declared as three phases, B1 | B2 | B3, B2 the middle fraction ``middle_fraction(w/L)`` of B's
-#: length: the Moebius loop's inflection (k = 0, |v| = 2), at B's midpoint by its flip symmetry, lies in
+#: length: the Moebius loop's inflection (``k = 0``, ``|v| = 2``), at B's midpoint by its flip symmetry, lies in
 #: B2, whose mesh is correspondingly finer (the solution is not smooth there, and its layer is about w wide).
 _B_PHASES = ("B1", "B2", "B3")
 

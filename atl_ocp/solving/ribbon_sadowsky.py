@@ -40,7 +40,7 @@ __all__ = ["RibbonSolution", "RibbonSolveError", "solve_sadowsky", "sadowsky_cur
            "MAX_HALF_TWISTS", "ribbon_fields", "ribbon_surface", "check_ribbon_inputs", "build_ribbon_solution"]
 
 #: Mesh used when none is given (an even number of intervals puts B's midpoint, where the
-#: Moebius loop's switch |t| = |k| sits by its flip symmetry, on a mesh point).
+#: Moebius loop's switch ``|t| = |k|`` sits by its flip symmetry, on a mesh point).
 DEFAULT_MESH = Mesh(16, 5)
 #: Largest number of half-twists accepted.
 MAX_HALF_TWISTS = 4
