@@ -17,7 +17,8 @@ from atl_ocp.images.adhesion import photo_adhesion
 from atl_ocp.images.batch import fit_many, fit_photo, rows_csv
 from atl_ocp.images.fit import fit
 from atl_ocp.images.reading import extract_centreline
-from atl_ocp.images.render import render_bands, render_loop, render_ring
+from atl_ocp.images.render import render_bands, render_loop
+from atl_ocp.images.ring import render_ring
 from atl_ocp.solving.loop.solve import solve_loop
 from atl_ocp.statespace.adhesion import plate_stiffness
 

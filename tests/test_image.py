@@ -38,7 +38,8 @@ from atl_ocp.images.reading import (
     moving_average,
     visible_midline,
 )
-from atl_ocp.images.render import drawn_solution, render_bands, render_loop, render_ring
+from atl_ocp.images.render import drawn_solution, render_bands, render_loop
+from atl_ocp.images.ring import render_ring
 
 
 # ---------------------------------------------------------------------------

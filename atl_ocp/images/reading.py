@@ -94,6 +94,8 @@ from atl_ocp.images.compare import (  # noqa: F401
     visible_midline,
 )
 from atl_ocp.images.curvature import discrete_curvature, moving_average  # noqa: F401
+from atl_ocp.images.contours import (layers_by_area, longest_contour, odd_window, resample_closed, runs as flag_runs,
+                                     signed_area, single_thickness, smooth_closed, turning)
 from atl_ocp.images.profile import evenly_lit, profile_tube, profile_width
 from atl_ocp.images.segment import (  # noqa: F401
     ImageError,
@@ -268,61 +270,6 @@ class Centreline:
         }
 
 
-def _longest_contour(level_image: np.ndarray) -> np.ndarray:
-    """Longest closed 0.5-level contour of a padded image, as (col, row) points."""
-    from skimage.measure import find_contours
-
-    padded = np.pad(level_image, 2, mode="edge")
-    contours = find_contours(padded, 0.5)
-    best = max(contours, key=len)
-    pts = best[:, ::-1] - 2.0  # (row, col) -> (col, row), undo the padding
-    if np.hypot(*(pts[0] - pts[-1])) < 1e-9:
-        pts = pts[:-1]
-    keep = np.r_[True, np.any(np.diff(pts, axis=0) != 0, axis=1)]
-    return pts[keep]
-
-
-def _resample_closed(points: np.ndarray, step: float) -> np.ndarray:
-    """Resample a closed polyline at (nearly) constant arc-length spacing ``step``."""
-    closed = np.vstack([points, points[:1]])
-    seg = np.hypot(*np.diff(closed, axis=0).T)
-    arc = np.r_[0.0, np.cumsum(seg)]
-    n = max(8, int(round(arc[-1] / step)))
-    t = np.linspace(0.0, arc[-1], n, endpoint=False)
-    return np.column_stack([np.interp(t, arc, closed[:, 0]), np.interp(t, arc, closed[:, 1])])
-
-
-def _turning(points: np.ndarray) -> np.ndarray:
-    """Absolute turning angle at each vertex of a closed polyline."""
-    a = np.roll(points, -1, axis=0) - points
-    b = points - np.roll(points, 1, axis=0)
-    cross = b[:, 0] * a[:, 1] - b[:, 1] * a[:, 0]
-    dot = np.sum(a * b, axis=1)
-    return np.abs(np.arctan2(cross, dot))
-
-
-def _runs(flags: np.ndarray) -> list[tuple[int, int]]:
-    """Circular runs of True as (start, length)."""
-    n = flags.size
-    if flags.all():
-        return [(0, n)]
-    if not flags.any():
-        return []
-    start = int(np.flatnonzero(~flags)[0])  # begin scanning after a False
-    rolled = np.roll(flags, -start)
-    runs, i = [], 0
-    while i < n:
-        if rolled[i]:
-            j = i
-            while j < n and rolled[j]:
-                j += 1
-            runs.append(((i + start) % n, j - i))
-            i = j
-        else:
-            i += 1
-    return runs
-
-
 def extract_centreline(
     image: str | os.PathLike | np.ndarray,
     *,
@@ -391,8 +338,8 @@ def extract_centreline(
     inner_side = np.where(d_hole <= d_out, f, 1.0)
     outer_side = np.where(d_out < d_hole, f, 1.0)
     corner = np.array([c0, r0], dtype=float)
-    inner = _resample_closed(_longest_contour(inner_side) + corner, min(step, 0.5))
-    outer = _resample_closed(_longest_contour(outer_side) + corner, 0.25)
+    inner = resample_closed(longest_contour(inner_side) + corner, min(step, 0.5))
+    outer = resample_closed(longest_contour(outer_side) + corner, 0.25)
 
     dist, idx = cKDTree(outer).query(inner)
     mid = 0.5 * (inner + outer[idx])
@@ -411,7 +358,7 @@ def extract_centreline(
 
     # layers from the thickness: single ~ t, double ~ 2 t
     thick_med = ndimage.median_filter(thick, size=max(3, int(np.median(thick) / step) | 1), mode="wrap")
-    t_single = _single_thickness(thick_med)
+    t_single = single_thickness(thick_med)
     double = thick_med > 1.5 * t_single
     # ... or better from the area under the grey levels' profile across the strip, which the blur keeps:
     # exactly twice on the overlap, where the traced faces of a thin strip are less than twice as far apart
@@ -419,10 +366,10 @@ def extract_centreline(
     traced_ratio = float(np.median(thick[double]) / np.median(thick[~double])) if double.any() and (~double).any() else 0.0
     # (a double layer of a few points is noise on a thin strip, not an overlap: the area decides then too)
     if not 1.8 <= traced_ratio <= 2.25 or double.mean() < 0.03:
-        by_area = _layers_by_area(tube.per_length, tube.clear, thick / t_single, step, t_single)
+        by_area = layers_by_area(tube.per_length, tube.clear, thick / t_single, step, t_single)
         if by_area is not None:
             double = by_area
-    runs = [r for r in _runs(double) if r[1] * step >= t_single]
+    runs = [r for r in flag_runs(double) if r[1] * step >= t_single]
     double[:] = False
     if runs:
         start, length = max(runs, key=lambda r: r[1])
@@ -433,8 +380,8 @@ def extract_centreline(
     width = profile_width(tube, double, thick, step, t_single, sigma)
 
     ring_px = n * step
-    sw = _odd(max(t_single, ring_px / 60) / step, 3) if smooth_window is None else int(smooth_window)
-    cw = _odd(max(2 * t_single, ring_px / 30) / step, 5) if curvature_window is None else int(curvature_window)
+    sw = odd_window(max(t_single, ring_px / 60) / step, 3) if smooth_window is None else int(smooth_window)
+    cw = odd_window(max(2 * t_single, ring_px / 30) / step, 5) if curvature_window is None else int(curvature_window)
     if sw < 1 or cw < 1:
         raise ValueError("moving-average windows must be >= 1 point")
 
@@ -443,7 +390,7 @@ def extract_centreline(
     if runs and not double.all():
         start, length = max(runs, key=lambda r: r[1])
         first, last = start, (start + length - 1) % n
-        inner_t, outer_t = _turning(_smooth_closed(inner, 3)), _turning(_smooth_closed(outer, 3))
+        inner_t, outer_t = turning(smooth_closed(inner, 3)), turning(smooth_closed(outer, 3))
         radius = 1.5 * t_single
 
         def step_score(j: int) -> float:
@@ -460,7 +407,7 @@ def extract_centreline(
     else:
         top = int(np.argmin(pts[:, 1]))
         order = np.roll(order, -top)
-        if _signed_area(pts[:, 0], -pts[:, 1]) > 0:  # counterclockwise on screen -> reverse
+        if signed_area(pts[:, 0], -pts[:, 1]) > 0:  # counterclockwise on screen -> reverse
             order = np.roll(order[::-1], 1)
     pts, thick, double = pts[order], thick[order], double[order]
     widths = width.widths_px[order]
@@ -472,7 +419,7 @@ def extract_centreline(
     xy = np.column_stack([smooth[:, 0], (rows - 1) - smooth[:, 1]]) / length
     s = np.r_[0.0, np.cumsum(chords[:-1])] / length
     tangent, kappa = discrete_curvature(xy, window=cw)
-    area = _signed_area(xy[:, 0], xy[:, 1])
+    area = signed_area(xy[:, 0], xy[:, 1])
     sense = 1.0 if area > 0 else -1.0
     kappa = sense * kappa
     orientation = "counterclockwise" if area > 0 else "clockwise"
@@ -487,56 +434,3 @@ def extract_centreline(
         width_px=width.width_px, width_std_px=width.width_std_px, widths=widths / length, blur_px=width.blur_px,
         width_resolved=width.resolved, width_reason=width.reason, contrast=width.contrast,
     )
-
-
-def _layers_by_area(per_length, clear, ratio, step, t_single):
-    """Double layer where the profile's area is about twice the single layer's; None if it does not split so.
-
-    Where the profile is not clear of other parts of the strip, the traced
-    thickness ratio stands in. A strip seen by its edges (the edge route) has
-    no such area: its areas do not split into one and two, and None is returned.
-    """
-    a = per_length[clear & np.isfinite(per_length)]
-    if a.size < 0.3 * per_length.size:
-        return None
-    level = _single_thickness(a)
-    if not (level > 0 and np.any(a > 1.6 * level) and np.median(a[a > 1.5 * level]) / level > 1.6):
-        return None
-    r = np.where(clear & np.isfinite(per_length), per_length / level, ratio)
-    r = ndimage.median_filter(r, size=max(5, int(2 * t_single / step) | 1), mode="wrap")
-    return r > 1.5
-
-
-def _odd(x: float, minimum: int) -> int:
-    k = int(round(x))
-    k = k if k % 2 == 1 else k + 1
-    return max(minimum, k)
-
-
-def _smooth_closed(points: np.ndarray, window: int) -> np.ndarray:
-    return moving_average(points, window) if points.shape[0] > window else points
-
-
-def _signed_area(x: np.ndarray, y: np.ndarray) -> float:
-    return 0.5 * float(np.sum(x * np.roll(y, -1) - np.roll(x, -1) * y))
-
-
-def _single_thickness(thick: np.ndarray) -> float:
-    """Single-layer thickness from a thickness profile that may hold a double-layer arc.
-
-    Otsu's split of the thickness values; if the two classes differ by a
-    factor near two, the thinner one is the single layer; otherwise the
-    whole ring is one layer and the median is returned.
-    """
-    from skimage.filters import threshold_otsu
-
-    med = float(np.median(thick))
-    if np.ptp(thick) < 0.2 * med:
-        return med
-    thr = threshold_otsu(thick)
-    lo, hi = thick[thick <= thr], thick[thick > thr]
-    if lo.size and hi.size:
-        ratio = np.median(hi) / np.median(lo)
-        if 1.6 < ratio < 2.5:
-            return float(np.median(lo))
-    return med

@@ -359,7 +359,7 @@ def _tail_points(cl: Centreline) -> np.ndarray:
     """
     from scipy.spatial import cKDTree
 
-    from atl_ocp.images.reading import _runs
+    from atl_ocp.images.contours import runs as _runs
 
     outer = cl.outer_px
     d, _ = cKDTree(cl.inner_px).query(outer)
