@@ -20,6 +20,10 @@ CURVES = [(0.0, 0.002, 0.45, 20), (0.03, 0.002, 0.45, 20), (0.05, 0.002, None, 1
 def record(events: list):
     """Install recorders of the correctors' calls (Newton by compiled steps, IPOPT, the arclength corrector).
 
+    The recording in tests/data was made on 63b5420, whose arclength corrector was a method of
+    ``atl_ocp.ocp.continuation.Arclength`` (this script's version of that commit wraps it); the engine's is
+    :func:`atl_ocp.ocp.arclength.correct`, wrapped here.
+
     Returns a function that removes them.
     """
     from atl_ocp.ocp import newton as nw
@@ -66,17 +70,6 @@ def record(events: list):
         return f
 
     wrap(arc, "correct", correct_fn)
-    arclength = getattr(sys.modules.get("atl_ocp.ocp.continuation"), "Arclength", None)
-    if arclength is not None:
-        def correct(orig):
-            def f(self, X0, t, h, *a, **kw):
-                out = orig(self, X0, t, h, *a, **kw)
-                X = out[0]
-                events.append(["arclength", [float(h)], X is not None, int(out[1]),
-                               None if X is None else float(X[self.n])])
-                return out
-            return f
-        wrap(arclength, "correct", correct)
 
     def undo():
         for owner, name, orig in reversed(saved):
