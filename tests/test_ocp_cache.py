@@ -180,3 +180,36 @@ def test_loop_functions_round_trip(tmp_path):
         assert loaded is not built
         for a, b in zip(built(sol.w, [0.2, 0.03]), loaded(sol.w, [0.2, 0.03])):
             assert np.array_equal(np.array(a), np.array(b))
+
+
+def test_size_is_bounded_after_each_build_least_recently_used_first(tmp_path, monkeypatch):
+    import os
+
+    calls = []
+    for n in range(4):
+        cached("square", {"n": n}, builder(calls), directory=tmp_path, announce=False)
+    files = {n: cache_path("square", {"n": n}, tmp_path) for n in range(4)}
+    size = files[0].stat().st_size
+    for n, f in files.items():  # n = 0 oldest ... 3 newest
+        os.utime(f, (1000.0 + n, 1000.0 + n))
+    cached("square", {"n": 0}, builder(calls), directory=tmp_path, announce=False)  # loaded: now most recent
+    assert calls == ["square"] * 4
+    monkeypatch.setenv("ATL_OCP_CACHE_MAX_MB", str(2.5 * size / 1e6))
+    cached("square", {"n": 9}, builder(calls), directory=tmp_path, announce=False)
+    left = {p.name for p in tmp_path.glob("*.casadi")}
+    # 5 files of one size, room for 2: the new one and the one just loaded stay, the three oldest go
+    assert left == {files[0].name, cache_path("square", {"n": 9}, tmp_path).name}
+
+
+def test_size_bound_from_the_environment(monkeypatch, capsys, tmp_path):
+    monkeypatch.setenv("ATL_OCP_CACHE_MAX_MB", "12.5")
+    assert cache.max_cache_bytes() == 12.5e6
+    monkeypatch.delenv("ATL_OCP_CACHE_MAX_MB")
+    assert cache.max_cache_bytes() == cache.DEFAULT_MAX_MB * 1e6
+    for bad in ("-1", "nan", "lots", "2e6"):
+        monkeypatch.setenv("ATL_OCP_CACHE_MAX_MB", bad)
+        with pytest.raises(ValueError, match=r"ATL_OCP_CACHE_MAX_MB must be a number of MB in \[0, 1e6\]"):
+            cache.max_cache_bytes()
+    calls = []
+    f = cached("square", {"n": 1}, builder(calls), directory=tmp_path)  # a bad bound is said, nothing lost
+    assert float(f(2.0)) == 5.0 and "cache size not bounded" in capsys.readouterr().err

@@ -24,7 +24,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                                    "the gamma_c tables are cached between runs. Without an action: where they are "
                                    "and how large. 'clear' removes them (they are rebuilt when needed); 'prune "
                                    "--max-mb N' removes the least recently used CasADi files until at most N MB "
-                                   "are left. Only the caches' own files are removed.")
+                                   "are left (the CasADi cache is also bounded after every build: $ATL_OCP_CACHE_MAX_MB, default 1000). "
+                                   "Only the caches' own files are removed.")
     p.add_argument("action", nargs="?", choices=("info", "clear", "prune"), default="info")
     p.add_argument("--max-mb", type=bounded_float(0.0, 1e6), default=200.0,
                    help="with prune: the CasADi cache's size to keep, in [0, 1e6] MB (default 200)")
@@ -43,7 +44,7 @@ def _files() -> dict:
         if d.is_dir():
             for pattern in PATTERNS[kind]:
                 files += [f for f in d.glob(pattern) if f.is_file() and not f.is_symlink()]
-        out[kind] = (d, sorted(files, key=lambda f: f.stat().st_atime))
+        out[kind] = (d, files)
     return out
 
 
@@ -71,18 +72,9 @@ def run(args: argparse.Namespace) -> int:
                 except FileNotFoundError:
                     pass
     elif args.action == "prune":
-        d, files = found["casadi"]
-        sizes = {f: f.stat().st_size for f in files}
-        total = sum(sizes.values())
-        for f in files:  # least recently used first
-            if total <= args.max_mb * 1e6:
-                break
-            try:
-                f.unlink()
-                removed += 1
-            except FileNotFoundError:
-                pass
-            total -= sizes[f]
+        from atl_ocp.ocp.cache import bound_size
+
+        removed = bound_size(found["casadi"][0], args.max_mb * 1e6)
     found = _files() if removed else found
     report = {kind: {"directory": str(d), "files": len(files), "bytes": sum(f.stat().st_size for f in files)}
               for kind, (d, files) in found.items()}

@@ -38,6 +38,7 @@ from __future__ import annotations
 import functools
 import hashlib
 import json
+import math
 import os
 import sys
 import time
@@ -228,6 +229,10 @@ def _load(path: Path, identity: dict) -> tuple[ca.Function | None, str]:
         return None, "its cache file was corrupt"
     if function.name() != identity["name"]:
         return None, "its cache file held another function"
+    try:  # recently used, for the size bound (atime is often not kept: noatime, relatime)
+        os.utime(path)
+    except OSError:
+        pass
     return function, ""
 
 
@@ -247,6 +252,96 @@ def _store(path: Path, identity: dict, function: ca.Function) -> str | None:
 
 
 _PRUNED: set[str] = set()
+
+#: Default bound of the CasADi cache's size (MB): after each build stored, the least recently used files
+#: beyond it are removed (``$ATL_OCP_CACHE_MAX_MB`` sets another, in [0, 1e6]; ``atl cache prune`` by hand).
+#: One mesh's functions of the loop take about 8 MB, the ribbon's up to a few hundred.
+DEFAULT_MAX_MB = 1000.0
+
+
+def max_cache_bytes() -> float:
+    """The CasADi cache's size bound in bytes (``$ATL_OCP_CACHE_MAX_MB`` or :data:`DEFAULT_MAX_MB`).
+
+    Returns
+    -------
+    float
+
+    Raises
+    ------
+    ValueError
+        If ``$ATL_OCP_CACHE_MAX_MB`` is set but not a number in [0, 1e6].
+    """
+    raw = os.environ.get("ATL_OCP_CACHE_MAX_MB", "").strip()
+    if not raw:
+        return DEFAULT_MAX_MB * 1e6
+    try:
+        mb = float(raw)
+    except ValueError:
+        mb = math.nan
+    if not 0.0 <= mb <= 1e6:
+        raise ValueError(f"ATL_OCP_CACHE_MAX_MB must be a number of MB in [0, 1e6], got {raw!r}")
+    return mb * 1e6
+
+
+def cache_files(directory: Path) -> list[Path]:
+    """The cache's own files in ``directory`` (``*.casadi``, regular, not links), least recently used first.
+
+    Parameters
+    ----------
+    directory : Path
+
+    Returns
+    -------
+    list of Path
+    """
+    files = []
+    if directory.is_dir():
+        for f in directory.glob("*.casadi"):
+            try:
+                if f.is_file() and not f.is_symlink():
+                    files.append((max(f.stat().st_atime, f.stat().st_mtime), f))
+            except OSError:
+                continue
+    return [f for _, f in sorted(files)]
+
+
+def bound_size(directory: Path, max_bytes: float, keep: Path | None = None) -> int:
+    """Remove the least recently used cache files of ``directory`` until at most ``max_bytes`` are left.
+
+    Parameters
+    ----------
+    directory : Path
+    max_bytes : float
+        The size to keep.
+    keep : Path, optional
+        A file never removed (the one just stored).
+
+    Returns
+    -------
+    int
+        The number of files removed. Best effort: a file that cannot be removed is left.
+    """
+    files = cache_files(directory)
+    sizes = {}
+    for f in files:
+        try:
+            sizes[f] = f.stat().st_size
+        except OSError:
+            sizes[f] = 0
+    total = sum(sizes.values())
+    removed = 0
+    for f in files:
+        if total <= max_bytes:
+            break
+        if keep is not None and f == keep:
+            continue
+        try:
+            f.unlink()
+            removed += 1
+        except OSError:
+            continue
+        total -= sizes[f]
+    return removed
 
 
 def _prune(directory: Path, identity: dict) -> None:
@@ -321,6 +416,10 @@ def cached(name: str, key: Mapping[str, Any], build: Callable[[], ca.Function], 
     failure = _store(path, identity, function) if use_cache else None
     if use_cache and failure is None:
         _prune(path.parent, identity)
+        try:
+            bound_size(path.parent, max_cache_bytes(), keep=path)
+        except ValueError as exc:  # a malformed $ATL_OCP_CACHE_MAX_MB: said, and the cache left as it is
+            _announce(f"cache size not bounded: {exc}")
     if announce:
         where = f"cached in {path}" if use_cache and failure is None else (
             f"not cached ({failure})" if use_cache else "not cached")
