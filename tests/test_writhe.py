@@ -102,8 +102,26 @@ def test_gauss_quadrature_converges_and_agrees_with_the_polygons():
                                                                                                             abs=1e-12)
     assert abs(rod.writhe_gauss(saddle, edges, 10)) < 1e-13
     for bad in (1, 31, 2.5, True):
-        with pytest.raises(ValueError):
+        with pytest.raises(ValueError, match="order must be an integer in"):
             rod.writhe_gauss(trefoil, edges, bad)
+        with pytest.raises(ValueError, match="near_order must be an integer in"):
+            rod.writhe_gauss(trefoil, edges, 8, near_order=bad)
+
+
+@pytest.mark.parametrize("delta", [0.02, 0.4])
+def test_the_default_rule_on_a_moebius_loop_is_within_1e_10_of_a_much_finer_one(delta):
+    """The writhe's own error, apart from the solution's: the default rule (8 far, 7 near) against order 16 on
+    panels halved once, on the collocation curve the loop carries (measured: 2e-14 at 0.02, 1.3e-11 at 0.4)."""
+    from atl_ocp.solving.twisted import solve_twisted
+    from atl_ocp.solving.twisted_thin import _centreline
+
+    sol = solve_twisted(delta, half_twists=1, beta=100.0, c=1.0)
+    curve, edges = _centreline(sol.transcription(), sol.w, sol.s1, sol.s2)
+    fine = np.sort(np.r_[edges, 0.5 * (edges[1:] + edges[:-1])])
+    reference = rod.writhe_gauss(curve, fine, order=16, near_order=16)
+    assert sol.writhe == rod.writhe_gauss(curve, edges)
+    assert abs(sol.writhe - reference) < 1e-10
+    assert abs(rod.writhe_gauss(curve, edges, order=4, near_order=3) - reference) > 1e-9  # the test can fail
 
 
 def test_balanced_panels():

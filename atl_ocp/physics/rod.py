@@ -332,7 +332,7 @@ def _gauss_kernel(ra: np.ndarray, da: np.ndarray, rb: np.ndarray, db: np.ndarray
 
 
 def writhe_gauss(curve: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]], edges: Sequence[float],
-                 order: int = 8) -> float:
+                 order: int = 8, near_order: int | None = None) -> float:
     """Writhe of a closed curve made of smooth pieces: the Gauss integral by panel quadrature.
 
     ``Wr = (1/4 pi) int int (r'(s) x r'(t)) . (r(s) - r(t)) / |r(s) - r(t)|^3 ds dt``.
@@ -342,13 +342,15 @@ def writhe_gauss(curve: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]], e
     polygon's or a midpoint sum's accuracy. Here the curve is cut into
     panels at ``edges`` (where it may be less smooth; halved until
     neighbours differ at most twofold, :func:`balanced_panels`) and each pair
-    of panels is integrated by ``order``-point Gauss-Legendre rules: a tensor
-    rule for panels that do not touch; for a panel with itself, the tensor
-    rule on the triangle ``t > s`` (where the integrand is smooth) twice; for
-    neighbours, Duffy's rule about their common end (the integrand is bounded
-    but direction-dependent there) twice. The error falls geometrically with
-    ``order``: the Moebius loop's link ``twist + writhe`` is 1/2 to 1e-10 at
-    ``order = 8`` (``tests/test_twisted.py``).
+    of panels is integrated by Gauss-Legendre rules: an ``order``-point
+    tensor rule for panels that do not touch; for a panel with itself, a
+    ``near_order``-point tensor rule on the triangle ``t > s`` (where the
+    integrand is smooth) twice; for neighbours, Duffy's rule about their
+    common end (the integrand is bounded but direction-dependent there)
+    twice. The error falls geometrically with the orders. On the Moebius
+    loops of ``twisted_curve`` (12 x 5 mesh, delta 0.02 to 0.46) the
+    defaults are within 1.3e-11 of order 16 on panels halved once
+    (``scripts/bench_twisted.py`` measures it and the time per loop).
 
     Parameters
     ----------
@@ -359,22 +361,32 @@ def writhe_gauss(curve: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]], e
     edges : sequence of float
         Increasing ends of the smooth pieces, ``edges[-1]`` the same point as ``edges[0]``.
     order : int
-        Gauss points per panel and direction, 2 to 30.
+        Gauss points per panel of the tensor rule of panels apart, 2 to 30.
+    near_order : int, optional
+        Gauss points per direction of the rules of a panel with itself and
+        with its neighbours, 2 to 30 (default ``order - 1``, at least 2:
+        those rules take ``near_order**2`` points per pair of panels, the
+        far rule ``order`` per panel).
 
     Returns
     -------
     float
         The writhe (same sign convention as :func:`writhe_polygon`).
     """
-    if isinstance(order, bool) or not isinstance(order, (int, np.integer)) or not 2 <= order <= 30:
-        raise ValueError(f"order must be an integer in [2, 30], got {order!r}")
+    if near_order is None and isinstance(order, (int, np.integer)) and not isinstance(order, bool):
+        near_order = max(2, int(order) - 1)
+    for label, value in (("order", order), ("near_order", near_order)):
+        if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or not 2 <= value <= 30:
+            raise ValueError(f"{label} must be an integer in [2, 30], got {value!r}")
     e = balanced_panels(edges)
     a, h = e[:-1], np.diff(e)
-    n = len(h)
+    n, m = len(h), int(near_order)
     x, wg = np.polynomial.legendre.leggauss(int(order))
     x, wg = 0.5 * (x + 1.0), 0.5 * wg  # on [0, 1]
-    p, q = np.meshgrid(x, x, indexing="ij")
-    wpq = np.outer(wg, wg)
+    y, wy = np.polynomial.legendre.leggauss(m)
+    y, wy = 0.5 * (y + 1.0), 0.5 * wy
+    p, q = np.meshgrid(y, y, indexing="ij")
+    wpq = np.outer(wy, wy)
     s_far = (a[:, None] + h[:, None] * x[None, :]).ravel()
     w_far = (h[:, None] * wg[None, :]).ravel()
     # a panel with itself, t > s: u = t - s = h q, s = a + (h - u) p, Jacobian h (h - u)
@@ -382,11 +394,12 @@ def writhe_gauss(curve: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]], e
     s_self = a[:, None, None] + H * (1.0 - q) * p
     t_self = s_self + H * q
     w_self = H**2 * (1.0 - q) * wpq
-    # panel k and the next, meeting at c: s = c - h1 rho, t = c + h2 rho v (and s, t exchanged), Jacobian h1 h2 rho
+    # panel k and the next, meeting at c: s = c - h1 rho, t = c + h2 rho v (and s, t exchanged), Jacobian
+    # h1 h2 rho; c - h1 rho and c + h2 rho depend on rho alone: evaluated once per rho, not per (rho, v)
     nxt = (np.arange(n) + 1) % n
     c, h1, h2 = e[1:, None, None], H, h[nxt][:, None, None]
-    s_1, t_1 = c - h1 * p, c + h2 * p * q
-    s_2, t_2 = c - h1 * p * q, c + h2 * p
+    s_1, t_2 = e[1:, None] - h[:, None] * y[None, :], e[1:, None] + h[nxt][:, None] * y[None, :]
+    t_1, s_2 = c + h2 * p * q, c - h1 * p * q
     w_adj = h1 * h2 * p * wpq
     period = e[-1] - e[0]
     parts = [s_far, s_self, t_self, s_1, t_1, s_2, t_2]
@@ -396,6 +409,8 @@ def writhe_gauss(curve: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]], e
     cut = np.cumsum([0] + [np.size(v) for v in parts])
     (rf, rs, rt, r1, r1t, r2, r2t), (df, ds, dt, d1, d1t, d2, d2t) = (
         [X[cut[k]:cut[k + 1]] for k in range(len(parts))] for X in (R, D))
+    r1, d1, r2t, d2t = (np.broadcast_to(v.reshape(n, m, 1, 3), (n, m, m, 3)).reshape(-1, 3)
+                        for v in (r1, d1, r2t, d2t))
     # every pair of far nodes at once: (d_a x d_b) . (r_a - r_b) = (r_a x d_a) . d_b + d_a . (r_b x d_b)
     rf = rf - rf.mean(axis=0)
     Af = np.cross(rf, df)
