@@ -200,3 +200,34 @@ def test_worker_path_is_set_for_a_checkout_only(monkeypatch):
     assert _package_root() == str(root)
     monkeypatch.setattr(site, "getsitepackages", lambda: [str(root)])
     assert _package_root() is None
+
+
+def test_a_prestarted_worker_is_handed_out_once_and_ended_with_the_command(monkeypatch, tmp_path):
+    """``atl curve`` starts its worker before the parser is built; a command that then fails (here at its
+    argument check) ends it unused, and a command that draws nothing starts none."""
+    from atl_ocp.cli import figure_process as fp
+    from atl_ocp.cli import main
+
+    started = []
+    real_init = fp.FigureProcess.__init__
+
+    def init(self, module):
+        real_init(self, module)
+        started.append(self)
+
+    monkeypatch.setattr(fp.FigureProcess, "__init__", init)
+    monkeypatch.chdir(tmp_path)
+    assert main(["curve", "--points", "1"]) == 2  # refused after the worker was started
+    assert len(started) == 1 and started[0]._proc is None and not fp._EARLY and not fp._LIVE
+    for argv in (["curve", "--no-plot", "--points", "1"], ["curve", "--half-twists", "1", "--points", "1"],
+                 ["solve", "--delta", "-1"], ["curve", "--help"]):
+        try:
+            main(argv)
+        except SystemExit:
+            pass
+    assert len(started) == 1  # none of them started a worker
+    fp.prestart("state")
+    early = fp._EARLY["state"]
+    assert fp.take("state") is early and fp.take("state") is not early  # handed out once, then a new one
+    fp.stop_all()
+    assert not fp._LIVE and all(f._proc is None for f in started)

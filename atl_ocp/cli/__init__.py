@@ -118,6 +118,19 @@ def limit_blas_threads() -> None:
         os.environ["OPENBLAS_NUM_THREADS"] = "1"
 
 
+def _prestart_figure(argv: Sequence[str]) -> None:
+    """``atl curve`` that will draw: start its figure worker before the parser is built (see
+    :func:`atl_ocp.cli.figure_process.prestart`). Only the plain form is recognised; any other
+    command, or a flag that draws no state-space figure or only prints, starts nothing."""
+    if not argv or argv[0] != "curve":
+        return
+    if any(a in ("--no-plot", "-h", "--help") or a.startswith("--half-twists") for a in argv[1:]):
+        return
+    from atl_ocp.cli import figure_process
+
+    figure_process.prestart("state")
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Entry point of the ``atl`` console script; returns the exit status.
 
@@ -141,6 +154,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         with _interrupt.armed(limit), _io.claiming():
             try:
+                _prestart_figure(argv)
                 parser = build_parser()
                 args = parser.parse_args(argv)
                 return int(args.func(args) or 0)

@@ -176,9 +176,9 @@ def run(args: argparse.Namespace) -> int:
         args.plot = None
     if args.half_twists is not None or args.no_plot:
         return _run(args, None)
-    from atl_ocp.cli.figure_process import FigureProcess
+    from atl_ocp.cli.figure_process import take
 
-    with FigureProcess("state") as figure:  # matplotlib is imported in a second process while the curves are traced
+    with take("state") as figure:  # matplotlib is imported in a second process while the curves are traced
         return _run(args, figure)
 
 

@@ -39,16 +39,51 @@ import threading
 from pathlib import Path
 from typing import Any
 
-__all__ = ["FigureProcess", "enabled", "stop_all"]
+__all__ = ["FigureProcess", "enabled", "prestart", "stop_all", "take"]
 
 #: The figure processes of this command still running (ended by :func:`stop_all` however it ends).
 _LIVE: set = set()
+#: Workers started before the command's arguments were parsed, by plotting module (:func:`prestart`).
+_EARLY: dict = {}
 
 
 def stop_all() -> None:
     """Kill every figure worker still running (the command ends)."""
+    _EARLY.clear()
     for fig in list(_LIVE):
         fig.close()
+
+
+def prestart(module: str) -> None:
+    """Start the worker of ``module`` now, before the command line is parsed, for :func:`take` to hand out.
+
+    Building the parser imports every command's module (about 0.04 s here); a
+    worker started first has imported that much more of matplotlib when the
+    data arrives. If the command turns out not to draw, :func:`stop_all` (run
+    however the command ends) kills it unused.
+
+    Parameters
+    ----------
+    module : str
+        The plotting module under :mod:`atl_ocp.plotting`.
+    """
+    if module not in _EARLY and enabled():
+        _EARLY[module] = FigureProcess(module)
+
+
+def take(module: str) -> FigureProcess:
+    """The worker :func:`prestart` started for ``module``, or a new one.
+
+    Parameters
+    ----------
+    module : str
+
+    Returns
+    -------
+    FigureProcess
+    """
+    fig = _EARLY.pop(module, None)
+    return fig if fig is not None else FigureProcess(module)
 
 #: Longest wait for the worker's answer after the data was sent (s); then the figure is drawn here.
 WAIT_LIMIT = 300.0
