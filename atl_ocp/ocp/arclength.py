@@ -57,6 +57,8 @@ class System(Protocol):
 
     def accept(self, X: np.ndarray) -> tuple[str, float, float]: ...  # noqa: D102, E704  (why not, residual, viol)
 
+    def residual_scale(self, X: np.ndarray) -> np.ndarray | float: ...  # noqa: D102, E704  (what r is divided by)
+
 
 class FamilySystem:
     """The family ``g(w, p) = 0`` of a transcription in ``X = (w, p_k)`` (the other parameters fixed).
@@ -85,6 +87,10 @@ class FamilySystem:
     def params(self, X: np.ndarray) -> tuple[float, ...]:
         """The parameter values at ``X``."""
         return with_value(self.p, self.k, float(X[self.m]))
+
+    def residual_scale(self, X: np.ndarray) -> float:
+        """1: the transcription's residuals are already scaled (its equations are of order one)."""
+        return 1.0
 
     def residual(self, X: np.ndarray) -> np.ndarray:
         """``g(w, p)`` at ``X``."""
@@ -129,7 +135,7 @@ def correct(system: System, X0: np.ndarray, t: np.ndarray, h: float, conv: float
     instead (from the same predictor). A factorisation is kept for the next
     step while each step cuts the residual at least tenfold (chord steps).
     Converged at ``max |r| <= conv`` after at least one step (``r`` divided
-    by the system's ``residual_scale(X0)`` where it has one). Returns
+    by the system's ``residual_scale(X0)``). Returns
     ``(X, iterations, lu)`` with the last factorisation (of an iterate a few
     chord steps from ``X`` at most), or ``(None, iterations, None)``.
     """
@@ -139,7 +145,7 @@ def correct(system: System, X0: np.ndarray, t: np.ndarray, h: float, conv: float
         row = np.zeros(m + 1)
         row[system.follow] = 1.0
     X = X0 + h * t
-    scale = system.residual_scale(X0) if hasattr(system, "residual_scale") else 1.0
+    scale = system.residual_scale(X0)
     lu, prev = None, math.inf
     for it in range(max_iter + 1):
         last = (X[system.follow] - fix) if fix is not None else np.sum(row * (X - X0)) - h
