@@ -22,6 +22,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from atl_ocp.ocp.collocation import Mesh
+from atl_ocp.ocp.curve import piecewise_curve
 from atl_ocp.ocp.solution import Solution
 from atl_ocp.ocp.newton import NewtonOptions
 from atl_ocp.ocp.engine import ContinuationOptions, FollowError, Leg, along, follow
@@ -328,37 +329,9 @@ def solve_twisted_thin(delta: float, tau: float = 0.0, half_twists: int = 1, bet
 
 def _centreline(tr: Transcription, w: np.ndarray, s1: float, s2: float):
     """``(curve, edges)`` of :func:`~atl_ocp.physics.rod.writhe_gauss`: the centreline of A then B by arc length,
-    each collocation interval a panel (the curve is a polynomial on each, evaluated by Horner's rule)."""
-    pieces = ([("A", 0.0, s1)] if s1 > 0 else []) + [("B", s1, s2 - s1)]
-    data = []
-    for name, start, length in pieces:
-        ph = tr.phases[name]
-        N, d = ph.mesh.intervals, ph.mesh.degree
-        vals = ph.values(w)[:, :3]
-        idx = np.arange(N)[:, None] * (d + 1) + np.arange(d + 1)[None, :]
-        V = np.vander(ph.nodes, d + 1, increasing=True)  # interval polynomials in monomials of t in [0, 1]
-        coef = np.linalg.solve(V[None], vals[idx])  # (N, d + 1, 3)
-        data.append((start, length, N, d, [np.ascontiguousarray(coef[:, i]) for i in range(d + 1)]))
-
-    def curve(s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        R, D = np.empty((len(s), 3)), np.empty((len(s), 3))
-        for k, (start, length, N, d, coef) in enumerate(data):
-            m = (s >= start) if k == len(data) - 1 else (s >= start) & (s < start + length)
-            xi = (s[m] - start) / length * N
-            j = np.clip(xi.astype(int), 0, N - 1)
-            t = (xi - j)[:, None]
-            r = coef[d][j]
-            dr = d * r
-            for i in range(d - 1, -1, -1):
-                c = coef[i][j]
-                r = r * t + c
-                if i:
-                    dr = dr * t + i * c
-            R[m], D[m] = r, dr * (N / length)
-        return R, D
-
-    edges = np.concatenate([start + length * np.arange(N) / N for start, length, N, *_ in data] + [[s2]])
-    return curve, edges
+    each collocation interval a panel (:func:`atl_ocp.ocp.curve.piecewise_curve`)."""
+    pieces = ([(tr.phases["A"], 0.0, s1)] if s1 > 0 else []) + [(tr.phases["B"], s1, s2 - s1)]
+    return piecewise_curve(pieces, w)
 
 
 def build_solution(tr: Transcription, w: np.ndarray, delta: float, half_twists: int, beta: float, c: float,
