@@ -49,7 +49,10 @@ def solve_twisted(delta: float, tau: float = 0.0, half_twists: int = 1, beta: fl
     tolerance : Tolerance, optional
         Certification tolerances (``constraints`` and ``residual`` are used).
     writhe_points : int
-        Vertices of the coarser polygon for the writhe.
+        For ``tau > 0``: vertices of the coarser of the two polygons of the
+        offset ribbon whose twist and exact polygon writhe are extrapolated.
+        Not used at ``tau = 0``, where the writhe is the panel quadrature of
+        the collocation centreline (:func:`atl_ocp.physics.rod.writhe_gauss`).
 
     Returns
     -------
