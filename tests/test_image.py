@@ -551,7 +551,7 @@ def _raw_threshold_fails(image) -> bool:
 
     g = load_image(image)
     try:
-        _segment_threshold(g, "raw")
+        _segment_threshold(g, "raw", multilevel=False)  # Otsu's one threshold, on the photograph as it is
     except ImageError:
         return True
     return False

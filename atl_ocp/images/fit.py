@@ -109,6 +109,7 @@ from scipy.stats import chi2
 
 from atl_ocp.images.compare import _fit_mask, compare
 from atl_ocp.images.fit_result import Fit
+from atl_ocp.images.profile import pixel_unit
 from atl_ocp.images.residuals import (
     DELTA_MIN,
     OVERHANG_MAX,
@@ -287,7 +288,7 @@ def fit(
     mesh_used = mesh or DEFAULT_MESH
     tol = tolerance or Tolerance()
     t_px = _strip_px(cl)
-    threshold_px = min(DISTANCE_THRESHOLD * t_px, DISTANCE_THRESHOLD_PX)
+    threshold_px = min(DISTANCE_THRESHOLD * t_px, DISTANCE_THRESHOLD_PX * pixel_unit(cl))
     reason = ""
     if not np.any(cl.layers == 2):
         reason = "no double layer (overlap) found on the photograph: a loop of this model always shows its overlap"
@@ -389,9 +390,10 @@ def _fit(cl, tau, delta0, overhang0, restarts, bandwidth, mesh_used, tol, cam, l
 
     window = min(max(3, int(cl.smooth_window), mid.size // 40), mid.size)
     structure_px = float(np.sqrt(np.mean(ndimage.uniform_filter1d(mid, window, mode="wrap") ** 2)))
-    if structure_px > STRUCTURE_PX:
+    structure_max = STRUCTURE_PX * pixel_unit(cl)
+    if structure_px > structure_max:
         verdict, reason = "poor", (f"the photograph's midline departs from the best model loop by {structure_px:.2f} px "
-                                   f"rms over runs of {window} points (more than {STRUCTURE_PX} px): a misfit the "
+                                   f"rms over runs of {window} points (more than {structure_max:.2g} px): a misfit the "
                                    "model does not explain")
     if dist_px > threshold_px:
         verdict, reason = "poor", (f"the photograph's midline is {dist_px:.2f} px rms from the best model loop, more than "

@@ -66,7 +66,8 @@ from scipy import ndimage
 from scipy.special import ndtr
 
 __all__ = ["WidthProfile", "measure_width", "profile_areas", "traced_offsets", "WIDTH_RESOLVED", "bar_profile",
-           "evenly_lit", "blur_from_sigma", "profile_tube", "profile_width"]
+           "evenly_lit", "blur_from_sigma", "profile_tube", "profile_width", "reach_too_short",
+           "pixel_unit", "BLUR_REFERENCE_PX"]
 
 #: Largest relative standard error of the width for it to count as resolved (then within 10 % at 2 sigma).
 WIDTH_RESOLVED = 0.05
@@ -75,6 +76,19 @@ WIDTH_RESOLVED = 0.05
 #: photographs of tests/second_renderer.py, within 0.3 % at w ~ 12 s. Its relative standard error is
 #: taken as WIDTH_SHAPE (s / w)^2, common to every point.
 WIDTH_SHAPE = 0.04
+#: The blur (px, measured on the strip's profile, pre-blur included) of an ordinary photograph: where the
+#: blur is wider, the outline's resolution element is wider than a pixel (a photograph upscaled k times
+#: has a blur k times wider and every error of the reader k times larger in pixels), and the reader's
+#: systematic errors and the fit's thresholds in pixels are scaled by blur / BLUR_REFERENCE_PX.
+BLUR_REFERENCE_PX = 1.5
+
+
+def pixel_unit(cl) -> float:
+    """The outline's resolution element in pixels: 1, or the measured blur over :data:`BLUR_REFERENCE_PX`."""
+    b = float(getattr(cl, "blur_px", math.nan))
+    return max(1.0, b / BLUR_REFERENCE_PX) if math.isfinite(b) and b > 0 else 1.0
+
+
 #: Background band beyond the profile's window, in pixels.
 BACKGROUND_PX = 4.0
 
@@ -427,12 +441,21 @@ def blur_from_sigma(sigma: float) -> float:
     return float(np.hypot(max(sigma, 0.5), 1.0))
 
 
-def profile_tube(f, corner, pts, thick, strip, sigma):
+def profile_tube(f, corner, pts, thick, strip, sigma, blur=None):
+    """:func:`profile_areas` with the blur guessed from the pre-blur ``sigma``, or the measured ``blur``."""
+    return profile_areas(f, corner, pts, thick, strip, blur_guess=blur_from_sigma(sigma) if blur is None else blur)
 
-    return profile_areas(f, corner, pts, thick, strip, blur_guess=blur_from_sigma(sigma))
+
+def reach_too_short(tube, width) -> bool:
+    """The tube's reach (from a guessed blur) cuts the tails of the profile of the blur measured on it.
+
+    A photograph upscaled k times has a blur k times wider in pixels: a reach fixed in pixels would
+    lose the profile's tails and read the strip thin, more so the larger the upscaling.
+    """
+    return bool(np.isfinite(width.blur_px) and 3.5 * width.blur_px + 1.0 > 1.05 * tube.reach)
 
 
-def profile_width(tube, double, thick, step, t_single, sigma):
+def profile_width(tube, double, thick, step, t_single, sigma, blur=None):
     """The strip's width from its profile (:func:`atl_ocp.images.profile.measure_width`), points kept away
     from the changes of layer and from the tail (thickness far from its layer's)."""
 
@@ -448,4 +471,4 @@ def profile_width(tube, double, thick, step, t_single, sigma):
         m = double == cls
         if m.any():
             keep[m] &= np.abs(thick[m] / np.median(thick[m]) - 1.0) < 0.25
-    return measure_width(tube, double, keep, blur_guess=blur_from_sigma(sigma))
+    return measure_width(tube, double, keep, blur_guess=blur_from_sigma(sigma) if blur is None else blur)

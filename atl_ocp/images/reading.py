@@ -96,7 +96,7 @@ from atl_ocp.images.compare import (  # noqa: F401
 from atl_ocp.images.curvature import discrete_curvature, moving_average  # noqa: F401
 from atl_ocp.images.contours import (layers_by_area, longest_contour, odd_window, resample_closed, runs as flag_runs,
                                      signed_area, single_thickness, smooth_closed, turning)
-from atl_ocp.images.profile import evenly_lit, profile_tube, profile_width
+from atl_ocp.images.profile import evenly_lit, profile_tube, profile_width, reach_too_short
 from atl_ocp.images.segment import (  # noqa: F401
     ImageError,
     _background,
@@ -378,6 +378,11 @@ def extract_centreline(
         t_single = float(np.median(thick[~double]))
 
     width = profile_width(tube, double, thick, step, t_single, sigma)
+    for _ in range(3):  # a blur wider than guessed (an upscaled photograph): widen the tube to its reach
+        if not reach_too_short(tube, width):
+            break
+        tube = profile_tube(lit, corner, pts, thick, filled & ~hole, sigma, blur=width.blur_px)
+        width = profile_width(tube, double, thick, step, t_single, sigma, blur=width.blur_px)
 
     ring_px = n * step
     sw = odd_window(max(t_single, ring_px / 60) / step, 3) if smooth_window is None else int(smooth_window)
@@ -390,13 +395,18 @@ def extract_centreline(
     if runs and not double.all():
         start, length = max(runs, key=lambda r: r[1])
         first, last = start, (start + length - 1) % n
-        inner_t, outer_t = turning(smooth_closed(inner, 3)), turning(smooth_closed(outer, 3))
+        # Both boundaries resampled and smoothed on the strip's own scale (a quarter of its thickness),
+        # so that the turning counted near each end is the step's, not the pixels' noise: the same
+        # photograph upscaled (more points per thickness, a smoother outline) is read the same way.
+        spacing = max(0.25 * t_single, 0.5)
+        inner_c, outer_c = resample_closed(inner, spacing), resample_closed(outer, spacing)
+        inner_t, outer_t = turning(smooth_closed(inner_c, 3)), turning(smooth_closed(outer_c, 3))
         radius = 1.5 * t_single
 
         def step_score(j: int) -> float:
             p = pts[j]
-            wi = np.hypot(*(inner - p).T) < radius
-            wo = np.hypot(*(outer - p).T) < radius
+            wi = np.hypot(*(inner_c - p).T) < radius
+            wo = np.hypot(*(outer_c - p).T) < radius
             return float(inner_t[wi].sum() - outer_t[wo].sum())
 
         # the inner free end is where the inner boundary, not the outer, has the step

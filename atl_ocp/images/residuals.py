@@ -14,6 +14,7 @@ from scipy.optimize import least_squares
 
 from atl_ocp.images.camera import Camera, across, unwarp, warp  # noqa: F401  (Camera: the fit's camera)
 from atl_ocp.images.compare import _fit_mask, _nearest_on_polyline, resample_smooth, smoothed_midline
+from atl_ocp.images.profile import pixel_unit
 from atl_ocp.solving.loop.solve import TAU_MAX, SolveError, Tolerance, max_overlap, solve_loop
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -443,7 +444,7 @@ def _covariance(prob: _Problem, J: np.ndarray, r: np.ndarray, bandwidth: float, 
             gl = g[:-lag].T @ g[lag:]
             om += (1.0 - lag / b) * (gl + gl.T)
         omega += om
-        e_k = e_sys[k]
+        e_k = e_sys[k] * (pixel_unit(prob.cl) if systematic is None else 1.0)
         if k == "tail" and systematic is None:
             # the traced tip's offset on a thin, blurred strip (end_px) comes from the Gaussian blur of
             # the width's model; the blur's true shape moves it by up to about half

@@ -207,9 +207,37 @@ def _segment(grey: np.ndarray, sigma: float, name: str):
     raise first
 
 
-def _segment_threshold(g: np.ndarray, name: str):
-    """Otsu's threshold route: object mask, hole mask, normalised levels."""
-    from skimage.measure import label
+def _threshold_masks(g: np.ndarray, mask: np.ndarray) -> list[np.ndarray]:
+    """Candidate object masks: Otsu's, then the classes of a three-level (multi-Otsu) split.
+
+    The object's side (darker or lighter than the table) is Otsu's class that holds less of the
+    frame's border. A shadow darker than the strip, or a dark table edge, takes the darkest class to
+    itself: then the strip is the middle class, or the middle and the darkest together.
+    """
+    from skimage.filters import threshold_multiotsu
+
+    masks = [mask]
+    try:
+        t1, t2 = threshold_multiotsu(g, classes=3)
+    except ValueError:  # too few grey levels for three classes
+        return masks
+    dark = g[mask].mean() < g[~mask].mean()
+    if dark:
+        masks += [g < t2, g < t1, (g >= t1) & (g < t2)]
+    else:
+        masks += [g > t1, g > t2, (g > t1) & (g <= t2)]
+    return [m for m in masks if m.any()]
+
+
+def _segment_threshold(g: np.ndarray, name: str, multilevel: bool = True):
+    """Threshold route: object mask, hole mask, normalised levels.
+
+    The object is chosen by its shape (:func:`atl_ocp.images.band.choose`): the
+    band among the components of Otsu's mask, or (``multilevel``) of a
+    three-level split's classes (:func:`_threshold_masks`), not the darkest or
+    largest one.
+    """
+    from atl_ocp.images.band import choose
 
     eff, mask = _otsu_effectiveness(g)
     if eff < 0.75:
@@ -217,34 +245,24 @@ def _segment_threshold(g: np.ndarray, name: str):
     border = np.r_[mask[0, :], mask[-1, :], mask[:, 0], mask[:, -1]]
     if border.mean() > 0.5:
         mask = ~mask
-    fg, bg = np.median(g[mask]), np.median(g[~mask])
-    f = (g - bg) / (fg - bg)
-    labels = label(mask, connectivity=2)
-    areas = np.bincount(labels.ravel())
-    areas[0] = 0
-    biggest = int(np.argmax(areas))
     min_area = max(50, 1e-4 * mask.size)
-    if areas[biggest] < min_area:
-        raise ImageError(f"no loop in image {name}: no object larger than {min_area:.0f} pixels")
-    significant = np.flatnonzero(areas >= max(min_area, 0.05 * areas[biggest]))
-    if significant.size > 1:
-        raise ImageError(f"image {name} shows {significant.size} separate objects: expected exactly one loop")
-    obj = labels == biggest
-    if obj[0, :].any() or obj[-1, :].any() or obj[:, 0].any() or obj[:, -1].any():
-        raise ImageError(f"the object in image {name} touches the edge of the frame: the whole loop must be in the picture")
-    filled = ndimage.binary_fill_holes(obj)
-    holes, nholes = ndimage.label(filled & ~obj)
-    hole_areas = np.bincount(holes.ravel())
-    hole_areas[0] = 0
-    if nholes == 0 or hole_areas.max() < max(20, 0.01 * areas[biggest]):
-        raise ImageError(f"no loop in image {name}: the object has no hole (a loop is a closed ring)")
-    main = int(np.argmax(hole_areas))
-    if np.sum(hole_areas >= 0.1 * hole_areas[main]) > 1:
-        raise ImageError(f"image {name}: the object has several holes; expected one loop (one ring)")
+    table_level = float(np.median(np.r_[g[0, :], g[-1, :], g[:, 0], g[:, -1]]))
+    band, chosen = choose(_threshold_masks(g, mask) if multilevel else [mask], name, min_area, g, table_level)
+    obj, filled, hole = band.obj, band.filled, band.hole
+    # the table's level beside the strip (and in its hole), not over the whole frame: a shadow or a
+    # table's edge elsewhere is neither table nor strip
+    near = ndimage.binary_dilation(filled, iterations=max(3, int(band.width_px)))
+    table = (near & ~filled) | (hole & ~ndimage.binary_dilation(obj, iterations=2))
+    if not table.any():
+        table = ~chosen
+    fg, bg = np.median(g[obj]), np.median(g[table])
+    f = (g - bg) / (fg - bg)
+    # whatever else is dark (a shadow, clutter) is not traced: below half level more than 3 px off the object
+    f = np.where(ndimage.binary_dilation(filled, iterations=3), f, np.minimum(f, 0.25))
     # small holes are inside the strip (a highlight, or a translucent strip's interior boxed in by
     # its edge lines and end faces): strip, so that no boundary is traced around them
-    f = np.where(filled & ~obj & (holes != main), 1.0, f)
-    return f, obj, filled, holes == main
+    f = np.where(filled & ~obj & ~hole, 1.0, f)
+    return f, obj, filled, hole
 
 
 def _segment_edges(g: np.ndarray, sigma: float, name: str, close_radius: int = 2):
