@@ -16,6 +16,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from .common import MODULUS, SI_LENGTH, bounded_float, bounded_int, distinct_outputs, finite_float
+from .photo_scale import length_line_of, point_arg, ruler_arg
 
 #: Largest photograph accepted, in pixels (checked from the file's header before it is decoded).
 MAX_PIXELS = 25_000_000
@@ -75,22 +76,41 @@ def register(sub: argparse._SubParsersAction) -> None:
     g.add_argument("--jobs", type=bounded_int(1, 64), default=1,
                    help="worker processes for many photographs, 1 to 64 (default 1)")
     g.add_argument("--no-restarts", action="store_true", help="skip the search for a second minimum (faster)")
-    add_camera_arguments(g)
+    g.add_argument("--time-limit", type=bounded_float(*TIME_LIMIT, unit="s"), default=DEFAULT_TIME_LIMIT, metavar="S",
+                   help=f"wall-clock seconds for reading and fitting one photograph, in [{TIME_LIMIT[0]:g}, "
+                        f"{TIME_LIMIT[1]:g}] (default {DEFAULT_TIME_LIMIT:g}): after it no loop is solved and the "
+                        "verdict is poor, with the time and solves as the reason")
+    add_camera_arguments(g, points=True)
+    g.add_argument("--ruler", type=ruler_arg, metavar="X1,Y1,X2,Y2,LENGTH",
+                   help="two points of the photograph (pixel column, row; in the frame) LENGTH metres apart in the "
+                        "table's plane (LENGTH in [1e-6, 1e3], ends at least 50 px apart): the scale, so L in metres "
+                        "(and a check of --length); one photograph only")
     p.set_defaults(func=run)
 
+
+#: Range and default of --time-limit (seconds, per photograph).
+TIME_LIMIT = (1.0, 3600.0)
+DEFAULT_TIME_LIMIT = 30.0
 
 #: Range of --focal-px (pixels).
 FOCAL_PX = (10.0, 1e6)
 
 
-def add_camera_arguments(g) -> None:
-    """``--focal-px`` and ``--square``: how the camera saw the table (shared with ``atl track``).
+def add_camera_arguments(g, points: bool = False) -> None:
+    """``--focal-px`` and ``--square`` (and ``--points``): how the camera saw the table (shared with ``atl track``).
 
     Parameters
     ----------
     g : argparse group or parser
+    points : bool
+        Also ``--points`` (four known points fix the homography).
     """
     c = g.add_mutually_exclusive_group()
+    if points:
+        c.add_argument("--points", type=point_arg, nargs=4, metavar="C,R,X,Y",
+                       help="four points of the photograph (pixel column, row; in the frame) and their positions "
+                            "X, Y in the table's plane (metres, within 1e3; e.g. a card's or a checkerboard's corners, "
+                            "no three on a line): they fix the homography, so no tilt is fitted, and give L in metres")
     c.add_argument("--focal-px", type=bounded_float(*FOCAL_PX),
                    help=f"the camera's focal length in pixels, in [{FOCAL_PX[0]:g}, {FOCAL_PX[1]:g}] (its principal "
                         "point the photograph's centre): fit the table's tilt as two angles. Default: any tilt, as a "
@@ -135,6 +155,9 @@ def fit_options(args: argparse.Namespace) -> dict:
 
     given = [flag for flag, _, _ in PHYSICS if getattr(args, flag) is not None]
     physics = None
+    calibrated = getattr(args, "ruler", None) is not None or getattr(args, "points", None) is not None
+    if given == ["length"] and calibrated:
+        given = []  # --length alone is checked against the ruler's or the points' length, no G_c
     if given:
         missing = [f"--{flag}" for flag, _, _ in PHYSICS if getattr(args, flag) is None and flag != "width"]
         if missing:
@@ -169,8 +192,15 @@ def fit_options(args: argparse.Namespace) -> dict:
             raise ValueError(f"--thickness/--length = {tau:g} is not a thickness t/L in (0, {TAU_MAX}]")
         physics["tau_from_inputs"] = True
     camera = "none" if getattr(args, "square", False) else ("focal" if getattr(args, "focal_px", None) else "general")
+    points = None
+    if getattr(args, "points", None) is not None:
+        from atl_ocp.images.calibration import points_from
+
+        points, camera = points_from(args.points), "fixed"
     return {"tau": tau, "tau_source": tau_source, "physics": physics, "restarts": not args.no_restarts,
             "camera": camera, "focal_px": getattr(args, "focal_px", None),
+            "time_limit": getattr(args, "time_limit", None), "points": points,
+            "ruler": getattr(args, "ruler", None),
             "extract": {"step": args.step, "smooth_window": args.smooth_window,
                         "curvature_window": args.curvature_window, "sigma": args.sigma}}
 
@@ -335,6 +365,8 @@ def _camera_line(result) -> str:
     """The camera's line of ``atl image --fit``."""
     if result.camera == "none":
         return "square onto the table (--square: no tilt fitted)"
+    if result.camera == "fixed":
+        return "fixed by --points (the homography of the four known points; no tilt fitted)"
     if result.camera == "focal":
         t, sd, d = result.tilt_deg
         return f"tilted {t:.2f} +- {sd:.2f} deg, near side towards {d:.0f} deg (focal length {result.focal_px:g} px)"
@@ -377,6 +409,8 @@ def run_fit(args: argparse.Namespace) -> int:
             raise ValueError("--plot draws one photograph; many photographs give a table (--out)")
         check_output_path(args.plot, figure=True)
     if many:
+        if opts.get("ruler") is not None:
+            raise ValueError("--ruler marks points on one photograph; many photographs give a table (--out)")
         if args.out is None:
             raise ValueError("many photographs need --out TABLE.csv")
         update, close = progress_bar(len(files), "photo")
@@ -395,6 +429,9 @@ def run_fit(args: argparse.Namespace) -> int:
     from atl_ocp.images.reading import load_image
 
     grey = load_image(files[0])  # an unreadable single photograph is bad input
+    from atl_ocp.images.calibration import check_in_frame
+
+    check_in_frame(grey.shape, opts.get("ruler"), opts.get("points"))
     row, cl, result, adhesion = fit_photo(files[0], opts)
     if row["verdict"] == "failed":  # the photograph was read: a model loop could not be solved
         import sys
@@ -413,6 +450,7 @@ def run_fit(args: argparse.Namespace) -> int:
                               tail=tail, fit=result)
     out = {k: row[k] for k in FIT_KEYS}
     out["tau_source"] = opts.get("tau_source") or "fitted"
+    length_line = length_line_of(args, opts, cl, result, out)
     if result is not None:
         out["fit"] = result.summary()
     if adhesion is not None:
@@ -437,6 +475,8 @@ def run_fit(args: argparse.Namespace) -> int:
             f"  L         = {result.L_px:.1f} px; cost {result.cost:.1f}; {result.evaluations} loops solved",
             f"  camera    : {_camera_line(result)}",
         ]
+        if length_line:
+            lines.append(length_line)
     if adhesion is not None:
         word = "=" if adhesion.bound == "equal" else ">="
         lines.append(f"  G_c      {word} {adhesion.G_c:.6g} +- {adhesion.G_c_std:.2g} J/m^2 (criterion {adhesion.criterion}"

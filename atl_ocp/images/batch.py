@@ -113,7 +113,9 @@ def fit_photo(
         :func:`~atl_ocp.images.adhesion.photo_adhesion` except the fit),
         ``extract`` (of :func:`~atl_ocp.images.reading.extract_centreline`),
         ``guess`` (a LoopSolution), ``restarts``, ``camera`` and ``focal_px``
-        (of :func:`~atl_ocp.images.fit.fit`).
+        (of :func:`~atl_ocp.images.fit.fit`), ``time_limit`` (seconds for the
+        reading and the fit together, from the call), ``points``
+        (:class:`~atl_ocp.images.calibration.Points`: the camera fixed by them).
     image : ndarray, optional
         The picture itself (e.g. a video's frame), instead of reading ``path``.
 
@@ -131,6 +133,9 @@ def fit_photo(
     from atl_ocp.images.reading import ImageError, extract_centreline, load_image
     from atl_ocp.solving.loop.solve import SolveError
 
+    import time
+
+    started = time.monotonic()
     o = dict(options or {})
     physics = o.get("physics")
     criterion = physics.get("criterion", "paper") if physics else None
@@ -146,9 +151,15 @@ def fit_photo(
         cl = extract_centreline(source, **o.get("extract", {}))
     except ImageError as exc:
         return {**empty, "verdict": "poor", "reason": str(exc)}, None, None, None
+    camera = o.get("camera", "general")
+    if o.get("points") is not None:  # four known points fix the homography: no camera fitted
+        from atl_ocp.images.calibration import camera_from_points
+
+        camera = camera_from_points(cl, o["points"])[0]
     try:
         result = fit(cl, o.get("tau"), guess=o.get("guess"), restarts=o.get("restarts", True),
-                     camera=o.get("camera", "general"), focal_px=o.get("focal_px"))
+                     camera=camera, focal_px=o.get("focal_px"),
+                     time_limit=o.get("time_limit"), started=started)  # the reading's time counts
     except (SolveError, ValueError) as exc:
         return {**empty, "verdict": "failed", "reason": str(exc).splitlines()[0]}, cl, None, None
     adhesion = None

@@ -229,9 +229,11 @@ def fit(
     bandwidth: float = 0.25,
     mesh: Mesh | None = None,
     tolerance: Tolerance | None = None,
-    camera: str = "general",
+    camera: str | Camera = "general",
     focal_px: float | None = None,
     max_solves: int = MAX_SOLVES,
+    time_limit: float | None = None,
+    started: float | None = None,
 ) -> Fit:
     """Fit the model loop to a photograph's centreline (see the module notes).
 
@@ -263,11 +265,22 @@ def fit(
         principal point is the photograph's centre, tilted by two angles.
         The camera's parameters are fitted with the rest, so what the
         photograph cannot tell from delta widens delta's standard error.
+        Or a :class:`~atl_ocp.images.residuals.Camera` itself, e.g. a
+        ``"fixed"`` one from four known points
+        (:func:`~atl_ocp.images.calibration.camera_from_points`).
     focal_px : float, optional
         The focal length in pixels, for ``camera="focal"``.
     max_solves : int
         Most loops solved (:data:`~atl_ocp.images.residuals.MAX_SOLVES`); a fit
         that needs more is ``"poor"``, "not fitted within the budget".
+    time_limit : float, optional
+        Wall-clock seconds the fit may take, from ``started`` (none by
+        default; ``atl image`` gives 30 s from the start of the reading): no
+        loop is solved after it, and the fit is ``"poor"`` with the time spent
+        and the solves as the reason. Checked before each solve, so a fit ends
+        within one solve (tens of milliseconds) of the limit.
+    started : float, optional
+        ``time.monotonic()`` at which the time limit began (default: the call).
 
     Returns
     -------
@@ -283,8 +296,10 @@ def fit(
     if tau is not None and not (math.isfinite(tau) and 0.0 <= tau <= TAU_MAX):
         raise ValueError(f"tau must be in [0, {TAU_MAX}], got {tau!r}")
     cl = centreline
-    cam = Camera(camera, focal_px)
-    loops = _Loops(mesh, tolerance, guess, max_solves)
+    cam = camera if isinstance(camera, Camera) else Camera(camera, focal_px)
+    if time_limit is not None and not (math.isfinite(time_limit) and time_limit >= 0):
+        raise ValueError(f"time_limit must be a number of seconds >= 0, got {time_limit!r}")
+    loops = _Loops(mesh, tolerance, guess, max_solves, time_limit, started)
     mesh_used = mesh or DEFAULT_MESH
     tol = tolerance or Tolerance()
     t_px = _strip_px(cl)
@@ -302,7 +317,9 @@ def fit(
             return _fit(cl, tau, delta0, overhang0, restarts, bandwidth, mesh_used, tol, cam, loops, t_px,
                         threshold_px, focal_px)
         except SolveBudget as exc:
-            reason = (f"{exc}: the photograph is not fitted by a loop of this model within the budget "
+            reason = (f"{exc}: not fitted within the time limit (a longer --time-limit, or the photograph is not "
+                      "a loop of this model)" if exc.timed_out else
+                      f"{exc}: the photograph is not fitted by a loop of this model within the budget "
                       f"(the model cannot explain it)")
     if reason:
         return Fit(delta=math.nan, delta_std=math.nan, tau=math.nan if tau is None else float(tau), tau_std=math.nan,

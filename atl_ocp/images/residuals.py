@@ -74,18 +74,26 @@ MAX_SOLVES = 600
 
 
 class SolveBudget(RuntimeError):
-    """A fit used up its budget of loop solves (:data:`MAX_SOLVES`)."""
+    """A fit used up its budget of loop solves (:data:`MAX_SOLVES`) or of time (``timed_out``)."""
+
+    def __init__(self, message: str, timed_out: bool = False):
+        super().__init__(message)
+        self.timed_out = timed_out
 
 
 class _Loops:
-    """Loops solved so far, each warm-starting the next from the nearest one (at most ``max_solves``)."""
+    """Loops solved so far, each warm-starting the next from the nearest one (at most ``max_solves``, and
+    none after ``time_limit`` seconds from its creation)."""
 
     def __init__(self, mesh: Mesh | None, tolerance: Tolerance | None, seed: LoopSolution | None = None,
-                 max_solves: int = MAX_SOLVES):
+                 max_solves: int = MAX_SOLVES, time_limit: float | None = None, started: float | None = None):
+        import time
+
         self.mesh, self.tolerance = mesh, tolerance
         self.cache: dict[tuple[float, float], LoopSolution] = {}
         self.solves = 0
         self.max_solves = int(max_solves)
+        self.started, self.time_limit = time.monotonic() if started is None else float(started), time_limit
         if seed is not None:
             self.cache[(seed.delta, seed.tau)] = seed
 
@@ -98,6 +106,13 @@ class _Loops:
             guess = min(self.cache.values(), key=lambda s: abs(s.delta - delta) + abs(s.tau - tau))
         if self.solves >= self.max_solves:
             raise SolveBudget(f"stopped after {self.solves} loop solves without a fit (at most {self.max_solves})")
+        if self.time_limit is not None:
+            import time
+
+            spent = time.monotonic() - self.started
+            if spent > self.time_limit:
+                raise SolveBudget(f"stopped after {spent:.1f} s and {self.solves} loop solves without a fit (time "
+                                  f"limit {self.time_limit:g} s)", timed_out=True)
         self.solves += 1
         try:
             sol = solve_loop(delta, tau, guess=guess, mesh=self.mesh, tolerance=self.tolerance)
