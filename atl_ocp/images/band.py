@@ -209,7 +209,7 @@ def choose(masks: list[np.ndarray], name: str, min_area: float, g: np.ndarray | 
     ImageError
         No band found (saying what the largest objects were), or two bands in one mask.
     """
-    from atl_ocp.images.segment import ImageError
+    from atl_ocp.images.errors import ImageError
 
     seen: list[Band] = []
     for mask in masks:

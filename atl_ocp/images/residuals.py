@@ -14,12 +14,12 @@ from scipy.optimize import least_squares
 
 from atl_ocp.images.camera import Camera, across, unwarp, warp  # noqa: F401  (Camera: the fit's camera)
 from atl_ocp.images.compare import _fit_mask, _nearest_on_polyline, resample_smooth, smoothed_midline
+from atl_ocp.images.loops import MAX_SOLVES, SolveBudget, _Loops  # noqa: F401  (the fit's solves and budget)
 from atl_ocp.images.profile import pixel_unit
-from atl_ocp.solving.loop.solve import TAU_MAX, SolveError, Tolerance, max_overlap, solve_loop
+from atl_ocp.solving.loop.solve import TAU_MAX, max_overlap
 
 if TYPE_CHECKING:  # pragma: no cover
     from atl_ocp.images.reading import Centreline
-    from atl_ocp.ocp.collocation import Mesh
     from atl_ocp.solving.loop.solve import LoopSolution
 
 #: Outer-boundary points farther than this many thicknesses from the inner boundary are the tail's.
@@ -30,6 +30,12 @@ TAIL_DISTANCE = 2.2
 #: photographs (seed 78, not the slow test's): the values whose rates within 1 and 2 standard errors
 #: come closest to the normal ones (there delta 0.71, 0.91; tau 0.73, 0.91; overhang 0.70, 0.97).
 SYSTEMATIC_PX = {"midline": 0.03, "thickness": 0.08, "tail": 0.075}
+#: Relative error of the strip's width common to the whole ring when the camera is fitted: thick strips
+#: (25 px) of tests/second_renderer.py came out 0.23 % thin square on with the homography fitted (0.04 %
+#: with --square) and 0.34-0.37 % thin tilted 8 degrees (homography or focal camera), at 2.8-3.6 of the
+#: standard errors without it (scripts/lab_photos.py): a bias not found,
+#: taken as a model error of its size rather than left out of tau's error bar.
+CAMERA_WIDTH = 0.003
 #: Length of the runs over which the reader's systematic error is common, in thicknesses.
 SYSTEMATIC_RUN = 1.0
 #: Midline points whose thickness is not within this fraction of one or two layers are left out.
@@ -68,64 +74,6 @@ def _autocorrelation_length(r: np.ndarray) -> float:
     return float(max(total, 1.0))
 
 
-#: Most loops one fit may solve (a photograph the model cannot explain sent the restarts through 6044
-#: solves, 123-186 s); at about 30 ms a warm solve, this bounds a fit to about 20 s on this machine.
-MAX_SOLVES = 600
-
-
-class SolveBudget(RuntimeError):
-    """A fit used up its budget of loop solves (:data:`MAX_SOLVES`) or of time (``timed_out``)."""
-
-    def __init__(self, message: str, timed_out: bool = False):
-        super().__init__(message)
-        self.timed_out = timed_out
-
-
-class _Loops:
-    """Loops solved so far, each warm-starting the next from the nearest one (at most ``max_solves``, and
-    none after ``time_limit`` seconds from its creation)."""
-
-    def __init__(self, mesh: Mesh | None, tolerance: Tolerance | None, seed: LoopSolution | None = None,
-                 max_solves: int = MAX_SOLVES, time_limit: float | None = None, started: float | None = None):
-        import time
-
-        self.mesh, self.tolerance = mesh, tolerance
-        self.cache: dict[tuple[float, float], LoopSolution] = {}
-        self.solves = 0
-        self.max_solves = int(max_solves)
-        self.started, self.time_limit = time.monotonic() if started is None else float(started), time_limit
-        if seed is not None:
-            self.cache[(seed.delta, seed.tau)] = seed
-
-    def __call__(self, delta: float, tau: float) -> LoopSolution:
-        key = (float(delta), float(tau))
-        if key in self.cache:
-            return self.cache[key]
-        guess = None
-        if self.cache:
-            guess = min(self.cache.values(), key=lambda s: abs(s.delta - delta) + abs(s.tau - tau))
-        if self.solves >= self.max_solves:
-            raise SolveBudget(f"stopped after {self.solves} loop solves without a fit (at most {self.max_solves})")
-        if self.time_limit is not None:
-            import time
-
-            spent = time.monotonic() - self.started
-            if spent > self.time_limit:
-                raise SolveBudget(f"stopped after {spent:.1f} s and {self.solves} loop solves without a fit (time "
-                                  f"limit {self.time_limit:g} s)", timed_out=True)
-        self.solves += 1
-        try:
-            sol = solve_loop(delta, tau, guess=guess, mesh=self.mesh, tolerance=self.tolerance)
-        except SolveError:
-            if guess is None:
-                raise
-            sol = solve_loop(delta, tau, mesh=self.mesh, tolerance=self.tolerance)  # cold, from the circle
-        if len(self.cache) > 64:
-            self.cache.pop(next(iter(self.cache)))
-        self.cache[key] = sol
-        return sol
-
-
 class _Problem:
     """The residuals of one photograph as a function of the parameters."""
 
@@ -151,6 +99,9 @@ class _Problem:
             self.width_common_px = float(cl.width_std_px)
         else:
             self.thick_px = cl.thickness[single] * self.lpx
+        if self.camera.size and self.thick_px.size:
+            # a fitted camera trades the strip's width against its keystone: a model error (CAMERA_WIDTH)
+            self.width_common_px = math.hypot(self.width_common_px, CAMERA_WIDTH * float(np.median(self.thick_px)))
         # where the thickness is measured, and the photograph's normal there (a tilted camera
         # foreshortens the strip's constant width by the local scale across it)
         self.thick_xy = cl.points[single]

@@ -11,11 +11,9 @@ from pathlib import Path
 import numpy as np
 from scipy import ndimage
 
+from atl_ocp.images.errors import ImageError
+
 __all__ = ["ImageError", "load_image"]
-
-
-class ImageError(ValueError):
-    """An image that cannot be read or does not show exactly one loop."""
 
 
 def load_image(source: str | os.PathLike | np.ndarray) -> np.ndarray:
