@@ -12,7 +12,8 @@ limit of 30 s. Printed as a Markdown table: the error of delta, of tau (per
 cent) and of the overhang, each with z = error / reported standard error,
 the verdict, the seconds and the loops solved.
 
-Usage: PYTHONPATH=. nice python scripts/lab_photos.py [--focal | --square]
+Usage: PYTHONPATH=. nice python scripts/lab_photos.py [--focal | --square] [--extras]
+(``--extras``: only the rows with something besides the loop)
 """
 
 from __future__ import annotations
@@ -54,7 +55,8 @@ ROWS = [
     (8.0, 4, ("disk", 1.2), 0.02, None, 0.05, "2nd", "table edge"),
     (8.0, 0, ("disk", 1.2), 0.02, None, 0.05, "2nd", "texture"),
     (20.0, 0, ("gauss", 1.2), 0.04, None, 0.07, "pkg", "blob"),
-    (3.0, 0, ("gauss", 1.2), 0.04, None, 0.07, "pkg", "upscaled 4x"),
+    (6.0, 0, ("gauss", 1.2), 0.04, None, 0.07, "pkg", "upscaled 1x"),
+    (6.0, 0, ("gauss", 1.2), 0.04, None, 0.07, "pkg", "upscaled 4x"),
 ]
 
 
@@ -62,18 +64,18 @@ def _extra(img: np.ndarray, extra: str, seed: int) -> np.ndarray:
     rows, cols = img.shape
     yy, xx = np.mgrid[0:rows, 0:cols]
     if extra == "shadow":  # a hand's shadow from the left edge, light x 0.15 (darker than the strip), beside the loop
-        inside = np.hypot(xx / (0.2 * cols), (yy - rows / 2) / (0.4 * rows)) < 1
+        inside = np.hypot(xx / (0.15 * cols), (yy - rows / 2) / (0.4 * rows)) < 1
         return img * (1 - 0.85 * ndimage.gaussian_filter(inside.astype(float), 4))
-    if extra == "table edge":  # the table's dark edge across the bottom 14 % of the frame
-        m = ndimage.gaussian_filter((yy > rows * 0.86 + 0.1 * (xx - cols / 2)).astype(float), 1.5)
+    if extra == "table edge":  # the table's dark edge across the bottom 10 % of the frame
+        m = ndimage.gaussian_filter((yy > rows * 0.9 + 0.05 * (xx - cols / 2)).astype(float), 1.5)
         return img * (1 - m) + 0.1 * m
     if extra == "texture":  # grain correlated over ~10 px, 0.18 of the contrast
         return img + 0.18 * ndimage.gaussian_filter(np.random.default_rng(seed).standard_normal(img.shape), 3)
     if extra == "blob":  # a dark blob (a fingertip, glue) over the top of the loop
         top = np.unravel_index(np.argmin(np.where(img < 0.5 * (img.min() + img.max()), yy, rows)), img.shape)
         r = 0.08 * min(rows, cols)
-        return np.where(np.hypot(xx - top[1], yy - top[0] - 0.5 * r) < r, 0.15, img)
-    if extra == "upscaled 4x":
+        return np.where(np.hypot(xx - top[1], yy - top[0] - r) < r, 0.15, img)
+    if extra == "upscaled 4x":  # (the same photograph as "upscaled 1x")
         from PIL import Image
 
         im = Image.fromarray(np.clip(img * 65535, 0, 65535).astype(np.uint16).astype(np.int32), mode="I")
@@ -88,16 +90,20 @@ def main() -> None:
           "| overhang error (z) | verdict | s | solves |")
     print("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     for k, (t_px, tilt, blur, noise, jpeg, overhang, renderer, extra) in enumerate(ROWS):
+        if "--extras" in sys.argv and not extra:
+            continue
+        if extra == "upscaled 4x":
+            k -= 1  # the photograph of the row before (seed and angle)
         delta = 0.22
         px_per_L = 2000.0 if t_px <= 30 else 2000.0 * t_px / 30  # tau at most 0.015
-        if extra == "upscaled 4x":
-            px_per_L = 500.0
+        if extra.startswith("upscaled"):
+            px_per_L = 300.0
         tau = t_px / px_per_L
         sol = solve_loop(delta, tau)
         if renderer == "2nd":
             img, _, f_px = photograph(sol, px_per_L, overhang=overhang, rotation=35 + 40 * k, tilt=tilt,
                                       tilt_direction=70 * k, blur=blur, noise=noise, jpeg=jpeg, seed=k,
-                                      margin=70 if extra else 25, supersample=6 if t_px < 50 else 2)
+                                      margin=160 if extra else 25, supersample=6 if t_px < 50 else 2)
         else:
             r = render_loop(sol, px_per_L=px_per_L, overhang=overhang, rotation=35 + 40 * k, tilt=tilt,
                             tilt_direction=70 * k, blur=blur[1], noise=noise, gradient=0.3, seed=k,
