@@ -450,9 +450,11 @@ def reach_too_short(tube, width) -> bool:
     """The tube's reach (from a guessed blur) cuts the tails of the profile of the blur measured on it.
 
     A photograph upscaled k times has a blur k times wider in pixels: a reach fixed in pixels would
-    lose the profile's tails and read the strip thin, more so the larger the upscaling.
+    lose the profile's tails and read the strip thin, more so the larger the upscaling. A reach of
+    2.5 blurs loses 0.002 blurs of area on each side (and its background band starts where the
+    profile is below 1 % of the contrast): the tube is widened only below that.
     """
-    return bool(np.isfinite(width.blur_px) and 3.5 * width.blur_px + 1.0 > 1.05 * tube.reach)
+    return bool(np.isfinite(width.blur_px) and tube.reach < 2.5 * width.blur_px)
 
 
 def profile_width(tube, double, thick, step, t_single, sigma, blur=None):
