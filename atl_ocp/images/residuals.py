@@ -31,10 +31,10 @@ TAIL_DISTANCE = 2.2
 #: come closest to the normal ones (there delta 0.71, 0.91; tau 0.73, 0.91; overhang 0.70, 0.97).
 SYSTEMATIC_PX = {"midline": 0.03, "thickness": 0.08, "tail": 0.075}
 #: Relative error of the strip's width common to the whole ring when the camera is fitted: thick strips
-#: (25 px) of tests/second_renderer.py came out 0.23 % thin square on with the homography fitted (0.04 %
-#: with --square) and 0.34-0.37 % thin tilted 8 degrees (homography or focal camera), at 2.8-3.6 of the
-#: standard errors without it (scripts/lab_photos.py): a bias not found,
-#: taken as a model error of its size rather than left out of tau's error bar.
+#: (25 px) of tests/second_renderer.py tilted 8-10 degrees came out 0.29-0.39 % thin at up to 3.3
+#: standard errors without it (scripts/lab_photos.py, docs/fitting.md), 0.23 % square on with the
+#: homography fitted against 0.04 % with none: a bias not found, taken as a model error of its size
+#: rather than left out of tau's error bar.
 CAMERA_WIDTH = 0.003
 #: Length of the runs over which the reader's systematic error is common, in thicknesses.
 SYSTEMATIC_RUN = 1.0
