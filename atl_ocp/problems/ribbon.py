@@ -46,6 +46,11 @@ def _rhs(kf: float):
     return rhs
 
 
+#: Modules whose code defines the declarations (part of the cache key of their compiled functions).
+SOURCES: tuple[str, ...] = ("atl_ocp.problems.ribbon", "atl_ocp.problems.twisted", "atl_ocp.physics.ribbon",
+                            "atl_ocp.physics.rod")
+
+
 @lru_cache(maxsize=8)
 def sadowsky_declaration(half_twists: int) -> FreeBoundaryProblem:
     """The adhesive loop of a Sadowsky ribbon with ``half_twists`` half-twists (cached)."""
@@ -58,6 +63,7 @@ def sadowsky_declaration(half_twists: int) -> FreeBoundaryProblem:
         parameters=PARAMETERS,
         conditions=rodloop.twisted_conditions(half_twists),
         admissible=rodloop.twisted_admissible,
+        sources=SOURCES,
     )
 
 
@@ -70,4 +76,5 @@ def sadowsky_ring_declaration(half_twists: int) -> FreeBoundaryProblem:
         unknowns=(),
         parameters=PARAMETERS,
         conditions=rodloop.twisted_conditions(half_twists, ring=True),
+        sources=SOURCES,
     )

@@ -45,12 +45,15 @@ from atl_ocp.physics import rod
 from atl_ocp.problems import twisted as rodloop
 
 __all__ = ["STATES", "wunderlich_declaration", "wunderlich_ring_declaration", "zeta_of_sigma", "controls",
-           "PARAMETERS", "middle_fraction", "phase_spans"]
+           "PARAMETERS", "middle_fraction", "b_fractions", "phase_spans", "B_PHASES", "LEVELS", "GRADING"]
 
 #: States of a Wunderlich phase: the rod's, then ``eta = t/k`` and its costate.
 STATES: tuple[str, ...] = rod.STATES + ("eta", "p_eta")
 #: Parameters of the Wunderlich declarations.
 PARAMETERS: tuple[str, ...] = ("delta", "width")
+#: Modules whose code defines the declarations (part of the cache key of their compiled functions).
+SOURCES: tuple[str, ...] = ("atl_ocp.problems.ribbon_wunderlich", "atl_ocp.problems.twisted",
+                            "atl_ocp.physics.ribbon", "atl_ocp.physics.rod")
 _NEWTON_STEPS = 14
 _ZETA_MAX = 40.0
 
@@ -112,15 +115,33 @@ def _rhs(kf: float):
     return rhs
 
 
-#: B is declared as three phases, B1 | B2 | B3, B2 the middle fraction ``middle_fraction(w/L)`` of B's
-#: length: the Moebius loop's inflection (``k = 0``, ``|v| = 2``), at B's midpoint by its flip symmetry, lies in
-#: B2, whose mesh is correspondingly finer (the solution is not smooth there, and its layer is about w wide).
-_B_PHASES = ("B1", "B2", "B3")
+#: B is declared as ``2 LEVELS + 1`` phases graded geometrically towards its midpoint, where the Moebius
+#: loop's inflection (``k = 0``, ``|v| = 2``) lies by its flip symmetry. There ``k ~ A / ln(1/|A|)`` is not
+#: smooth, so on a uniform mesh the fine-grid residual falls only like the interval's length (ring, w/L = 0.1,
+#: one middle phase of 1/8 of B: 1.9e-4 on 16 intervals, 8.2e-5 on 32); nested middle phases, each
+#: :data:`GRADING` times the last, put intervals of a few 1e-4 at the inflection and keep every interval short
+#: against its distance from it (hp-grading), without a non-uniform mesh in the layer.
+LEVELS = 4
+#: Ratio of the lengths of two nested middle regions of B.
+GRADING = 1.0 / 5.0
+B_PHASES: tuple[str, ...] = tuple(f"B{i + 1}" for i in range(2 * LEVELS + 1))
 
 
 def middle_fraction(width):
-    """Fraction of B given to its middle phase B2: ``w / (4 (w + 0.1))`` (1/8 at w/L = 0.1, smooth in w)."""
-    return 0.25 * width / (width + 0.1)
+    """Fraction of B given to its outermost middle region: ``(1/4 + 6 w) / (1 + 12 w)`` (1/4 at w -> 0, 0.39 at 0.1).
+
+    The outer phases must stay short against their distance from the inflection: with
+    ``6 w / (1 + 12 w)`` (0.097 of B at w/L = 0.02) they held the largest residual (1.3e-4), as did
+    ``w / (4 (w + 0.1))`` at w/L = 0.05 (3.7e-4).
+    """
+    return (0.25 + 6.0 * width) / (1.0 + 12.0 * width)
+
+
+def b_fractions(width) -> list:
+    """Fractions of B's length of the phases B1, ..., B(2 LEVELS + 1) (they sum to 1, symmetric about the middle)."""
+    nested = [middle_fraction(width) * GRADING ** j for j in range(LEVELS)]
+    sides = [0.5 * (outer - inner) for outer, inner in zip([1.0] + nested[:-1], nested)]
+    return sides + [nested[-1]] + sides[::-1]
 
 
 def _conditions_for(half_twists: int, ring: bool = False):
@@ -128,13 +149,13 @@ def _conditions_for(half_twists: int, ring: bool = False):
     sign = -1.0 if half_twists % 2 else 1.0
 
     def conditions(ends, q, p) -> list:
-        b0, b1 = ends.B1.start, ends.B3.end
+        b0, b1 = ends[B_PHASES[0]].start, ends[B_PHASES[-1]].end
         phases = {"B": (b0, b1)}
         if not ring:
             phases["A"] = (ends.A.start, ends.A.end)
         out = base(Ends(phases), q, p)
         a0, a1 = (b0, None) if ring else (ends.A.start, ends.A.end)
-        for left, right in (("B1", "B2"), ("B2", "B3")):
+        for left, right in zip(B_PHASES[:-1], B_PHASES[1:]):
             e, st = ends[left].end, ends[right].start
             out += [(f"[{s}]_{left}/{right} = 0", getattr(e, s) - getattr(st, s)) for s in STATES]
         if not ring:
@@ -147,13 +168,11 @@ def _conditions_for(half_twists: int, ring: bool = False):
 
 
 def _b_phases(length):
-    """B1, B2, B3 of a B of arc length ``length(q, p)``."""
-    def side(q, p):
-        return 0.5 * (1.0 - middle_fraction(p.width)) * length(q, p)
+    """B1, ..., B(2 LEVELS + 1) of a B of arc length ``length(q, p)``."""
+    def part(i):
+        return lambda q, p: b_fractions(p.width)[i] * length(q, p)
 
-    return (Phase("B1", STATES, _rhs(1.0), side),
-            Phase("B2", STATES, _rhs(1.0), lambda q, p: middle_fraction(p.width) * length(q, p)),
-            Phase("B3", STATES, _rhs(1.0), side))
+    return tuple(Phase(name, STATES, _rhs(1.0), part(i)) for i, name in enumerate(B_PHASES))
 
 
 @lru_cache(maxsize=8)
@@ -164,16 +183,16 @@ def wunderlich_declaration(half_twists: int) -> FreeBoundaryProblem:
         phases=(Phase("A", STATES, _rhs(rodloop.STIFFNESS_FACTOR["A"]), lambda q, p: q.s1),)
         + _b_phases(lambda q, p: q.s2 - q.s1),
         unknowns=("s1", "s2"), parameters=PARAMETERS, conditions=_conditions_for(half_twists),
-        admissible=rodloop.twisted_admissible)
+        admissible=rodloop.twisted_admissible, sources=SOURCES)
 
 
 @lru_cache(maxsize=8)
 def wunderlich_ring_declaration(half_twists: int) -> FreeBoundaryProblem:
-    """The free ring (no overlap) of a Wunderlich ribbon: B alone (as B1 | B2 | B3), length 1."""
+    """The free ring (no overlap) of a Wunderlich ribbon: B alone (as :data:`B_PHASES`), length 1."""
     return FreeBoundaryProblem(
         name=f"wunderlich_ring{half_twists}", cache_key=f"wunderlich_ring{half_twists}",
         phases=_b_phases(lambda q, p: 1.0),
-        unknowns=(), parameters=PARAMETERS, conditions=_conditions_for(half_twists, ring=True))
+        unknowns=(), parameters=PARAMETERS, conditions=_conditions_for(half_twists, ring=True), sources=SOURCES)
 
 
 def phase_spans(tr, w, width: float) -> dict:
@@ -181,8 +200,9 @@ def phase_spans(tr, w, width: float) -> dict:
     ring = "s1" not in tr.scalar
     s1 = 0.0 if ring else float(w[tr.scalar["s1"]])
     s2 = 1.0 if ring else float(w[tr.scalar["s2"]])
-    m = middle_fraction(width)
-    side = 0.5 * (1.0 - m) * (s2 - s1)
     out = {} if ring else {"A": (0.0, s1)}
-    out.update({"B1": (s1, side), "B2": (s1 + side, m * (s2 - s1)), "B3": (s2 - side, side)})
+    start = s1
+    for name, f in zip(B_PHASES, b_fractions(width)):
+        out[name] = (start, f * (s2 - s1))
+        start += f * (s2 - s1)
     return out

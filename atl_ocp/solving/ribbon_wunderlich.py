@@ -29,14 +29,13 @@ __all__ = ["solve_wunderlich", "wunderlich_curve", "wunderlich_fields", "WIDTH_S
 
 #: Width at which the path from the Sadowsky loop is first solved.
 WIDTH_START = 0.1
-#: Mesh of each Wunderlich phase when none is given (B is three phases, the middle one an eighth of B).
+#: Mesh of each Wunderlich phase when none is given (B is ``2 LEVELS + 1`` phases graded towards the inflection,
+#: :data:`atl_ocp.problems.ribbon_wunderlich.B_PHASES`).
 DEFAULT_MESH = Mesh(16, 5)
-#: Tolerance when none is given. The fine-grid residual is set by the interval holding the inflection,
-#: where ``|v| -> 2`` and ``k ~ A / ln(1/|A|)`` (not smooth), and falls only slowly with the mesh
-#: (ring, w/L = 0.1: 5.9e-2, 3.2e-3, 3.4e-4 on 16, 32, 64 intervals of one phase B) while the energy
-#: converges fast (61.31069416, 61.31032208, 61.31032410); so the residual bound is 1e-3, not the
-#: package's 1e-4, and every solution carries its residual.
-DEFAULT_TOLERANCE = Tolerance(residual=1e-3)
+#: Tolerance when none is given: the package's own (fine-grid residual 1e-4). With one middle phase of B the
+#: residual of the interval holding the inflection (``|v| -> 2``, ``k ~ A / ln(1/|A|)``, not smooth) fell only
+#: like the interval's length and the bound had been loosened to 1e-3; the graded phases meet 1e-4.
+DEFAULT_TOLERANCE = Tolerance()
 
 
 def _kf(name: str) -> float:

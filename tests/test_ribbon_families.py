@@ -1,0 +1,63 @@
+"""The ribbon's certificate at the package's tolerance, and where its families end (pseudo-arclength)."""
+
+import numpy as np
+import pytest
+
+from atl_ocp.ocp.collocation import Mesh
+from atl_ocp.ocp.tolerance import Tolerance
+from atl_ocp.problems import ribbon_wunderlich as wdecl
+from atl_ocp.solving.ribbon import solve_ribbon
+from atl_ocp.solving.ribbon_families import family_end
+
+
+@pytest.mark.parametrize("width", [0.005, 0.02, 0.1, 0.5])
+def test_b_phases_are_graded_towards_the_inflection(width):
+    f = np.array(wdecl.b_fractions(width))
+    assert len(f) == len(wdecl.B_PHASES) == 2 * wdecl.LEVELS + 1
+    assert abs(f.sum() - 1.0) < 1e-14 and np.allclose(f, f[::-1], rtol=0, atol=1e-15) and np.all(f > 0)
+    middle = wdecl.LEVELS
+    # each nested middle region GRADING times the one around it: the middle phase is the shortest
+    assert f[middle] == pytest.approx(wdecl.middle_fraction(width) * wdecl.GRADING ** (wdecl.LEVELS - 1), rel=1e-12)
+    assert f[middle] == f.min()
+
+
+def test_the_wunderlich_default_tolerance_is_the_packages():
+    from atl_ocp.solving.ribbon_wunderlich import DEFAULT_TOLERANCE
+
+    assert DEFAULT_TOLERANCE == Tolerance()
+
+
+def test_the_sadowsky_family_ends_where_its_switch_degenerates_not_at_a_fold():
+    """Pseudo-arclength in delta: delta keeps rising (no fold) while dM2/ds at the switch falls towards 0."""
+    start = solve_ribbon(0.2, 1, 0.0, writhe_points=8)
+    fam = family_end(start, "delta", 0.3, step=0.02)
+    assert fam.stopped_by == "loss" and fam.fold is None
+    assert np.all(np.diff(fam.values) >= 0) and np.all(np.diff(fam.energy) > 0)
+    assert 0.236 < fam.largest < 0.239
+    slope = np.array(fam.switch_slope)
+    assert slope[0] > 5.0 and slope[-1] < 0.05 * slope[0]
+    assert max(fam.max_t_over_k) == pytest.approx(1.0, abs=1e-9)
+
+
+def test_family_end_refuses_a_width_for_sadowsky():
+    start = solve_ribbon(0.2, 1, 0.0, writhe_points=8)
+    with pytest.raises(ValueError, match="Wunderlich"):
+        family_end(start, "width", 0.3)
+
+
+# Wunderlich: the first build of its CasADi functions takes about a minute, so these are slow.
+
+@pytest.mark.slow
+@pytest.mark.parametrize("width", [0.01, 0.1])
+def test_wunderlich_band_meets_the_packages_tolerance(width):
+    """The graded phases certify at 1e-4 (one middle phase needed 1e-3), down to w/L = 0.01."""
+    sol = solve_ribbon(0.0, 1, width, writhe_points=8)
+    assert sol.tolerance.residual == 1e-4 and sol.residual < 1e-4 and sol.max_abs_v > 1.99
+    assert abs(sol.link - 0.5) < 1e-5
+
+
+@pytest.mark.slow
+def test_wunderlich_energy_is_mesh_converged_on_the_graded_phases():
+    a = solve_ribbon(0.0, 1, 0.1, writhe_points=8)
+    b = solve_ribbon(0.0, 1, 0.1, mesh=Mesh(20, 5), writhe_points=8)
+    assert b.residual < a.residual and abs(a.energy - b.energy) < 1e-8 * a.energy
