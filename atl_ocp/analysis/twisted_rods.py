@@ -57,6 +57,10 @@ class DiscreteRodResult:
     status : str
         IPOPT's return status (the KKT conditions are checked independently:
         scaled stationarity below 1e-8, constraints below 1e-10).
+    quaternions : ndarray, shape (edges, 4), optional
+        The minimiser's frames, one per edge (a start for the collocation).
+    closure_force : ndarray, shape (3,), optional
+        The multipliers of the closure ``sum h_i d3(q_i) = 0`` (the internal force, up to its sign).
     """
 
     delta: float
@@ -68,6 +72,8 @@ class DiscreteRodResult:
     force: float
     min_eigenvalue: float
     status: str
+    quaternions: np.ndarray | None = None
+    closure_force: np.ndarray | None = None
 
 
 def _edges(delta: float, N: int) -> tuple[int, np.ndarray, np.ndarray]:
@@ -150,7 +156,8 @@ def minimise_discrete(delta: float, half_twists: int, beta: float, c: float, edg
     Z = Qf[:, J.shape[0]:]
     ev = sla.eigh(Z.T @ H @ Z, eigvals_only=True, subset_by_index=[0, 0]) / float(np.mean(h))
     return DiscreteRodResult(delta=float(delta), beta=float(beta), c=float(c), half_twists=int(half_twists),
-                             edges=N, energy=float(res["f"]), force=force, min_eigenvalue=float(ev[0]), status=status)
+                             edges=N, energy=float(res["f"]), force=force, min_eigenvalue=float(ev[0]), status=status,
+                             quaternions=xs.reshape(N, 4).copy(), closure_force=lam[4:7].copy())
 
 
 def _circle(h: np.ndarray, half_twists: int) -> np.ndarray:

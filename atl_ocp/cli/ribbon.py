@@ -154,4 +154,23 @@ def run_ribbon_curve(args: argparse.Namespace, mesh, default_tau: list) -> int:
     print(f"ribbon loop n = {args.half_twists}, {len(deltas)} points per width, delta {deltas[0]:g} to {deltas[-1]:g}; "
           + "; ".join(parts) + f"; curves: {args.out}; figure: {args.plot}; stability: not computed along curves "
           "(atl solve labels each answer)")
+    if 0.0 in curves:
+        print(_sadowsky_end(curves[0.0][-1]))
     return 0
+
+
+def _sadowsky_end(last) -> str:
+    """Where the Sadowsky family beyond ``last`` ends, located by pseudo-arclength in delta (one line)."""
+    from atl_ocp.solving.ribbon import RibbonSolveError
+    from atl_ocp.solving.ribbon_families import family_end
+
+    try:
+        fam = family_end(last, "delta", 0.5 - 1e-6, step=0.02)
+    except RibbonSolveError as exc:
+        return f"w/L = 0: the end of the Sadowsky family was not located ({str(exc)[:100]})"
+    if fam.stopped_by == "fold":
+        return f"w/L = 0: the Sadowsky family turns back at a fold, delta = {fam.fold:.8g}"
+    return (f"w/L = 0: the Sadowsky family as declared (one switch |t| = |k| at B's midpoint) ends at delta = "
+            f"{fam.largest:.8g} without a fold (pseudo-arclength: delta still rising, the switch's crossing of M2 = 0 "
+            f"turning tangential, dM2/ds {fam.switch_slope[0]:.3g} -> {fam.switch_slope[-1]:.3g}; beyond it a stretch "
+            f"on |t| > |k| begins, which is not declared)")

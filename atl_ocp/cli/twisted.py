@@ -10,7 +10,11 @@ __all__ = ["add_twisted_arguments", "check_twisted_arguments", "run_twisted", "r
 
 #: Keys that ``atl solve --half-twists N --json`` prints, in order.
 TWISTED_JSON_KEYS = ("delta", "tau", "half_twists", "beta", "c", "s1", "s2", "gamma_paper", "gamma_energy",
-                     "energy", "twist", "writhe", "link", "stable", "smallest_eigenvalue", "residual", "status", "mesh")
+                     "energy", "twist", "writhe", "link", "stable", "smallest_eigenvalue", "residual", "status", "mesh",
+                     "stable_state")
+#: Keys of the ``stable_state`` object (the state the solver found beside an unstable answer).
+STABLE_STATE_KEYS = ("s1", "s2", "gamma_paper", "gamma_energy", "energy", "twist", "writhe", "link", "stable",
+                     "smallest_eigenvalue", "residual", "status")
 #: Edges of the discrete rod whose second variation labels a zero-thickness answer's stability.
 STABILITY_EDGES = 100
 
@@ -34,6 +38,25 @@ def _stability(sol) -> tuple:
         return None, None, f"not computed (the discrete rod went to another state, energy {e:.6g})"
     return bool(ev > 0), float(ev), (f"{'STABLE' if ev > 0 else 'UNSTABLE'} at fixed overlap (smallest eigenvalue "
                                      f"{ev:.4g}, discrete rod of {STABILITY_EDGES} edges)")
+
+
+def _stable_beside(sol) -> tuple:
+    """``(JSON-ready dict or None, the line the user reads)`` of the stable state the solver looks for beside ``sol``."""
+    from atl_ocp.solving.twisted_stable import stable_beside
+
+    try:
+        new, _, _, why = stable_beside(sol, STABILITY_EDGES)
+    except (RuntimeError, ValueError) as exc:
+        return None, f"not found (discrete rod: {str(exc)[:80]})"
+    if new is None:
+        return None, f"not found ({why})"
+    stable, ev, note = _stability(new)
+    d = {**new.summary(), "stable": stable, "smallest_eigenvalue": ev}
+    link_note = "" if abs(new.link - sol.link) < 1e-3 else f", another link than the answer's {sol.link:.6f}"
+    line = (f"energy {new.energy:.9g} ({100 * (1 - new.energy / sol.energy):.1f} % lower), gamma_paper "
+            f"{new.gamma_paper:.9g}, gamma_energy {new.gamma_energy:.9g}, link {new.link:.9f}{link_note}; {note}; "
+            f"{why}")
+    return _json_ready({k: d[k] for k in STABLE_STATE_KEYS}), line
 
 
 def _half_twists(text: str) -> int:
@@ -98,7 +121,8 @@ def run_twisted(args: argparse.Namespace, mesh) -> int:
     c = 1.0 if args.c is None else args.c
     sol = solve_twisted(args.delta, args.tau, args.half_twists, beta, c, mesh=mesh)
     stable, ev, note = _stability(sol)
-    d = _json_ready({**sol.summary(), "stable": stable, "smallest_eigenvalue": ev})
+    other, other_line = _stable_beside(sol) if stable is False else (None, "")
+    d = _json_ready({**sol.summary(), "stable": stable, "smallest_eigenvalue": ev, "stable_state": other})
     if args.json:
         print(json.dumps({k: d[k] for k in TWISTED_JSON_KEYS}))
         return 0
@@ -110,7 +134,7 @@ def run_twisted(args: argparse.Namespace, mesh) -> int:
                              if sol.gamma_energy == sol.gamma_energy else "none: a fold in delta"),
             ("energy", f"{sol.energy:.12g}   (K/L)"), ("twist", f"{sol.twist:.9f}"),
             ("writhe", f"{sol.writhe:.9f}"), ("link", f"{sol.link:.9f}   (twist + writhe; n/2 = {sol.half_twists / 2:g})"),
-            ("stability", note),
+            ("stability", note)] + ([("stable state", other_line)] if other_line else []) + [
             ("residual", f"{sol.residual:.2e}   (tolerance {sol.tolerance.residual:.0e}, fine grid)"),
             ("solver", sol.status),
             ("mesh", f"{sol.mesh.intervals} intervals x degree {sol.mesh.degree} ({sol.mesh.scheme}) per phase")]
