@@ -61,3 +61,12 @@ def test_wunderlich_energy_is_mesh_converged_on_the_graded_phases():
     a = solve_ribbon(0.0, 1, 0.1, writhe_points=8)
     b = solve_ribbon(0.0, 1, 0.1, mesh=Mesh(20, 5), writhe_points=8)
     assert b.residual < a.residual and abs(a.energy - b.energy) < 1e-8 * a.energy
+
+
+def test_atl_curve_says_where_the_sadowsky_family_ends(tmp_path, capsys):
+    from atl_ocp.cli import main
+
+    rc = main(["curve", "--half-twists", "1", "--model", "ribbon", "--width", "0", "--points", "2",
+               "--out", str(tmp_path / "c.csv"), "--plot", str(tmp_path / "c.png")])
+    out = capsys.readouterr().out
+    assert rc == 0 and "ends at delta = 0.2373" in out and "without a fold" in out
