@@ -30,7 +30,8 @@ for w in widths:
     for s in sols:
         try:
             s = label_stability(s, edges)
-            stab = f"{s.smallest_eigenvalue:.4g} ({'stable' if s.stable else 'UNSTABLE'})"
+            stab = (f"{s.smallest_eigenvalue:.4g} ({'stable' if s.stable else 'UNSTABLE'})" if s.stable is not None
+                    and s.smallest_eigenvalue == s.smallest_eigenvalue else s.stability_note)
         except RuntimeError as exc:
             stab = f"not computed ({str(exc)[:60]})"
         print(f"| {w:g} | {s.delta:g} | {s.gamma_paper:.6f} | {s.gamma_energy:.6f} | {s.energy:.6f} | {s.link:.7f} | "

@@ -70,3 +70,21 @@ def test_atl_curve_says_where_the_sadowsky_family_ends(tmp_path, capsys):
                "--out", str(tmp_path / "c.csv"), "--plot", str(tmp_path / "c.png")])
     out = capsys.readouterr().out
     assert rc == 0 and "ends at delta = 0.2373" in out and "without a fold" in out
+
+
+@pytest.mark.slow
+def test_the_symmetric_wide_loop_is_labelled_unstable_when_the_discrete_ribbon_leaves_it():
+    """w/L = 0.3, delta = 0.2: the flip-symmetric loop (144.737, continued from w/L = 0.2) is not a minimum.
+
+    The discrete ribbon started on it descends to an asymmetric state about 6 % lower (the collocation's
+    asymmetric equilibrium has energy 135.093): the label must say UNSTABLE, not report the lower state's
+    positive eigenvalue as this one's.
+    """
+    from atl_ocp.solving.ribbon import label_stability
+    from atl_ocp.solving.ribbon_wunderlich import continued
+
+    sym = continued(solve_ribbon(0.2, 1, 0.2, writhe_points=8), width=0.3)
+    assert abs(sym.switches[0] - 0.5) < 1e-3 and sym.residual < 1e-4
+    lab = label_stability(sym, 100)
+    assert lab.stable is False and lab.smallest_eigenvalue != lab.smallest_eigenvalue
+    assert "UNSTABLE" in lab.stability_note and "lower" in lab.stability_note

@@ -99,6 +99,22 @@ def _smooth_eta(x0: np.ndarray, us, Q, h: np.ndarray, width: float) -> np.ndarra
     return eta
 
 
+def _inside_the_edge(eta: np.ndarray, h: np.ndarray, width: float, sign_n: float) -> np.ndarray:
+    """``eta`` at the joints smoothed (three-point means, the ring's closure flip kept) until every ``|v| < 1.9``.
+
+    The collocation's eta reaches ``|v| = 2`` at the inflection; sampled at the joints a step can exceed it,
+    where the discrete density's logarithm is undefined (IPOPT stops at its first evaluation): a start only.
+    """
+    eta = np.array(eta, dtype=float)
+    for _ in range(200):
+        prev = np.r_[sign_n * eta[-1], eta[:-1]]
+        if np.max(np.abs(width * (eta - prev) / h)) < 1.9:
+            break
+        nxt = np.r_[eta[1:], sign_n * eta[0]]
+        eta = 0.25 * prev + 0.5 * eta + 0.25 * nxt
+    return eta
+
+
 def frames_at_edges(tr, w: np.ndarray, spans: dict, h: np.ndarray) -> np.ndarray:
     """Unit quaternions (4, N) of a collocation solution at the midpoints of edges ``h`` along the ring A + B.
 
@@ -208,7 +224,7 @@ def minimise_ribbon(delta: float, half_twists: int, width: float = 0.0, edges: i
         from atl_ocp.solving.ribbon_sadowsky import ribbon_surface
 
         f = ribbon_surface(start, points=4 * N)
-        xs0 = np.r_[x0.T.ravel(), np.interp(np.cumsum(h), f["s"], f["eta"])]
+        xs0 = np.r_[x0.T.ravel(), _inside_the_edge(np.interp(np.cumsum(h), f["s"], f["eta"]), h, width, sign_n)]
     else:
         xs0 = np.r_[x0.T.ravel(), _smooth_eta(x0, us, Q, h, width)]
     ng = gv.shape[0]

@@ -59,9 +59,7 @@ def wants_ribbon(args: argparse.Namespace) -> bool:
 
 
 def _line(sol) -> list[str]:
-    stab = ("not computed" if sol.stable is None else
-            f"{'STABLE' if sol.stable else 'UNSTABLE'} at fixed overlap (smallest eigenvalue "
-            f"{sol.smallest_eigenvalue:.4g}, discrete ribbon of {STABILITY_EDGES} edges)")
+    stab = sol.stability_note or "not computed"
     rows = [("s1", f"{sol.s1:.12f}"), ("s2", f"{sol.s2:.12f}"),
             ("gamma_paper", f"{sol.gamma_paper:.12g}   (G_c L^2/K, jump of inner-layer energy density)"),
             ("gamma_energy", f"{sol.gamma_energy:.12g}   (G_c L^2/K, energy release along the peeling path)"),

@@ -77,10 +77,32 @@ def solve_ribbon(delta: float, half_twists: int = 1, width: float = 0.0, mesh: M
     return sol
 
 
+#: Relative energy drop of the discrete ribbon below the collocation's beyond which it has left the
+#: equilibrium it was started on (its own discretisation error on 100 edges: 9e-4 relative on the Sadowsky
+#: band, 3e-3 on the w/L = 0.3 loop at delta = 0.2; docs/ribbon.md).
+DESCENT_MARGIN = 2e-2
+
+
 def label_stability(sol: RibbonSolution, edges: int) -> RibbonSolution:
-    """``sol`` with ``stable`` and ``smallest_eigenvalue`` from the discrete ribbon's second variation."""
+    """``sol`` with ``stable`` and ``smallest_eigenvalue`` from the discrete ribbon's second variation.
+
+    The discrete ribbon is started on ``sol``; if it descends far below it (more than
+    :data:`DESCENT_MARGIN` relative) the equilibrium is not a local minimum at fixed overlap: ``stable``
+    is False and the eigenvalue (that of the lower state) is not reported. If it ends far above, it went
+    elsewhere and nothing is concluded.
+    """
     d = minimise_ribbon(sol.delta, sol.half_twists, sol.width, edges=edges, start=sol)
-    return replace(sol, stable=bool(d.min_eigenvalue > 0), smallest_eigenvalue=float(d.min_eigenvalue))
+    if d.energy < sol.energy * (1.0 - DESCENT_MARGIN):
+        return replace(sol, stable=False, smallest_eigenvalue=float("nan"), stability_note=(
+            f"UNSTABLE at fixed overlap: the discrete ribbon ({edges} edges) started on it descends to another "
+            f"state of energy {d.energy:.6g} ({100 * (1 - d.energy / sol.energy):.1f} % lower)"))
+    if d.energy > sol.energy * (1.0 + DESCENT_MARGIN):
+        return replace(sol, stable=None, stability_note=(
+            f"not computed (the discrete ribbon went to another state, energy {d.energy:.6g})"))
+    return replace(sol, stable=bool(d.min_eigenvalue > 0), smallest_eigenvalue=float(d.min_eigenvalue),
+                   stability_note=(f"{'STABLE' if d.min_eigenvalue > 0 else 'UNSTABLE'} at fixed overlap (smallest "
+                                   f"eigenvalue {d.min_eigenvalue:.4g}, discrete ribbon of {edges} edges, energy "
+                                   f"{d.energy:.6g})"))
 
 
 def ribbon_curve(deltas, half_twists: int = 1, width: float = 0.0, mesh: Mesh | None = None,

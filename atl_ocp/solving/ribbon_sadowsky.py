@@ -100,7 +100,8 @@ class RibbonSolution(Solution):
         Stability at fixed overlap from the discrete ribbon's second variation
         (:mod:`atl_ocp.analysis.ribbon_discrete`); None if not computed.
     smallest_eigenvalue : float
-        Its smallest eigenvalue (NaN if not computed).
+        Its smallest eigenvalue (NaN if not computed, or if the discrete ribbon descended from this
+        equilibrium to a lower state: then ``stable`` is False).
     residual, violation : float
         Fine-grid ODE residual and ``max |g|``.
     mesh : Mesh
@@ -113,6 +114,8 @@ class RibbonSolution(Solution):
         ``max |v|``, ``v = (w/L) eta'`` (Wunderlich; 2 is the edge singularity; 0 for Sadowsky).
     tau : float
         Thickness (always 0: the ribbon is solved at zero thickness).
+    stability_note : str
+        What the stability label rests on (one line; empty if not computed).
     """
 
     model: str
@@ -141,6 +144,7 @@ class RibbonSolution(Solution):
     smallest_eigenvalue: float = float("nan")
     max_abs_v: float = 0.0
     tau: float = 0.0
+    stability_note: str = ""
 
     def transcription(self) -> Transcription:
         """The ribbon problem this solution solves (Sadowsky or Wunderlich, ring or loop)."""
