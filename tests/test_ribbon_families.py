@@ -21,6 +21,23 @@ def test_b_phases_are_graded_towards_the_inflection(width):
     assert f[middle] == f.min()
 
 
+@pytest.mark.parametrize("s1, width", [(0.02, 0.3), (0.3, 0.05), (0.45, 0.01)])
+def test_a_is_cut_at_its_boundary_layers(s1, width):
+    """A1 | A2 | A3 partition A, the ends about 2 w on a long overlap and s1/3 at most."""
+    e = wdecl.a_end(s1, width)
+    assert 0 < e < s1 / 3 and e < 2 * width
+
+    class _Tr:
+        scalar = {"s1": 0, "s2": 1}
+
+    spans = wdecl.phase_spans(_Tr(), np.array([s1, 1.0 - s1]), width)
+    names = list(spans)
+    assert names == list(wdecl.A_PHASES + wdecl.B_PHASES)
+    for a, b in zip(names[:-1], names[1:]):
+        assert spans[a][0] + spans[a][1] == pytest.approx(spans[b][0], abs=1e-15)
+    assert spans[names[-1]][0] + spans[names[-1]][1] == pytest.approx(1.0 - s1, abs=1e-14)
+
+
 def test_the_wunderlich_default_tolerance_is_the_packages():
     from atl_ocp.solving.ribbon_wunderlich import DEFAULT_TOLERANCE
 
@@ -54,6 +71,15 @@ def test_wunderlich_band_meets_the_packages_tolerance(width):
     sol = solve_ribbon(0.0, 1, width, writhe_points=8)
     assert sol.tolerance.residual == 1e-4 and sol.residual < 1e-4 and sol.max_abs_v > 1.99
     assert abs(sol.link - 0.5) < 1e-5
+
+
+@pytest.mark.slow
+def test_a_wunderlich_loop_at_a_long_overlap_meets_the_packages_tolerance():
+    """A's boundary layers (A in one phase: 4.5e-4 at w/L = 0.05, delta = 0.32) are resolved by A1 | A2 | A3."""
+    from atl_ocp.solving.ribbon_wunderlich import continued
+
+    sol = continued(solve_ribbon(0.2, 1, 0.05, writhe_points=8), delta=0.32)
+    assert sol.residual < 1e-4 and sol.tolerance.residual == 1e-4 and abs(sol.link - 0.5) < 1e-5
 
 
 @pytest.mark.slow

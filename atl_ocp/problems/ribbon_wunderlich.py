@@ -28,7 +28,8 @@ Junction conditions for the new states (from the boundary terms
 layers; C's ``eta`` is ``(-1)^n`` A's): ``eta`` and ``p_eta`` continuous at
 s1 (A's layer runs on into B; C's free end lies at s1, its ``p_eta`` zero),
 ``eta_B(s2) = (-1)^n eta_A(0)`` and ``p_eta_A(0) = (-1)^n p_eta_B(s2)``
-(B runs on into C; A's free end lies at s = 0). 32 conditions for 32 unknowns.
+(B runs on into C; A's free end lies at s = 0). 32 conditions for 32 unknowns, and the continuity of
+every state between the phases A1 | A2 | A3 and B1 | ... | B9 (graded: :data:`B_PHASES`, :data:`A_PHASES`).
 
 Parameters ``p = (delta, width)``.
 """
@@ -45,7 +46,8 @@ from atl_ocp.physics import rod
 from atl_ocp.problems import twisted as rodloop
 
 __all__ = ["STATES", "wunderlich_declaration", "wunderlich_ring_declaration", "zeta_of_sigma", "controls",
-           "PARAMETERS", "middle_fraction", "b_fractions", "phase_spans", "B_PHASES", "LEVELS", "GRADING"]
+           "PARAMETERS", "middle_fraction", "b_fractions", "phase_spans", "B_PHASES", "LEVELS", "GRADING",
+           "A_PHASES", "a_end"]
 
 #: States of a Wunderlich phase: the rod's, then ``eta = t/k`` and its costate.
 STATES: tuple[str, ...] = rod.STATES + ("eta", "p_eta")
@@ -125,6 +127,15 @@ LEVELS = 4
 #: Ratio of the lengths of two nested middle regions of B.
 GRADING = 1.0 / 5.0
 B_PHASES: tuple[str, ...] = tuple(f"B{i + 1}" for i in range(2 * LEVELS + 1))
+#: A (the bilayer) is declared as three phases, its two ends of length :func:`a_end` each: eta has boundary
+#: layers about w/5 wide at A's free end (s = 0) and at C's (s1), where the natural conditions hold (at
+#: w/L = 0.05, delta = 0.32, A in one phase: residual 4.5e-4 within 1/16 of A's ends, below 1e-7 inside).
+A_PHASES: tuple[str, ...] = ("A1", "A2", "A3")
+
+
+def a_end(s1, width):
+    """Length of each end phase of A: ``2 s1 w / (s1 + 6 w)`` (about 2 w on a long overlap, s1/3 on a short one)."""
+    return 2.0 * s1 * width / (s1 + 6.0 * width)
 
 
 def middle_fraction(width):
@@ -152,10 +163,11 @@ def _conditions_for(half_twists: int, ring: bool = False):
         b0, b1 = ends[B_PHASES[0]].start, ends[B_PHASES[-1]].end
         phases = {"B": (b0, b1)}
         if not ring:
-            phases["A"] = (ends.A.start, ends.A.end)
+            phases["A"] = (ends[A_PHASES[0]].start, ends[A_PHASES[-1]].end)
         out = base(Ends(phases), q, p)
-        a0, a1 = (b0, None) if ring else (ends.A.start, ends.A.end)
-        for left, right in zip(B_PHASES[:-1], B_PHASES[1:]):
+        a0, a1 = (b0, None) if ring else phases["A"]
+        joints = list(zip(B_PHASES[:-1], B_PHASES[1:])) + ([] if ring else list(zip(A_PHASES[:-1], A_PHASES[1:])))
+        for left, right in joints:
             e, st = ends[left].end, ends[right].start
             out += [(f"[{s}]_{left}/{right} = 0", getattr(e, s) - getattr(st, s)) for s in STATES]
         if not ring:
@@ -175,13 +187,23 @@ def _b_phases(length):
     return tuple(Phase(name, STATES, _rhs(1.0), part(i)) for i, name in enumerate(B_PHASES))
 
 
+def _a_phases():
+    """A1, A2, A3: the bilayer, its ends :func:`a_end` long."""
+    rhs = _rhs(rodloop.STIFFNESS_FACTOR["A"])
+
+    def end(q, p):
+        return a_end(q.s1, p.width)
+
+    return (Phase("A1", STATES, rhs, end), Phase("A2", STATES, rhs, lambda q, p: q.s1 - 2.0 * end(q, p)),
+            Phase("A3", STATES, rhs, end))
+
+
 @lru_cache(maxsize=8)
 def wunderlich_declaration(half_twists: int) -> FreeBoundaryProblem:
     """The adhesive loop of a Wunderlich ribbon with ``half_twists`` half-twists (cached)."""
     return FreeBoundaryProblem(
         name=f"wunderlich{half_twists}", cache_key=f"wunderlich{half_twists}",
-        phases=(Phase("A", STATES, _rhs(rodloop.STIFFNESS_FACTOR["A"]), lambda q, p: q.s1),)
-        + _b_phases(lambda q, p: q.s2 - q.s1),
+        phases=_a_phases() + _b_phases(lambda q, p: q.s2 - q.s1),
         unknowns=("s1", "s2"), parameters=PARAMETERS, conditions=_conditions_for(half_twists),
         admissible=rodloop.twisted_admissible, sources=SOURCES)
 
@@ -200,7 +222,10 @@ def phase_spans(tr, w, width: float) -> dict:
     ring = "s1" not in tr.scalar
     s1 = 0.0 if ring else float(w[tr.scalar["s1"]])
     s2 = 1.0 if ring else float(w[tr.scalar["s2"]])
-    out = {} if ring else {"A": (0.0, s1)}
+    out = {}
+    if not ring:
+        e = a_end(s1, width)
+        out.update({"A1": (0.0, e), "A2": (e, s1 - 2.0 * e), "A3": (s1 - e, e)})
     start = s1
     for name, f in zip(B_PHASES, b_fractions(width)):
         out[name] = (start, f * (s2 - s1))

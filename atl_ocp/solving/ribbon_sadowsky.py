@@ -414,7 +414,7 @@ def ribbon_surface(sol: RibbonSolution, points: int = 400) -> dict:
         xi = np.arange(m) / m
         z, dz = ph.interpolate(sol.w, xi)
         R = rod.rotation(z[:, 3:7].T)
-        kf = rodloop.STIFFNESS_FACTOR["A" if name == "A" else "B"]
+        kf = rodloop.STIFFNESS_FACTOR["A" if name.startswith("A") else "B"]
         if sol.model == "wunderlich":
             cv = wdecl.controls([z[:, i] for i in range(z.shape[1])], kf, sol.width, lib=phys.NUMPY)
             k, eta, deta = cv["k"], z[:, 13], cv["v"] / sol.width

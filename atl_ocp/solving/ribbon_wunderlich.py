@@ -39,7 +39,7 @@ DEFAULT_TOLERANCE = Tolerance()
 
 
 def _kf(name: str) -> float:
-    return rodloop.STIFFNESS_FACTOR["A" if name == "A" else "B"]
+    return rodloop.STIFFNESS_FACTOR["A" if name.startswith("A") else "B"]
 
 
 def _guess(tr: Transcription, sol, width: float) -> np.ndarray:
@@ -56,13 +56,13 @@ def _guess(tr: Transcription, sol, width: float) -> np.ndarray:
         start, length = spans[name]
         s = start + length * ph.xi_points()
         z = np.zeros((len(s), len(wdecl.STATES)))
-        if name == "A":
+        if name.startswith("A"):
             zs = trs.phases["A"].interpolate(sol.w, s / sol.s1)[0]
         else:
             zs = trs.phases["B"].interpolate(sol.w, (s - sol.s1) / (sol.s2 - sol.s1))[0]
         u = phys.blended_curvature(zs[:, 10:13].T, _kf(name), pn["beta"], pn["c"], pn["lam"])
         eta = u[2] / np.where(np.abs(u[1]) > 1e-12, u[1], 1e-12)
-        if name != "A":  # the switch at B's midpoint: eta from +-1 to -+1, spread over the width
+        if not name.startswith("A"):  # the switch at B's midpoint: eta from +-1 to -+1, spread over the width
             near = np.abs(s - mid) < 2 * width
             eta = np.where(near, eta * np.abs(np.tanh((s - mid) / width)), eta)
         z[:, :13] = zs
@@ -123,7 +123,7 @@ def build_wunderlich_solution(tr: Transcription, w: np.ndarray, delta: float, ha
     if ring:
         gp = ge = float("nan")
     else:
-        iA = np.where(f["phase"] == "A")[0][-1]
+        iA = np.where(f["phase"] == wdecl.A_PHASES[-1])[0][-1]
         iB = np.where(f["phase"] == "B1")[0][0]
         WA, WB = f["density"][iA] / 2.0, f["density"][iB]  # A's own layer: half the bilayer's density
         gp, ge = WB - WA, f["H"][iB] - f["H"][iA]
