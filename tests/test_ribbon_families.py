@@ -68,7 +68,7 @@ def test_family_end_refuses_a_width_for_sadowsky():
 @pytest.mark.parametrize("width", [0.01, 0.1])
 def test_wunderlich_band_meets_the_packages_tolerance(width):
     """The graded phases certify at 1e-4 (one middle phase needed 1e-3), down to w/L = 0.01."""
-    sol = solve_ribbon(0.0, 1, width, writhe_points=8)
+    sol = solve_ribbon(0.0, 1, width, writhe_points=400)  # the link needs a writhe polygon this fine
     assert sol.tolerance.residual == 1e-4 and sol.residual < 1e-4 and sol.max_abs_v > 1.99
     assert abs(sol.link - 0.5) < 1e-5
 
@@ -78,7 +78,7 @@ def test_a_wunderlich_loop_at_a_long_overlap_meets_the_packages_tolerance():
     """A's boundary layers (A in one phase: 4.5e-4 at w/L = 0.05, delta = 0.32) are resolved by A1 | A2 | A3."""
     from atl_ocp.solving.ribbon_wunderlich import continued
 
-    sol = continued(solve_ribbon(0.2, 1, 0.05, writhe_points=8), delta=0.32)
+    sol = continued(solve_ribbon(0.2, 1, 0.05, writhe_points=8), delta=0.32, writhe_points=400)
     assert sol.residual < 1e-4 and sol.tolerance.residual == 1e-4 and abs(sol.link - 0.5) < 1e-5
 
 
