@@ -29,18 +29,17 @@ __all__ = ["solve_wunderlich", "wunderlich_curve", "wunderlich_fields", "WIDTH_S
 
 #: Width at which the path from the Sadowsky loop is first solved.
 WIDTH_START = 0.1
-#: Mesh of each Wunderlich phase when none is given (B is three phases, the middle one an eighth of B).
+#: Mesh of each Wunderlich phase when none is given (B is ``2 LEVELS + 1`` phases graded towards the inflection,
+#: :data:`atl_ocp.problems.ribbon_wunderlich.B_PHASES`).
 DEFAULT_MESH = Mesh(16, 5)
-#: Tolerance when none is given. The fine-grid residual is set by the interval holding the inflection,
-#: where ``|v| -> 2`` and ``k ~ A / ln(1/|A|)`` (not smooth), and falls only slowly with the mesh
-#: (ring, w/L = 0.1: 5.9e-2, 3.2e-3, 3.4e-4 on 16, 32, 64 intervals of one phase B) while the energy
-#: converges fast (61.31069416, 61.31032208, 61.31032410); so the residual bound is 1e-3, not the
-#: package's 1e-4, and every solution carries its residual.
-DEFAULT_TOLERANCE = Tolerance(residual=1e-3)
+#: Tolerance when none is given: the package's own (fine-grid residual 1e-4). With one middle phase of B the
+#: residual of the interval holding the inflection (``|v| -> 2``, ``k ~ A / ln(1/|A|)``, not smooth) fell only
+#: like the interval's length and the bound had been loosened to 1e-3; the graded phases meet 1e-4.
+DEFAULT_TOLERANCE = Tolerance()
 
 
 def _kf(name: str) -> float:
-    return rodloop.STIFFNESS_FACTOR["A" if name == "A" else "B"]
+    return rodloop.STIFFNESS_FACTOR["A" if name.startswith("A") else "B"]
 
 
 def _guess(tr: Transcription, sol, width: float) -> np.ndarray:
@@ -57,13 +56,13 @@ def _guess(tr: Transcription, sol, width: float) -> np.ndarray:
         start, length = spans[name]
         s = start + length * ph.xi_points()
         z = np.zeros((len(s), len(wdecl.STATES)))
-        if name == "A":
+        if name.startswith("A"):
             zs = trs.phases["A"].interpolate(sol.w, s / sol.s1)[0]
         else:
             zs = trs.phases["B"].interpolate(sol.w, (s - sol.s1) / (sol.s2 - sol.s1))[0]
         u = phys.blended_curvature(zs[:, 10:13].T, _kf(name), pn["beta"], pn["c"], pn["lam"])
         eta = u[2] / np.where(np.abs(u[1]) > 1e-12, u[1], 1e-12)
-        if name != "A":  # the switch at B's midpoint: eta from +-1 to -+1, spread over the width
+        if not name.startswith("A"):  # the switch at B's midpoint: eta from +-1 to -+1, spread over the width
             near = np.abs(s - mid) < 2 * width
             eta = np.where(near, eta * np.abs(np.tanh((s - mid) / width)), eta)
         z[:, :13] = zs
@@ -124,7 +123,7 @@ def build_wunderlich_solution(tr: Transcription, w: np.ndarray, delta: float, ha
     if ring:
         gp = ge = float("nan")
     else:
-        iA = np.where(f["phase"] == "A")[0][-1]
+        iA = np.where(f["phase"] == wdecl.A_PHASES[-1])[0][-1]
         iB = np.where(f["phase"] == "B1")[0][0]
         WA, WB = f["density"][iA] / 2.0, f["density"][iB]  # A's own layer: half the bilayer's density
         gp, ge = WB - WA, f["H"][iB] - f["H"][iA]

@@ -1,0 +1,116 @@
+"""The ribbon's certificate at the package's tolerance, and where its families end (pseudo-arclength)."""
+
+import numpy as np
+import pytest
+
+from atl_ocp.ocp.collocation import Mesh
+from atl_ocp.ocp.tolerance import Tolerance
+from atl_ocp.problems import ribbon_wunderlich as wdecl
+from atl_ocp.solving.ribbon import solve_ribbon
+from atl_ocp.solving.ribbon_families import family_end
+
+
+@pytest.mark.parametrize("width", [0.005, 0.02, 0.1, 0.5])
+def test_b_phases_are_graded_towards_the_inflection(width):
+    f = np.array(wdecl.b_fractions(width))
+    assert len(f) == len(wdecl.B_PHASES) == 2 * wdecl.LEVELS + 1
+    assert abs(f.sum() - 1.0) < 1e-14 and np.allclose(f, f[::-1], rtol=0, atol=1e-15) and np.all(f > 0)
+    middle = wdecl.LEVELS
+    # each nested middle region GRADING times the one around it: the middle phase is the shortest
+    assert f[middle] == pytest.approx(wdecl.middle_fraction(width) * wdecl.GRADING ** (wdecl.LEVELS - 1), rel=1e-12)
+    assert f[middle] == f.min()
+
+
+@pytest.mark.parametrize("s1, width", [(0.02, 0.3), (0.3, 0.05), (0.45, 0.01)])
+def test_a_is_cut_at_its_boundary_layers(s1, width):
+    """A1 | A2 | A3 partition A, the ends about 2 w on a long overlap and s1/3 at most."""
+    e = wdecl.a_end(s1, width)
+    assert 0 < e < s1 / 3 and e < 2 * width
+
+    class _Tr:
+        scalar = {"s1": 0, "s2": 1}
+
+    spans = wdecl.phase_spans(_Tr(), np.array([s1, 1.0 - s1]), width)
+    names = list(spans)
+    assert names == list(wdecl.A_PHASES + wdecl.B_PHASES)
+    for a, b in zip(names[:-1], names[1:]):
+        assert spans[a][0] + spans[a][1] == pytest.approx(spans[b][0], abs=1e-15)
+    assert spans[names[-1]][0] + spans[names[-1]][1] == pytest.approx(1.0 - s1, abs=1e-14)
+
+
+def test_the_wunderlich_default_tolerance_is_the_packages():
+    from atl_ocp.solving.ribbon_wunderlich import DEFAULT_TOLERANCE
+
+    assert DEFAULT_TOLERANCE == Tolerance()
+
+
+def test_the_sadowsky_family_ends_where_its_switch_degenerates_not_at_a_fold():
+    """Pseudo-arclength in delta: delta keeps rising (no fold) while dM2/ds at the switch falls towards 0."""
+    start = solve_ribbon(0.2, 1, 0.0, writhe_points=8)
+    fam = family_end(start, "delta", 0.3, step=0.02)
+    assert fam.stopped_by == "loss" and fam.fold is None
+    assert np.all(np.diff(fam.values) >= 0) and np.all(np.diff(fam.energy) > 0)
+    assert 0.236 < fam.largest < 0.239
+    slope = np.array(fam.switch_slope)
+    assert slope[0] > 5.0 and slope[-1] < 0.05 * slope[0]
+    assert max(fam.max_t_over_k) == pytest.approx(1.0, abs=1e-9)
+
+
+def test_family_end_refuses_a_width_for_sadowsky():
+    start = solve_ribbon(0.2, 1, 0.0, writhe_points=8)
+    with pytest.raises(ValueError, match="Wunderlich"):
+        family_end(start, "width", 0.3)
+
+
+# Wunderlich: the first build of its CasADi functions takes about a minute, so these are slow.
+
+@pytest.mark.slow
+@pytest.mark.parametrize("width", [0.01, 0.1])
+def test_wunderlich_band_meets_the_packages_tolerance(width):
+    """The graded phases certify at 1e-4 (one middle phase needed 1e-3), down to w/L = 0.01."""
+    sol = solve_ribbon(0.0, 1, width, writhe_points=400)  # the link needs a writhe polygon this fine
+    assert sol.tolerance.residual == 1e-4 and sol.residual < 1e-4 and sol.max_abs_v > 1.99
+    assert abs(sol.link - 0.5) < 1e-5
+
+
+@pytest.mark.slow
+def test_a_wunderlich_loop_at_a_long_overlap_meets_the_packages_tolerance():
+    """A's boundary layers (A in one phase: 4.5e-4 at w/L = 0.05, delta = 0.32) are resolved by A1 | A2 | A3."""
+    from atl_ocp.solving.ribbon_wunderlich import continued
+
+    sol = continued(solve_ribbon(0.2, 1, 0.05, writhe_points=8), delta=0.32, writhe_points=400)
+    assert sol.residual < 1e-4 and sol.tolerance.residual == 1e-4 and abs(sol.link - 0.5) < 1e-5
+
+
+@pytest.mark.slow
+def test_wunderlich_energy_is_mesh_converged_on_the_graded_phases():
+    a = solve_ribbon(0.0, 1, 0.1, writhe_points=8)
+    b = solve_ribbon(0.0, 1, 0.1, mesh=Mesh(20, 5), writhe_points=8)
+    assert b.residual < a.residual and abs(a.energy - b.energy) < 1e-8 * a.energy
+
+
+def test_atl_curve_says_where_the_sadowsky_family_ends(tmp_path, capsys):
+    from atl_ocp.cli import main
+
+    rc = main(["curve", "--half-twists", "1", "--model", "ribbon", "--width", "0", "--points", "2",
+               "--out", str(tmp_path / "c.csv"), "--plot", str(tmp_path / "c.png")])
+    out = capsys.readouterr().out
+    assert rc == 0 and "ends at delta = 0.2373" in out and "without a fold" in out
+
+
+@pytest.mark.slow
+def test_the_symmetric_wide_loop_is_labelled_unstable_when_the_discrete_ribbon_leaves_it():
+    """w/L = 0.3, delta = 0.2: the flip-symmetric loop (144.737, continued from w/L = 0.2) is not a minimum.
+
+    The discrete ribbon started on it descends to an asymmetric state about 6 % lower (the collocation's
+    asymmetric equilibrium has energy 135.093): the label must say UNSTABLE, not report the lower state's
+    positive eigenvalue as this one's.
+    """
+    from atl_ocp.solving.ribbon import label_stability
+    from atl_ocp.solving.ribbon_wunderlich import continued
+
+    sym = continued(solve_ribbon(0.2, 1, 0.2, writhe_points=8), width=0.3)
+    assert abs(sym.switches[0] - 0.5) < 1e-3 and sym.residual < 1e-4
+    lab = label_stability(sym, 100)
+    assert lab.stable is False and lab.smallest_eigenvalue != lab.smallest_eigenvalue
+    assert "UNSTABLE" in lab.stability_note and "lower" in lab.stability_note
