@@ -3,7 +3,8 @@
 Usage: PYTHONPATH=. python scripts/bench_ribbon.py [points] [width]
 Prints seconds per point and their ratio: the planar curve (trace_limit_curve, tau = 0, Mesh(16, 5)) and
 the ribbon curve (ribbon_curve, n = 1, delta in [0.02, 0.23], its cold start included), the latter once with
-the writhe reduced to 8 vertices (the equilibria alone) and once with the default writhe (1200/2400 vertices).
+the writhe reduced to a polygon of 8 vertices (the equilibria alone) and once with the default writhe (the panel
+quadrature of the collocation centreline).
 The ribbon's CasADi functions are built (or loaded from the disk cache) before the clock starts.
 """
 

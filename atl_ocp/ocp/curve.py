@@ -68,19 +68,23 @@ def piecewise_curve(pieces: Sequence[tuple[PhaseGrid, float, float]], w: np.ndar
         starts.append(start + length * np.arange(N) / N)
         widths.append(np.full(N, length / N))
         end = start + length
-    C = np.concatenate(coefs).transpose(1, 0, 2).copy()  # (degree + 1, intervals, ncols)
-    dC = C[1:] * np.arange(1, degree + 1)[:, None, None]
+    C = np.concatenate(coefs).transpose(1, 0, 2)  # (degree + 1, intervals, ncols)
+    nc = C.shape[2]
+    # the values' and the derivatives' coefficients side by side, stepped together by one Horner's rule
+    # (the derivative's top coefficient is 0): one gather per power, not two
+    K = np.zeros((degree + 1, C.shape[1], 2 * nc))
+    K[:, :, :nc] = C
+    K[:degree, :, nc:] = C[1:] * np.arange(1, degree + 1)[:, None, None]
     a, h = np.concatenate(starts), np.concatenate(widths)
 
     def curve(s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         s = np.asarray(s, dtype=float)
         j = np.clip(np.searchsorted(a, s, side="right") - 1, 0, len(a) - 1)
         t = ((s - a[j]) / h[j])[:, None]
-        z, dz = C[degree][j], dC[degree - 1][j]
+        y = K[degree][j]
         for i in range(degree - 1, -1, -1):
-            z = z * t + C[i][j]
-            if i:
-                dz = dz * t + dC[i - 1][j]
-        return z, dz / h[j][:, None]
+            y *= t
+            y += K[i][j]
+        return y[:, :nc], y[:, nc:] / h[j][:, None]
 
     return curve, np.r_[a, end]

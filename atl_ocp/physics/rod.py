@@ -30,6 +30,7 @@ not depend on ``r``).
 
 from __future__ import annotations
 
+import functools
 import math
 from typing import Any, Callable, Sequence
 
@@ -322,6 +323,15 @@ def balanced_panels(edges: Sequence[float], ratio: float = 2.0) -> np.ndarray:
         e = out
 
 
+@functools.lru_cache(maxsize=32)
+def _gauss_01(order: int) -> tuple[np.ndarray, np.ndarray]:
+    """Gauss-Legendre nodes and weights on [0, 1] (read-only arrays, computed once per order)."""
+    x, w = np.polynomial.legendre.leggauss(order)
+    x, w = 0.5 * (x + 1.0), 0.5 * w
+    x.flags.writeable = w.flags.writeable = False
+    return x, w
+
+
 def _gauss_kernel(ra: np.ndarray, da: np.ndarray, rb: np.ndarray, db: np.ndarray) -> np.ndarray:
     """``(r_a' x r_b') . (r_a - r_b) / |r_a - r_b|^3`` over the last axis."""
     d = ra - rb
@@ -381,10 +391,8 @@ def writhe_gauss(curve: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]], e
     e = balanced_panels(edges)
     a, h = e[:-1], np.diff(e)
     n, m = len(h), int(near_order)
-    x, wg = np.polynomial.legendre.leggauss(int(order))
-    x, wg = 0.5 * (x + 1.0), 0.5 * wg  # on [0, 1]
-    y, wy = np.polynomial.legendre.leggauss(m)
-    y, wy = 0.5 * (y + 1.0), 0.5 * wy
+    x, wg = _gauss_01(int(order))
+    y, wy = _gauss_01(m)
     p, q = np.meshgrid(y, y, indexing="ij")
     wpq = np.outer(wy, wy)
     s_far = (a[:, None] + h[:, None] * x[None, :]).ravel()

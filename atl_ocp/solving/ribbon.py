@@ -32,7 +32,7 @@ __all__ = ["RibbonSolution", "RibbonSolveError", "solve_ribbon", "ribbon_curve",
 
 
 def solve_ribbon(delta: float, half_twists: int = 1, width: float = 0.0, mesh: Mesh | None = None,
-                 tolerance: Tolerance | None = None, writhe_points: int = 1200,
+                 tolerance: Tolerance | None = None, writhe_points: int | None = None,
                  stability: int | None = None) -> RibbonSolution:
     """Solve the adhesive loop of a ribbon (zero thickness).
 
@@ -48,8 +48,11 @@ def solve_ribbon(delta: float, half_twists: int = 1, width: float = 0.0, mesh: M
         Discretisation (:data:`DEFAULT_MESH`).
     tolerance : Tolerance, optional
         Certification tolerances.
-    writhe_points : int
-        Vertices of the coarser writhe polygon.
+    writhe_points : int or None
+        None (default): the writhe of the collocation centreline by panel
+        quadrature; an integer in [8, 100000]: by the exact polygon formula on
+        that many and twice as many vertices, extrapolated (an independent
+        check; :func:`atl_ocp.solving.ribbon_sadowsky.centreline_writhe`).
     stability : int, optional
         Edges of the discrete ribbon whose second variation labels the solution
         (:func:`label_stability`); None: not computed.
@@ -106,7 +109,7 @@ def label_stability(sol: RibbonSolution, edges: int) -> RibbonSolution:
 
 
 def ribbon_curve(deltas, half_twists: int = 1, width: float = 0.0, mesh: Mesh | None = None,
-                 tolerance: Tolerance | None = None, writhe_points: int = 1200) -> list[RibbonSolution]:
+                 tolerance: Tolerance | None = None, writhe_points: int | None = None) -> list[RibbonSolution]:
     """Equilibria at the monotone overlaps ``deltas``, each continued from the last (the engine's natural method).
 
     Raises

@@ -25,6 +25,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from atl_ocp.ocp.collocation import Mesh
+from atl_ocp.ocp.curve import piecewise_curve
 from atl_ocp.ocp.solution import Solution
 from atl_ocp.ocp.engine import ContinuationOptions, FollowError, follow
 from atl_ocp.ocp.newton_options import NewtonOptions
@@ -304,7 +305,7 @@ def _switches(tr: Transcription, w: np.ndarray, f: dict) -> tuple[tuple, bool]:
 
 
 def build_ribbon_solution(tr: Transcription, w: np.ndarray, p: tuple, delta: float, half_twists: int,
-                          tol: Tolerance, status: str, writhe_points: int = 1200) -> RibbonSolution:
+                          tol: Tolerance, status: str, writhe_points: int | None = None) -> RibbonSolution:
     """Derived quantities of a certified Sadowsky decision vector ``w`` (see :class:`RibbonSolution`)."""
     ode, viol = tr.certify(w, *p)
     pn = dict(zip(tr.problem.parameters, p))
@@ -319,7 +320,7 @@ def build_ribbon_solution(tr: Transcription, w: np.ndarray, p: tuple, delta: flo
         twist += lengths[name] * ph.quadrature(
             w, lambda z, kf=kf: phys.blended_curvature(z[:, 10:13].T, kf, pn["beta"], pn["c"], pn["lam"])[2])
     twist /= 2 * math.pi
-    wr = rod.writhe(lambda n: _polygon(tr, w, s1, s2, n), writhe_points)
+    wr = centreline_writhe(tr, w, {"A": (0.0, s1), "B": (s1, s2 - s1)}, writhe_points)
     f = ribbon_fields(tr, w, p)
     switches, on_mesh = _switches(tr, w, f)
     absk = np.abs(f["k"])
@@ -341,17 +342,48 @@ def build_ribbon_solution(tr: Transcription, w: np.ndarray, p: tuple, delta: flo
         mesh=tr.mesh, tolerance=tol, status=status, w=w.copy())
 
 
-def _polygon(tr: Transcription, w: np.ndarray, s1: float, s2: float, n: int) -> np.ndarray:
-    nA = int(round(n * s1 / s2)) if s1 > 0 else 0
-    parts = []
-    if nA:
-        parts.append(tr.phases["A"].interpolate(w, np.arange(nA) / nA)[0][:, :3])
-    parts.append(tr.phases["B"].interpolate(w, np.arange(n - nA) / (n - nA))[0][:, :3])
-    return np.concatenate(parts)
+def centreline_writhe(tr: Transcription, w: np.ndarray, spans: dict, writhe_points: int | None = None) -> float:
+    """The writhe of the ring's centreline (the first three states of the phases ``spans`` names).
+
+    Parameters
+    ----------
+    tr : Transcription
+    w : ndarray
+        A decision vector.
+    spans : dict
+        ``{phase: (start, length)}`` in arc length along the ring (a length of 0: not on it).
+    writhe_points : int or None
+        None: the Gauss integral of the collocation polynomials themselves by panel quadrature
+        (:func:`~atl_ocp.ocp.curve.piecewise_curve`, :func:`~atl_ocp.physics.rod.writhe_gauss`; the
+        intervals are the panels). An integer in [8, 100000]: the exact polygon formula on that many
+        and twice as many vertices, extrapolated (:func:`~atl_ocp.physics.rod.writhe`): an independent
+        check, to O(1/n^4).
+
+    Returns
+    -------
+    float
+    """
+    order = sorted((start, name, length) for name, (start, length) in spans.items() if length > 0)
+    if writhe_points is None:
+        curve, edges = piecewise_curve([(tr.phases[name], start, length) for start, name, length in order], w)
+        return rod.writhe_gauss(curve, edges)
+    if isinstance(writhe_points, bool) or not isinstance(writhe_points, (int, np.integer)) \
+            or not 8 <= writhe_points <= 100_000:
+        raise ValueError(f"writhe_points must be None or an integer in [8, 100000], got {writhe_points!r}")
+    total = sum(length for _, _, length in order)
+
+    def polygon(n: int) -> np.ndarray:
+        parts = []
+        for _, name, length in order:
+            m = max(2, int(round(n * length / total)))
+            parts.append(tr.phases[name].interpolate(w, np.arange(m) / m)[0][:, :3])
+        return np.concatenate(parts)
+
+    return rod.writhe(polygon, int(writhe_points))
 
 
 def solve_sadowsky(delta: float, half_twists: int = 1, mesh: Mesh | None = None, tolerance: Tolerance | None = None,
-                   writhe_points: int = 1200) -> RibbonSolution:
+                   writhe_points: int | None = None) -> RibbonSolution:
     """The adhesive loop of the corrected Sadowsky ribbon (``w/L -> 0``; :func:`atl_ocp.solving.ribbon.solve_ribbon`).
 
     Raises
@@ -375,7 +407,7 @@ def solve_sadowsky(delta: float, half_twists: int = 1, mesh: Mesh | None = None,
 
 
 def sadowsky_curve(deltas, half_twists: int = 1, mesh: Mesh | None = None, tolerance: Tolerance | None = None,
-                   writhe_points: int = 1200) -> list[RibbonSolution]:
+                   writhe_points: int | None = None) -> list[RibbonSolution]:
     """The Sadowsky ribbon's equilibria at the monotone overlaps ``deltas`` (:func:`atl_ocp.solving.ribbon.ribbon_curve`)."""
     deltas = [float(d) for d in deltas]
     first = solve_sadowsky(deltas[0], half_twists, mesh=mesh, tolerance=tolerance, writhe_points=writhe_points)

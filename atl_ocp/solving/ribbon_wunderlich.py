@@ -94,7 +94,7 @@ def wunderlich_fields(tr: Transcription, w: np.ndarray, width: float) -> dict:
 
 
 def build_wunderlich_solution(tr: Transcription, w: np.ndarray, delta: float, half_twists: int, width: float,
-                              tol: Tolerance, status: str, writhe_points: int = 1200) -> "sad.RibbonSolution":
+                              tol: Tolerance, status: str, writhe_points: int | None = None) -> "sad.RibbonSolution":
     """Derived quantities of a certified Wunderlich decision vector ``w``."""
     ode, viol = tr.certify(w, delta, width)
     spans = wdecl.phase_spans(tr, w, width)
@@ -108,14 +108,7 @@ def build_wunderlich_solution(tr: Transcription, w: np.ndarray, delta: float, ha
         twist += spans[name][1] * ph.quadrature(w, lambda z: c(z)["t"])
     twist /= 2 * math.pi
 
-    def polygon(n: int) -> np.ndarray:
-        parts = []
-        for name, ph in tr.phases.items():
-            m = max(2, int(round(n * spans[name][1] / (s2 if not ring else 1.0))))
-            parts.append(ph.interpolate(w, np.arange(m) / m)[0][:, :3])
-        return np.concatenate(parts)
-
-    wr = rod.writhe(polygon, writhe_points)
+    wr = sad.centreline_writhe(tr, w, spans, writhe_points)
     f = wunderlich_fields(tr, w, width)
     k = f["k"]
     switches = tuple(float(0.5 * (f["s"][i] + f["s"][i + 1])) for i in np.where(np.sign(k[1:]) * np.sign(k[:-1]) < 0)[0]
@@ -141,7 +134,7 @@ def _solve_at(tr: Transcription, w0: np.ndarray, delta: float, width: float, tol
 
 
 def solve_wunderlich(delta: float, half_twists: int, width: float, mesh: Mesh | None = None,
-                     tolerance: Tolerance | None = None, writhe_points: int = 1200) -> "sad.RibbonSolution":
+                     tolerance: Tolerance | None = None, writhe_points: int | None = None) -> "sad.RibbonSolution":
     """The Wunderlich ribbon's loop at overlap ``delta`` and width ``w/L = width > 0`` (see the module docstring).
 
     Raises
@@ -172,7 +165,7 @@ def solve_wunderlich(delta: float, half_twists: int, width: float, mesh: Mesh | 
 
 
 def wunderlich_curve(deltas, half_twists: int, width: float, mesh: Mesh | None = None,
-                     tolerance: Tolerance | None = None, writhe_points: int = 1200) -> list:
+                     tolerance: Tolerance | None = None, writhe_points: int | None = None) -> list:
     """Wunderlich loops at the monotone overlaps ``deltas``, each continued from the last in delta."""
     first = solve_wunderlich(deltas[0], half_twists, width, mesh=mesh, tolerance=tolerance, writhe_points=writhe_points)
     tol = first.tolerance
