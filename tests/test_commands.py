@@ -29,7 +29,8 @@ ROOT = Path(__file__).resolve().parents[1]
 #: Commands (by a substring) that take long: run by the slow test only.
 SLOW = ("--fit", "atl track", "--folds", "--half-twists 1 --beta 100 --tau 0.01", "--mc ", "atl paths",
         "atl classify", "atl check", "atl demo", "--jobs", "atl curve --tau 0 0.01 0.03", "--data", ".mp4",
-        "--criterion paper energy", "atl gc --length 0.1 --thickness 0.0005", "--model ribbon --width 0 0.05 0.1")
+        "--criterion paper energy", "atl gc --length 0.1 --thickness 0.0005", "--model ribbon --width 0 0.05 0.1",
+        "--model ribbon --width 0.05 --delta")  # the Wunderlich solve with its stability label: about 70 s
 
 _NUMBER = re.compile(r"(?<![\w.])[-+]?\d+\.\d+(?:[eE][-+]?\d+)?|(?<![\w.])[-+]?\d+[eE][-+]?\d+")
 

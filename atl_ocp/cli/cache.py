@@ -24,7 +24,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                                    "the gamma_c tables are cached between runs. Without an action: where they are "
                                    "and how large. 'clear' removes them (they are rebuilt when needed); 'prune "
                                    "--max-mb N' removes the least recently used CasADi files until at most N MB "
-                                   "are left (the CasADi cache is also bounded after every build: $ATL_OCP_CACHE_MAX_MB, default 1000). "
+                                   "are left (the CasADi cache is also bounded after every build: $ATL_OCP_CACHE_MAX_MB, default 5000). "
                                    "Only the caches' own files are removed.")
     p.add_argument("action", nargs="?", choices=("info", "clear", "prune"), default="info")
     p.add_argument("--max-mb", type=bounded_float(0.0, 1e6), default=200.0,

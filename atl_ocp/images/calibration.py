@@ -103,7 +103,7 @@ def parse_ruler(text: str) -> Ruler:
 
 
 def parse_point(text: str) -> tuple[float, float, float, float]:
-    """``C,R,X,Y``: pixel column and row, and the point's position in the table's plane (metres, |X|, |Y| <= 1e3)."""
+    """``C,R,X,Y``: pixel column and row, and the point's position in the table's plane (metres, abs(X) and abs(Y) at most 1e3)."""
     c, r, x, y = _numbers(text, 4, "--points C,R,X,Y")
     if not (0 <= c <= MAX_COORD and 0 <= r <= MAX_COORD):
         raise ValueError(f"--points: pixel coordinates must be in [0, {MAX_COORD:g}], got {text!r}")

@@ -255,8 +255,10 @@ _PRUNED: set[str] = set()
 
 #: Default bound of the CasADi cache's size (MB): after each build stored, the least recently used files
 #: beyond it are removed (``$ATL_OCP_CACHE_MAX_MB`` sets another, in [0, 1e6]; ``atl cache prune`` by hand).
-#: One mesh's functions of the loop take about 8 MB, the ribbon's up to a few hundred.
-DEFAULT_MAX_MB = 1000.0
+#: One mesh's functions of the loop take about 20 MB, the Wunderlich ribbon's about 1 GB (its ``jac_w``
+#: alone 545 MB on the 16 x 5 mesh): a bound of 1000 MB made the ribbon evict the loop's functions and
+#: every command rebuild them.
+DEFAULT_MAX_MB = 5000.0
 
 
 def max_cache_bytes() -> float:
