@@ -40,6 +40,7 @@ import hashlib
 import json
 import math
 import os
+import stat
 import sys
 import time
 from pathlib import Path
@@ -285,8 +286,9 @@ def max_cache_bytes() -> float:
     return mb * 1e6
 
 
-def cache_files(directory: Path) -> list[Path]:
-    """The cache's own files in ``directory`` (``*.casadi``, regular, not links), least recently used first.
+def cache_files(directory: Path) -> list[tuple[Path, int]]:
+    """The cache's own files in ``directory`` (``*.casadi``, regular, not links) and their sizes in bytes,
+    least recently used first.
 
     Parameters
     ----------
@@ -294,17 +296,18 @@ def cache_files(directory: Path) -> list[Path]:
 
     Returns
     -------
-    list of Path
+    list of (Path, int)
     """
     files = []
     if directory.is_dir():
         for f in directory.glob("*.casadi"):
             try:
-                if f.is_file() and not f.is_symlink():
-                    files.append((max(f.stat().st_atime, f.stat().st_mtime), f))
+                st = f.lstat()
             except OSError:
                 continue
-    return [f for _, f in sorted(files)]
+            if stat.S_ISREG(st.st_mode):
+                files.append((max(st.st_atime, st.st_mtime), f, st.st_size))
+    return [(f, size) for _, f, size in sorted(files)]
 
 
 def bound_size(directory: Path, max_bytes: float, keep: Path | None = None) -> int:
@@ -324,15 +327,9 @@ def bound_size(directory: Path, max_bytes: float, keep: Path | None = None) -> i
         The number of files removed. Best effort: a file that cannot be removed is left.
     """
     files = cache_files(directory)
-    sizes = {}
-    for f in files:
-        try:
-            sizes[f] = f.stat().st_size
-        except OSError:
-            sizes[f] = 0
-    total = sum(sizes.values())
+    total = sum(size for _, size in files)
     removed = 0
-    for f in files:
+    for f, size in files:
         if total <= max_bytes:
             break
         if keep is not None and f == keep:
@@ -342,7 +339,7 @@ def bound_size(directory: Path, max_bytes: float, keep: Path | None = None) -> i
             removed += 1
         except OSError:
             continue
-        total -= sizes[f]
+        total -= size
     return removed
 
 

@@ -35,6 +35,7 @@ from atl_ocp.physics import ribbon as phys
 from atl_ocp.physics import rod
 from atl_ocp.problems import ribbon as decl
 from atl_ocp.problems import twisted as rodloop
+from atl_ocp.solving.loop.checks import NamedSolveError
 from atl_ocp.solving.loop.solve import SolveError, Tolerance
 
 __all__ = ["RibbonSolution", "RibbonSolveError", "solve_sadowsky", "sadowsky_curve", "DEFAULT_MESH",
@@ -50,14 +51,13 @@ ROD_BETA, ROD_C = 30.0, 2.0
 _DELTA_START = 0.05
 
 
-class RibbonSolveError(SolveError):
-    """The ribbon loop was not solved: the inputs, the step that failed and its status (a ``SolveError``: exit 1)."""
+class RibbonSolveError(NamedSolveError):
+    """The ribbon loop was not solved: ``delta``, ``half_twists``, ``width``, the step that failed and its status
+    (a :class:`~atl_ocp.solving.loop.checks.NamedSolveError`: exit 1)."""
 
     def __init__(self, delta: float, half_twists: int, width: float, status: str, residual: float = math.nan) -> None:
-        self.delta, self.tau, self.half_twists, self.width = delta, 0.0, half_twists, width
-        self.status, self.residual = status, residual
-        RuntimeError.__init__(self, f"ribbon loop not solved for delta={delta:.10g}, half_twists={half_twists}, "
-                                    f"width={width:.10g}: {status}, residual {residual:.3g}")
+        super().__init__("ribbon loop", {"delta": float(delta), "half_twists": half_twists, "width": float(width)},
+                         status, residual)
 
 
 @dataclass(frozen=True)

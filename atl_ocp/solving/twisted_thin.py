@@ -30,7 +30,8 @@ from atl_ocp.ocp.solve import ProblemSolveError, solve, solved
 from atl_ocp.ocp.transcription import Transcription, transcribe
 from atl_ocp.physics import rod
 from atl_ocp.problems import twisted as decl
-from atl_ocp.solving.loop.solve import SolveError, Tolerance
+from atl_ocp.solving.loop.checks import NamedSolveError
+from atl_ocp.solving.loop.solve import Tolerance
 
 __all__ = ["TwistedSolution", "TwistedSolveError", "solve_twisted_thin", "twisted_curve", "build_solution",
            "DEFAULT_MESH", "MAX_HALF_TWISTS", "MAX_TAU", "CURVE_STEPS", "homotopy", "newton_at", "check_twisted_inputs"]
@@ -51,18 +52,13 @@ CURVE_STEPS = ContinuationOptions(initial_step=0.005, max_step=0.005, min_step=1
                                   predictor="lagrange", ipopt_fallback=False, newton=_NEWTON)
 
 
-class TwistedSolveError(SolveError):
-    """The twisted loop was not solved: the inputs, the step that failed and its status.
-
-    A :class:`~atl_ocp.solving.loop.solve.SolveError` (so the command line reports it in one line, exit 1)
-    with ``half_twists``, ``beta`` and ``c`` besides ``delta``, ``tau = 0``, ``status`` and ``residual``.
-    """
+class TwistedSolveError(NamedSolveError):
+    """The twisted loop was not solved: ``delta``, ``half_twists``, ``beta``, ``c`` (``tau = 0``), the step that
+    failed and its status (a :class:`~atl_ocp.solving.loop.checks.NamedSolveError`: exit 1)."""
 
     def __init__(self, delta: float, half_twists: int, beta: float, c: float, status: str, residual: float) -> None:
-        self.delta, self.tau, self.half_twists, self.beta, self.c = delta, 0.0, half_twists, beta, c
-        self.status, self.residual = status, residual
-        RuntimeError.__init__(self, f"twisted loop not solved for delta={delta:.10g}, half_twists={half_twists}, "
-                         f"beta={beta:.10g}, c={c:.10g}: {status}, residual {residual:.3g}")
+        super().__init__("twisted loop", {"delta": float(delta), "half_twists": half_twists, "beta": float(beta),
+                                          "c": float(c)}, status, residual)
 
 
 @dataclass(frozen=True)

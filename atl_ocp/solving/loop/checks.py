@@ -14,7 +14,7 @@ from atl_ocp.ocp.errors import NotSolvedError
 from atl_ocp.ocp.collocation import Mesh
 from atl_ocp.solving.loop.inputs import as_real
 
-__all__ = ["SolveError", "check_inputs", "max_overlap", "TAU_MAX", "BRANCHES"]
+__all__ = ["SolveError", "NamedSolveError", "check_inputs", "max_overlap", "TAU_MAX", "BRANCHES"]
 
 #: Largest thickness accepted.
 TAU_MAX = 0.2
@@ -68,6 +68,34 @@ class SolveError(NotSolvedError):
         if detail:
             msg += f" ({detail})"
         super().__init__(msg)
+
+
+class NamedSolveError(SolveError):
+    """A problem beside the planar loop was not solved: its name and inputs, the status and the residual.
+
+    A :class:`SolveError` (the command line reports it in one line, exit 1) whose attributes are the
+    problem's own inputs (``tau`` 0 unless given) besides ``status`` and ``residual``; the message is
+    ``"{what} not solved for name=value, ...: {status}, residual {residual}"``.
+
+    Parameters
+    ----------
+    what : str
+        The problem (``"twisted loop"``, ``"ribbon loop"``).
+    inputs : dict
+        Its inputs by name, in the order the message shows them (floats to 10 digits).
+    status : str
+        The step that failed and its status.
+    residual : float, optional
+        The residual reached (``nan`` if not evaluated).
+    """
+
+    def __init__(self, what: str, inputs: dict, status: str, residual: float = math.nan) -> None:
+        self.tau, self.mesh, self.detail = 0.0, None, ""
+        for name, value in inputs.items():
+            setattr(self, name, value)
+        self.status, self.residual = status, residual
+        shown = ", ".join(f"{k}={v:.10g}" if isinstance(v, float) else f"{k}={v}" for k, v in inputs.items())
+        RuntimeError.__init__(self, f"{what} not solved for {shown}: {status}, residual {residual:.3g}")
 
 
 # ---------------------------------------------------------------------------
