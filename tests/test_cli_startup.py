@@ -57,7 +57,9 @@ def test_help_imports_no_numerical_package(argv):
 def test_argument_errors_import_no_numerical_package(argv, words):
     out, err = probe(argv)
     assert out["rc"] == 2
-    assert out["heavy"] == []
+    # ``atl curve`` forks its figure worker before parsing, from a process that has imported numpy (the
+    # worker then need not import it again: atl_ocp.cli.figure_process.prestart); nothing else is imported
+    assert out["heavy"] == (["numpy"] if argv[0] == "curve" and sys.platform.startswith("linux") else [])
     lines = err.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("atl: error:") and words in lines[0]
 

@@ -211,8 +211,8 @@ def test_a_prestarted_worker_is_handed_out_once_and_ended_with_the_command(monke
     started = []
     real_init = fp.FigureProcess.__init__
 
-    def init(self, module):
-        real_init(self, module)
+    def init(self, module, **kw):
+        real_init(self, module, **kw)
         started.append(self)
 
     monkeypatch.setattr(fp.FigureProcess, "__init__", init)
@@ -231,3 +231,66 @@ def test_a_prestarted_worker_is_handed_out_once_and_ended_with_the_command(monke
     assert fp.take("state") is early and fp.take("state") is not early  # handed out once, then a new one
     fp.stop_all()
     assert not fp._LIVE and all(f._proc is None for f in started)
+
+
+def test_state_figure_has_matplotlibs_tight_pixels(curves, tmp_path, monkeypatch):
+    """The state space, laid out once (``_save_tight``), has the pixels of ``savefig(bbox_inches="tight")``,
+    also with the fold curve's second panel."""
+    from atl_ocp.plotting import state
+    from atl_ocp.plotting.views import FoldCurveView
+
+    fold = FoldCurveView.of(type("F", (), {"delta": np.array([0.40, 0.42, 0.45]), "tau": np.array([0.03, 0.05, 0.08]),
+                                           "gamma": np.array([90.0, 110.0, 150.0]), "turning_tau": (0.05,)})())
+    for kw in ({}, {"fold_curve": fold, "title": "a longer title than the default one, to widen the box"}):
+        state.plot_state_space(curves, tmp_path / "once.png", **kw)
+        monkeypatch.setattr(state, "_save_tight", lambda fig, p, dpi: fig.savefig(p, dpi=dpi, bbox_inches="tight"))
+        state.plot_state_space(curves, tmp_path / "tight.png", **kw)
+        monkeypatch.undo()
+        a, b = _pixels(tmp_path / "once.png"), _pixels(tmp_path / "tight.png")
+        assert a.shape == b.shape and np.array_equal(a, b)
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="the worker is forked on Linux only")
+def test_prestarted_worker_is_a_fork_that_draws_the_figure_and_ends(tmp_path):
+    """``atl curve``'s early worker is a fork of the command (numpy imported first): it draws the same
+    figure as this process, reports an error as the same exception, and ends when closed."""
+    code = f"""
+import os, pickle, sys
+from atl_ocp.cli import figure_process as fp
+fp.prestart("state")
+fig = fp.take("state")
+print(type(fig._proc).__name__, flush=True)
+curves = pickle.loads(sys.stdin.buffer.read())
+fig.draw("plot_state_space", curves, {str(tmp_path / "fork.png")!r})
+fig.wait()
+print(fig.drawn_by, flush=True)
+bad = fp.FigureProcess("state", fork=True)
+bad.draw("plot_state_space", curves, {str(tmp_path / "no dir" / "x.png")!r})
+try:
+    bad.wait()
+except Exception as exc:
+    print(type(exc).__name__, bad.drawn_by, flush=True)
+idle = fp.FigureProcess("state", fork=True)
+proc = idle._proc
+idle.close()
+print(proc.poll() is not None, flush=True)
+"""
+    from atl_ocp.plotting.state import plot_state_space
+    from atl_ocp.plotting.views import CurveView
+
+    import pickle
+
+    data = pickle.dumps([CurveView.of(c) for c in _curves_for_fork()])
+    r = subprocess.run([sys.executable, "-c", code], input=data, capture_output=True, timeout=120)
+    out = r.stdout.decode().split()
+    assert out[:2] == ["_Forked", "worker"], r.stderr.decode()
+    assert out[2] in ("FileNotFoundError", "ValueError") and out[3] == "worker" and out[4] == "True", out
+    plot_state_space(pickle.loads(data), str(tmp_path / "here.png"))
+    a, b = _pixels(tmp_path / "fork.png"), _pixels(tmp_path / "here.png")
+    assert a.shape == b.shape and np.array_equal(a, b)
+
+
+def _curves_for_fork():
+    from atl_ocp.solving.loop.continuation import trace_limit_curve
+
+    return [trace_limit_curve(0.0, delta_min=0.05, delta_max=0.3, points=8)]

@@ -10,6 +10,12 @@ figure when :meth:`FigureProcess.draw` hands it the data. :meth:`FigureProcess.w
 returns when the file is written, or raises the worker's error as the same
 kind of exception, so the command line reports it in one line as before.
 
+``atl curve``'s worker is started before the command line is parsed
+(:func:`prestart`) and, on Linux, forked from the command's process once it
+has imported numpy (``ATL_OCP_FIGURE_FORK=0`` starts a fresh interpreter
+instead): the worker then neither starts an interpreter nor imports numpy
+again, work both processes did before.
+
 If the worker cannot start, or ends without an answer (it crashed, or
 matplotlib failed to import), the figure is drawn in this process instead,
 so that the outcome never depends on the worker. ``ATL_OCP_FIGURE_PROCESS=0``
@@ -68,7 +74,11 @@ def prestart(module: str) -> None:
         The plotting module under :mod:`atl_ocp.plotting`.
     """
     if module not in _EARLY and enabled():
-        _EARLY[module] = FigureProcess(module)
+        if _can_fork():
+            # the worker is forked from this process with numpy already imported: it skips the
+            # interpreter's start and numpy's import (about 0.1 s here), which both processes need
+            import numpy  # noqa: F401
+        _EARLY[module] = FigureProcess(module, fork=True)
 
 
 def take(module: str) -> FigureProcess:
@@ -106,9 +116,15 @@ class FigureProcess:
     ----------
     module : str
         The plotting module under :mod:`atl_ocp.plotting` (``"state"``, ``"paths"``, ...).
+    fork : bool, optional
+        Fork this process for the worker (Linux, only while this process runs
+        one thread and ``ATL_OCP_FIGURE_FORK`` is not ``0``), instead of
+        starting ``python -m atl_ocp.plotting.worker``. Default False: a fork
+        is cheap only at the start of a command, before it holds threads,
+        open files or much memory (:func:`prestart`).
     """
 
-    def __init__(self, module: str) -> None:
+    def __init__(self, module: str, *, fork: bool = False) -> None:
         self.module = module
         self._proc: subprocess.Popen | None = None
         self._request: tuple | None = None
@@ -117,7 +133,14 @@ class FigureProcess:
         self._failure: BaseException | None = None
         #: where the figure was drawn: "worker", "here" (fallback or disabled), or None before :meth:`wait`
         self.drawn_by: str | None = None
-        if enabled():
+        if enabled() and fork and _can_fork():
+            try:
+                self._proc = _Forked(module)
+            except OSError:
+                self._proc = None
+            else:
+                _LIVE.add(self)
+        elif enabled():
             env = dict(os.environ, ATL_OCP_FIGURE_PARENT=str(os.getpid()))
             root = _package_root()
             if root is not None:  # this atl_ocp came from a checkout the worker might not find by itself
@@ -210,6 +233,148 @@ class FigureProcess:
     def close(self) -> None:
         """End the worker if it still runs (nothing was drawn, or the command stopped early)."""
         self._stop()
+
+
+def _can_fork() -> bool:
+    """Whether :class:`FigureProcess` may fork: Linux, one thread, and ``ATL_OCP_FIGURE_FORK`` not ``0``."""
+    return (sys.platform.startswith("linux") and hasattr(os, "fork") and threading.active_count() == 1
+            and os.environ.get("ATL_OCP_FIGURE_FORK", "1").strip() not in ("0", "no", "false", "off"))
+
+
+class _Forked:
+    """The worker as a fork of this process, with the part of :class:`subprocess.Popen`'s interface
+    :class:`FigureProcess` uses (``communicate``, ``poll``, ``wait``, ``terminate``, ``kill``).
+
+    The child points its standard input and output at two pipes (its standard
+    error at the null device: a worker's warnings are not the command's) and
+    runs :func:`atl_ocp.plotting.worker.main`; it leaves by ``os._exit``
+    however that ends, so that nothing of this process (its ``atexit``
+    handlers, its buffered output) runs or is written twice.
+    """
+
+    def __init__(self, module: str) -> None:
+        r_req, self._w = os.pipe()
+        self._r, w_rep = os.pipe()
+        parent = os.getpid()
+        sys.stdout.flush()
+        sys.stderr.flush()
+        pid = os.fork()
+        if pid == 0:  # pragma: no cover - the child (its outcome is tested through the figure it writes)
+            status = 1
+            try:
+                os.close(self._w)
+                os.close(self._r)
+                os.dup2(r_req, 0)
+                os.dup2(w_rep, 1)
+                null = os.open(os.devnull, os.O_WRONLY)
+                os.dup2(null, 2)
+                for fd in (r_req, w_rep, null):
+                    os.close(fd)
+                import io
+
+                sys.stdin = io.TextIOWrapper(io.BufferedReader(io.FileIO(0, "r", closefd=False)))
+                sys.stdout = io.TextIOWrapper(io.BufferedWriter(io.FileIO(1, "w", closefd=False)))
+                sys.stderr = io.TextIOWrapper(io.BufferedWriter(io.FileIO(2, "w", closefd=False)))
+                os.environ["ATL_OCP_FIGURE_PARENT"] = str(parent)
+                from atl_ocp.plotting import worker
+
+                status = worker.main([module])
+                sys.stdout.flush()
+            except BaseException:  # noqa: BLE001 - the command sees no answer and draws the figure itself
+                pass
+            finally:
+                os._exit(status)
+        os.close(r_req)
+        os.close(w_rep)
+        self.pid = pid
+        self.returncode: int | None = None
+        self._lock = threading.Lock()
+
+    def _take(self) -> tuple[int | None, int | None]:
+        """The pipes' ends, handed over once (to :meth:`communicate`, or to be closed)."""
+        with self._lock:
+            fds, self._w, self._r = (self._w, self._r), None, None
+        return fds
+
+    def _close(self) -> None:
+        for fd in self._take():  # the ends communicate() holds, it closes itself
+            if fd is not None:
+                try:
+                    os.close(fd)
+                except OSError:
+                    pass
+
+    def poll(self) -> int | None:
+        with self._lock:
+            if self.returncode is None:
+                try:
+                    pid, status = os.waitpid(self.pid, os.WNOHANG)
+                except ChildProcessError:  # reaped elsewhere
+                    self.returncode = -1
+                else:
+                    if pid:
+                        self.returncode = os.waitstatus_to_exitcode(status)
+            return self.returncode
+
+    def wait(self, timeout: float | None = None) -> int:
+        import time
+
+        end = None if timeout is None else time.monotonic() + timeout
+        delay = 0.0005
+        while self.poll() is None:
+            if end is not None and time.monotonic() >= end:
+                raise subprocess.TimeoutExpired(f"figure worker {self.pid}", timeout)
+            time.sleep(delay)
+            delay = min(2 * delay, 0.02)
+        return self.returncode
+
+    def _signal(self, signum: int) -> None:
+        if self.poll() is None:
+            try:
+                os.kill(self.pid, signum)
+            except ProcessLookupError:
+                pass
+
+    def terminate(self) -> None:
+        import signal
+
+        self._signal(signal.SIGTERM)
+        self._close()
+
+    def kill(self) -> None:
+        import signal
+
+        self._signal(signal.SIGKILL)
+        self._close()
+
+    def communicate(self, data: bytes) -> tuple[bytes, bytes]:
+        """Send ``data``, close the worker's input, read its output to the end and wait for it."""
+        w, r = self._take()
+        if w is None or r is None:  # already ended (terminate, kill)
+            for fd in (w, r):
+                if fd is not None:
+                    os.close(fd)
+            self.wait()
+            return b"", b""
+        try:
+            view = memoryview(data)
+            while view:
+                view = view[os.write(w, view):]
+        except OSError:  # the worker ended early: its (empty) output says so
+            pass
+        finally:
+            os.close(w)
+        chunks = []
+        try:
+            while True:
+                chunk = os.read(r, 65536)
+                if not chunk:
+                    break
+                chunks.append(chunk)
+        finally:
+            os.close(r)
+        self.wait()
+        return b"".join(chunks), b""
 
 
 def _package_root() -> str | None:

@@ -139,4 +139,18 @@ def plot_state_space(curves: Sequence[LimitCurve], path: str | os.PathLike, *,
     ax.set_title(title or "State space of the adhesive tape loop: limiting equilibria", fontsize=10)
     if fold_curve is not None:  # two panels: space them; one panel: the tight box alone (one layout pass less)
         fig.tight_layout()
-    atomic_save(path, lambda p: fig.savefig(p, dpi=130, bbox_inches="tight"))
+    atomic_save(path, lambda p: _save_tight(fig, p, 130))
+
+
+def _save_tight(fig: Figure, path, dpi: float) -> None:
+    """``fig.savefig(path, dpi=dpi, bbox_inches="tight")``, the same pixels, laid out once.
+
+    With ``"tight"``, matplotlib lays the whole figure out once (a draw with
+    the renderer's drawing turned off) before it measures the box and draws
+    it; the box is measured here without that pass (about 0.025 s of the
+    state space's 0.24 s, ``scripts/bench_figure.py``). ``tests/test_plotting.py`` checks the pixels
+    against matplotlib's ``"tight"``.
+    """
+    fig.set_dpi(dpi)
+    box = fig.get_tightbbox(fig.canvas.get_renderer()).padded(matplotlib.rcParams["savefig.pad_inches"])
+    fig.savefig(path, dpi=dpi, bbox_inches=box)
