@@ -100,3 +100,27 @@ def test_step_without_tangent_is_bitwise_the_tangent_free_function():
     assert np.array_equal(w_new, plain[0]) and np.array_equal(ode, plain[1]) and viol == plain[2][0]
     w_t, t, ode_t, viol_t = problem.certified_step(w, 0.2, 0.03, tangent=True, k=0)
     assert np.array_equal(w_t, w_new) and t is not None and np.all(np.isfinite(t))
+
+
+def test_reused_lu_converges_to_the_same_point_or_is_undone():
+    # reuse_lu: the first step of a solve uses the last solve's LU (a neighbouring point of a curve); the
+    # same stopping rule, so the same solution to within it; a kept LU that does not contract is undone
+    mesh = Mesh(8, 5)
+    P = loop_problem(mesh)
+    base = solve_loop(0.2, 0.0, mesh=mesh)
+    fresh = NewtonCorrector(P)
+    kept = NewtonCorrector(P, NewtonOptions(reuse_lu=True))
+    t = fresh.tangent(base.w, 0.2, 0.0, refactor=True)[:, 0]
+    guess = lambda d: base.w + (d - 0.2) * t  # noqa: E731  (the tangent predictor)
+    assert kept.solve(guess(0.2001), 0.2001, 0.0).factorisations == 1  # its LU is kept (the step contracted)
+    a = fresh.solve(guess(0.2002), 0.2002, 0.0)
+    b = kept.solve(guess(0.2002), 0.2002, 0.0)
+    assert a.converged and b.converged and a.factorisations == 1 and b.factorisations == 0
+    assert np.max(np.abs(a.w - b.w) / np.maximum(1.0, np.abs(a.w))) < 1e-9
+    # far away the kept LU does not contract: its step is undone, the Jacobian factorised, and the solution
+    # is the fresh corrector's
+    far = solve_loop(0.3, 0.0, mesh=mesh)
+    c = fresh.solve(far.w, 0.31, 0.0)
+    d = kept.solve(far.w, 0.31, 0.0)
+    assert c.converged and d.converged and d.factorisations == c.factorisations
+    assert np.max(np.abs(c.w - d.w) / np.maximum(1.0, np.abs(c.w))) < 1e-9

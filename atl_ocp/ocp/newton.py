@@ -291,7 +291,8 @@ class NewtonCorrector:
         A factorisation is kept for the next step while each step cuts
         ``max |g|`` at least ``options.chord_rate``-fold, and refreshed
         otherwise. The LU of the last Jacobian factorised is kept for
-        :meth:`tangent`.
+        :meth:`tangent` and, with ``options.reuse_lu``, for the first step of
+        the next solve (undone if it does not contract that much).
 
         Parameters
         ----------
@@ -311,7 +312,8 @@ class NewtonCorrector:
         w = np.array(w0, dtype=float, copy=True)
         g = self.residual(w, *p)
         viol = float(np.max(np.abs(g))) if np.all(np.isfinite(g)) else math.inf
-        lu, lu_at = None, None
+        lu, lu_at = (self._lu, self._lu_at) if opts.reuse_lu else (None, None)
+        stale = lu is not None  # the LU of an earlier solve: its step is kept only if it contracts
         it = 0
         nfact = 0
         reason = "max_iter"
@@ -335,9 +337,14 @@ class NewtonCorrector:
                 nfact += 1
             step = self._solve(lu, g)
             w_new = w - step
-            it += 1
             g_new = self.residual(w_new, *p)
             new = float(np.max(np.abs(g_new))) if np.all(np.isfinite(g_new)) else math.inf
+            if stale:
+                stale = False
+                if not new <= opts.chord_rate * viol:
+                    lu = None  # the earlier solve's LU does not contract here: undo its step, factorise at w
+                    continue
+            it += 1
             if it > 1 and new > opts.max_growth * viol and new > opts.tol:
                 w, g, viol = w_new, g_new, new
                 reason = "diverging"

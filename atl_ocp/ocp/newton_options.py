@@ -29,12 +29,19 @@ class NewtonOptions:
         In :meth:`NewtonCorrector.solve`, a factorisation is kept for the
         next step only while each step cuts ``max |g|`` by at least this
         factor.
+    reuse_lu : bool
+        :meth:`NewtonCorrector.solve` first steps with the LU kept from its
+        last solve (a neighbouring point of a continuation); a step with it
+        that does not cut ``max |g|`` ``chord_rate``-fold is undone and the
+        Jacobian factorised at the iterate. The stopping rule is the same;
+        only the iterates differ (to within the tolerance).
     """
 
     tol: float = 1e-10
     max_iter: int = 12
     max_growth: float = 2.0
     chord_rate: float = 0.1
+    reuse_lu: bool = False
 
 
 @dataclass(frozen=True)

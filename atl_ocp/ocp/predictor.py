@@ -100,7 +100,16 @@ class Predictor:
         self.tangent_free = True
         for m in range(min(len(self.pd), degree + 1), 1, -1):
             nodes = self.pd[-m:]
-            c, ok = lagrange_checked(nodes, value)
+            h1 = nodes[-1] - nodes[-2]
+            if h1 != 0.0:
+                # as in predict_at: the weights depend on the nodes relative to the last one in units of the
+                # last step, so a curve's equal steps compute them once (lagrange_basis costs ~0.5 ms a call)
+                inv, last = 1.0 / h1, nodes[-1]
+                key = ("values",) + tuple(round((x - last) * inv, 12) for x in nodes[:-1]) + (
+                    round((value - last) * inv, 12),)
+                c, ok = self._cached(key, lambda: lagrange_checked(list(key[1:-1]) + [0.0], key[-1]))
+            else:
+                c, ok = lagrange_checked(nodes, value)
             if ok:
                 return np.dot(c, self.HW[self.slots[-m:]])
         return np.array(w0, dtype=float, copy=True)

@@ -311,7 +311,7 @@ def balanced_panels(edges: Sequence[float], ratio: float = 2.0) -> np.ndarray:
     if len(e) < 3 or any(b <= a for a, b in zip(e, e[1:])):
         raise ValueError("edges must be at least 3 increasing values")
     while True:
-        L = np.diff(e)
+        L = [b - a for a, b in zip(e, e[1:])]  # Python floats: a pass over NumPy scalars costs twice as much
         n = len(L)
         out = [e[0]]
         for k in range(n):
@@ -423,12 +423,25 @@ def writhe_gauss(curve: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]], e
     rf = rf - rf.mean(axis=0)
     Af = np.cross(rf, df)
     sq = np.sum(rf * rf, axis=1)
-    dist2 = np.maximum(sq[:, None] + sq[None, :] - 2.0 * (rf @ rf.T), 0.0)
+    # the same arithmetic as (A d^T + d A^T) / |r_a - r_b|^3 with |r_a - r_b|^2 = sq_a + sq_b - 2 r_a . r_b,
+    # in place (the far matrix is the largest array of the rule: one pass per operation)
+    dist2 = rf @ rf.T
+    dist2 *= -2.0
+    dist2 += sq[:, None]
+    dist2 += sq[None, :]
+    np.maximum(dist2, 0.0, out=dist2)
+    num = Af @ df.T
+    num += num.T
+    den = np.sqrt(dist2)
+    den *= dist2
     with np.errstate(divide="ignore", invalid="ignore"):
-        K = (Af @ df.T + df @ Af.T) / (dist2 * np.sqrt(dist2))
-    panel = np.repeat(np.arange(n), int(order))
-    gap = np.abs(panel[:, None] - panel[None, :])
-    K[np.minimum(gap, n - gap) <= 1] = 0.0  # the same or neighbouring panels: by their own rules below
+        K = np.divide(num, den, out=num)
+    # the same or neighbouring panels: by their own rules below
+    K4 = K.reshape(n, int(order), n, int(order))
+    k = np.arange(n)
+    K4[k, :, k, :] = 0.0
+    K4[k, :, (k + 1) % n, :] = 0.0
+    K4[k, :, (k - 1) % n, :] = 0.0
     far = float(w_far @ K @ w_far)
     self_part = float(np.sum(_gauss_kernel(rs, ds, rt, dt) * w_self.ravel()))
     adjacent = float(np.sum((_gauss_kernel(r1, d1, r1t, d1t) + _gauss_kernel(r2, d2, r2t, d2t)) * w_adj.ravel()))

@@ -46,8 +46,13 @@ __all__ = ["RibbonSolution", "RibbonSolveError", "solve_sadowsky", "sadowsky_cur
 DEFAULT_MESH = Mesh(16, 5)
 #: Largest number of half-twists accepted.
 MAX_HALF_TWISTS = 4
-#: The rod that starts the homotopy to the ribbon (c = 2: Sadowsky's ``k^2/2 + t^2`` at small t/k).
+#: The rod that starts the homotopy to the ribbon (c = 2: Sadowsky's ``k^2/2 + t^2`` at small t/k); at
+#: ``lam = 1`` beta and c enter nothing, and a solution carries these values.
 ROD_BETA, ROD_C = 30.0, 2.0
+#: The rod's bending anisotropy at which a loop's homotopy starts: the rod is reached from the isotropic
+#: rod (beta = 1) in one short leg, where beta = 30 took six; the homotopy in lam then ends on the same
+#: ribbon (to 1e-12 in the decision vector at delta = 0.02, n = 1: docs/ribbon.md). ROD_BETA is the fallback.
+START_BETA = 1.5
 _DELTA_START = 0.05
 
 
@@ -104,7 +109,7 @@ class RibbonSolution(Solution):
         Its smallest eigenvalue (NaN if not computed, or if the discrete ribbon descended from this
         equilibrium to a lower state: then ``stable`` is False).
     residual, violation : float
-        Fine-grid ODE residual and ``max |g|``.
+        The certificate (the larger of the fine-grid ODE residual and ``max |g|``) and ``max |g|``.
     mesh : Mesh
     tolerance : Tolerance
     status : str
@@ -192,8 +197,10 @@ def check_ribbon_inputs(delta: float, half_twists: int, width: float) -> None:
 
 
 #: Newton's stopping rules on the ribbons' paths (SciPy's sparse LU: the compiled certified step of these
-#: systems costs several times a factorisation, docs/benchmarks.rst).
-_NEWTON = NewtonOptions(tol=1e-10, max_iter=30, max_growth=10.0)
+#: systems costs several times a factorisation, docs/benchmarks.rst). A point of a curve starts from the
+#: last point's LU (``reuse_lu``): one factorisation of the 2524 unknowns of Mesh(16, 5) costs about six
+#: chord steps, and from the Lagrange predictor at the curve's steps the chord contracts at once.
+_NEWTON = NewtonOptions(tol=1e-10, max_iter=30, max_growth=10.0, reuse_lu=True)
 
 
 def follow_ribbon(tr: Transcription, w: np.ndarray, p0: tuple, name: str, target, tol: Tolerance):
@@ -209,12 +216,25 @@ def follow_ribbon(tr: Transcription, w: np.ndarray, p0: tuple, name: str, target
     FollowError
         If a target is not reached (a :class:`~atl_ocp.ocp.errors.NotSolvedError`).
     """
-    k = tr.problem.parameter_index(name)
     single = np.ndim(target) == 0
+    out = [x for x, _ in follow_certified(tr, w, p0, name, target, tol)]
+    return out[-1] if single else out
+
+
+def follow_certified(tr: Transcription, w: np.ndarray, p0: tuple, name: str, target,
+                     tol: Tolerance) -> list[tuple[np.ndarray, tuple[float, float]]]:
+    """:func:`follow_ribbon` with each point's certificate: ``[(w, (residual, violation)), ...]``, one per target.
+
+    ``residual`` is the certificate the engine accepted the point by (``max`` of the fine-grid ODE
+    residual and ``max |g|``, :func:`atl_ocp.ocp.acceptance.accept`, evaluated on exactly that ``w``),
+    ``violation`` its ``max |g|``: a caller need not certify the point again.
+    """
+    k = tr.problem.parameter_index(name)
     targets = [float(t) for t in np.atleast_1d(target)]
     gap = float(np.max(np.abs(np.diff([float(p0[k])] + targets)))) if targets else 0.0
     if gap == 0.0:
-        return w if single else [w for _ in targets]
+        ode, viol = tr.certify(w, *p0)
+        return [(w, (max(float(np.max(ode)), viol), viol)) for _ in targets]
     opts = ContinuationOptions(initial_step=gap, max_step=gap, min_step=min(gap, 1e-7), grow=1.5,
                                corrector="newton-lu", predictor="lagrange", ipopt_fallback=False, newton=_NEWTON)
     try:
@@ -222,8 +242,8 @@ def follow_ribbon(tr: Transcription, w: np.ndarray, p0: tuple, name: str, target
     except ProblemSolveError as exc:
         raise FollowError(f"{tr.problem.name}: the start is not a solution ({exc.status})", None, exc.status) from None
     br = follow(tr, start, k, to=targets, options=opts, tolerance=tol)
-    out = [br.w[i + 1].copy() for i in range(len(targets))]
-    return out[-1] if single else out
+    return [(br.w[i + 1].copy(), (float(br.residual[i + 1]), float(br.violation[i + 1])))
+            for i in range(len(targets))]
 
 
 def declaration_of(sol: "RibbonSolution"):
@@ -254,13 +274,19 @@ def _sadowsky_start(delta: float, half_twists: int, mesh: Mesh, tol: Tolerance) 
         return tr, solve(tr, p, w0, tolerance=tol, ipopt=False).w, "planar loop embedded, Newton"
     ring = delta == 0.0
     d0 = 0.0 if ring else min(delta, _DELTA_START)
-    rodsol = solve_twisted(d0, 0.0, half_twists, ROD_BETA, ROD_C, mesh=mesh, tolerance=tol, writhe_points=8)
     tr = transcribe((decl.sadowsky_ring_declaration if ring else decl.sadowsky_declaration)(half_twists), mesh)
-    p = parameters_of(tr, delta=d0, beta=ROD_BETA, c=ROD_C, lam=0.0)
-    w = follow_ribbon(tr, rodsol.w, p, "lam", 1.0, tol)
+    betas = (ROD_BETA,) if ring else (START_BETA, ROD_BETA)
+    for i, beta in enumerate(betas):
+        try:
+            rodsol = solve_twisted(d0, 0.0, half_twists, beta, ROD_C, mesh=mesh, tolerance=tol, writhe_points=8)
+            w = follow_ribbon(tr, rodsol.w, parameters_of(tr, delta=d0, beta=beta, c=ROD_C, lam=0.0), "lam", 1.0, tol)
+            break
+        except (FollowError, SolveError):
+            if i == len(betas) - 1:  # else the next rod (beta = ROD_BETA, the path before START_BETA)
+                raise
     if not ring and delta != d0:
         w = follow_ribbon(tr, w, parameters_of(tr, delta=d0, beta=ROD_BETA, c=ROD_C, lam=1.0), "delta", delta, tol)
-    return tr, w, (f"rod (beta={ROD_BETA:g}, c={ROD_C:g}) at delta={d0:g}, homotopy rod -> Sadowsky"
+    return tr, w, (f"rod (beta={beta:g}, c={ROD_C:g}) at delta={d0:g}, homotopy rod -> Sadowsky"
                    + ("" if ring or delta == d0 else ", continuation in delta"))
 
 
@@ -297,7 +323,10 @@ def _switches(tr: Transcription, w: np.ndarray, f: dict) -> tuple[tuple, bool]:
         s = f["s"][offset:offset + ph.n_points]
         scale = max(1.0, float(np.max(np.abs(m2))))
         for i in np.where(np.sign(m2[1:]) * np.sign(m2[:-1]) < 0)[0]:
-            out.append(float(0.5 * (s[i] + s[i + 1])))
+            # a zero at a stored point (the flip symmetry puts it on B's midpoint) is reported there: its
+            # round-off sign says only on which side of it the change is seen
+            j = i if abs(m2[i]) <= abs(m2[i + 1]) else i + 1
+            out.append(float(s[j]) if abs(m2[j]) < 1e-8 * scale else float(0.5 * (s[i] + s[i + 1])))
             if not any(abs(m2[j]) < 1e-8 * scale for j in (i - 1, i, i + 1, i + 2) if 0 <= j < len(m2)):
                 on_mesh = False
         offset += ph.n_points
@@ -305,9 +334,17 @@ def _switches(tr: Transcription, w: np.ndarray, f: dict) -> tuple[tuple, bool]:
 
 
 def build_ribbon_solution(tr: Transcription, w: np.ndarray, p: tuple, delta: float, half_twists: int,
-                          tol: Tolerance, status: str, writhe_points: int | None = None) -> RibbonSolution:
-    """Derived quantities of a certified Sadowsky decision vector ``w`` (see :class:`RibbonSolution`)."""
-    ode, viol = tr.certify(w, *p)
+                          tol: Tolerance, status: str, writhe_points: int | None = None,
+                          certificate: tuple[float, float] | None = None) -> RibbonSolution:
+    """Derived quantities of a certified Sadowsky decision vector ``w`` (see :class:`RibbonSolution`).
+
+    ``certificate``: ``(residual, violation)`` of exactly this ``w`` and ``p`` where the continuation that
+    accepted it has them (:func:`follow_certified`); evaluated here otherwise.
+    """
+    if certificate is None:
+        ode, viol = tr.certify(w, *p)
+        certificate = (max(float(np.max(ode)), viol), viol)
+    residual, viol = certificate
     pn = dict(zip(tr.problem.parameters, p))
     ring = "s1" not in tr.scalar
     s1, s2 = (0.0, 1.0) if ring else (float(w[tr.scalar["s1"]]), float(w[tr.scalar["s2"]]))
@@ -338,7 +375,7 @@ def build_ribbon_solution(tr: Transcription, w: np.ndarray, p: tuple, delta: flo
         gamma_paper=gp, gamma_energy=ge, energy=float(energy), twist=float(twist), writhe=float(wr),
         link=float(twist + wr), min_k=float(np.min(absk)),
         max_t_over_k=float(np.max(np.abs(f["t"]) / np.maximum(absk, 1e-300))),
-        switches=switches, switch_on_mesh_point=on_mesh, residual=float(np.max(ode)), violation=float(viol),
+        switches=switches, switch_on_mesh_point=on_mesh, residual=float(residual), violation=float(viol),
         mesh=tr.mesh, tolerance=tol, status=status, w=w.copy())
 
 
@@ -417,12 +454,12 @@ def sadowsky_curve(deltas, half_twists: int = 1, mesh: Mesh | None = None, toler
         check_ribbon_inputs(d, half_twists, 0.0)
     p = parameters_of(tr, delta=deltas[0], beta=ROD_BETA, c=ROD_C, lam=1.0)
     try:
-        ws = follow_ribbon(tr, first.w, p, "delta", deltas[1:], tol) if len(deltas) > 1 else []
+        ws = follow_certified(tr, first.w, p, "delta", deltas[1:], tol) if len(deltas) > 1 else []
     except FollowError as exc:
         raise RibbonSolveError(deltas[-1], half_twists, 0.0, f"continuation in delta from {deltas[0]:.6g}: {exc}") from None
     return [first] + [build_ribbon_solution(tr, w, parameters_of(tr, delta=d, beta=ROD_BETA, c=ROD_C, lam=1.0), d,
-                                            half_twists, tol, "continuation in delta", writhe_points)
-                      for d, w in zip(deltas[1:], ws)]
+                                            half_twists, tol, "continuation in delta", writhe_points, certificate=cert)
+                      for d, (w, cert) in zip(deltas[1:], ws)]
 
 
 def ribbon_surface(sol: RibbonSolution, points: int = 400) -> dict:
