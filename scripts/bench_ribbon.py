@@ -1,6 +1,6 @@
 """Time a 200-point ribbon (Sadowsky) Moebius curve against the planar loop's curve, per point, in one run.
 
-Usage: PYTHONPATH=. python scripts/bench_ribbon.py [points] [width]
+Usage: PYTHONPATH=. python scripts/bench_ribbon.py [points] [width] [delta_max]
 Prints milliseconds per point and their ratio: the planar curve (trace_limit_curve, tau = 0, Mesh(16, 5)) and
 the ribbon curve (ribbon_curve, n = 1, delta in [0.02, DELTA_MAX], its cold start included), the latter once with
 the writhe reduced to a polygon of 8 vertices (the equilibria alone) and once with the default writhe (the panel
@@ -22,9 +22,10 @@ from atl_ocp.solving.ribbon import ribbon_curve, solve_ribbon
 points = int(sys.argv[1]) if len(sys.argv) > 1 else 200
 width = float(sys.argv[2]) if len(sys.argv) > 2 else 0.0
 mesh = Mesh(16, 5)
-DELTA_MAX = 0.23  # the Sadowsky family as computed ends at delta = 0.2374 (docs/ribbon.md)
+DELTA_MAX = float(sys.argv[3]) if len(sys.argv) > 3 else 0.45  # past delta* = 0.2348 the Sadowsky loop has its flat arc
 deltas = np.linspace(0.02, DELTA_MAX, points)
 solve_ribbon(0.2, 1, width, writhe_points=8)  # builds (or loads) the compiled functions
+solve_ribbon(0.3, 1, width, writhe_points=8)  # and those of the flat arc (w/L = 0)
 trace_limit_curve(0.0, delta_min=0.02, delta_max=DELTA_MAX, points=10, mesh=mesh)
 
 load = os.getloadavg()[0]

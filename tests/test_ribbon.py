@@ -8,7 +8,7 @@ import pytest
 
 from atl_ocp.ocp.collocation import Mesh
 from atl_ocp.physics import ribbon as phys
-from atl_ocp.solving.ribbon import ribbon_curve, solve_ribbon
+from atl_ocp.solving.ribbon import ribbon_curve, ribbon_fields, solve_ribbon
 from atl_ocp.solving.loop.solve import solve_loop
 
 
@@ -77,6 +77,30 @@ def test_sadowsky_energy_criterion_is_the_peeling_derivative():
     lo, mid, hi = ribbon_curve([delta - h, delta, delta + h], half_twists=1, width=0.0, writhe_points=8)
     g_fd = (hi.energy - lo.energy) / (2 * h) * (1 - delta) - mid.energy
     assert abs(g_fd - mid.gamma("energy")) < 1e-6 * mid.gamma("energy")
+
+
+def test_sadowsky_loop_past_the_tangency_has_the_flat_arc():
+    """Past delta* (the switch's crossing tangential) B holds an arc on |t| > |k|: certified on the fine grid,
+    M2 = 0 along it with |k| < |t| (the flat region), M2 of one sign either side, the density continuous
+    at its ends (2 t^2 both sides), and the energy criterion the peeling derivative (h = 1e-4)."""
+    delta, h = 0.3, 1e-4
+    sols = ribbon_curve([0.2, delta - h, delta, delta + h], half_twists=1, width=0.0)
+    assert not sols[0].flat_arc and all(s.flat_arc for s in sols[1:])
+    lo, mid, hi = sols[1:]
+    assert mid.residual < 1e-4 and abs(mid.link - 0.5) < 1e-6 and "delta* = 0.2348" in mid.status
+    a, b = mid.flat_arc
+    assert 0.48 < a < 0.5 < b < 0.52 and abs(a + b - 1.0) < 1e-9  # about B's midpoint (the flip symmetry)
+    tr = mid.transcription()
+    f = ribbon_fields(tr, mid.w, mid.parameter_values())
+    arc = f["phase"] == "Bs"
+    assert np.max(np.abs(f["M2"][arc])) < 1e-9 and np.max(np.abs(f["k"][arc] / f["t"][arc])) < 0.5
+    assert np.all(f["M2"][f["phase"] == "B1"][:-1] > 0) and np.all(f["M2"][f["phase"] == "B2"][1:] < 0)
+    for left, right in (("B1", "Bs"), ("Bs", "B2")):
+        end, start = f["density"][f["phase"] == left][-1], f["density"][f["phase"] == right][0]
+        assert abs(end - start) < 1e-8 * start and abs(start - 2.0 * f["t"][f["phase"] == right][0] ** 2) < 1e-8 * start
+    g_fd = (hi.energy - lo.energy) / (2 * h) * (1 - delta) - mid.energy
+    assert abs(g_fd - mid.gamma("energy")) < 1e-6 * mid.gamma("energy")
+    assert abs(mid.gamma("paper") / mid.gamma("energy") - 1.5) < 1e-9
 
 
 def test_discrete_ribbon_converges_to_the_sadowsky_band_and_it_is_stable():

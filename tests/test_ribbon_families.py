@@ -44,15 +44,14 @@ def test_the_wunderlich_default_tolerance_is_the_packages():
     assert DEFAULT_TOLERANCE == Tolerance()
 
 
-def test_the_sadowsky_family_ends_where_its_switch_degenerates_not_at_a_fold():
-    """Pseudo-arclength in delta: delta keeps rising (no fold) while dM2/ds at the switch falls towards 0."""
+def test_the_one_switch_family_stops_where_its_crossing_turns_tangential_not_at_a_fold():
+    """Pseudo-arclength in delta on the one-switch declaration: delta keeps rising (no fold) until the
+    switch's crossing is no longer transversal (delta* = 0.2348), where the declaration admits no point."""
     start = solve_ribbon(0.2, 1, 0.0, writhe_points=8)
     fam = family_end(start, "delta", 0.3, step=0.02)
     assert fam.stopped_by == "loss" and fam.fold is None
     assert np.all(np.diff(fam.values) >= 0) and np.all(np.diff(fam.energy) > 0)
-    assert 0.236 < fam.largest < 0.239
-    slope = np.array(fam.switch_slope)
-    assert slope[0] > 5.0 and slope[-1] < 0.05 * slope[0]
+    assert 0.2346 < fam.largest < 0.2349
     assert max(fam.max_t_over_k) == pytest.approx(1.0, abs=1e-9)
 
 
@@ -89,13 +88,13 @@ def test_wunderlich_energy_is_mesh_converged_on_the_graded_phases():
     assert b.residual < a.residual and abs(a.energy - b.energy) < 1e-8 * a.energy
 
 
-def test_atl_curve_says_where_the_sadowsky_family_ends(tmp_path, capsys):
+def test_atl_curve_says_where_the_sadowsky_curve_holds_the_flat_arc(tmp_path, capsys):
     from atl_ocp.cli import main
 
     rc = main(["curve", "--half-twists", "1", "--model", "ribbon", "--width", "0", "--points", "2",
                "--out", str(tmp_path / "c.csv"), "--plot", str(tmp_path / "c.png")])
     out = capsys.readouterr().out
-    assert rc == 0 and "ends at delta = 0.2373" in out and "without a fold" in out
+    assert rc == 0 and "B holds a flat arc on |t| > |k|" in out and "delta 0.001 to 0.45" in out
 
 
 @pytest.mark.slow

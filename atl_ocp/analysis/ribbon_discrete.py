@@ -135,13 +135,13 @@ def _start_from_solution(sol, h: np.ndarray) -> np.ndarray:
     """Quaternions (4, N) of a ribbon collocation solution at the edge midpoints (a start only)."""
     from atl_ocp.ocp.transcription import transcribe
     from atl_ocp.problems import ribbon_wunderlich as wdecl
-    from atl_ocp.solving.ribbon_sadowsky import declaration_of
+    from atl_ocp.solving.ribbon_sadowsky import declaration_of, sadowsky_spans
 
     tr = transcribe(declaration_of(sol), sol.mesh)
     if sol.model == "wunderlich":
         spans = wdecl.phase_spans(tr, sol.w, sol.width)
     else:
-        spans = {"B": (0.0, 1.0)} if sol.delta == 0.0 else {"A": (0.0, sol.s1), "B": (sol.s1, sol.s2 - sol.s1)}
+        spans = sadowsky_spans(tr, sol.w)  # A and B, the ring's B, or A, B1, the flat arc Bs, B2
     return frames_at_edges(tr, sol.w, spans, h)
 
 

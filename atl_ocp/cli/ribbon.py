@@ -19,8 +19,9 @@ RIBBON_CSV_KEYS = ("width", "delta", "half_twists", "s1", "s2", "gamma_paper", "
 MAX_WIDTH = 0.6
 #: Edges of the discrete ribbon whose second variation labels ``atl solve``'s answer.
 STABILITY_EDGES = 100
-#: Default last overlap of a curve with w/L = 0 (docs/ribbon.md, "Where the families end").
-SADOWSKY_DELTA_MAX = 0.23
+#: Default last overlap of a curve (every width; the Sadowsky loop past delta* = 0.2348 has its flat arc,
+#: docs/ribbon.md, "The flat arc").
+SADOWSKY_DELTA_MAX = 0.45
 #: Most widths ``atl curve`` takes.
 MAX_WIDTHS = 8
 
@@ -117,8 +118,7 @@ def run_ribbon_curve(args: argparse.Namespace, mesh, default_tau: list) -> int:
     if args.points < 2:
         raise ValueError(f"--points must be at least 2, got {args.points}")
     widths = [0.0] if args.width is None else args.width
-    # the Sadowsky family as computed ends at delta = 0.2374 (a sliding arc on |t| > |k| begins there)
-    default_max = SADOWSKY_DELTA_MAX if 0.0 in widths else 0.45
+    default_max = SADOWSKY_DELTA_MAX
     delta_max = default_max if args.delta_max is None else args.delta_max
     delta_min = 0.001 if args.delta_min is None else args.delta_min
     if not 0.0 < delta_min < delta_max < 0.5:
@@ -153,22 +153,18 @@ def run_ribbon_curve(args: argparse.Namespace, mesh, default_tau: list) -> int:
           + "; ".join(parts) + f"; curves: {args.out}; figure: {args.plot}; stability: not computed along curves "
           "(atl solve labels each answer)")
     if 0.0 in curves:
-        print(_sadowsky_end(curves[0.0][-1]))
+        print(_sadowsky_end(curves[0.0]))
     return 0
 
 
-def _sadowsky_end(last) -> str:
-    """Where the Sadowsky family beyond ``last`` ends, located by pseudo-arclength in delta (one line)."""
-    from atl_ocp.solving.ribbon import RibbonSolveError
-    from atl_ocp.solving.ribbon_families import family_end
-
-    try:
-        fam = family_end(last, "delta", 0.5 - 1e-6, step=0.02)
-    except RibbonSolveError as exc:
-        return f"w/L = 0: the end of the Sadowsky family was not located ({str(exc)[:100]})"
-    if fam.stopped_by == "fold":
-        return f"w/L = 0: the Sadowsky family turns back at a fold, delta = {fam.fold:.8g}"
-    return (f"w/L = 0: the Sadowsky family as declared (one switch |t| = |k| at B's midpoint) ends at delta = "
-            f"{fam.largest:.8g} without a fold (pseudo-arclength: delta still rising, the switch's crossing of M2 = 0 "
-            f"turning tangential, dM2/ds {fam.switch_slope[0]:.3g} -> {fam.switch_slope[-1]:.3g}; beyond it a stretch "
-            f"on |t| > |k| begins, which is not declared)")
+def _sadowsky_end(sols) -> str:
+    """Where the Sadowsky curve ``sols`` holds the flat arc on ``|t| > |k|`` (one line)."""
+    arcs = [x for x in sols if x.flat_arc]
+    if not arcs:
+        return ("w/L = 0: one switch |t| = |k| at B's midpoint at every point (the flat arc on |t| > |k| begins "
+                "past delta* = 0.2348, docs/ribbon.md)")
+    first, last = arcs[0], arcs[-1]
+    return (f"w/L = 0: from delta = {first.delta:.6g} on, B holds a flat arc on |t| > |k| (M2 = 0, t = M3/4, k the "
+            f"singular control; the one switch's crossing turned tangential before it): length "
+            f"{first.flat_arc[1] - first.flat_arc[0]:.4g} there, {last.flat_arc[1] - last.flat_arc[0]:.4g} at delta = "
+            f"{last.delta:.6g}")

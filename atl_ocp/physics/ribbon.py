@@ -167,3 +167,24 @@ def check_width(width: float) -> float:
     if not (math.isfinite(w) and 0.0 <= w < 1.0):
         raise ValueError(f"width w/L must be in [0, 1), got {width!r}")
     return w
+
+
+def sadowsky_arc_curvature(z: Sequence[Any]) -> list:
+    """Curvature-twist ``(0, k, t)`` on an arc of the corrected Sadowsky ribbon's flat region ``|t| > |k|``.
+
+    There ``W = 2 t^2`` does not depend on ``k``: the moment conjugate to ``k`` vanishes, ``M2 = 0``, and
+    ``t = M3 / 4`` (single layer). ``k`` is the singular control that keeps ``M2 = 0`` along the arc: with
+    ``u = (0, k, t)`` Kirchhoff's equations (:func:`kirchhoff_rhs`) give ``M2' = -t M1 - n.d1`` (no ``k``) and
+
+        M2'' = k (t M3 + n.d3 - M1^2 / 4) - 2 t n.d2 - t^2 M2      (using t' = M3'/4 = k M1 / 4),
+
+    so ``k = (2 t n.d2 + t^2 M2) / (t M3 + n.d3 - M1^2 / 4)`` makes ``M2'' = 0``, and an arc entered with
+    ``M2 = M2' = 0`` keeps ``M2 = 0``. ``z`` is a phase's states in the order of :data:`STATES`.
+    """
+    q, n, m = z[3:7], z[7:10], z[10:13]
+    _, d2, d3 = rod.rotation(q)
+    nd2 = n[0] * d2[0] + n[1] * d2[1] + n[2] * d2[2]
+    nd3 = n[0] * d3[0] + n[1] * d3[1] + n[2] * d3[2]
+    t = m[2] / 4.0
+    k = (2.0 * t * nd2 + t * t * m[1]) / (t * m[2] + nd3 - m[0] * m[0] / 4.0)
+    return [0.0 * m[0], k, t]

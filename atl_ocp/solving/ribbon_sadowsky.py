@@ -122,6 +122,10 @@ class RibbonSolution(Solution):
         Thickness (always 0: the ribbon is solved at zero thickness).
     stability_note : str
         What the stability label rests on (one line; empty if not computed).
+    flat_arc : tuple of float
+        ``(sigma1, sigma2)``: the arc of B on the flat region ``|t| > |k|`` of the corrected Sadowsky
+        functional (``M2 = 0``, ``t = M3/4``, ``k`` the singular control), past the overlap where the one
+        switch's crossing turns tangential; empty without one (:func:`atl_ocp.problems.ribbon.sadowsky_arc_declaration`).
     """
 
     model: str
@@ -151,6 +155,7 @@ class RibbonSolution(Solution):
     max_abs_v: float = 0.0
     tau: float = 0.0
     stability_note: str = ""
+    flat_arc: tuple = ()
 
     def transcription(self) -> Transcription:
         """The ribbon problem this solution solves (Sadowsky or Wunderlich, ring or loop)."""
@@ -178,7 +183,8 @@ class RibbonSolution(Solution):
              "writhe": self.writhe, "link": self.link, "stable": self.stable,
              "smallest_eigenvalue": self.smallest_eigenvalue, "min_k": self.min_k,
              "max_t_over_k": self.max_t_over_k, "max_abs_v": self.max_abs_v, "switches": list(self.switches),
-             "switch_on_mesh_point": self.switch_on_mesh_point, "residual": self.residual,
+             "switch_on_mesh_point": self.switch_on_mesh_point, "flat_arc": list(self.flat_arc),
+             "residual": self.residual,
              "mesh": {"intervals": self.mesh.intervals, "degree": self.mesh.degree, "scheme": self.mesh.scheme},
              "status": self.status}
         return {k: (None if isinstance(v, float) and v != v else v) for k, v in d.items()}
@@ -222,12 +228,13 @@ def follow_ribbon(tr: Transcription, w: np.ndarray, p0: tuple, name: str, target
 
 
 def follow_certified(tr: Transcription, w: np.ndarray, p0: tuple, name: str, target,
-                     tol: Tolerance) -> list[tuple[np.ndarray, tuple[float, float]]]:
+                     tol: Tolerance, callback=None) -> list[tuple[np.ndarray, tuple[float, float]]]:
     """:func:`follow_ribbon` with each point's certificate: ``[(w, (residual, violation)), ...]``, one per target.
 
     ``residual`` is the certificate the engine accepted the point by (``max`` of the fine-grid ODE
     residual and ``max |g|``, :func:`atl_ocp.ocp.acceptance.accept`, evaluated on exactly that ``w``),
-    ``violation`` its ``max |g|``: a caller need not certify the point again.
+    ``violation`` its ``max |g|``: a caller need not certify the point again. ``callback(i, point)`` is the
+    engine's (:func:`atl_ocp.ocp.follow`), after each accepted point.
     """
     k = tr.problem.parameter_index(name)
     targets = [float(t) for t in np.atleast_1d(target)]
@@ -241,7 +248,7 @@ def follow_certified(tr: Transcription, w: np.ndarray, p0: tuple, name: str, tar
         start = solved(tr, w, p0, tol)
     except ProblemSolveError as exc:
         raise FollowError(f"{tr.problem.name}: the start is not a solution ({exc.status})", None, exc.status) from None
-    br = follow(tr, start, k, to=targets, options=opts, tolerance=tol)
+    br = follow(tr, start, k, to=targets, options=opts, tolerance=tol, callback=callback)
     return [(br.w[i + 1].copy(), (float(br.residual[i + 1]), float(br.violation[i + 1])))
             for i in range(len(targets))]
 
@@ -252,6 +259,8 @@ def declaration_of(sol: "RibbonSolution"):
         from atl_ocp.problems import ribbon_wunderlich as wdecl
 
         return (wdecl.wunderlich_ring_declaration if sol.delta == 0.0 else wdecl.wunderlich_declaration)(sol.half_twists)
+    if sol.flat_arc:
+        return decl.sadowsky_arc_declaration(sol.half_twists)
     return (decl.sadowsky_ring_declaration if sol.delta == 0.0 else decl.sadowsky_declaration)(sol.half_twists)
 
 
@@ -284,32 +293,177 @@ def _sadowsky_start(delta: float, half_twists: int, mesh: Mesh, tol: Tolerance) 
         except (FollowError, SolveError):
             if i == len(betas) - 1:  # else the next rod (beta = ROD_BETA, the path before START_BETA)
                 raise
+    status = f"rod (beta={beta:g}, c={ROD_C:g}) at delta={d0:g}, homotopy rod -> Sadowsky"
     if not ring and delta != d0:
-        w = follow_ribbon(tr, w, parameters_of(tr, delta=d0, beta=ROD_BETA, c=ROD_C, lam=1.0), "delta", delta, tol)
-    return tr, w, (f"rod (beta={beta:g}, c={ROD_C:g}) at delta={d0:g}, homotopy rod -> Sadowsky"
-                   + ("" if ring or delta == d0 else ", continuation in delta"))
+        tr, w, _, how = delta_path(tr, w, d0, [delta], tol, half_twists)[-1]
+        status += ", " + how
+    return tr, w, status
+
+
+def _p(delta: float) -> tuple:
+    return (float(delta), ROD_BETA, ROD_C, 1.0)  # the Sadowsky declarations' parameters at lam = 1
+
+
+class _Tangency(Exception):
+    """The watch of :func:`delta_path` stops the one-switch continuation before the predicted tangency."""
+
+
+#: The flat arc's start: the one-switch loop continued to ``ARC_GAP`` below the tangency delta*, the arc
+#: solved at ``ARC_GAP`` above it from that loop, its half-length guessed as ``ARC_GROWTH (delta - delta*)``
+#: (about what it measures near delta*, docs/ribbon.md; Newton finds it).
+ARC_GAP, ARC_GROWTH = 1e-4, 0.27
+
+
+def arc_guess(tr: Transcription, w: np.ndarray, tra: Transcription, delta: float, half: float) -> np.ndarray:
+    """A start on the arc declaration ``tra`` from the one-switch loop ``w`` of ``tr``: B's states interpolated
+    onto B1, Bs, B2, the arc ``half`` either side of B's midpoint, A's copied, s1 and s2 at ``delta``."""
+    out = np.zeros(tra.n)
+    out[tra.phases["A"].block] = w[tr.phases["A"].block]
+    s1, s2 = float(w[tr.scalar["s1"]]), float(w[tr.scalar["s2"]])
+    mid = 0.5 * (s1 + s2)
+    spans = {"B1": (s1, mid - half - s1), "Bs": (mid - half, 2.0 * half), "B2": (mid + half, s2 - mid - half)}
+    for name, (start, length) in spans.items():
+        ph = tra.phases[name]
+        z = tr.phases["B"].interpolate(w, (start + length * ph.xi_points() - s1) / (s2 - s1))[0]
+        out[ph.block] = z.ravel()
+    for key, v in (("s1", delta), ("s2", 1.0 - delta), ("sigma1", mid - half), ("sigma2", mid + half)):
+        out[tra.scalar[key]] = v
+    return out
+
+
+def delta_path(tr: Transcription, w: np.ndarray, d0: float, targets, tol: Tolerance, half_twists: int) -> list[tuple]:
+    """The Sadowsky loop continued in delta from ``(d0, w)`` to each of the increasing ``targets``.
+
+    The loop with one switch (:func:`~atl_ocp.problems.ribbon.sadowsky_declaration`) admits a point only
+    while its switch is crossed transversally (:func:`~atl_ocp.problems.ribbon.switch_admissible`); where
+    the continuation stops on that, delta* (the tangency) is found by the secant of the transversality
+    through the last two points, the loop continued to ``ARC_GAP`` below it, and the loop goes on from
+    ``ARC_GAP`` above it with the flat arc (:func:`~atl_ocp.problems.ribbon.sadowsky_arc_declaration`,
+    started by :func:`arc_guess`).
+
+    Returns
+    -------
+    list of (Transcription, ndarray, (residual, violation), str)
+        Per target: the declaration's transcription, the decision vector, its certificate and how it was reached.
+
+    Raises
+    ------
+    FollowError, ProblemSolveError
+        Where a continuation or the arc's first solve fails.
+    """
+    from atl_ocp.ocp.solve import solve
+
+    targets = [float(t) for t in targets]
+    arc = "sigma1" in tr.scalar
+    if arc or not targets:
+        return [(tr, x, c, "continuation in delta" + (" (flat arc)" if arc else ""))
+                for x, c in follow_certified(tr, w, _p(d0), "delta", targets, tol)]
+    k = tr.problem.parameter_index("delta")
+    seen = [(d0, np.asarray(w, dtype=float), None)]  # the points reached: (delta, w, certificate)
+
+    def watch(i: int, point) -> None:
+        # stop before a target past the tangency the transversality's secant predicts (the declaration's
+        # admissibility would refuse it, but only after the steps have been halved to their smallest)
+        if i == 0:
+            return
+        seen.append((float(point.p[k]), point.w, (point.residual, point.violation)))
+        if i < len(targets) and len(seen) >= 2:
+            (da, wa, _), (db, wb, _) = seen[-1], seen[-2]
+            ta, tb = decl.crossing_transversality(tr, wa), decl.crossing_transversality(tr, wb)
+            if ta and tb and min(ta) != min(tb):
+                d_star = da + min(ta) * (db - da) / (min(ta) - min(tb))
+                if da < d_star <= targets[i]:
+                    raise _Tangency
+
+    try:
+        return [(tr, x, c, "continuation in delta")
+                for x, c in follow_certified(tr, w, _p(d0), "delta", targets, tol, callback=watch)]
+    except _Tangency:
+        pass
+    except FollowError as exc:
+        if decl.NOT_TRANSVERSAL not in str(exc):
+            raise
+    done = len(seen) - 1
+    one = [(tr, x.copy(), c, "continuation in delta") for _, x, c in seen[1:]]
+    d_a, w_a = seen[-1][:2]
+    d_b = max(0.5 * d_a, d_a - 1e-3) if done == 0 else seen[-2][0]  # a second point for the secant
+    w_b = follow_ribbon(tr, w_a, _p(d_a), "delta", d_b, tol) if done == 0 else seen[-2][1]
+    hi = targets[done]  # delta* lies below the next target (predicted, or the continuation could not reach it)
+    for _ in range(30):
+        # the secant of the (nearly linear) transversality, kept below what is known to be past delta*; each
+        # step goes halfway to it, so the points approach delta* from the side where they are admitted
+        tau_a, tau_b = min(decl.crossing_transversality(tr, w_a)), min(decl.crossing_transversality(tr, w_b))
+        secant = d_a + tau_a * (d_b - d_a) / (tau_a - tau_b) if tau_a != tau_b else math.inf
+        # far from delta* the transversality need not fall yet: then bisect between the last point and the bound
+        d_star = secant if d_a < secant < hi else (hi if hi - d_a > 2.0 * ARC_GAP else 0.5 * (d_a + hi))
+        if d_star - d_a <= 2.0 * ARC_GAP:
+            break
+        nxt = d_a + 0.5 * (d_star - d_a)
+        try:
+            w_n = follow_ribbon(tr, w_a, _p(d_a), "delta", nxt, tol)
+        except FollowError as again:
+            if decl.NOT_TRANSVERSAL not in str(again):
+                raise
+            hi = nxt
+            continue
+        w_b, d_b, w_a, d_a = w_a, d_a, w_n, nxt
+    else:
+        raise FollowError(f"{tr.problem.name}: the tangency of the switch was not bracketed below delta={hi:.7g}",
+                          None, "tangency not located")
+    below = [t for t in targets[done:] if t < d_star]  # short of the tangency: still one transversal switch
+    one += [(tr, x, c, "continuation in delta") for x, c in follow_certified(tr, w_a, _p(d_a), "delta", below, tol)]
+    above = targets[done + len(below):]
+    if not above:
+        return one
+    tra = transcribe(decl.sadowsky_arc_declaration(int(half_twists)), tr.mesh)
+    d1 = d_star + ARC_GAP
+    start = solve(tra, _p(d1), arc_guess(tr, w_a, tra, d1, ARC_GROWTH * (d1 - d_star)), tolerance=tol,
+                  ipopt=False, newton=_NEWTON)
+    how = f"continuation in delta; flat arc from delta* = {d_star:.7g} (the switch's crossing tangential there)"
+    rest = follow_certified(tra, start.w, _p(d1), "delta", above, tol)
+    return one + [(tra, x, c, how) for x, c in rest]
+
+
+def sadowsky_spans(tr: Transcription, w: np.ndarray) -> dict:
+    """``{phase: (start, length)}`` in arc length along the ring of a Sadowsky solution (loop, ring or arc)."""
+    if "s1" not in tr.scalar:
+        return {"B": (0.0, 1.0)}
+    s1, s2 = float(w[tr.scalar["s1"]]), float(w[tr.scalar["s2"]])
+    if "sigma1" not in tr.scalar:
+        return {"A": (0.0, s1), "B": (s1, s2 - s1)}
+    a, b = float(w[tr.scalar["sigma1"]]), float(w[tr.scalar["sigma2"]])
+    return {"A": (0.0, s1), "B1": (s1, a - s1), "Bs": (a, b - a), "B2": (b, s2 - b)}
+
+
+def phase_law(name: str, z: np.ndarray, pn: dict) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(k, t, density)`` of a Sadowsky phase's states ``z`` (rows of points): the blended conjugate's
+    gradient, or on the flat arc ``Bs`` its singular control, ``t = M3/4`` and ``W = 2 t^2``."""
+    if name == "Bs":
+        _, k, t = phys.sadowsky_arc_curvature([z[:, i] for i in range(z.shape[1])])
+        return k, t, 2.0 * t * t
+    kf = rodloop.STIFFNESS_FACTOR["A" if name == "A" else "B"]
+    M = z[:, 10:13].T
+    u = phys.blended_curvature(M, kf, pn["beta"], pn["c"], pn["lam"])
+    return u[1], u[2], phys.blended_conjugate(M, kf, pn["beta"], pn["c"], pn["lam"])
 
 
 def ribbon_fields(tr: Transcription, w: np.ndarray, p: tuple) -> dict:
     """Arc length, ``k``, ``t``, ``M2`` and the energy density along the ring A + B of a Sadowsky solution.
 
-    Returns a dict of arrays ``s, k, t, M2, density, phase`` at the stored points (A then B).
+    Returns a dict of arrays ``s, k, t, M2, density, phase`` at the stored points (A then B, or B's phases).
     """
     pn = dict(zip(tr.problem.parameters, p))
-    ring = "s1" not in tr.scalar
-    s1 = 0.0 if ring else float(w[tr.scalar["s1"]])
-    s2 = 1.0 if ring else float(w[tr.scalar["s2"]])
+    spans = sadowsky_spans(tr, w)
     out = {key: [] for key in ("s", "k", "t", "M2", "density", "phase")}
     for name, ph in tr.phases.items():
-        kf = rodloop.STIFFNESS_FACTOR[name]
         z = ph.values(w)
-        start, length = (0.0, s1) if name == "A" else (s1, s2 - s1)
-        u = phys.blended_curvature(z[:, 10:13].T, kf, pn["beta"], pn["c"], pn["lam"])
+        start, length = spans[name]
+        k, t, density = phase_law(name, z, pn)
         out["s"].append(start + length * ph.xi_points())
-        out["k"].append(u[1])
-        out["t"].append(u[2])
+        out["k"].append(k)
+        out["t"].append(t)
         out["M2"].append(z[:, 11])
-        out["density"].append(phys.blended_conjugate(z[:, 10:13].T, kf, pn["beta"], pn["c"], pn["lam"]))
+        out["density"].append(density)
         out["phase"].append(np.full(len(z), name))
     return {key: np.concatenate(v) for key, v in out.items()}
 
@@ -319,6 +473,9 @@ def _switches(tr: Transcription, w: np.ndarray, f: dict) -> tuple[tuple, bool]:
     out, on_mesh = [], True
     offset = 0
     for name, ph in tr.phases.items():
+        if name == "Bs":  # M2 = 0 along the flat arc (its round-off signs are no switches)
+            offset += ph.n_points
+            continue
         m2 = f["M2"][offset:offset + ph.n_points]
         s = f["s"][offset:offset + ph.n_points]
         scale = max(1.0, float(np.max(np.abs(m2))))
@@ -348,24 +505,26 @@ def build_ribbon_solution(tr: Transcription, w: np.ndarray, p: tuple, delta: flo
     pn = dict(zip(tr.problem.parameters, p))
     ring = "s1" not in tr.scalar
     s1, s2 = (0.0, 1.0) if ring else (float(w[tr.scalar["s1"]]), float(w[tr.scalar["s2"]]))
-    lengths = {"A": s1, "B": s2 - s1}
+    spans = sadowsky_spans(tr, w)
     energy = twist = 0.0
     for name, ph in tr.phases.items():
-        kf = rodloop.STIFFNESS_FACTOR[name]
-        energy += lengths[name] * ph.quadrature(
-            w, lambda z, kf=kf: phys.blended_conjugate(z[:, 10:13].T, kf, pn["beta"], pn["c"], pn["lam"]))
-        twist += lengths[name] * ph.quadrature(
-            w, lambda z, kf=kf: phys.blended_curvature(z[:, 10:13].T, kf, pn["beta"], pn["c"], pn["lam"])[2])
+        length = spans[name][1]
+        energy += length * ph.quadrature(w, lambda z, name=name: phase_law(name, z, pn)[2])
+        twist += length * ph.quadrature(w, lambda z, name=name: phase_law(name, z, pn)[1])
     twist /= 2 * math.pi
-    wr = centreline_writhe(tr, w, {"A": (0.0, s1), "B": (s1, s2 - s1)}, writhe_points)
+    wr = centreline_writhe(tr, w, spans, writhe_points)
     f = ribbon_fields(tr, w, p)
     switches, on_mesh = _switches(tr, w, f)
+    arc = (spans["Bs"][0], spans["Bs"][0] + spans["Bs"][1]) if "Bs" in spans else ()
+    # the arc's ends are where the density enters and leaves |t| > |k| (M2 = 0 there: a round-off sign of M2 at
+    # B1's last or B2's first point is the same point, not another switch)
+    switches = tuple(sorted([x for x in switches if not any(abs(x - e) < 1e-9 for e in arc)] + list(arc)))
     absk = np.abs(f["k"])
     if ring:
         gp = ge = float("nan")
     else:
         MA = tr.phases["A"].values(w)[-1, 10:13]
-        MB = tr.phases["B"].values(w)[0, 10:13]
+        MB = tr.phases["B1" if arc else "B"].values(w)[0, 10:13]
         # A's own layer at A's curvature: its density is the single layer's at moment M_A / 2
         WA = float(phys.blended_conjugate(MA / 2.0, 1.0, pn["beta"], pn["c"], pn["lam"]))
         WB = float(phys.blended_conjugate(MB, 1.0, pn["beta"], pn["c"], pn["lam"]))
@@ -376,7 +535,7 @@ def build_ribbon_solution(tr: Transcription, w: np.ndarray, p: tuple, delta: flo
         link=float(twist + wr), min_k=float(np.min(absk)),
         max_t_over_k=float(np.max(np.abs(f["t"]) / np.maximum(absk, 1e-300))),
         switches=switches, switch_on_mesh_point=on_mesh, residual=float(residual), violation=float(viol),
-        mesh=tr.mesh, tolerance=tol, status=status, w=w.copy())
+        mesh=tr.mesh, tolerance=tol, status=status, w=w.copy(), flat_arc=arc)
 
 
 def centreline_writhe(tr: Transcription, w: np.ndarray, spans: dict, writhe_points: int | None = None) -> float:
@@ -435,7 +594,7 @@ def solve_sadowsky(delta: float, half_twists: int = 1, mesh: Mesh | None = None,
     mesh, tol = mesh or DEFAULT_MESH, tolerance or Tolerance()
     try:
         tr, w, status = _sadowsky_start(delta, int(half_twists), mesh, tol)
-    except (FollowError, SolveError, RuntimeError) as exc:
+    except (FollowError, SolveError, ProblemSolveError, RuntimeError) as exc:
         if isinstance(exc, RibbonSolveError):
             raise
         raise RibbonSolveError(delta, int(half_twists), 0.0, str(exc)) from None
@@ -445,21 +604,25 @@ def solve_sadowsky(delta: float, half_twists: int = 1, mesh: Mesh | None = None,
 
 def sadowsky_curve(deltas, half_twists: int = 1, mesh: Mesh | None = None, tolerance: Tolerance | None = None,
                    writhe_points: int | None = None) -> list[RibbonSolution]:
-    """The Sadowsky ribbon's equilibria at the monotone overlaps ``deltas`` (:func:`atl_ocp.solving.ribbon.ribbon_curve`)."""
+    """The Sadowsky ribbon's equilibria at the monotone overlaps ``deltas`` (:func:`atl_ocp.solving.ribbon.ribbon_curve`).
+
+    Continued in increasing delta (a decreasing list is the same points in reverse order), past the tangency
+    of the switch with the flat arc (:func:`delta_path`).
+    """
     deltas = [float(d) for d in deltas]
+    if len(deltas) > 1 and deltas[-1] < deltas[0]:
+        return sadowsky_curve(deltas[::-1], half_twists, mesh, tolerance, writhe_points)[::-1]
     first = solve_sadowsky(deltas[0], half_twists, mesh=mesh, tolerance=tolerance, writhe_points=writhe_points)
     tol = first.tolerance
-    tr = transcribe(decl.sadowsky_declaration(int(half_twists)), first.mesh)
+    tr = transcribe(declaration_of(first), first.mesh)
     for d in deltas[1:]:
         check_ribbon_inputs(d, half_twists, 0.0)
-    p = parameters_of(tr, delta=deltas[0], beta=ROD_BETA, c=ROD_C, lam=1.0)
     try:
-        ws = follow_certified(tr, first.w, p, "delta", deltas[1:], tol) if len(deltas) > 1 else []
-    except FollowError as exc:
+        path = delta_path(tr, first.w, deltas[0], deltas[1:], tol, half_twists) if len(deltas) > 1 else []
+    except (FollowError, ProblemSolveError) as exc:
         raise RibbonSolveError(deltas[-1], half_twists, 0.0, f"continuation in delta from {deltas[0]:.6g}: {exc}") from None
-    return [first] + [build_ribbon_solution(tr, w, parameters_of(tr, delta=d, beta=ROD_BETA, c=ROD_C, lam=1.0), d,
-                                            half_twists, tol, "continuation in delta", writhe_points, certificate=cert)
-                      for d, (w, cert) in zip(deltas[1:], ws)]
+    return [first] + [build_ribbon_solution(trd, w, _p(d), d, half_twists, tol, how, writhe_points, certificate=cert)
+                      for d, (trd, w, cert, how) in zip(deltas[1:], path)]
 
 
 def ribbon_surface(sol: RibbonSolution, points: int = 400) -> dict:
@@ -474,7 +637,7 @@ def ribbon_surface(sol: RibbonSolution, points: int = 400) -> dict:
     if sol.model == "wunderlich":
         spans = wdecl.phase_spans(tr, sol.w, sol.width)
     else:
-        spans = {"B": (0.0, 1.0)} if sol.delta == 0.0 else {"A": (0.0, sol.s1), "B": (sol.s1, sol.s2 - sol.s1)}
+        spans = sadowsky_spans(tr, sol.w)
     out = {key: [] for key in ("s", "r", "d2", "d3", "eta", "k", "eta_prime")}
     total = sum(length for _, length in spans.values())
     for name, ph in tr.phases.items():
@@ -488,8 +651,8 @@ def ribbon_surface(sol: RibbonSolution, points: int = 400) -> dict:
             cv = wdecl.controls([z[:, i] for i in range(z.shape[1])], kf, sol.width, lib=phys.NUMPY)
             k, eta, deta = cv["k"], z[:, 13], cv["v"] / sol.width
         else:
-            u = phys.blended_curvature(z[:, 10:13].T, kf, ROD_BETA, ROD_C, 1.0)
-            k, eta = u[1], u[2] / np.where(np.abs(u[1]) > 1e-300, u[1], 1e-300)
+            k, t, _ = phase_law(name, z, {"beta": ROD_BETA, "c": ROD_C, "lam": 1.0})
+            eta = t / np.where(np.abs(k) > 1e-300, k, 1e-300)
             deta = np.gradient(eta, start + length * xi) if m > 2 else np.zeros(m)
         for key, val in (("s", start + length * xi), ("r", z[:, :3]), ("d2", np.array(R[1]).T),
                          ("d3", np.array(R[2]).T), ("eta", eta), ("k", k), ("eta_prime", deta)):
