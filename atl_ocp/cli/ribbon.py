@@ -69,6 +69,8 @@ def _line(sol) -> list[str]:
             ("stability", stab),
             ("min |k|", f"{sol.min_k:.6g}"), ("max |t/k|", f"{sol.max_t_over_k:.6g}"
                                                  + ("   (1: the switch |t| = |k| is reached)" if sol.model == "sadowsky" else "")),
+            *([("flat arc", f"s = {sol.flat_arc[0]:.6f} to {sol.flat_arc[1]:.6f}   (|t| > |k|: M2 = 0, t = M3/4, "
+                            "k the singular control, 0 at B's midpoint)")] if sol.flat_arc else []),
             ("max |v|", f"{sol.max_abs_v:.9f}   (v = (w/L) eta'; 2 is the edge singularity)"),
             ("residual", f"{sol.residual:.2e}   (tolerance {sol.tolerance.residual:.0e}, fine grid)"),
             ("solver", sol.status),

@@ -92,9 +92,13 @@ def label_stability(sol: RibbonSolution, edges: int) -> RibbonSolution:
     The discrete ribbon is started on ``sol``; if it descends far below it (more than
     :data:`DESCENT_MARGIN` relative) the equilibrium is not a local minimum at fixed overlap: ``stable``
     is False and the eigenvalue (that of the lower state) is not reported. If it ends far above, it went
-    elsewhere and nothing is concluded.
+    elsewhere and nothing is concluded; if the discrete minimiser fails from it (RuntimeError), neither:
+    ``stable`` is None and the note says why.
     """
-    d = minimise_ribbon(sol.delta, sol.half_twists, sol.width, edges=edges, start=sol)
+    try:
+        d = minimise_ribbon(sol.delta, sol.half_twists, sol.width, edges=edges, start=sol)
+    except RuntimeError as exc:  # the discrete minimiser reached no certified KKT point from sol: no label
+        return replace(sol, stable=None, stability_note=f"not computed ({str(exc).split(': ', 1)[-1][:90]})")
     if d.energy < sol.energy * (1.0 - DESCENT_MARGIN):
         return replace(sol, stable=False, smallest_eigenvalue=float("nan"), stability_note=(
             f"UNSTABLE at fixed overlap: the discrete ribbon ({edges} edges) started on it descends to another "
