@@ -1,7 +1,8 @@
 """gamma_c(delta) of the Moebius ribbon loop against width, both criteria, with stability; the rod beside it.
 
 Usage: PYTHONPATH=. python scripts/ribbon_table.py [widths, comma-separated] [edges for stability]
-Defaults: widths 0,0.02,0.05,0.1,0.2,0.3,0.4,0.5 (Sadowsky only up to delta = 0.23); stability from the discrete ribbon on 100 edges.
+Defaults: widths 0,0.02,0.05,0.1,0.2,0.3,0.4,0.5 (Sadowsky past delta* = 0.2348 with its flat arc); stability from the
+discrete ribbon on 100 edges.
 For each width: the curve in delta (ribbon_curve, continuation in delta) at the overlaps below; where a
 curve stops, the failure is printed and the next width is tried. Prints markdown rows.
 """
@@ -21,7 +22,7 @@ print("| w/L | delta | gamma_paper | gamma_energy | energy | link | min |k| | ma
 print("|---|---|---|---|---|---|---|---|---|---|---|")
 for w in widths:
     t0 = time.time()
-    ds = deltas if w > 0 else [d for d in deltas if d <= 0.2] + [0.23]  # Sadowsky: see "Where the families end"
+    ds = deltas if w > 0 else [d for d in deltas if d <= 0.2] + [0.23] + [d for d in deltas if d > 0.23]
     try:
         sols = ribbon_curve(ds, half_twists=1, width=w)
     except RibbonSolveError as exc:

@@ -435,6 +435,22 @@ def sadowsky_spans(tr: Transcription, w: np.ndarray) -> dict:
     return {"A": (0.0, s1), "B1": (s1, a - s1), "Bs": (a, b - a), "B2": (b, s2 - b)}
 
 
+def states_at(tr: Transcription, w: np.ndarray, s: np.ndarray, region: str) -> np.ndarray:
+    """The states (rows) of a Sadowsky solution at arc lengths ``s`` of region ``region`` ("A" or "B"),
+    from whichever of its phases holds each (B may be B1, the flat arc Bs and B2)."""
+    s = np.asarray(s, dtype=float)
+    out = np.zeros((len(s), len(phys.STATES)))
+    spans = sadowsky_spans(tr, w)
+    names = [n for n in spans if (n == "A") == (region == "A")]
+    for i, name in enumerate(names):
+        start, length = spans[name]
+        last = i == len(names) - 1
+        inside = (s >= start) & ((s <= start + length) if last else (s < start + length))
+        if np.any(inside):
+            out[inside] = tr.phases[name].interpolate(w, (s[inside] - start) / length)[0]
+    return out
+
+
 def phase_law(name: str, z: np.ndarray, pn: dict) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """``(k, t, density)`` of a Sadowsky phase's states ``z`` (rows of points): the blended conjugate's
     gradient, or on the flat arc ``Bs`` its singular control, ``t = M3/4`` and ``W = 2 t^2``."""

@@ -56,10 +56,7 @@ def _guess(tr: Transcription, sol, width: float) -> np.ndarray:
         start, length = spans[name]
         s = start + length * ph.xi_points()
         z = np.zeros((len(s), len(wdecl.STATES)))
-        if name.startswith("A"):
-            zs = trs.phases["A"].interpolate(sol.w, s / sol.s1)[0]
-        else:
-            zs = trs.phases["B"].interpolate(sol.w, (s - sol.s1) / (sol.s2 - sol.s1))[0]
+        zs = sad.states_at(trs, sol.w, s, "A" if name.startswith("A") else "B")  # B: also past delta*'s flat arc
         u = phys.blended_curvature(zs[:, 10:13].T, _kf(name), pn["beta"], pn["c"], pn["lam"])
         eta = u[2] / np.where(np.abs(u[1]) > 1e-12, u[1], 1e-12)
         if not name.startswith("A"):  # the switch at B's midpoint: eta from +-1 to -+1, spread over the width
