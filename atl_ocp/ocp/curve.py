@@ -71,20 +71,21 @@ def piecewise_curve(pieces: Sequence[tuple[PhaseGrid, float, float]], w: np.ndar
     C = np.concatenate(coefs).transpose(1, 0, 2)  # (degree + 1, intervals, ncols)
     nc = C.shape[2]
     # the values' and the derivatives' coefficients side by side, stepped together by one Horner's rule
-    # (the derivative's top coefficient is 0): one gather per power, not two
-    K = np.zeros((degree + 1, C.shape[1], 2 * nc))
-    K[:, :, :nc] = C
-    K[:degree, :, nc:] = C[1:] * np.arange(1, degree + 1)[:, None, None]
+    # (the derivative's top coefficient is 0), interval first: one gather for every power and both
+    K = np.zeros((C.shape[1], degree + 1, 2 * nc))  # (interval, power, column)
+    K[:, :, :nc] = C.transpose(1, 0, 2)
+    K[:, :degree, nc:] = (C[1:] * np.arange(1, degree + 1)[:, None, None]).transpose(1, 0, 2)
     a, h = np.concatenate(starts), np.concatenate(widths)
 
     def curve(s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         s = np.asarray(s, dtype=float)
         j = np.clip(np.searchsorted(a, s, side="right") - 1, 0, len(a) - 1)
         t = ((s - a[j]) / h[j])[:, None]
-        y = K[degree][j]
+        G = K[j]  # every point's coefficients at once (a gather per power cost 1.5 times as much)
+        y = G[:, degree].copy()
         for i in range(degree - 1, -1, -1):
             y *= t
-            y += K[i][j]
+            y += G[:, i]
         return y[:, :nc], y[:, nc:] / h[j][:, None]
 
     return curve, np.r_[a, end]
