@@ -341,7 +341,7 @@ class NewtonCorrector:
             new = float(np.max(np.abs(g_new))) if np.all(np.isfinite(g_new)) else math.inf
             if stale:
                 stale = False
-                if not new <= opts.chord_rate * viol:
+                if not (new <= opts.chord_rate * viol or new <= opts.tol):
                     lu = None  # the earlier solve's LU does not contract here: undo its step, factorise at w
                     continue
             it += 1

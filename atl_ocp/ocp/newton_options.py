@@ -32,8 +32,8 @@ class NewtonOptions:
     reuse_lu : bool
         :meth:`NewtonCorrector.solve` first steps with the LU kept from its
         last solve (a neighbouring point of a continuation); a step with it
-        that does not cut ``max |g|`` ``chord_rate``-fold is undone and the
-        Jacobian factorised at the iterate. The stopping rule is the same;
+        that neither cuts ``max |g|`` ``chord_rate``-fold nor meets ``tol``
+        is undone and the Jacobian factorised at the iterate. The stopping rule is the same;
         only the iterates differ (to within the tolerance).
     """
 

@@ -525,8 +525,9 @@ def build_ribbon_solution(tr: Transcription, w: np.ndarray, p: tuple, delta: flo
     energy = twist = 0.0
     for name, ph in tr.phases.items():
         length = spans[name][1]
-        energy += length * ph.quadrature(w, lambda z, name=name: phase_law(name, z, pn)[2])
-        twist += length * ph.quadrature(w, lambda z, name=name: phase_law(name, z, pn)[1])
+        law: list = []  # the law at the roots, evaluated once for both integrals
+        energy += length * ph.quadrature(w, lambda z, name=name: law.append(phase_law(name, z, pn)) or law[0][2])
+        twist += length * ph.quadrature(w, lambda z: law[0][1])
     twist /= 2 * math.pi
     wr = centreline_writhe(tr, w, spans, writhe_points)
     f = ribbon_fields(tr, w, p)
