@@ -11,14 +11,28 @@ from atl_ocp.solving.ribbon_families import family_end
 
 
 @pytest.mark.parametrize("width", [0.005, 0.02, 0.1, 0.5])
-def test_b_phases_are_graded_towards_the_inflection(width):
-    f = np.array(wdecl.b_fractions(width))
-    assert len(f) == len(wdecl.B_PHASES) == 2 * wdecl.LEVELS + 1
-    assert abs(f.sum() - 1.0) < 1e-14 and np.allclose(f, f[::-1], rtol=0, atol=1e-15) and np.all(f > 0)
-    middle = wdecl.LEVELS
-    # each nested middle region GRADING times the one around it: the middle phase is the shortest
-    assert f[middle] == pytest.approx(wdecl.middle_fraction(width) * wdecl.GRADING ** (wdecl.LEVELS - 1), rel=1e-12)
-    assert f[middle] == f.min()
+@pytest.mark.parametrize("centre", [0.5, 0.29])
+def test_b_phases_are_graded_towards_the_inflection(width, centre):
+    f = np.array(wdecl.b_fractions(width, centre))
+    assert len(f) == len(wdecl.B_PHASES) == 2 * (wdecl.LEVELS + 1)
+    assert abs(f.sum() - 1.0) < 1e-14 and np.all(f > 0)
+    left, right = f[:wdecl.LEVELS + 1], f[wdecl.LEVELS + 1:]
+    assert left.sum() == pytest.approx(centre, abs=1e-15) and np.allclose(left / centre, right[::-1] / (1 - centre))
+    # each nested region GRADING times the one around it: the two phases at the inflection are the shortest
+    assert left[-1] == pytest.approx(centre * wdecl.middle_fraction(width) * wdecl.GRADING ** (wdecl.LEVELS - 1),
+                                     rel=1e-12)
+    assert np.all(np.diff(left) < 0) and np.all(np.diff(right) > 0)
+
+
+def test_the_inflection_is_the_loops_free_boundary():
+    """Odd n: si is an unknown with A(si) = 0 at the joint B5 | B6; even n: si = (s1 + s2)/2; the ring: none."""
+    from atl_ocp.ocp.transcription import Transcription
+
+    for n, cond in ((1, "A(si) = m2 + m3 eta = 0"), (2, "si = (s1 + s2)/2"), (3, "A(si) = m2 + m3 eta = 0")):
+        d = wdecl.wunderlich_declaration(n)
+        assert d.unknowns == ("s1", "s2", "si")
+        assert cond in Transcription(d, Mesh(2, 2)).condition_names  # square, with its condition
+    assert wdecl.wunderlich_ring_declaration(1).unknowns == ()
 
 
 @pytest.mark.parametrize("s1, width", [(0.02, 0.3), (0.3, 0.05), (0.45, 0.01)])
@@ -30,7 +44,7 @@ def test_a_is_cut_at_its_boundary_layers(s1, width):
     class _Tr:
         scalar = {"s1": 0, "s2": 1}
 
-    spans = wdecl.phase_spans(_Tr(), np.array([s1, 1.0 - s1]), width)
+    spans = wdecl.phase_spans(_Tr(), np.array([s1, 1.0 - s1]), width)  # no si given: B's midpoint
     names = list(spans)
     assert names == list(wdecl.A_PHASES + wdecl.B_PHASES)
     for a, b in zip(names[:-1], names[1:]):
@@ -114,3 +128,23 @@ def test_the_symmetric_wide_loop_is_labelled_unstable_when_the_discrete_ribbon_l
     lab = label_stability(sym, 100)
     assert lab.stable is False and lab.smallest_eigenvalue != lab.smallest_eigenvalue
     assert "UNSTABLE" in lab.stability_note and "lower" in lab.stability_note
+
+
+@pytest.mark.slow
+def test_beside_the_unstable_wide_loop_the_stable_asymmetric_one_is_returned_certified():
+    """w/L = 0.3, delta = 0.2: the discrete ribbon's descent off the symmetric loop (144.737), re-converged.
+
+    The asymmetric loop (inflection off B's midpoint, 135.093) was certified at 1e-3 only while the graded
+    phases were centred on B's midpoint; with the inflection a free boundary it meets the package's 1e-4.
+    """
+    from atl_ocp.solving.ribbon import label_stability
+    from atl_ocp.solving.ribbon_wunderlich import continued
+
+    sym = continued(solve_ribbon(0.2, 1, 0.2, writhe_points=8), width=0.3)
+    lab = label_stability(sym, 100)
+    new = lab.stable_state
+    assert lab.stable is False and new is not None, lab.stable_state_note
+    assert new.residual < 1e-4 and new.tolerance == Tolerance()
+    assert new.energy < 0.95 * sym.energy and new.energy == pytest.approx(135.0931, abs=1e-3)
+    assert abs(new.link - 0.5) < 1e-6 and new.stable is True and new.smallest_eigenvalue > 0
+    assert len(new.switches) == 1 and abs(new.switches[0] - 0.5) > 0.1  # off B's midpoint: not flip-symmetric

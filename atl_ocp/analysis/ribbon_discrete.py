@@ -67,6 +67,10 @@ class DiscreteRibbonResult:
     v_at_bound : int
         Edges where ``|v|`` sits at its bound ``2 - 1e-6`` (the edge singularity; their rows join the
         constraints of the KKT check and of the second variation).
+    eta : ndarray, shape (N,) or None
+        Wunderlich: ``eta`` at the joints (joint ``i`` at ``s = h_0 + ... + h_i``; the last is the closing joint).
+    closure_force : ndarray, shape (3,) or None
+        The multipliers of the closure ``sum h_i d3(q_i) = 0`` (the internal force, up to its sign).
     """
 
     delta: float
@@ -81,6 +85,8 @@ class DiscreteRibbonResult:
     status: str
     max_abs_v: float = 0.0
     v_at_bound: int = 0
+    eta: np.ndarray | None = None
+    closure_force: np.ndarray | None = None
 
 
 #: Bound on ``|v| = (w/L) |eta'|`` in the discrete Wunderlich problem (the density is singular at 2).
@@ -264,7 +270,8 @@ def minimise_ribbon(delta: float, half_twists: int, width: float = 0.0, edges: i
                                 energy=float(res["f"]), min_eigenvalue=float(ev[0]),
                                 max_t_over_k=float(np.max(np.abs(t) / np.maximum(np.abs(k), 1e-300))),
                                 min_k=float(np.min(np.abs(k))), quaternions=xs[:4 * N].reshape(N, 4), status=status,
-                                max_abs_v=float(np.max(np.abs(v_all))), v_at_bound=len(active))
+                                max_abs_v=float(np.max(np.abs(v_all))), v_at_bound=len(active),
+                                eta=None if eta is None else xs[4 * N:].copy(), closure_force=lam[4:7].copy())
 
 
 def rod_stability(sol, edges: int = 100) -> tuple[float, float]:

@@ -6,12 +6,16 @@ import argparse
 import json
 
 __all__ = ["add_ribbon_arguments", "wants_ribbon", "run_ribbon", "run_ribbon_curve", "RIBBON_JSON_KEYS",
-           "RIBBON_CSV_KEYS", "MAX_WIDTH", "STABILITY_EDGES"]
+           "RIBBON_CSV_KEYS", "RIBBON_STABLE_STATE_KEYS", "MAX_WIDTH", "STABILITY_EDGES"]
 
 #: Keys that ``atl solve --half-twists N --model ribbon --json`` prints, in order.
 RIBBON_JSON_KEYS = ("model", "width", "delta", "half_twists", "s1", "s2", "energy", "gamma_paper", "gamma_energy",
                     "twist", "writhe", "link", "stable", "smallest_eigenvalue", "min_k", "max_t_over_k", "max_abs_v",
-                    "switches", "residual", "status", "mesh", "ribbon_model", "stability_edges")
+                    "switches", "residual", "status", "mesh", "ribbon_model", "stability_edges", "self_distance",
+                    "crosses_itself", "stable_state")
+#: Keys of the ``stable_state`` object (the state found beside an unstable answer; null beside a stable one).
+RIBBON_STABLE_STATE_KEYS = ("s1", "s2", "energy", "gamma_paper", "gamma_energy", "twist", "writhe", "link", "stable",
+                            "smallest_eigenvalue", "min_k", "max_abs_v", "switches", "residual", "status")
 #: Columns of ``atl curve --model ribbon``'s CSV.
 RIBBON_CSV_KEYS = ("width", "delta", "half_twists", "s1", "s2", "gamma_paper", "gamma_energy", "energy", "twist",
                    "writhe", "link", "min_k", "max_t_over_k", "max_abs_v", "residual")
@@ -64,8 +68,13 @@ def _line(sol) -> list[str]:
             ("gamma_paper", f"{sol.gamma_paper:.12g}   (G_c L^2/K, jump of inner-layer energy density)"),
             ("gamma_energy", f"{sol.gamma_energy:.12g}   (G_c L^2/K, energy release along the peeling path)"),
             ("energy", f"{sol.energy:.12g}   (K/L)"), ("twist", f"{sol.twist:.9f}"), ("writhe", f"{sol.writhe:.9f}"),
-            ("link", f"{sol.link:.9f}   (twist + writhe; n/2 = {sol.half_twists / 2:g})"),
+            ("link", f"{sol.link:.9f}   (twist + writhe; n/2 = {sol.half_twists / 2:g})"
+                     + ("" if abs(sol.link - sol.half_twists / 2) < 1e-3 else
+                        f"; NOT n/2: for n = {sol.half_twists} the closure is that of n = "
+                        f"{sol.half_twists % 2} turned by {sol.half_twists // 2} x 2 pi, only the link tells them apart")),
+            ("self-gap", _self_distance_line(sol)),
             ("stability", stab),
+            *([("stable state", _stable_state_line(sol))] if sol.stable is False else []),
             ("min |k|", f"{sol.min_k:.6g}"), ("max |t/k|", f"{sol.max_t_over_k:.6g}"
                                                  + ("   (1: the switch |t| = |k| is reached)" if sol.model == "sadowsky" else "")),
             ("max |v|", f"{sol.max_abs_v:.9f}   (v = (w/L) eta'; 2 is the edge singularity)"),
@@ -73,6 +82,38 @@ def _line(sol) -> list[str]:
             ("solver", sol.status),
             ("mesh", f"{sol.mesh.intervals} intervals x degree {sol.mesh.degree} ({sol.mesh.scheme}) per phase")]
     return [f"  {name:<12} : {value}" for name, value in rows]
+
+
+#: Samples of the centreline for its self-distance (``atl solve``'s answers).
+SELF_DISTANCE_POINTS = 400
+
+
+def _self_distance(sol) -> tuple[float, bool]:
+    """``(smallest distance between centreline points more than 0.1 L apart, whether it crosses itself)``."""
+    from atl_ocp.solving.ribbon_wunderlich import self_distance
+
+    d = self_distance(sol, SELF_DISTANCE_POINTS)
+    return d, d < 1.5 / SELF_DISTANCE_POINTS  # within the samples' spacing (about 1/400 L)
+
+
+def _self_distance_line(sol) -> str:
+    d, crosses = _self_distance(sol)
+    return f"{d:.3g}   (centreline, points more than 0.1 L apart" + (
+        "; it CROSSES ITSELF: the strip passes through itself (no contact in the model), the link is not defined)"
+        if crosses else ")")
+
+
+def _stable_state_line(sol) -> str:
+    """The line the user reads about the state found (or not) beside an unstable answer."""
+    new = sol.stable_state
+    if new is None:
+        why = sol.stable_state_note or "looked for in the Wunderlich model only (w/L > 0)"
+        return f"not found ({why})"
+    link_note = "" if abs(new.link - sol.link) < 1e-3 else f", another link than the answer's {sol.link:.6f}"
+    return (f"energy {new.energy:.9g} ({100 * (1 - new.energy / sol.energy):.1f} % lower), gamma_paper "
+            f"{new.gamma_paper:.9g}, gamma_energy {new.gamma_energy:.9g}, link {new.link:.9f}{link_note}, inflection "
+            f"at s = {', '.join(f'{x:.4f}' for x in new.switches) or 'none'}, residual {new.residual:.1e}; "
+            f"{new.stability_note or 'stability not computed'}; {sol.stable_state_note}")
 
 
 def run_ribbon(args: argparse.Namespace, mesh) -> int:
@@ -92,6 +133,9 @@ def run_ribbon(args: argparse.Namespace, mesh) -> int:
     sol = solve_ribbon(args.delta, args.half_twists, widths[0], mesh=mesh, stability=STABILITY_EDGES)
     d = sol.summary()
     d["stability_edges"] = STABILITY_EDGES
+    d["self_distance"], d["crosses_itself"] = _self_distance(sol)
+    other = sol.stable_state.summary() if sol.stable_state is not None else None
+    d["stable_state"] = None if other is None else {k: other[k] for k in RIBBON_STABLE_STATE_KEYS}
     if args.json:
         print(json.dumps({k: d[k] for k in RIBBON_JSON_KEYS}))
         return 0

@@ -46,7 +46,7 @@ from atl_ocp.physics import rod
 from atl_ocp.problems import twisted as rodloop
 
 __all__ = ["STATES", "wunderlich_declaration", "wunderlich_ring_declaration", "zeta_of_sigma", "controls",
-           "PARAMETERS", "middle_fraction", "b_fractions", "phase_spans", "B_PHASES", "LEVELS", "GRADING",
+           "PARAMETERS", "middle_fraction", "b_fractions", "half_fractions", "phase_spans", "B_PHASES", "LEVELS", "GRADING",
            "A_PHASES", "a_end"]
 
 #: States of a Wunderlich phase: the rod's, then ``eta = t/k`` and its costate.
@@ -117,16 +117,18 @@ def _rhs(kf: float):
     return rhs
 
 
-#: B is declared as ``2 LEVELS + 1`` phases graded geometrically towards its midpoint, where the Moebius
-#: loop's inflection (``k = 0``, ``|v| = 2``) lies by its flip symmetry. There ``k ~ A / ln(1/|A|)`` is not
-#: smooth, so on a uniform mesh the fine-grid residual falls only like the interval's length (ring, w/L = 0.1,
-#: one middle phase of 1/8 of B: 1.9e-4 on 16 intervals, 8.2e-5 on 32); nested middle phases, each
+#: B is declared as ``2 (LEVELS + 1)`` phases graded geometrically towards the Moebius loop's inflection
+#: (``k = 0``, ``|v| = 2``), which on the loop is a free boundary ``si`` of its own (the joint of the two
+#: innermost phases, where ``A = M2 + M3 eta = 0``): at B's midpoint on a flip-symmetric loop, off it on an
+#: asymmetric one (w/L = 0.3, delta = 0.2: 29 % along B). There ``k ~ A / ln(1/|A|)`` is not smooth, so on a
+#: uniform mesh the fine-grid residual falls only like the interval's length (ring, w/L = 0.1, one middle
+#: phase of 1/8 of B: 1.9e-4 on 16 intervals, 8.2e-5 on 32); nested regions around ``si``, each
 #: :data:`GRADING` times the last, put intervals of a few 1e-4 at the inflection and keep every interval short
 #: against its distance from it (hp-grading), without a non-uniform mesh in the layer.
 LEVELS = 4
 #: Ratio of the lengths of two nested middle regions of B.
 GRADING = 1.0 / 5.0
-B_PHASES: tuple[str, ...] = tuple(f"B{i + 1}" for i in range(2 * LEVELS + 1))
+B_PHASES: tuple[str, ...] = tuple(f"B{i + 1}" for i in range(2 * (LEVELS + 1)))
 #: A (the bilayer) is declared as three phases, its two ends of length :func:`a_end` each: eta has boundary
 #: layers about w/5 wide at A's free end (s = 0) and at C's (s1), where the natural conditions hold (at
 #: w/L = 0.05, delta = 0.32, A in one phase: residual 4.5e-4 within 1/16 of A's ends, below 1e-7 inside).
@@ -148,11 +150,19 @@ def middle_fraction(width):
     return (0.25 + 6.0 * width) / (1.0 + 12.0 * width)
 
 
-def b_fractions(width) -> list:
-    """Fractions of B's length of the phases B1, ..., B(2 LEVELS + 1) (they sum to 1, symmetric about the middle)."""
+def half_fractions(width) -> list:
+    """Fractions of one side of B (from its end to the inflection) of its ``LEVELS + 1`` phases (sum 1)."""
     nested = [middle_fraction(width) * GRADING ** j for j in range(LEVELS)]
-    sides = [0.5 * (outer - inner) for outer, inner in zip([1.0] + nested[:-1], nested)]
-    return sides + [nested[-1]] + sides[::-1]
+    return [outer - inner for outer, inner in zip([1.0] + nested[:-1], nested)] + [nested[-1]]
+
+
+def b_fractions(width, centre=0.5) -> list:
+    """Fractions of B's length of the phases B1, ..., B(2 LEVELS + 2), graded towards ``centre`` (a fraction of B).
+
+    ``centre = 1/2`` (a flip-symmetric loop, the ring) gives phases symmetric about B's midpoint.
+    """
+    half = half_fractions(width)
+    return [centre * f for f in half] + [(1.0 - centre) * f for f in half[::-1]]
 
 
 def _conditions_for(half_twists: int, ring: bool = False):
@@ -172,6 +182,10 @@ def _conditions_for(half_twists: int, ring: bool = False):
             out += [(f"[{s}]_{left}/{right} = 0", getattr(e, s) - getattr(st, s)) for s in STATES]
         if not ring:
             out += [("[eta]_s1 = 0", a1.eta - b0.eta), ("[p_eta]_s1 = 0", a1.p_eta - b0.p_eta)]
+            e = ends[B_PHASES[LEVELS]].end  # the joint at si
+            # odd n: k changes sign on B (the topology), at si; even n: no inflection is forced, si is B's midpoint
+            out += [("A(si) = m2 + m3 eta = 0", e.m2 + e.m3 * e.eta) if half_twists % 2
+                    else ("si = (s1 + s2)/2", q.si - 0.5 * (q.s1 + q.s2))]
         out += [("eta_B(s2) = (-1)^n eta_A(0)", b1.eta - sign * a0.eta),
                 ("p_eta_A(0) = (-1)^n p_eta_B(s2)", a0.p_eta - sign * b1.p_eta)]
         return out
@@ -179,10 +193,13 @@ def _conditions_for(half_twists: int, ring: bool = False):
     return conditions
 
 
-def _b_phases(length):
-    """B1, ..., B(2 LEVELS + 1) of a B of arc length ``length(q, p)``."""
+def _b_phases(left, right):
+    """B1, ..., B(2 LEVELS + 2): ``LEVELS + 1`` phases over each side of the inflection, of arc lengths
+    ``left(q, p)`` (s1 to si) and ``right(q, p)`` (si to s2)."""
     def part(i):
-        return lambda q, p: b_fractions(p.width)[i] * length(q, p)
+        if i <= LEVELS:
+            return lambda q, p: half_fractions(p.width)[i] * left(q, p)
+        return lambda q, p: half_fractions(p.width)[2 * LEVELS + 1 - i] * right(q, p)
 
     return tuple(Phase(name, STATES, _rhs(1.0), part(i)) for i, name in enumerate(B_PHASES))
 
@@ -198,14 +215,22 @@ def _a_phases():
             Phase("A3", STATES, rhs, end))
 
 
+def _admissible(tr, w, p) -> str:
+    out = rodloop.twisted_admissible(tr, w, p)
+    s1, s2, si = (w[tr.scalar[n]] for n in ("s1", "s2", "si"))
+    if not out and not s1 < si < s2:
+        out = f"inflection outside B (s1={s1:.6g}, si={si:.6g}, s2={s2:.6g})"
+    return out
+
+
 @lru_cache(maxsize=8)
 def wunderlich_declaration(half_twists: int) -> FreeBoundaryProblem:
     """The adhesive loop of a Wunderlich ribbon with ``half_twists`` half-twists (cached)."""
     return FreeBoundaryProblem(
         name=f"wunderlich{half_twists}", cache_key=f"wunderlich{half_twists}",
-        phases=_a_phases() + _b_phases(lambda q, p: q.s2 - q.s1),
-        unknowns=("s1", "s2"), parameters=PARAMETERS, conditions=_conditions_for(half_twists),
-        admissible=rodloop.twisted_admissible, sources=SOURCES)
+        phases=_a_phases() + _b_phases(lambda q, p: q.si - q.s1, lambda q, p: q.s2 - q.si),
+        unknowns=("s1", "s2", "si"), parameters=PARAMETERS, conditions=_conditions_for(half_twists),
+        admissible=_admissible, sources=SOURCES)
 
 
 @lru_cache(maxsize=8)
@@ -213,7 +238,7 @@ def wunderlich_ring_declaration(half_twists: int) -> FreeBoundaryProblem:
     """The free ring (no overlap) of a Wunderlich ribbon: B alone (as :data:`B_PHASES`), length 1."""
     return FreeBoundaryProblem(
         name=f"wunderlich_ring{half_twists}", cache_key=f"wunderlich_ring{half_twists}",
-        phases=_b_phases(lambda q, p: 1.0),
+        phases=_b_phases(lambda q, p: 0.5, lambda q, p: 0.5),
         unknowns=(), parameters=PARAMETERS, conditions=_conditions_for(half_twists, ring=True), sources=SOURCES)
 
 
@@ -226,8 +251,9 @@ def phase_spans(tr, w, width: float) -> dict:
     if not ring:
         e = a_end(s1, width)
         out.update({"A1": (0.0, e), "A2": (e, s1 - 2.0 * e), "A3": (s1 - e, e)})
+    si = float(w[tr.scalar["si"]]) if "si" in tr.scalar else 0.5 * (s1 + s2)
     start = s1
-    for name, f in zip(B_PHASES, b_fractions(width)):
+    for name, f in zip(B_PHASES, b_fractions(width, (si - s1) / (s2 - s1))):
         out[name] = (start, f * (s2 - s1))
         start += f * (s2 - s1)
     return out

@@ -86,19 +86,30 @@ def solve_ribbon(delta: float, half_twists: int = 1, width: float = 0.0, mesh: M
 DESCENT_MARGIN = 2e-2
 
 
-def label_stability(sol: RibbonSolution, edges: int) -> RibbonSolution:
+def label_stability(sol: RibbonSolution, edges: int, look_for_stable: bool = True) -> RibbonSolution:
     """``sol`` with ``stable`` and ``smallest_eigenvalue`` from the discrete ribbon's second variation.
 
     The discrete ribbon is started on ``sol``; if it descends far below it (more than
     :data:`DESCENT_MARGIN` relative) the equilibrium is not a local minimum at fixed overlap: ``stable``
-    is False and the eigenvalue (that of the lower state) is not reported. If it ends far above, it went
-    elsewhere and nothing is concluded.
+    is False and the eigenvalue (that of the lower state) is not reported; then, for the Wunderlich
+    ribbon and ``look_for_stable``, the descended shape is re-converged by the collocation
+    (:func:`atl_ocp.solving.ribbon_stable.stable_beside`), labelled in turn and returned as
+    ``stable_state`` (None if the collocation did not re-converge: the note says why). If the discrete
+    ribbon ends far above, it went elsewhere and nothing is concluded.
     """
     d = minimise_ribbon(sol.delta, sol.half_twists, sol.width, edges=edges, start=sol)
     if d.energy < sol.energy * (1.0 - DESCENT_MARGIN):
-        return replace(sol, stable=False, smallest_eigenvalue=float("nan"), stability_note=(
-            f"UNSTABLE at fixed overlap: the discrete ribbon ({edges} edges) started on it descends to another "
-            f"state of energy {d.energy:.6g} ({100 * (1 - d.energy / sol.energy):.1f} % lower)"))
+        note = (f"UNSTABLE at fixed overlap: the discrete ribbon ({edges} edges) started on it descends to another "
+                f"state of energy {d.energy:.6g} ({100 * (1 - d.energy / sol.energy):.1f} % lower)")
+        other, why = None, ""
+        if look_for_stable and sol.model == "wunderlich":
+            from atl_ocp.solving.ribbon_stable import stable_beside
+
+            other, _, why = stable_beside(sol, edges, DESCENT_MARGIN, descended=d)
+            if other is not None:
+                other = label_stability(other, edges, look_for_stable=False)
+        return replace(sol, stable=False, smallest_eigenvalue=float("nan"), stable_state=other,
+                       stable_state_note=why, stability_note=note)
     if d.energy > sol.energy * (1.0 + DESCENT_MARGIN):
         return replace(sol, stable=None, stability_note=(
             f"not computed (the discrete ribbon went to another state, energy {d.energy:.6g})"))

@@ -117,6 +117,11 @@ class RibbonSolution(Solution):
         Thickness (always 0: the ribbon is solved at zero thickness).
     stability_note : str
         What the stability label rests on (one line; empty if not computed).
+    stable_state : RibbonSolution or None
+        Beside an unstable answer: the state the discrete ribbon descends to, re-converged by the
+        collocation and labelled (:func:`atl_ocp.solving.ribbon.label_stability`); None otherwise.
+    stable_state_note : str
+        How it was found, or why it was not (empty if not looked for).
     """
 
     model: str
@@ -146,6 +151,8 @@ class RibbonSolution(Solution):
     max_abs_v: float = 0.0
     tau: float = 0.0
     stability_note: str = ""
+    stable_state: "RibbonSolution | None" = field(default=None, repr=False)
+    stable_state_note: str = ""
 
     def transcription(self) -> Transcription:
         """The ribbon problem this solution solves (Sadowsky or Wunderlich, ring or loop)."""

@@ -48,10 +48,10 @@ def _guess(tr: Transcription, sol, width: float) -> np.ndarray:
     ps = sad.parameters_of(trs, delta=sol.delta, beta=sad.ROD_BETA, c=sad.ROD_C, lam=1.0)
     pn = dict(zip(trs.problem.parameters, ps))
     w = np.zeros(tr.n)
-    for name, i in tr.scalar.items():
-        w[i] = getattr(sol, name)
-    spans = wdecl.phase_spans(tr, w, width)
     mid = 0.5 * (sol.s1 + sol.s2)
+    for name, i in tr.scalar.items():
+        w[i] = mid if name == "si" else getattr(sol, name)  # the Sadowsky loop's switch: B's midpoint
+    spans = wdecl.phase_spans(tr, w, width)
     for name, ph in tr.phases.items():
         start, length = spans[name]
         s = start + length * ph.xi_points()
@@ -113,6 +113,9 @@ def build_wunderlich_solution(tr: Transcription, w: np.ndarray, delta: float, ha
     k = f["k"]
     switches = tuple(float(0.5 * (f["s"][i] + f["s"][i + 1])) for i in np.where(np.sign(k[1:]) * np.sign(k[:-1]) < 0)[0]
                      if f["phase"][i] == f["phase"][i + 1])
+    if "si" in tr.scalar and half_twists % 2:  # the declared inflection (A = 0 there), a joint of two phases
+        si = float(w[tr.scalar["si"]])  # a sign change found beside it is its own, seen across the joint
+        switches = tuple(sorted([x for x in switches if abs(x - si) > 1e-3] + [si]))
     if ring:
         gp = ge = float("nan")
     else:
@@ -144,6 +147,17 @@ def solve_wunderlich(delta: float, half_twists: int, width: float, mesh: Mesh | 
     """
     mesh = mesh or DEFAULT_MESH
     tol = tolerance or DEFAULT_TOLERANCE
+    if half_twists >= 2:  # no Sadowsky loop to start from: the discrete ribbon's minimiser
+        from atl_ocp.solving.ribbon_stable import START_EDGES, start_from_discrete
+
+        tr = transcribe(_declaration(delta, half_twists), mesh)
+        try:
+            w = start_from_discrete(tr, delta, half_twists, width, tol)
+        except (ProblemSolveError, RuntimeError) as exc:
+            raise sad.RibbonSolveError(delta, half_twists, width, f"from the discrete ribbon: {exc}") from None
+        return build_wunderlich_solution(tr, w, delta, half_twists, width, tol,
+                                         f"discrete ribbon ({START_EDGES} edges, from the twisted circle), "
+                                         "Newton/IPOPT", writhe_points)
     try:
         base = sad.solve_sadowsky(delta, half_twists, writhe_points=8)
         tr = transcribe(_declaration(delta, half_twists), mesh)
@@ -192,3 +206,32 @@ def continued(sol: "sad.RibbonSolution", delta: float | None = None, width: floa
     except FollowError as exc:
         raise sad.RibbonSolveError(d, sol.half_twists, wd, str(exc)) from None
     return build_wunderlich_solution(tr, w, d, sol.half_twists, wd, sol.tolerance, "continuation", writhe_points)
+
+
+#: Arc length (over L) within which two points of the centreline are neighbours, not a self-approach.
+SELF_DISTANCE_GAP = 0.1
+
+
+def self_distance(sol: "sad.RibbonSolution", points: int = 400) -> float:
+    """The smallest distance (over L) between two points of the ring A + B's centreline (``[0, s2]``) more than
+    :data:`SELF_DISTANCE_GAP` apart in arc length (``points`` samples, in [50, 4000]).
+
+    Zero (to the sampling) where the centreline crosses itself: the strip passes through itself (the
+    models have no contact) and the link, a writhe through a crossing, is not defined. For n >= 2 the
+    ribbon's descents reach such states (docs/ribbon.md, "n >= 2 as a ribbon").
+    """
+    if not 50 <= int(points) <= 4000:
+        raise ValueError(f"points must be in [50, 4000], got {points!r}")
+    tr = sol.transcription()
+    spans = wdecl.phase_spans(tr, sol.w, sol.width) if sol.model == "wunderlich" else (
+        {"B": (0.0, 1.0)} if sol.delta == 0.0 else {"A": (0.0, sol.s1), "B": (sol.s1, sol.s2 - sol.s1)})
+    ring = sol.s2 if sol.delta > 0.0 else 1.0  # the ring A + B closes at s2 (C lies on A)
+    s = ring * (np.arange(int(points)) + 0.5) / int(points)
+    r = np.zeros((len(s), 3))
+    for name, (start, length) in spans.items():
+        inside = (s >= start) & (s < start + length)
+        if np.any(inside):
+            r[inside] = tr.phases[name].interpolate(sol.w, (s[inside] - start) / length)[0][:, :3]
+    d = np.linalg.norm(r[:, None, :] - r[None, :, :], axis=2)
+    gap = np.abs(s[:, None] - s[None, :])
+    return float(np.min(d[np.minimum(gap, ring - gap) > SELF_DISTANCE_GAP]))

@@ -1,0 +1,278 @@
+"""Looking for the stable ribbon loop beside an unstable one (the ribbon's counterpart of
+:mod:`atl_ocp.solving.twisted_stable`).
+
+When the discrete ribbon (:mod:`atl_ocp.analysis.ribbon_discrete`) started on a collocation
+solution descends to a lower state, that equilibrium is not a local minimum at fixed overlap
+(:func:`atl_ocp.solving.ribbon.label_stability`). The descended discrete shape is mapped to a warm
+start of the Wunderlich collocation:
+
+- positions from the edges' tangents, frames interpolated between the edges, the force the
+  closure's multiplier (constant, either sign tried);
+- ``k``, ``t`` from the joints' curvature-twist, ``eta`` the joints' own, ``v = (w/L) eta'`` from the
+  edges; the moment conjugate to ``k``, ``A = kf k (1 + eta^2)^2 f(v)``, split as in the Sadowsky
+  limit (``M2 = A (1 - eta^2)/(1 + eta^2)``, ``M3 = 2 A eta/(1 + eta^2)``, where ``p_eta' = 0``);
+  ``p_eta = (w/L) dW/dv``; ``M1`` (the geodesic constraint's reaction, with no constitutive law)
+  integrated from Kirchhoff's equation for it, its constant from the closure ``M1(1) = (-1)^n M1(0)``;
+- the inflection ``si`` (the free boundary the graded phases of B close in on) where the discrete
+  ``k`` changes sign on B.
+
+The collocation is re-converged from it (Newton, IPOPT as the fallback), certified at the
+solution's own tolerance and labelled by the discrete ribbon again; its link is reported beside
+the answer's (n = 2 closes like n = 0: only the link tells them apart).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from atl_ocp.analysis.ribbon_discrete import minimise_ribbon
+from atl_ocp.analysis.twisted_rods import _edges
+from atl_ocp.ocp.errors import NotSolvedError
+from atl_ocp.ocp.solve import solve
+from atl_ocp.ocp.transcription import Transcription, transcribe
+from atl_ocp.physics import ribbon as phys
+from atl_ocp.physics import rod
+from atl_ocp.problems import ribbon_wunderlich as wdecl
+from atl_ocp.problems import twisted as rodloop
+
+__all__ = ["discrete_to_wunderlich", "inflections", "stable_beside", "start_from_discrete", "START_EDGES"]
+
+#: Edges of the discrete ribbon that starts the Wunderlich collocation where no Sadowsky loop does (n >= 2).
+START_EDGES = 100
+
+
+def _joint_fields(d, h: np.ndarray, width: float, half_twists: int) -> dict:
+    """The discrete ribbon's frames, ``k``, ``t``, ``eta`` and ``v`` as functions sampled along the ring."""
+    q = np.array(d.quaternions, dtype=float)
+    N = len(q)
+    for i in range(1, N):  # one sign per frame along the ring, for interpolation
+        if np.dot(q[i], q[i - 1]) < 0:
+            q[i] = -q[i]
+    joints = np.cumsum(h)  # joint i between edges i and i + 1 (the last: the closing joint, s = 1)
+    u = np.zeros((N, 3))
+    closing = rod.quat_mul(list(q[0]), rod.axis_angle((0.0, 0.0, 1.0), half_twists * np.pi))
+    for i in range(N):
+        qj = q[i + 1] if i + 1 < N else np.asarray(closing)
+        rel = np.asarray(rod.quat_mul(rod.quat_conj(list(q[i])), list(qj)))
+        rel = rel if rel[0] >= 0 else -rel
+        u[i] = 2.0 * rel[1:] / (0.5 * (h[i] + h[(i + 1) % N]))
+    sign = -1.0 if half_twists % 2 else 1.0
+    eta = np.asarray(d.eta, dtype=float)
+    eta_prev = np.r_[sign * eta[-1], eta[:-1]]  # edge j lies between joints j - 1 and j
+    v_edge = width * (eta - eta_prev) / h
+    # the ring's samples over [0, 1]: the joints, with s = 0 as the closing joint seen from A (C's values flipped)
+    s = np.r_[0.0, joints]
+    k = np.r_[sign * u[-1, 1], u[:, 1]]
+    t = np.r_[u[-1, 2], u[:, 2]]
+    e = np.r_[sign * eta[-1], eta]
+    mid = joints - 0.5 * h
+    return {"q": q, "mid": mid, "s": s, "k": k, "t": t, "eta": e, "v_edge": v_edge, "u": u}
+
+
+def inflections(d, h: np.ndarray, s1: float, s2: float) -> dict:
+    """Where the discrete ribbon's ``k`` changes sign: ``{"A": [...], "B": [...]}`` (arc lengths, interpolated)."""
+    f = _joint_fields(d, h, d.width, d.half_twists)
+    s, k = f["s"], f["k"]
+    out = {"A": [], "B": []}
+    for i in np.where(np.sign(k[1:]) * np.sign(k[:-1]) < 0)[0]:
+        x = float(s[i] - k[i] * (s[i + 1] - s[i]) / (k[i + 1] - k[i]))
+        out["B" if s1 < x < s2 else "A"].append(x)
+    return out
+
+
+def discrete_to_wunderlich(tr: Transcription, sol, d) -> np.ndarray:
+    """A decision vector of the Wunderlich transcription ``tr`` from a discrete ribbon ``d`` (see the module).
+
+    Parameters
+    ----------
+    tr : Transcription
+        The Wunderlich loop's transcription (the solution's declaration and mesh).
+    sol : RibbonSolution
+        The solution whose overlap, width and free boundaries the start takes.
+    d : DiscreteRibbonResult
+        The discrete ribbon (its frames, ``eta`` and closure force).
+
+    Returns
+    -------
+    ndarray
+        A start for Newton (not an equilibrium of the collocation).
+    """
+    width, n = sol.width, sol.half_twists
+    N = len(d.quaternions)
+    _, h, _ = _edges(sol.delta, N)
+    f = _joint_fields(d, h, width, n)
+    d3 = np.array([rod.rotation(qi)[2] for qi in f["q"]])
+    r = np.r_[np.zeros((1, 3)), np.cumsum(h[:, None] * d3, axis=0)]
+    w = np.zeros(tr.n)
+    for name in ("s1", "s2"):
+        if name in tr.scalar:
+            w[tr.scalar[name]] = getattr(sol, name)
+    if "si" in tr.scalar:
+        # the sign change of k on B nearest its middle (odd n: at least one; even n: si is B's midpoint)
+        si, flips = 0.5 * (sol.s1 + sol.s2), inflections(d, h, sol.s1, sol.s2)["B"]
+        if flips and n % 2:
+            si = min(flips, key=lambda x: abs(x - si))
+        w[tr.scalar["si"]] = si
+    spans = wdecl.phase_spans(tr, w, width)
+    names = sorted(spans, key=lambda m: spans[m][0])
+    pts = [spans[m][0] + spans[m][1] * tr.phases[m].xi_points() for m in names]
+    s_all = np.concatenate(pts)
+    kf = np.concatenate([np.full(len(p), rodloop.STIFFNESS_FACTOR["A" if m.startswith("A") else "B"])
+                         for m, p in zip(names, pts)])
+    k = np.interp(s_all, f["s"], f["k"])
+    eta = np.interp(s_all, f["s"], f["eta"])
+    v = np.clip(np.interp(s_all, f["mid"], f["v_edge"]), -1.9, 1.9)
+    c = (1.0 + eta * eta) ** 2
+    qs = np.stack([np.interp(s_all, f["mid"], f["q"][:, i]) for i in range(4)], axis=1)
+    qs /= np.linalg.norm(qs, axis=1, keepdims=True)
+    force = np.asarray(d.closure_force, dtype=float)
+    nb = np.array([np.array(rod.rotation(qi)) @ force for qi in qs])  # the force in the body frame
+    M = _moment(s_all, k, eta * k, nb, kf * k * c * phys.wunderlich_factor(v), eta)
+    A = M[:, 1] + M[:, 2] * eta
+    p_eta = _p_eta(s_all, k, eta, M, A, width * 0.5 * kf * k * k * c * _dfactor(v), np.abs(v) < 1.5)
+    pos = 0
+    for m, p in zip(names, pts):
+        z = np.zeros((len(p), len(wdecl.STATES)))
+        sl = slice(pos, pos + len(p))
+        for i in range(3):
+            z[:, i] = np.interp(p, np.r_[0.0, np.cumsum(h)], r[:, i])
+        z[:, 3:7] = qs[sl]
+        z[:, 7:10] = force
+        z[:, 10:13] = M[sl]
+        z[:, 13] = eta[sl]
+        z[:, 14] = p_eta[sl]
+        w[tr.phases[m].block] = z.ravel()
+        pos += len(p)
+    return w
+
+
+def _dfactor(v: np.ndarray) -> np.ndarray:
+    """``f'(v)`` of the Wunderlich factor (its series near 0)."""
+    safe = np.where(np.abs(v) < 1e-3, 1.0, v)
+    full = (0.5 / (1.0 + safe / 2.0) + 0.5 / (1.0 - safe / 2.0)) / safe - phys.wunderlich_factor(safe) / safe
+    return np.where(np.abs(v) < 1e-3, v / 6.0, full)
+
+
+def _moment(s, k, t, nb, A_law, eta) -> np.ndarray:
+    """The body moment along ``s`` from Kirchhoff's linear equation ``M' = -u x M + (nb2, -nb1, 0)``, ``u = (0, k, t)``,
+    its three constants fitted (least squares) to the constitutive ``A = M2 + M3 eta`` (the moment conjugate to k)."""
+    n = len(s)
+    Y = np.zeros((n, 3, 4))  # the fundamental matrix and the particular solution from M(s0) = 0
+    Y[0, :, :3] = np.eye(3)
+
+    def f(i, Yi):
+        ux = np.array([[0.0, -t[i], k[i]], [t[i], 0.0, 0.0], [-k[i], 0.0, 0.0]])  # u x (.)
+        out = -ux @ Yi
+        out[:, 3] += np.array([nb[i, 1], -nb[i, 0], 0.0])
+        return out
+
+    for i in range(n - 1):  # Heun's steps on the stored points
+        hs = s[i + 1] - s[i]
+        k1 = f(i, Y[i])
+        Y[i + 1] = Y[i] + 0.5 * hs * (k1 + f(i + 1, Y[i] + hs * k1))
+    rows = Y[:, 1, :] + eta[:, None] * Y[:, 2, :]  # A at every point: rows[:, :3] @ M0 + rows[:, 3]
+    M0 = np.linalg.lstsq(rows[:, :3], A_law - rows[:, 3], rcond=None)[0]
+    return Y[:, :, :3] @ M0 + Y[:, :, 3]
+
+
+def _p_eta(s, k, eta, M, A, law, where) -> np.ndarray:
+    """``p_eta`` from ``p_eta' = -k (M3 - 2 A eta/(1 + eta^2))``, its constant fitted to ``(w/L) dW/dv`` where ``|v| < 1.5``."""
+    rate = -k * (M[:, 2] - 2.0 * A * eta / (1.0 + eta * eta))
+    P = np.r_[0.0, np.cumsum(0.5 * (rate[1:] + rate[:-1]) * np.diff(s))]
+    const = float(np.mean((law - P)[where])) if np.any(where) else 0.0
+    return P + const
+
+
+def stable_beside(sol, edges: int = 100, margin: float = 2e-2, descended=None) -> tuple:
+    """The state the discrete ribbon descends to from ``sol``, re-converged by the collocation.
+
+    Parameters
+    ----------
+    sol : RibbonSolution
+        A Wunderlich loop or ring (``width > 0``).
+    edges : int
+        Edges of the discrete ribbon, in [20, 1000].
+    margin : float
+        Relative energy drop below which the discrete ribbon is taken to have stayed on ``sol``.
+    descended : DiscreteRibbonResult, optional
+        The discrete ribbon already minimised from ``sol`` on ``edges`` edges (else it is minimised here).
+
+    Returns
+    -------
+    (RibbonSolution or None, DiscreteRibbonResult, str)
+        The re-converged state (None if the discrete ribbon stayed on ``sol`` or the collocation did not
+        converge from it; not yet labelled), the discrete ribbon and a one-line note of what happened.
+
+    Raises
+    ------
+    ValueError
+        If ``sol`` is a Sadowsky solution (``width = 0``: not written) or ``edges`` is out of range.
+    RuntimeError
+        If the discrete ribbon reaches no certified KKT point.
+    """
+    from atl_ocp.solving.ribbon_wunderlich import build_wunderlich_solution
+
+    if sol.model != "wunderlich":
+        raise ValueError("the stable state beside an unstable ribbon is looked for in the Wunderlich model only "
+                         f"(width > 0), got {sol.model}")
+    if not 20 <= int(edges) <= 1000:
+        raise ValueError(f"edges must be in [20, 1000], got {edges!r}")
+    d = descended or minimise_ribbon(sol.delta, sol.half_twists, sol.width, edges=int(edges), start=sol)
+    if d.energy >= sol.energy * (1.0 - margin):
+        return None, d, "the discrete ribbon stays on this state"
+    tr = sol.transcription()
+    _, h, _ = _edges(sol.delta, int(edges))
+    where = inflections(d, h, sol.s1, sol.s2)
+    if sol.half_twists % 2 and not where["B"] and where["A"]:
+        return None, d, ("the descended state's inflection lies in the overlap A (s = "
+                         + ", ".join(f"{x:.3f}" for x in where["A"]) + f", A = [0, {sol.s1:.3g}]); the declaration puts "
+                         "it on B")
+    errors = []
+    for sign in (-1.0, 1.0):  # the closure multiplier is the force up to the convention's sign
+        dd = d if sign > 0 else _with_force(d, -d.closure_force)
+        w0 = discrete_to_wunderlich(tr, sol, dd)
+        try:
+            w = solve(tr, (sol.delta, sol.width), w0, tolerance=sol.tolerance, ipopt=True).w
+        except NotSolvedError as exc:
+            errors.append(str(getattr(exc, "status", exc))[:80])
+            continue
+        new = build_wunderlich_solution(tr, w, sol.delta, sol.half_twists, sol.width, sol.tolerance,
+                                        f"re-converged from the discrete ribbon's descent ({edges} edges) off an "
+                                        "unstable state")
+        if new.energy < sol.energy * (1.0 - margin / 2):
+            return new, d, "re-converged from the discrete ribbon's descent"
+        errors.append(f"converged back to energy {new.energy:.6g}")
+    return None, d, "the collocation did not re-converge from the descended shape: " + "; ".join(errors)
+
+
+def _with_force(d, force):
+    from dataclasses import replace
+
+    return replace(d, closure_force=np.asarray(force, dtype=float))
+
+
+def start_from_discrete(tr: Transcription, delta: float, half_twists: int, width: float, tol) -> np.ndarray:
+    """A certified Wunderlich decision vector started from the discrete ribbon minimised from the twisted circle.
+
+    The path where the Sadowsky loop (from the rod's) does not exist (n >= 2: the rod's homotopy in beta
+    diverges for n = 2). Both signs of the closure multiplier are tried, as in :func:`stable_beside`.
+
+    Raises
+    ------
+    NotSolvedError
+        If the collocation converges from neither start (the last solver status).
+    RuntimeError
+        If the discrete ribbon reaches no certified KKT point.
+    """
+    from types import SimpleNamespace
+
+    d = minimise_ribbon(delta, half_twists, width, edges=START_EDGES)
+    sol = SimpleNamespace(delta=delta, width=width, half_twists=half_twists, s1=delta, s2=1.0 - delta)
+    last = None
+    for sign in (-1.0, 1.0):
+        w0 = discrete_to_wunderlich(tr, sol, _with_force(d, sign * d.closure_force))
+        try:
+            return solve(tr, (delta, width), w0, tolerance=tol, ipopt=True).w
+        except NotSolvedError as exc:
+            last = exc
+    raise last
