@@ -232,7 +232,7 @@ def minimise_ribbon(delta: float, half_twists: int, width: float = 0.0, edges: i
         f = ribbon_surface(start, points=4 * N)
         xs0 = np.r_[x0.T.ravel(), _inside_the_edge(np.interp(np.cumsum(h), f["s"], f["eta"]), h, width, sign_n)]
     else:
-        xs0 = np.r_[x0.T.ravel(), _smooth_eta(x0, us, Q, h, width)]
+        xs0 = np.r_[x0.T.ravel(), _inside_the_edge(_smooth_eta(x0, us, Q, h, width), h, width, sign_n)]
     ng = gv.shape[0]
     solver = ca.nlpsol("ribbon", "ipopt", {"x": x, "f": E, "g": ca.vertcat(gv, *ineq)},
                        {"ipopt": {"print_level": 0, "sb": "yes", "tol": 1e-11, "acceptable_tol": 1e-9,

@@ -78,7 +78,8 @@ class RibbonSolution(Solution):
         Free boundaries.
     gamma_paper, gamma_energy : float
         ``G_c L^2/K`` by the paper's criterion (jump of the inner layer's
-        energy density at s1, ``W_B - W_A``) and by the energy release along
+        energy density at s1, ``W_B - W_A``; Wunderlich: the larger of the jumps at
+        the two fronts s1 and s2, which differ on a loop without the flip symmetry) and by the energy release along
         the peeling path (``W_B - 2 W_A``, equal to
         ``e'(delta)(1 - delta) - e``: tested by finite differences). NaN for the ring.
     energy : float

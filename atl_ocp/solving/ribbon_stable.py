@@ -16,7 +16,8 @@ start of the Wunderlich collocation:
 - the inflection ``si`` (the free boundary the graded phases of B close in on) where the discrete
   ``k`` changes sign on B.
 
-The collocation is re-converged from it (Newton, IPOPT as the fallback), certified at the
+The collocation is re-converged from it by Newton (no IPOPT: on the Wunderlich loop's 13 phases its
+solver is a 3.8 GB CasADi function and took 15 GB of memory), certified at the
 solution's own tolerance and labelled by the discrete ribbon again; its link is reported beside
 the answer's (n = 2 closes like n = 0: only the link tells them apart).
 """
@@ -232,7 +233,7 @@ def stable_beside(sol, edges: int = 100, margin: float = 2e-2, descended=None) -
         dd = d if sign > 0 else _with_force(d, -d.closure_force)
         w0 = discrete_to_wunderlich(tr, sol, dd)
         try:
-            w = solve(tr, (sol.delta, sol.width), w0, tolerance=sol.tolerance, ipopt=True).w
+            w = solve(tr, (sol.delta, sol.width), w0, tolerance=sol.tolerance, ipopt=False).w
         except NotSolvedError as exc:
             errors.append(str(getattr(exc, "status", exc))[:80])
             continue
@@ -255,7 +256,7 @@ def start_from_discrete(tr: Transcription, delta: float, half_twists: int, width
     """A certified Wunderlich decision vector started from the discrete ribbon minimised from the twisted circle.
 
     The path where the Sadowsky loop (from the rod's) does not exist (n >= 2: the rod's homotopy in beta
-    diverges for n = 2). Both signs of the closure multiplier are tried, as in :func:`stable_beside`.
+    diverges for n = 2). Both signs of the closure multiplier are tried, as in :func:`stable_beside`; Newton only.
 
     Raises
     ------
@@ -272,7 +273,7 @@ def start_from_discrete(tr: Transcription, delta: float, half_twists: int, width
     for sign in (-1.0, 1.0):
         w0 = discrete_to_wunderlich(tr, sol, _with_force(d, sign * d.closure_force))
         try:
-            return solve(tr, (delta, width), w0, tolerance=tol, ipopt=True).w
+            return solve(tr, (delta, width), w0, tolerance=tol, ipopt=False).w
         except NotSolvedError as exc:
             last = exc
     raise last

@@ -123,6 +123,10 @@ def build_wunderlich_solution(tr: Transcription, w: np.ndarray, delta: float, ha
         iB = np.where(f["phase"] == "B1")[0][0]
         WA, WB = f["density"][iA] / 2.0, f["density"][iB]  # A's own layer: half the bilayer's density
         gp, ge = WB - WA, f["H"][iB] - f["H"][iA]
+        # the other front, at s2 = A's free end (s = 0), where B runs into C: equal on a flip-symmetric loop; on an
+        # asymmetric one the front with the larger jump opens first (the Hamiltonian's jump is the same at both)
+        i0, i2 = np.where(f["phase"] == wdecl.A_PHASES[0])[0][0], np.where(f["phase"] == wdecl.B_PHASES[-1])[0][-1]
+        gp = max(gp, f["density"][i2] - f["density"][i0] / 2.0)
     return sad.RibbonSolution(
         model="wunderlich", width=float(width), delta=float(delta), half_twists=int(half_twists), s1=s1, s2=s2,
         gamma_paper=float(gp), gamma_energy=float(ge), energy=float(energy), twist=float(twist), writhe=float(wr),
@@ -132,8 +136,9 @@ def build_wunderlich_solution(tr: Transcription, w: np.ndarray, delta: float, ha
         max_abs_v=float(np.max(np.abs(f["v"]))))
 
 
-def _solve_at(tr: Transcription, w0: np.ndarray, delta: float, width: float, tol: Tolerance) -> np.ndarray:
-    return solve(tr, (delta, width), w0, tolerance=tol, ipopt=True).w
+def _solve_at(tr: Transcription, w0: np.ndarray, delta: float, width: float, tol: Tolerance,
+              ipopt: bool = True) -> np.ndarray:
+    return solve(tr, (delta, width), w0, tolerance=tol, ipopt=ipopt).w
 
 
 def solve_wunderlich(delta: float, half_twists: int, width: float, mesh: Mesh | None = None,
@@ -157,7 +162,7 @@ def solve_wunderlich(delta: float, half_twists: int, width: float, mesh: Mesh | 
             raise sad.RibbonSolveError(delta, half_twists, width, f"from the discrete ribbon: {exc}") from None
         return build_wunderlich_solution(tr, w, delta, half_twists, width, tol,
                                          f"discrete ribbon ({START_EDGES} edges, from the twisted circle), "
-                                         "Newton/IPOPT", writhe_points)
+                                         "Newton", writhe_points)
     try:
         base = sad.solve_sadowsky(delta, half_twists, writhe_points=8)
         tr = transcribe(_declaration(delta, half_twists), mesh)
@@ -166,9 +171,9 @@ def solve_wunderlich(delta: float, half_twists: int, width: float, mesh: Mesh | 
             w = _solve_at(tr, w0, delta, width, tol)
             status = "planar loop embedded, Newton"
         else:
-            try:
-                w = _solve_at(tr, w0, delta, width, tol)
-                status = f"Sadowsky loop, eta smoothed over w/L={width:g}, Newton/IPOPT"
+            try:  # IPOPT only at WIDTH_START: its solver of this problem is a 3.8 GB function (15 GB of memory)
+                w = _solve_at(tr, w0, delta, width, tol, ipopt=width == WIDTH_START)
+                status = f"Sadowsky loop, eta smoothed over w/L={width:g}, Newton" + ("/IPOPT" if width == WIDTH_START else "")
             except ProblemSolveError:
                 w = _solve_at(tr, _guess(tr, base, WIDTH_START), delta, WIDTH_START, tol)
                 w = sad.follow_ribbon(tr, w, (delta, WIDTH_START), "width", width, tol)
