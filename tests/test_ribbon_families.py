@@ -148,3 +148,25 @@ def test_beside_the_unstable_wide_loop_the_stable_asymmetric_one_is_returned_cer
     assert new.energy < 0.95 * sym.energy and new.energy == pytest.approx(135.0931, abs=1e-3)
     assert abs(new.link - 0.5) < 1e-6 and new.stable is True and new.smallest_eigenvalue > 0
     assert len(new.switches) == 1 and abs(new.switches[0] - 0.5) > 0.1  # off B's midpoint: not flip-symmetric
+
+
+def test_the_moment_of_a_discrete_start_is_kirchhoffs_fitted_to_the_law_of_A():
+    """``M`` integrated from ``M' = -u x M + (nb2, -nb1, 0)`` with its constants fitted to ``A = M2 + M3 eta``."""
+    from scipy.integrate import solve_ivp
+
+    from atl_ocp.solving.ribbon_stable import _moment
+
+    s = np.linspace(0.0, 1.0, 801)
+    k, t = 6.0 * np.cos(2 * np.pi * s) + 1.0, 2.0 + np.sin(6 * s)
+    nb = np.stack([np.cos(3 * s), 2 * np.sin(s), 0.5 + s], axis=1)
+    eta = 0.8 * np.sin(2 * np.pi * s + 0.3)
+
+    def rhs(x, m):
+        kk, tt = np.interp(x, s, k), np.interp(x, s, t)
+        n1, n2 = np.interp(x, s, nb[:, 0]), np.interp(x, s, nb[:, 1])
+        u = np.array([0.0, kk, tt])
+        return -np.cross(u, m) + np.array([n2, -n1, 0.0])
+
+    true = solve_ivp(rhs, (0, 1), [3.0, -2.0, 5.0], t_eval=s, rtol=1e-10, atol=1e-12, max_step=1e-3).y.T
+    M = _moment(s, k, t, nb, true[:, 1] + eta * true[:, 2], eta)
+    assert np.max(np.abs(M - true)) < 1e-3 * np.max(np.abs(true))
