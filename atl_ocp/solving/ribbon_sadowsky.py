@@ -83,7 +83,8 @@ class RibbonSolution(Solution):
         Free boundaries.
     gamma_paper, gamma_energy : float
         ``G_c L^2/K`` by the paper's criterion (jump of the inner layer's
-        energy density at s1, ``W_B - W_A``) and by the energy release along
+        energy density at s1, ``W_B - W_A``; Wunderlich: the larger of the jumps at
+        the two fronts s1 and s2, which differ on a loop without the flip symmetry) and by the energy release along
         the peeling path (``W_B - 2 W_A``, equal to
         ``e'(delta)(1 - delta) - e``: tested by finite differences). NaN for the ring.
     energy : float
@@ -126,6 +127,11 @@ class RibbonSolution(Solution):
         ``(sigma1, sigma2)``: the arc of B on the flat region ``|t| > |k|`` of the corrected Sadowsky
         functional (``M2 = 0``, ``t = M3/4``, ``k`` the singular control), past the overlap where the one
         switch's crossing turns tangential; empty without one (:func:`atl_ocp.problems.ribbon.sadowsky_arc_declaration`).
+    stable_state : RibbonSolution or None
+        Beside an unstable answer: the state the discrete ribbon descends to, re-converged by the
+        collocation and labelled (:func:`atl_ocp.solving.ribbon.label_stability`); None otherwise.
+    stable_state_note : str
+        How it was found, or why it was not (empty if not looked for).
     """
 
     model: str
@@ -156,6 +162,8 @@ class RibbonSolution(Solution):
     tau: float = 0.0
     stability_note: str = ""
     flat_arc: tuple = ()
+    stable_state: "RibbonSolution | None" = field(default=None, repr=False)
+    stable_state_note: str = ""
 
     def transcription(self) -> Transcription:
         """The ribbon problem this solution solves (Sadowsky or Wunderlich, ring or loop)."""
