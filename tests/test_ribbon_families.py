@@ -170,3 +170,19 @@ def test_the_moment_of_a_discrete_start_is_kirchhoffs_fitted_to_the_law_of_A():
     true = solve_ivp(rhs, (0, 1), [3.0, -2.0, 5.0], t_eval=s, rtol=1e-10, atol=1e-12, max_step=1e-3).y.T
     M = _moment(s, k, t, nb, true[:, 1] + eta * true[:, 2], eta)
     assert np.max(np.abs(M - true)) < 1e-3 * np.max(np.abs(true))
+
+
+def test_the_stable_state_line_says_what_was_found_or_why_not():
+    from types import SimpleNamespace
+
+    from atl_ocp.cli.ribbon import _stable_state_line
+
+    new = SimpleNamespace(energy=135.0931, gamma_paper=252.87, gamma_energy=143.12, link=0.5, switches=(0.6246,),
+                          residual=2e-5, stability_note="STABLE at fixed overlap (smallest eigenvalue 85)")
+    sol = SimpleNamespace(energy=144.737, link=0.5, stable_state=new, stable_state_note="re-converged")
+    line = _stable_state_line(sol)
+    assert "135.0931" in line and "6.7 % lower" in line and "STABLE" in line and "s = 0.6246" in line
+    assert "another link" not in line
+    none = SimpleNamespace(energy=190.998, link=0.5, stable_state=None,
+                           stable_state_note="the descended state's inflection lies in the overlap A")
+    assert _stable_state_line(none).startswith("not found (the descended state's inflection lies in the overlap A")
