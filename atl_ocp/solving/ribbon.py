@@ -84,35 +84,56 @@ def solve_ribbon(delta: float, half_twists: int = 1, width: float = 0.0, mesh: M
 #: equilibrium it was started on (its own discretisation error on 100 edges: 9e-4 relative on the Sadowsky
 #: band, 3e-3 on the w/L = 0.3 loop at delta = 0.2; docs/ribbon.md).
 DESCENT_MARGIN = 2e-2
+#: Largest change of an edge's frame (unit quaternions, up to sign) between the discrete ribbon's start and its
+#: minimiser beyond which it has left the equilibrium whatever its energy: 4e-4 to 1.2e-2 where it stays
+#: (Sadowsky and Wunderlich loops, w/L up to 0.4), 0.89 to 1.41 where it goes to another state -- some only
+#: 0.4 % lower (w/L = 0.3, delta = 0.02), 1.9 % (0.4, 0.02), below DESCENT_MARGIN (docs/ribbon.md).
+SHAPE_MARGIN = 0.1
+
+
+def _shape_change(sol: RibbonSolution, d) -> float:
+    """Largest ``min(|q - q0|, |q + q0|)`` over the edges between the discrete ribbon ``d`` and its start ``sol``."""
+    from atl_ocp.analysis.ribbon_discrete import _start_from_solution
+    from atl_ocp.analysis.twisted_rods import _edges
+
+    import numpy as np
+
+    _, h, _ = _edges(sol.delta, d.edges)
+    q0, q = _start_from_solution(sol, h).T, d.quaternions
+    return float(np.max(np.minimum(np.linalg.norm(q - q0, axis=1), np.linalg.norm(q + q0, axis=1))))
 
 
 def label_stability(sol: RibbonSolution, edges: int, look_for_stable: bool = True) -> RibbonSolution:
     """``sol`` with ``stable`` and ``smallest_eigenvalue`` from the discrete ribbon's second variation.
 
     The discrete ribbon is started on ``sol``; if it descends far below it (more than
-    :data:`DESCENT_MARGIN` relative) the equilibrium is not a local minimum at fixed overlap: ``stable``
-    is False and the eigenvalue (that of the lower state) is not reported; then, for the Wunderlich
-    ribbon and ``look_for_stable``, the descended shape is re-converged by the collocation
+    :data:`DESCENT_MARGIN` relative), or ends lower with its shape moved away (an edge's frame by more than
+    :data:`SHAPE_MARGIN`), the equilibrium is not a local minimum at fixed overlap: ``stable`` is False and
+    the eigenvalue (that of the lower state) is not reported; then, for the Wunderlich ribbon and
+    ``look_for_stable``, the descended shape is re-converged by the collocation
     (:func:`atl_ocp.solving.ribbon_stable.stable_beside`), labelled in turn and returned as
     ``stable_state`` (None if the collocation did not re-converge: the note says why). If the discrete
-    ribbon ends far above, it went elsewhere and nothing is concluded.
+    ribbon ends elsewhere and higher, nothing is concluded.
     """
     d = minimise_ribbon(sol.delta, sol.half_twists, sol.width, edges=edges, start=sol)
-    if d.energy < sol.energy * (1.0 - DESCENT_MARGIN):
+    moved = _shape_change(sol, d)
+    if d.energy < sol.energy * (1.0 - DESCENT_MARGIN) or (moved > SHAPE_MARGIN and d.energy < sol.energy):
         note = (f"UNSTABLE at fixed overlap: the discrete ribbon ({edges} edges) started on it descends to another "
-                f"state of energy {d.energy:.6g} ({100 * (1 - d.energy / sol.energy):.1f} % lower)")
+                f"state of energy {d.energy:.6g} ({100 * (1 - d.energy / sol.energy):.1f} % lower; frames moved by "
+                f"up to {moved:.2g})")
         other, why = None, ""
         if look_for_stable and sol.model == "wunderlich":
             from atl_ocp.solving.ribbon_stable import stable_beside
 
-            other, _, why = stable_beside(sol, edges, DESCENT_MARGIN, descended=d)
+            other, _, why = stable_beside(sol, edges, 0.0, descended=d)
             if other is not None:
                 other = label_stability(other, edges, look_for_stable=False)
         return replace(sol, stable=False, smallest_eigenvalue=float("nan"), stable_state=other,
                        stable_state_note=why, stability_note=note)
-    if d.energy > sol.energy * (1.0 + DESCENT_MARGIN):
+    if d.energy > sol.energy * (1.0 + DESCENT_MARGIN) or moved > SHAPE_MARGIN:
         return replace(sol, stable=None, stability_note=(
-            f"not computed (the discrete ribbon went to another state, energy {d.energy:.6g})"))
+            f"not computed (the discrete ribbon went to another state, energy {d.energy:.6g}, frames moved by up "
+            f"to {moved:.2g})"))
     return replace(sol, stable=bool(d.min_eigenvalue > 0), smallest_eigenvalue=float(d.min_eigenvalue),
                    stability_note=(f"{'STABLE' if d.min_eigenvalue > 0 else 'UNSTABLE'} at fixed overlap (smallest "
                                    f"eigenvalue {d.min_eigenvalue:.4g}, discrete ribbon of {edges} edges, energy "

@@ -240,7 +240,7 @@ def stable_beside(sol, edges: int = 100, margin: float = 2e-2, descended=None) -
         new = build_wunderlich_solution(tr, w, sol.delta, sol.half_twists, sol.width, sol.tolerance,
                                         f"re-converged from the discrete ribbon's descent ({edges} edges) off an "
                                         "unstable state")
-        if new.energy < sol.energy * (1.0 - margin / 2):
+        if new.energy < sol.energy * (1.0 - max(margin / 2, 1e-6)):  # not the same state converged back
             return new, d, "re-converged from the discrete ribbon's descent"
         errors.append(f"converged back to energy {new.energy:.6g}")
     return None, d, "the collocation did not re-converge from the descended shape: " + "; ".join(errors)
