@@ -186,3 +186,21 @@ def test_the_stable_state_line_says_what_was_found_or_why_not():
     none = SimpleNamespace(energy=190.998, link=0.5, stable_state=None,
                            stable_state_note="the descended state's inflection lies in the overlap A")
     assert _stable_state_line(none).startswith("not found (the descended state's inflection lies in the overlap A")
+
+
+@pytest.mark.slow
+def test_a_symmetric_loop_left_for_a_state_only_slightly_lower_is_labelled_unstable():
+    """w/L = 0.3, delta = 0.02: the discrete ribbon leaves the symmetric loop (83.546) for one 0.4 % lower.
+
+    Within the 2 % energy margin, but its frames move by about 0.9 (1e-2 at most where it stays): the label
+    must not report the other state's eigenvalue as this one's, and the state beside it is returned.
+    """
+    from atl_ocp.solving.ribbon import SHAPE_MARGIN, label_stability
+
+    sym = solve_ribbon(0.02, 1, 0.3, writhe_points=8)
+    assert abs(sym.switches[0] - 0.5) < 1e-6 and sym.residual < 1e-4
+    lab = label_stability(sym, 100)
+    assert lab.stable is False and "frames moved" in lab.stability_note and SHAPE_MARGIN < 0.5
+    new = lab.stable_state
+    assert new is not None and new.residual < 1e-4 and new.stable is True
+    assert new.energy < sym.energy * (1 - 1e-3) and abs(new.switches[0] - 0.5) > 0.05 and abs(new.link - 0.5) < 1e-6
