@@ -9,10 +9,13 @@ start of the Wunderlich collocation:
 - positions from the edges' tangents, frames interpolated between the edges, the force the
   closure's multiplier (constant, either sign tried);
 - ``k``, ``t`` from the joints' curvature-twist, ``eta`` the joints' own, ``v = (w/L) eta'`` from the
-  edges; the moment conjugate to ``k``, ``A = kf k (1 + eta^2)^2 f(v)``, split as in the Sadowsky
-  limit (``M2 = A (1 - eta^2)/(1 + eta^2)``, ``M3 = 2 A eta/(1 + eta^2)``, where ``p_eta' = 0``);
-  ``p_eta = (w/L) dW/dv``; ``M1`` (the geodesic constraint's reaction, with no constitutive law)
-  integrated from Kirchhoff's equation for it, its constant from the closure ``M1(1) = (-1)^n M1(0)``;
+  edges. The moment has no pointwise law in this model (only ``A = M2 + M3 eta = kf k (1 + eta^2)^2
+  f(v)``, the moment conjugate to ``k``, has one; ``M1`` is the geodesic constraint's reaction): it is
+  integrated from Kirchhoff's linear equation ``M' = -u x M + (n.d2, -n.d1, 0)`` along the ring and its
+  three constants fitted to A's law by least squares (:func:`_moment`); ``p_eta`` is integrated from its
+  equation, its constant fitted to ``(w/L) dW/dv`` where ``|v| < 1.5`` (:func:`_p_eta`). (The Sadowsky
+  split ``M3 = 2 A eta/(1 + eta^2)``, where ``p_eta' = 0``, was wrong by the whole of ``M3`` at the
+  inflection, and Newton diverged from it.)
 - the inflection ``si`` (the free boundary the graded phases of B close in on) where the discrete
   ``k`` changes sign on B.
 
@@ -49,7 +52,7 @@ def _joint_fields(d, h: np.ndarray, width: float, half_twists: int) -> dict:
     for i in range(1, N):  # one sign per frame along the ring, for interpolation
         if np.dot(q[i], q[i - 1]) < 0:
             q[i] = -q[i]
-    joints = np.cumsum(h)  # joint i between edges i and i + 1 (the last: the closing joint, s = 1)
+    joints = np.cumsum(h)  # joint i between edges i and i + 1 (the last: the closing joint, s = s2)
     u = np.zeros((N, 3))
     closing = rod.quat_mul(list(q[0]), rod.axis_angle((0.0, 0.0, 1.0), half_twists * np.pi))
     for i in range(N):
@@ -61,7 +64,7 @@ def _joint_fields(d, h: np.ndarray, width: float, half_twists: int) -> dict:
     eta = np.asarray(d.eta, dtype=float)
     eta_prev = np.r_[sign * eta[-1], eta[:-1]]  # edge j lies between joints j - 1 and j
     v_edge = width * (eta - eta_prev) / h
-    # the ring's samples over [0, 1]: the joints, with s = 0 as the closing joint seen from A (C's values flipped)
+    # the ring's samples over [0, s2]: the joints, with s = 0 as the closing joint seen from A (C's values flipped)
     s = np.r_[0.0, joints]
     k = np.r_[sign * u[-1, 1], u[:, 1]]
     t = np.r_[u[-1, 2], u[:, 2]]
