@@ -169,3 +169,37 @@ def test_the_moment_of_a_discrete_start_is_kirchhoffs_fitted_to_the_law_of_A():
     true = solve_ivp(rhs, (0, 1), [3.0, -2.0, 5.0], t_eval=s, rtol=1e-10, atol=1e-12, max_step=1e-3).y.T
     M = _moment(s, k, t, nb, true[:, 1] + eta * true[:, 2], eta)
     assert np.max(np.abs(M - true)) < 1e-3 * np.max(np.abs(true))
+
+
+def test_the_stable_state_line_says_what_was_found_or_why_not():
+    from types import SimpleNamespace
+
+    from atl_ocp.cli.ribbon import _stable_state_line
+
+    new = SimpleNamespace(energy=135.0931, gamma_paper=252.87, gamma_energy=143.12, link=0.5, switches=(0.6246,),
+                          residual=2e-5, stability_note="STABLE at fixed overlap (smallest eigenvalue 85)")
+    sol = SimpleNamespace(energy=144.737, link=0.5, stable_state=new, stable_state_note="re-converged")
+    line = _stable_state_line(sol)
+    assert "135.0931" in line and "6.7 % lower" in line and "STABLE" in line and "s = 0.6246" in line
+    assert "another link" not in line
+    none = SimpleNamespace(energy=190.998, link=0.5, stable_state=None,
+                           stable_state_note="the descended state's inflection lies in the overlap A")
+    assert _stable_state_line(none).startswith("not found (the descended state's inflection lies in the overlap A")
+
+
+@pytest.mark.slow
+def test_a_symmetric_loop_left_for_a_state_only_slightly_lower_is_labelled_unstable():
+    """w/L = 0.3, delta = 0.02: the discrete ribbon leaves the symmetric loop (83.546) for one 0.4 % lower.
+
+    Within the 2 % energy margin, but its frames move by about 0.9 (1e-2 at most where it stays): the label
+    must not report the other state's eigenvalue as this one's, and the state beside it is returned.
+    """
+    from atl_ocp.solving.ribbon import SHAPE_MARGIN, label_stability
+
+    sym = solve_ribbon(0.02, 1, 0.3, writhe_points=8)
+    assert abs(sym.switches[0] - 0.5) < 1e-6 and sym.residual < 1e-4
+    lab = label_stability(sym, 100)
+    assert lab.stable is False and "frames moved" in lab.stability_note and SHAPE_MARGIN < 0.5
+    new = lab.stable_state
+    assert new is not None and new.residual < 1e-4 and new.stable is True
+    assert new.energy < sym.energy * (1 - 1e-3) and abs(new.switches[0] - 0.5) > 0.05 and abs(new.link - 0.5) < 1e-6

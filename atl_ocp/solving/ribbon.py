@@ -10,8 +10,13 @@ from __future__ import annotations
 
 from dataclasses import replace
 
-from atl_ocp.analysis.ribbon_discrete import minimise_ribbon
+import numpy as np
+
+from atl_ocp.analysis.ribbon_discrete import _start_from_solution, minimise_ribbon
+from atl_ocp.analysis.twisted_rods import _edges
 from atl_ocp.ocp.collocation import Mesh
+from atl_ocp.ocp.errors import NotSolvedError
+from atl_ocp.ocp.solve import solve
 from atl_ocp.ocp.tolerance import Tolerance
 from atl_ocp.physics import ribbon as phys
 from atl_ocp.solving.ribbon_sadowsky import (  # noqa: F401  (the public names of the ribbon)
@@ -25,9 +30,10 @@ from atl_ocp.solving.ribbon_sadowsky import (  # noqa: F401  (the public names o
     sadowsky_curve,
     solve_sadowsky,
 )
-from atl_ocp.solving.ribbon_wunderlich import solve_wunderlich, wunderlich_curve
+from atl_ocp.solving.ribbon_stable import _with_force, discrete_to_wunderlich, inflections
+from atl_ocp.solving.ribbon_wunderlich import build_wunderlich_solution, solve_wunderlich, wunderlich_curve
 
-__all__ = ["RibbonSolution", "RibbonSolveError", "solve_ribbon", "ribbon_curve", "label_stability", "ribbon_surface",
+__all__ = ["RibbonSolution", "RibbonSolveError", "solve_ribbon", "ribbon_curve", "label_stability", "stable_beside", "ribbon_surface",
            "DEFAULT_MESH", "MAX_HALF_TWISTS"]
 
 
@@ -84,39 +90,53 @@ def solve_ribbon(delta: float, half_twists: int = 1, width: float = 0.0, mesh: M
 #: equilibrium it was started on (its own discretisation error on 100 edges: 9e-4 relative on the Sadowsky
 #: band, 3e-3 on the w/L = 0.3 loop at delta = 0.2; docs/ribbon.md).
 DESCENT_MARGIN = 2e-2
+#: Largest change of an edge's frame (unit quaternions, up to sign) between the discrete ribbon's start and its
+#: minimiser beyond which it has left the equilibrium whatever its energy: 4e-4 to 1.2e-2 where it stays
+#: (Sadowsky and Wunderlich loops, w/L up to 0.4), 0.89 to 1.41 where it goes to another state -- some only
+#: 0.4 % lower (w/L = 0.3, delta = 0.02), 1.9 % (0.4, 0.02), below DESCENT_MARGIN (docs/ribbon.md).
+SHAPE_MARGIN = 0.1
+
+
+def _shape_change(sol: RibbonSolution, d) -> float:
+    """Largest ``min(|q - q0|, |q + q0|)`` over the edges between the discrete ribbon ``d`` and its start ``sol``."""
+    _, h, _ = _edges(sol.delta, d.edges)
+    q0, q = _start_from_solution(sol, h).T, d.quaternions
+    return float(np.max(np.minimum(np.linalg.norm(q - q0, axis=1), np.linalg.norm(q + q0, axis=1))))
 
 
 def label_stability(sol: RibbonSolution, edges: int, look_for_stable: bool = True) -> RibbonSolution:
     """``sol`` with ``stable`` and ``smallest_eigenvalue`` from the discrete ribbon's second variation.
 
     The discrete ribbon is started on ``sol``; if it descends far below it (more than
-    :data:`DESCENT_MARGIN` relative) the equilibrium is not a local minimum at fixed overlap: ``stable``
-    is False and the eigenvalue (that of the lower state) is not reported; then, for the Wunderlich
-    ribbon and ``look_for_stable``, the descended shape is re-converged by the collocation
-    (:func:`atl_ocp.solving.ribbon_stable.stable_beside`), labelled in turn and returned as
+    :data:`DESCENT_MARGIN` relative), or ends lower with its shape moved away (an edge's frame by more than
+    :data:`SHAPE_MARGIN`), the equilibrium is not a local minimum at fixed overlap: ``stable`` is False and
+    the eigenvalue (that of the lower state) is not reported; then, for the Wunderlich ribbon and
+    ``look_for_stable``, the descended shape is re-converged by the collocation
+    (:func:`stable_beside`), labelled in turn and returned as
     ``stable_state`` (None if the collocation did not re-converge: the note says why). If the discrete
-    ribbon ends far above, it went elsewhere and nothing is concluded; if the discrete minimiser fails
-    from it (RuntimeError), neither: ``stable`` is None and the note says why.
+    ribbon ends elsewhere and higher, nothing is concluded; if the discrete minimiser fails from it
+    (RuntimeError), neither: ``stable`` is None and the note says why.
     """
     try:
         d = minimise_ribbon(sol.delta, sol.half_twists, sol.width, edges=edges, start=sol)
     except RuntimeError as exc:  # the discrete minimiser reached no certified KKT point from sol: no label
         return replace(sol, stable=None, stability_note=f"not computed ({str(exc).split(': ', 1)[-1][:90]})")
-    if d.energy < sol.energy * (1.0 - DESCENT_MARGIN):
+    moved = _shape_change(sol, d)
+    if d.energy < sol.energy * (1.0 - DESCENT_MARGIN) or (moved > SHAPE_MARGIN and d.energy < sol.energy):
         note = (f"UNSTABLE at fixed overlap: the discrete ribbon ({edges} edges) started on it descends to another "
-                f"state of energy {d.energy:.6g} ({100 * (1 - d.energy / sol.energy):.1f} % lower)")
+                f"state of energy {d.energy:.6g} ({100 * (1 - d.energy / sol.energy):.1f} % lower; frames moved by "
+                f"up to {moved:.2g})")
         other, why = None, ""
         if look_for_stable and sol.model == "wunderlich":
-            from atl_ocp.solving.ribbon_stable import stable_beside
-
-            other, _, why = stable_beside(sol, edges, DESCENT_MARGIN, descended=d)
+            other, _, why = stable_beside(sol, edges, 0.0, descended=d)
             if other is not None:
                 other = label_stability(other, edges, look_for_stable=False)
         return replace(sol, stable=False, smallest_eigenvalue=float("nan"), stable_state=other,
                        stable_state_note=why, stability_note=note)
-    if d.energy > sol.energy * (1.0 + DESCENT_MARGIN):
+    if d.energy > sol.energy * (1.0 + DESCENT_MARGIN) or moved > SHAPE_MARGIN:
         return replace(sol, stable=None, stability_note=(
-            f"not computed (the discrete ribbon went to another state, energy {d.energy:.6g})"))
+            f"not computed (the discrete ribbon went to another state, energy {d.energy:.6g}, frames moved by up "
+            f"to {moved:.2g})"))
     return replace(sol, stable=bool(d.min_eigenvalue > 0), smallest_eigenvalue=float(d.min_eigenvalue),
                    stability_note=(f"{'STABLE' if d.min_eigenvalue > 0 else 'UNSTABLE'} at fixed overlap (smallest "
                                    f"eigenvalue {d.min_eigenvalue:.4g}, discrete ribbon of {edges} edges, energy "
@@ -144,3 +164,63 @@ def ribbon_curve(deltas, half_twists: int = 1, width: float = 0.0, mesh: Mesh | 
         return wunderlich_curve(deltas, half_twists, width, mesh=mesh, tolerance=tolerance,
                                 writhe_points=writhe_points)
     return sadowsky_curve(deltas, half_twists, mesh=mesh, tolerance=tolerance, writhe_points=writhe_points)
+
+
+def stable_beside(sol, edges: int = 100, margin: float = 2e-2, descended=None) -> tuple:
+    """The state the discrete ribbon descends to from ``sol``, re-converged by the collocation.
+
+    Parameters
+    ----------
+    sol : RibbonSolution
+        A Wunderlich loop or ring (``width > 0``).
+    edges : int
+        Edges of the discrete ribbon, in [20, 1000].
+    margin : float
+        Relative energy drop below which the discrete ribbon is taken to have stayed on ``sol``.
+    descended : DiscreteRibbonResult, optional
+        The discrete ribbon already minimised from ``sol`` on ``edges`` edges (else it is minimised here).
+
+    Returns
+    -------
+    (RibbonSolution or None, DiscreteRibbonResult, str)
+        The re-converged state (None if the discrete ribbon stayed on ``sol`` or the collocation did not
+        converge from it; not yet labelled), the discrete ribbon and a one-line note of what happened.
+
+    Raises
+    ------
+    ValueError
+        If ``sol`` is a Sadowsky solution (``width = 0``: not written) or ``edges`` is out of range.
+    RuntimeError
+        If the discrete ribbon reaches no certified KKT point.
+    """
+    if sol.model != "wunderlich":
+        raise ValueError("the stable state beside an unstable ribbon is looked for in the Wunderlich model only "
+                         f"(width > 0), got {sol.model}")
+    if not 20 <= int(edges) <= 1000:
+        raise ValueError(f"edges must be in [20, 1000], got {edges!r}")
+    d = descended or minimise_ribbon(sol.delta, sol.half_twists, sol.width, edges=int(edges), start=sol)
+    if d.energy >= sol.energy * (1.0 - margin):
+        return None, d, "the discrete ribbon stays on this state"
+    tr = sol.transcription()
+    _, h, _ = _edges(sol.delta, int(edges))
+    where = inflections(d, h, sol.s1, sol.s2)
+    if sol.half_twists % 2 and not where["B"] and where["A"]:
+        return None, d, ("the descended state's inflection lies in the overlap A (s = "
+                         + ", ".join(f"{x:.3f}" for x in where["A"]) + f", A = [0, {sol.s1:.3g}]); the declaration puts "
+                         "it on B")
+    errors = []
+    for sign in (-1.0, 1.0):  # the closure multiplier is the force up to the convention's sign
+        dd = d if sign > 0 else _with_force(d, -d.closure_force)
+        w0 = discrete_to_wunderlich(tr, sol, dd)
+        try:
+            w = solve(tr, (sol.delta, sol.width), w0, tolerance=sol.tolerance, ipopt=False).w
+        except NotSolvedError as exc:
+            errors.append(str(getattr(exc, "status", exc))[:80])
+            continue
+        new = build_wunderlich_solution(tr, w, sol.delta, sol.half_twists, sol.width, sol.tolerance,
+                                        f"re-converged from the discrete ribbon's descent ({edges} edges) off an "
+                                        "unstable state")
+        if new.energy < sol.energy * (1.0 - max(margin / 2, 1e-6)):  # not the same state converged back
+            return new, d, "re-converged from the discrete ribbon's descent"
+        errors.append(f"converged back to energy {new.energy:.6g}")
+    return None, d, "the collocation did not re-converge from the descended shape: " + "; ".join(errors)

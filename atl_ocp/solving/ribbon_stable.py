@@ -1,5 +1,6 @@
-"""Looking for the stable ribbon loop beside an unstable one (the ribbon's counterpart of
-:mod:`atl_ocp.solving.twisted_stable`).
+"""The discrete ribbon's shape as a start of the Wunderlich collocation: the stable loop beside an
+unstable one (:func:`atl_ocp.solving.ribbon.stable_beside`, the ribbon's counterpart of
+:mod:`atl_ocp.solving.twisted_stable`) and the loops no Sadowsky loop leads to (n >= 2).
 
 When the discrete ribbon (:mod:`atl_ocp.analysis.ribbon_discrete`) started on a collocation
 solution descends to a lower state, that equilibrium is not a local minimum at fixed overlap
@@ -9,10 +10,13 @@ start of the Wunderlich collocation:
 - positions from the edges' tangents, frames interpolated between the edges, the force the
   closure's multiplier (constant, either sign tried);
 - ``k``, ``t`` from the joints' curvature-twist, ``eta`` the joints' own, ``v = (w/L) eta'`` from the
-  edges; the moment conjugate to ``k``, ``A = kf k (1 + eta^2)^2 f(v)``, split as in the Sadowsky
-  limit (``M2 = A (1 - eta^2)/(1 + eta^2)``, ``M3 = 2 A eta/(1 + eta^2)``, where ``p_eta' = 0``);
-  ``p_eta = (w/L) dW/dv``; ``M1`` (the geodesic constraint's reaction, with no constitutive law)
-  integrated from Kirchhoff's equation for it, its constant from the closure ``M1(1) = (-1)^n M1(0)``;
+  edges. The moment has no pointwise law in this model (only ``A = M2 + M3 eta = kf k (1 + eta^2)^2
+  f(v)``, the moment conjugate to ``k``, has one; ``M1`` is the geodesic constraint's reaction): it is
+  integrated from Kirchhoff's linear equation ``M' = -u x M + (n.d2, -n.d1, 0)`` along the ring and its
+  three constants fitted to A's law by least squares (:func:`_moment`); ``p_eta`` is integrated from its
+  equation, its constant fitted to ``(w/L) dW/dv`` where ``|v| < 1.5`` (:func:`_p_eta`). (The Sadowsky
+  split ``M3 = 2 A eta/(1 + eta^2)``, where ``p_eta' = 0``, was wrong by the whole of ``M3`` at the
+  inflection, and Newton diverged from it.)
 - the inflection ``si`` (the free boundary the graded phases of B close in on) where the discrete
   ``k`` changes sign on B.
 
@@ -30,13 +34,13 @@ from atl_ocp.analysis.ribbon_discrete import minimise_ribbon
 from atl_ocp.analysis.twisted_rods import _edges
 from atl_ocp.ocp.errors import NotSolvedError
 from atl_ocp.ocp.solve import solve
-from atl_ocp.ocp.transcription import Transcription, transcribe
+from atl_ocp.ocp.transcription import Transcription
 from atl_ocp.physics import ribbon as phys
 from atl_ocp.physics import rod
 from atl_ocp.problems import ribbon_wunderlich as wdecl
 from atl_ocp.problems import twisted as rodloop
 
-__all__ = ["discrete_to_wunderlich", "inflections", "stable_beside", "start_from_discrete", "START_EDGES"]
+__all__ = ["discrete_to_wunderlich", "inflections", "start_from_discrete", "START_EDGES"]
 
 #: Edges of the discrete ribbon that starts the Wunderlich collocation where no Sadowsky loop does (n >= 2).
 START_EDGES = 100
@@ -49,7 +53,7 @@ def _joint_fields(d, h: np.ndarray, width: float, half_twists: int) -> dict:
     for i in range(1, N):  # one sign per frame along the ring, for interpolation
         if np.dot(q[i], q[i - 1]) < 0:
             q[i] = -q[i]
-    joints = np.cumsum(h)  # joint i between edges i and i + 1 (the last: the closing joint, s = 1)
+    joints = np.cumsum(h)  # joint i between edges i and i + 1 (the last: the closing joint, s = s2)
     u = np.zeros((N, 3))
     closing = rod.quat_mul(list(q[0]), rod.axis_angle((0.0, 0.0, 1.0), half_twists * np.pi))
     for i in range(N):
@@ -61,7 +65,7 @@ def _joint_fields(d, h: np.ndarray, width: float, half_twists: int) -> dict:
     eta = np.asarray(d.eta, dtype=float)
     eta_prev = np.r_[sign * eta[-1], eta[:-1]]  # edge j lies between joints j - 1 and j
     v_edge = width * (eta - eta_prev) / h
-    # the ring's samples over [0, 1]: the joints, with s = 0 as the closing joint seen from A (C's values flipped)
+    # the ring's samples over [0, s2]: the joints, with s = 0 as the closing joint seen from A (C's values flipped)
     s = np.r_[0.0, joints]
     k = np.r_[sign * u[-1, 1], u[:, 1]]
     t = np.r_[u[-1, 2], u[:, 2]]
@@ -182,68 +186,6 @@ def _p_eta(s, k, eta, M, A, law, where) -> np.ndarray:
     P = np.r_[0.0, np.cumsum(0.5 * (rate[1:] + rate[:-1]) * np.diff(s))]
     const = float(np.mean((law - P)[where])) if np.any(where) else 0.0
     return P + const
-
-
-def stable_beside(sol, edges: int = 100, margin: float = 2e-2, descended=None) -> tuple:
-    """The state the discrete ribbon descends to from ``sol``, re-converged by the collocation.
-
-    Parameters
-    ----------
-    sol : RibbonSolution
-        A Wunderlich loop or ring (``width > 0``).
-    edges : int
-        Edges of the discrete ribbon, in [20, 1000].
-    margin : float
-        Relative energy drop below which the discrete ribbon is taken to have stayed on ``sol``.
-    descended : DiscreteRibbonResult, optional
-        The discrete ribbon already minimised from ``sol`` on ``edges`` edges (else it is minimised here).
-
-    Returns
-    -------
-    (RibbonSolution or None, DiscreteRibbonResult, str)
-        The re-converged state (None if the discrete ribbon stayed on ``sol`` or the collocation did not
-        converge from it; not yet labelled), the discrete ribbon and a one-line note of what happened.
-
-    Raises
-    ------
-    ValueError
-        If ``sol`` is a Sadowsky solution (``width = 0``: not written) or ``edges`` is out of range.
-    RuntimeError
-        If the discrete ribbon reaches no certified KKT point.
-    """
-    from atl_ocp.solving.ribbon_wunderlich import build_wunderlich_solution
-
-    if sol.model != "wunderlich":
-        raise ValueError("the stable state beside an unstable ribbon is looked for in the Wunderlich model only "
-                         f"(width > 0), got {sol.model}")
-    if not 20 <= int(edges) <= 1000:
-        raise ValueError(f"edges must be in [20, 1000], got {edges!r}")
-    d = descended or minimise_ribbon(sol.delta, sol.half_twists, sol.width, edges=int(edges), start=sol)
-    if d.energy >= sol.energy * (1.0 - margin):
-        return None, d, "the discrete ribbon stays on this state"
-    tr = sol.transcription()
-    _, h, _ = _edges(sol.delta, int(edges))
-    where = inflections(d, h, sol.s1, sol.s2)
-    if sol.half_twists % 2 and not where["B"] and where["A"]:
-        return None, d, ("the descended state's inflection lies in the overlap A (s = "
-                         + ", ".join(f"{x:.3f}" for x in where["A"]) + f", A = [0, {sol.s1:.3g}]); the declaration puts "
-                         "it on B")
-    errors = []
-    for sign in (-1.0, 1.0):  # the closure multiplier is the force up to the convention's sign
-        dd = d if sign > 0 else _with_force(d, -d.closure_force)
-        w0 = discrete_to_wunderlich(tr, sol, dd)
-        try:
-            w = solve(tr, (sol.delta, sol.width), w0, tolerance=sol.tolerance, ipopt=False).w
-        except NotSolvedError as exc:
-            errors.append(str(getattr(exc, "status", exc))[:80])
-            continue
-        new = build_wunderlich_solution(tr, w, sol.delta, sol.half_twists, sol.width, sol.tolerance,
-                                        f"re-converged from the discrete ribbon's descent ({edges} edges) off an "
-                                        "unstable state")
-        if new.energy < sol.energy * (1.0 - margin / 2):
-            return new, d, "re-converged from the discrete ribbon's descent"
-        errors.append(f"converged back to energy {new.energy:.6g}")
-    return None, d, "the collocation did not re-converge from the descended shape: " + "; ".join(errors)
 
 
 def _with_force(d, force):

@@ -134,7 +134,9 @@ def build_wunderlich_solution(tr: Transcription, w: np.ndarray, delta: float, ha
 
 
 def _solve_at(tr: Transcription, w0: np.ndarray, delta: float, width: float, tol: Tolerance,
-              ipopt: bool = True) -> np.ndarray:
+              ipopt: bool = False) -> np.ndarray:
+    # Newton only by default: IPOPT's solver of this problem is a 3.8 GB CasADi function that took 15 GB of
+    # memory to load (docs/ribbon.md); a start Newton cannot finish is reported, not handed to it
     return solve(tr, (delta, width), w0, tolerance=tol, ipopt=ipopt).w
 
 
@@ -168,13 +170,13 @@ def solve_wunderlich(delta: float, half_twists: int, width: float, mesh: Mesh | 
             w = _solve_at(tr, w0, delta, width, tol)
             status = "planar loop embedded, Newton"
         else:
-            try:  # IPOPT only at WIDTH_START: its solver of this problem is a 3.8 GB function (15 GB of memory)
-                w = _solve_at(tr, w0, delta, width, tol, ipopt=width == WIDTH_START)
-                status = f"Sadowsky loop, eta smoothed over w/L={width:g}, Newton" + ("/IPOPT" if width == WIDTH_START else "")
+            try:
+                w = _solve_at(tr, w0, delta, width, tol)
+                status = f"Sadowsky loop, eta smoothed over w/L={width:g}, Newton"
             except ProblemSolveError:
                 w = _solve_at(tr, _guess(tr, base, WIDTH_START), delta, WIDTH_START, tol)
                 w = sad.follow_ribbon(tr, w, (delta, WIDTH_START), "width", width, tol)
-                status = f"Sadowsky loop, Newton/IPOPT at w/L={WIDTH_START:g}, continuation in width"
+                status = f"Sadowsky loop, Newton at w/L={WIDTH_START:g}, continuation in width"
     except (FollowError, ProblemSolveError) as exc:
         raise sad.RibbonSolveError(delta, half_twists, width, str(exc)) from None
     return build_wunderlich_solution(tr, w, delta, half_twists, width, tol, status, writhe_points)
