@@ -37,8 +37,8 @@ from atl_ocp.solving.loop.solve import SolveError, Tolerance
 from atl_ocp.solving.ribbon_solution import (MAX_HALF_TWISTS, ROD_BETA, ROD_C, RibbonSolution,  # noqa: F401
                                              RibbonSolveError, check_ribbon_inputs, declaration_of)
 
-__all__ = ["RibbonSolution", "RibbonSolveError", "solve_sadowsky", "sadowsky_curve", "DEFAULT_MESH",
-           "MAX_HALF_TWISTS", "ribbon_fields", "ribbon_surface", "check_ribbon_inputs", "build_ribbon_solution"]
+__all__ = ["solve_sadowsky", "sadowsky_curve", "DEFAULT_MESH", "ribbon_fields", "ribbon_surface",
+           "build_ribbon_solution"]  # RibbonSolution, its error and checks: atl_ocp.solving.ribbon_solution
 
 #: Mesh used when none is given (an even number of intervals puts B's midpoint, where the
 #: Moebius loop's switch ``|t| = |k|`` sits by its flip symmetry, on a mesh point).
