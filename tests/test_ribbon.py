@@ -226,3 +226,27 @@ def test_a_ribbon_solution_answers_in_its_problems_names():
     assert sol.length() == pytest.approx(sol.s2, rel=1e-12)
     s, x = sol.sample("x", 5)
     assert len(s) == 5 and np.all(np.isfinite(x))
+
+
+def test_a_failed_ribbon_solve_names_the_mesh_it_used(monkeypatch):
+    """The ribbon keeps its own default mesh (16 x 5, not refined): a failure carries it, and the command
+    line's hint names it (not the planar loop's 12 x 5) and suggests twice its intervals."""
+    import argparse
+
+    from atl_ocp.cli import mesh_hint
+    from atl_ocp.ocp.collocation import Mesh
+    from atl_ocp.solving import ribbon as rib
+
+    def fail(delta, half_twists, **kw):
+        raise rib.RibbonSolveError(delta, half_twists, 0.0, "a step failed")
+
+    monkeypatch.setattr(rib, "solve_sadowsky", fail)
+    with pytest.raises(rib.RibbonSolveError) as err:
+        rib.solve_ribbon(0.2, 1, 0.0)
+    assert err.value.fixed_mesh == rib.DEFAULT_MESH == Mesh(16, 5)
+    args = argparse.Namespace(intervals=None, degree=None, scheme=None)
+    hint = mesh_hint(args, err.value)
+    assert "its default mesh 16 x 5" in hint and "--intervals 32" in hint and "12 x 5" not in hint
+    with pytest.raises(rib.RibbonSolveError) as err:
+        rib.solve_ribbon(0.2, 1, 0.0, mesh=Mesh(24, 5))
+    assert err.value.fixed_mesh == Mesh(24, 5)

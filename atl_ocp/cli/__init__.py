@@ -217,7 +217,10 @@ def mesh_hint(args: argparse.Namespace | None, exc: BaseException) -> str:
     last = getattr(exc, "mesh", None)
     d_intervals, d_degree, _ = DEFAULT_MESH_ARGS
     degree = args.degree or (last.degree if last is not None else d_degree)
-    if args.intervals is None and args.degree is None and args.scheme is None:
+    fixed = getattr(exc, "fixed_mesh", None)  # a solver that keeps its own default mesh (the ribbon)
+    if fixed is not None and args.intervals is None and args.degree is None and args.scheme is None:
+        tried_n, tried = fixed.intervals, f"its default mesh {fixed.intervals} x {fixed.degree}"
+    elif args.intervals is None and args.degree is None and args.scheme is None:
         tried_n = last.intervals if last is not None else d_intervals
         tried = f"the default mesh {d_intervals} x {d_degree}" + (
             f", refined up to {tried_n} x {degree}" if tried_n > d_intervals else "")

@@ -8,6 +8,7 @@ second variation (:func:`label_stability`, :mod:`atl_ocp.analysis.ribbon_discret
 
 from __future__ import annotations
 
+from contextlib import contextmanager
 from dataclasses import replace
 
 import numpy as np
@@ -76,11 +77,12 @@ def solve_ribbon(delta: float, half_twists: int = 1, width: float = 0.0, mesh: M
     """
     delta, width = float(delta), phys.check_width(width)
     check_ribbon_inputs(delta, half_twists, width)
-    if width > 0.0:
-        sol = solve_wunderlich(delta, int(half_twists), width, mesh=mesh, tolerance=tolerance,
-                               writhe_points=writhe_points)
-    else:
-        sol = solve_sadowsky(delta, int(half_twists), mesh=mesh, tolerance=tolerance, writhe_points=writhe_points)
+    with _mesh_on_failure(mesh):
+        if width > 0.0:
+            sol = solve_wunderlich(delta, int(half_twists), width, mesh=mesh, tolerance=tolerance,
+                                   writhe_points=writhe_points)
+        else:
+            sol = solve_sadowsky(delta, int(half_twists), mesh=mesh, tolerance=tolerance, writhe_points=writhe_points)
     if stability:
         sol = label_stability(sol, int(stability))
     return sol
@@ -160,10 +162,22 @@ def ribbon_curve(deltas, half_twists: int = 1, width: float = 0.0, mesh: Mesh | 
     if any(d <= 0 for d in deltas):
         raise ValueError("a ribbon curve needs delta > 0 at every point")
     width = phys.check_width(width)
-    if width > 0.0:
-        return wunderlich_curve(deltas, half_twists, width, mesh=mesh, tolerance=tolerance,
-                                writhe_points=writhe_points)
-    return sadowsky_curve(deltas, half_twists, mesh=mesh, tolerance=tolerance, writhe_points=writhe_points)
+    with _mesh_on_failure(mesh):
+        if width > 0.0:
+            return wunderlich_curve(deltas, half_twists, width, mesh=mesh, tolerance=tolerance,
+                                    writhe_points=writhe_points)
+        return sadowsky_curve(deltas, half_twists, mesh=mesh, tolerance=tolerance, writhe_points=writhe_points)
+
+
+@contextmanager
+def _mesh_on_failure(mesh: Mesh | None):
+    """A :class:`RibbonSolveError` leaves with ``fixed_mesh``, the mesh the ribbon used (it does not refine
+    it): the command line's hint names that mesh, not the planar loop's default."""
+    try:
+        yield
+    except RibbonSolveError as exc:
+        exc.fixed_mesh = mesh or DEFAULT_MESH
+        raise
 
 
 def stable_beside(sol, edges: int = 100, margin: float = 2e-2, descended=None) -> tuple:
