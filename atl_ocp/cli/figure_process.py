@@ -106,7 +106,12 @@ def enabled() -> bool:
     -------
     bool
     """
-    return os.environ.get("ATL_OCP_FIGURE_PROCESS", "1").strip() not in ("0", "no", "false", "off")
+    return _switched_on("ATL_OCP_FIGURE_PROCESS")
+
+
+def _switched_on(name: str) -> bool:
+    """An on/off environment switch, on unless set to ``0``, ``no``, ``false`` or ``off``."""
+    return os.environ.get(name, "1").strip().lower() not in ("0", "no", "false", "off")
 
 
 class FigureProcess:
@@ -238,7 +243,7 @@ class FigureProcess:
 def _can_fork() -> bool:
     """Whether :class:`FigureProcess` may fork: Linux, one thread, and ``ATL_OCP_FIGURE_FORK`` not ``0``."""
     return (sys.platform.startswith("linux") and hasattr(os, "fork") and threading.active_count() == 1
-            and os.environ.get("ATL_OCP_FIGURE_FORK", "1").strip() not in ("0", "no", "false", "off"))
+            and _switched_on("ATL_OCP_FIGURE_FORK"))
 
 
 class _Forked:
