@@ -56,7 +56,9 @@ def test_partials_by_finite_differences():
     assert r.dgamma_dtau == pytest.approx((gp - gm) / (2 * h), rel=1e-3)
 
 
-@pytest.mark.parametrize("L, D", [(0.05, 0.01), (0.1, 0.004)])
+# the second case (another length and overlap, the same code path) runs with -m slow: the default run keeps one
+# Monte Carlo check of the first-order error bar and stays within its time
+@pytest.mark.parametrize("L, D", [pytest.param(0.05, 0.01, marks=pytest.mark.slow), (0.1, 0.004)])
 def test_first_order_error_matches_monte_carlo(table, L, D):
     std = dict(length_std=0.01 * L, thickness_std=0.02 * T, width_std=0.01 * W, youngs_modulus_std=0.03 * E,
                poisson_ratio_std=0.01, min_overlap_std=0.02 * D)
