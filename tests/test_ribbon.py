@@ -7,9 +7,13 @@ import numpy as np
 import pytest
 
 from atl_ocp.ocp.collocation import Mesh
+from atl_ocp.ocp.curve import piecewise_curve
 from atl_ocp.physics import ribbon as phys
+from atl_ocp.physics import rod
+from atl_ocp.physics.panel_writhe import writhe_piecewise_polynomial
 from atl_ocp.solving.ribbon import ribbon_curve, ribbon_fields, solve_ribbon
 from atl_ocp.solving.loop.solve import solve_loop
+from atl_ocp.solving.ribbon_sadowsky import sadowsky_spans
 
 
 def test_sadowsky_moment_inverse_is_the_gradient_of_the_density():
@@ -101,6 +105,15 @@ def test_sadowsky_loop_past_the_tangency_has_the_flat_arc():
     g_fd = (hi.energy - lo.energy) / (2 * h) * (1 - delta) - mid.energy
     assert abs(g_fd - mid.gamma("energy")) < 1e-6 * mid.gamma("energy")
     assert abs(mid.gamma("paper") / mid.gamma("energy") - 1.5) < 1e-9
+    # the writhe from the polynomials' samples is rod.writhe_gauss's rule to round-off, with and without the arc
+    for sol in (sols[0], mid):
+        spans = sadowsky_spans(sol.transcription(), sol.w)
+        order = sorted((start, name, length) for name, (start, length) in spans.items())
+        curve, edges = piecewise_curve([(sol.transcription().phases[n], a, l) for a, n, l in order], sol.w)
+        assert abs(sol.writhe - rod.writhe_gauss(curve, edges)) < 1e-13
+        assert abs(writhe_piecewise_polynomial(curve, edges, 2) - sol.writhe) > 1e-9  # the test can fail
+    with pytest.raises(ValueError, match="degree must be an integer in"):
+        writhe_piecewise_polynomial(curve, edges, 0)
 
 
 def test_discrete_ribbon_converges_to_the_sadowsky_band_and_it_is_stable():

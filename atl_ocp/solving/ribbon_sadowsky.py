@@ -31,6 +31,7 @@ from atl_ocp.ocp.solve import ProblemSolveError, solved
 from atl_ocp.ocp.transcription import Transcription, transcribe
 from atl_ocp.physics import ribbon as phys
 from atl_ocp.physics import rod
+from atl_ocp.physics.panel_writhe import writhe_piecewise_polynomial
 from atl_ocp.problems import ribbon as decl
 from atl_ocp.problems import twisted as rodloop
 from atl_ocp.solving.loop.solve import SolveError, Tolerance
@@ -404,10 +405,11 @@ def centreline_writhe(tr: Transcription, w: np.ndarray, spans: dict, writhe_poin
         ``{phase: (start, length)}`` in arc length along the ring (a length of 0: not on it).
     writhe_points : int or None
         None: the Gauss integral of the collocation polynomials themselves by panel quadrature
-        (:func:`~atl_ocp.ocp.curve.piecewise_curve`, :func:`~atl_ocp.physics.rod.writhe_gauss`; the
-        intervals are the panels). An integer in [8, 100000]: the exact polygon formula on that many
-        and twice as many vertices, extrapolated (:func:`~atl_ocp.physics.rod.writhe`): an independent
-        check, to O(1/n^4).
+        (:func:`~atl_ocp.ocp.curve.piecewise_curve`; the intervals are the panels; the rule of
+        :func:`~atl_ocp.physics.rod.writhe_gauss`, evaluated from the polynomials' samples by
+        :func:`~atl_ocp.physics.panel_writhe.writhe_piecewise_polynomial`). An integer in [8, 100000]:
+        the exact polygon formula on that many and twice as many vertices, extrapolated
+        (:func:`~atl_ocp.physics.rod.writhe`): an independent check, to O(1/n^4).
 
     Returns
     -------
@@ -415,8 +417,9 @@ def centreline_writhe(tr: Transcription, w: np.ndarray, spans: dict, writhe_poin
     """
     order = sorted((start, name, length) for name, (start, length) in spans.items() if length > 0)
     if writhe_points is None:
-        curve, edges = piecewise_curve([(tr.phases[name], start, length) for start, name, length in order], w)
-        return rod.writhe_gauss(curve, edges)
+        pieces = [(tr.phases[name], start, length) for start, name, length in order]
+        curve, edges = piecewise_curve(pieces, w)
+        return writhe_piecewise_polynomial(curve, edges, max(ph.mesh.degree for ph, _, _ in pieces))
     if isinstance(writhe_points, bool) or not isinstance(writhe_points, (int, np.integer)) \
             or not 8 <= writhe_points <= 100_000:
         raise ValueError(f"writhe_points must be None or an integer in [8, 100000], got {writhe_points!r}")
