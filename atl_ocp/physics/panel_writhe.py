@@ -130,26 +130,25 @@ def _far(r: np.ndarray, d: np.ndarray, wf: np.ndarray, n: int, o: int) -> float:
     r = r - r.mean(axis=0)
     A = np.cross(r, d)
     sq = np.sum(r * r, axis=1)
+    sq, one = sq[:, None], np.ones((len(sq), 1))
+    # |r_a - r_b|^2 = sq_a + sq_b - 2 r_a . r_b and the numerator A_a . d_b + d_a . A_b, each one matrix product
+    left_r, right_r = np.concatenate([r, sq, one], axis=1), np.concatenate([-2.0 * r, one, sq], axis=1)
+    left_n, right_n = np.concatenate([A, d], axis=1), np.concatenate([d, A], axis=1)
+    near = np.array([-1, 0, 1] * _BLOCK)
     total = 0.0
     for b0 in range(0, n, _BLOCK):
         b1 = min(n, b0 + _BLOCK)
         i0, i1 = b0 * o, b1 * o
-        ri, di, Ai = r[i0:i1], d[i0:i1], A[i0:i1]
-        den = ri @ r[i0:].T
-        den *= -2.0
-        den += sq[i0:i1, None]
-        den += sq[None, i0:]
-        np.maximum(den, 0.0, out=den)
-        root = np.sqrt(den)
-        den *= root
-        num = Ai @ d[i0:].T
-        num += di @ A[i0:].T
-        with np.errstate(divide="ignore", invalid="ignore"):
+        den = left_r[i0:i1] @ right_r[i0:].T
+        num = left_n[i0:i1] @ right_n[i0:].T
+        with np.errstate(divide="ignore", invalid="ignore"):  # a node with itself: 0 up to round-off (zeroed below)
+            root = np.sqrt(den)
+            den *= root
             K = np.divide(num, den, out=num)
         # the same or neighbouring panels (their own rules): rows of panel k, columns of k - 1, k, k + 1
         K4 = K.reshape(b1 - b0, o, -1, o)  # (row panel, node, column panel from b0, node)
         rows = np.repeat(np.arange(b0, b1), 3)
-        cols = (rows + np.tile([-1, 0, 1], b1 - b0)) % n - b0
+        cols = (rows + near[:len(rows)]) % n - b0
         keep = (cols >= 0) & (cols < K4.shape[2])
         K4[rows[keep] - b0, :, cols[keep], :] = 0.0
         wr = wf[i0:i1] @ K

@@ -198,6 +198,7 @@ def delta_path(tr: Transcription, w: np.ndarray, d0: float, targets, tol: Tolera
                 for x, c in follow_certified(tr, w, _p(d0), "delta", targets, tol)]
     k = tr.problem.parameter_index("delta")
     seen = [(d0, np.asarray(w, dtype=float), None)]  # the points reached: (delta, w, certificate)
+    crossing = [decl.crossing_transversality(tr, seen[0][1])]  # the transversality of each point of seen
 
     def watch(i: int, point) -> None:
         # stop before a target past the tangency the transversality's secant predicts (the declaration's
@@ -205,9 +206,10 @@ def delta_path(tr: Transcription, w: np.ndarray, d0: float, targets, tol: Tolera
         if i == 0:
             return
         seen.append((float(point.p[k]), point.w, (point.residual, point.violation)))
-        if i < len(targets) and len(seen) >= 2:
-            (da, wa, _), (db, wb, _) = seen[-1], seen[-2]
-            ta, tb = decl.crossing_transversality(tr, wa), decl.crossing_transversality(tr, wb)
+        crossing.append(decl.crossing_transversality(tr, point.w))
+        if i < len(targets):
+            (da, _, _), (db, _, _) = seen[-1], seen[-2]
+            ta, tb = crossing[-1], crossing[-2]
             if ta and tb and min(ta) != min(tb):
                 d_star = da + min(ta) * (db - da) / (min(ta) - min(tb))
                 if da < d_star <= targets[i]:
