@@ -25,8 +25,8 @@ from atl_ocp.physics.rod import _gauss_01, balanced_panels
 
 __all__ = ["writhe_piecewise_polynomial"]
 
-#: Panels per block of the far rule (64 panels x 8 nodes a side: about 0.3 MB of kernel per block).
-_BLOCK = 8
+#: Panels per block of the far rule (16 panels x 8 nodes by the columns: about 0.6 MB of kernel at 70 panels).
+_BLOCK = 16
 
 
 def _lagrange(nodes: np.ndarray, x: np.ndarray) -> np.ndarray:
