@@ -48,6 +48,8 @@ DEFAULT_MESH = Mesh(16, 5)
 #: rod (beta = 1) in one short leg, where beta = 30 took six; the homotopy in lam then ends on the same
 #: ribbon (to 1e-12 in the decision vector at delta = 0.02, n = 1: docs/ribbon.md). ROD_BETA is the fallback.
 START_BETA = 1.5
+#: The first step of the homotopy in lam from the rod (the whole step diverges from the rod at n = 1).
+LAM_FIRST_STEP = 0.5
 _DELTA_START = 0.05
 
 
@@ -58,7 +60,8 @@ _DELTA_START = 0.05
 _NEWTON = NewtonOptions(tol=1e-10, max_iter=30, max_growth=10.0, reuse_lu=True)
 
 
-def follow_ribbon(tr: Transcription, w: np.ndarray, p0: tuple, name: str, target, tol: Tolerance):
+def follow_ribbon(tr: Transcription, w: np.ndarray, p0: tuple, name: str, target, tol: Tolerance,
+                  first_step: float | None = None):
     """Continue the certified solution ``w`` at ``p0`` in parameter ``name`` to ``target`` (a value or a list).
 
     The engine's natural method (:func:`atl_ocp.ocp.follow`): each target in turn from the last, the
@@ -72,18 +75,20 @@ def follow_ribbon(tr: Transcription, w: np.ndarray, p0: tuple, name: str, target
         If a target is not reached (a :class:`~atl_ocp.ocp.errors.NotSolvedError`).
     """
     single = np.ndim(target) == 0
-    out = [x for x, _ in follow_certified(tr, w, p0, name, target, tol)]
+    out = [x for x, _ in follow_certified(tr, w, p0, name, target, tol, first_step=first_step)]
     return out[-1] if single else out
 
 
 def follow_certified(tr: Transcription, w: np.ndarray, p0: tuple, name: str, target,
-                     tol: Tolerance, callback=None) -> list[tuple[np.ndarray, tuple[float, float]]]:
+                     tol: Tolerance, callback=None,
+                     first_step: float | None = None) -> list[tuple[np.ndarray, tuple[float, float]]]:
     """:func:`follow_ribbon` with each point's certificate: ``[(w, (residual, violation)), ...]``, one per target.
 
     ``residual`` is the certificate the engine accepted the point by (``max`` of the fine-grid ODE
     residual and ``max |g|``, :func:`atl_ocp.ocp.acceptance.accept`, evaluated on exactly that ``w``),
     ``violation`` its ``max |g|``: a caller need not certify the point again. ``callback(i, point)`` is the
-    engine's (:func:`atl_ocp.ocp.follow`), after each accepted point.
+    engine's (:func:`atl_ocp.ocp.follow`), after each accepted point. ``first_step``: the first step's
+    size if smaller than the largest gap between targets (the step then grows 1.5-fold after an easy one).
     """
     k = tr.problem.parameter_index(name)
     targets = [float(t) for t in np.atleast_1d(target)]
@@ -91,7 +96,8 @@ def follow_certified(tr: Transcription, w: np.ndarray, p0: tuple, name: str, tar
     if gap == 0.0:
         ode, viol = tr.certify(w, *p0)
         return [(w, (max(float(np.max(ode)), viol), viol)) for _ in targets]
-    opts = ContinuationOptions(initial_step=gap, max_step=gap, min_step=min(gap, 1e-7), grow=1.5,
+    first = min(gap, first_step) if first_step else gap
+    opts = ContinuationOptions(initial_step=first, max_step=gap, min_step=min(first, 1e-7), grow=1.5,
                                corrector="newton-lu", predictor="lagrange", ipopt_fallback=False, newton=_NEWTON)
     try:
         start = solved(tr, w, p0, tol)
@@ -126,7 +132,9 @@ def _sadowsky_start(delta: float, half_twists: int, mesh: Mesh, tol: Tolerance) 
     for i, beta in enumerate(betas):
         try:
             rodsol = solve_twisted(d0, 0.0, half_twists, beta, ROD_C, mesh=mesh, tolerance=tol, writhe_points=8)
-            w = follow_ribbon(tr, rodsol.w, parameters_of(tr, delta=d0, beta=beta, c=ROD_C, lam=0.0), "lam", 1.0, tol)
+            # the whole step lam: 0 -> 1 diverges (n = 1: six factorisations spent, then halved): start at 1/2
+            w = follow_ribbon(tr, rodsol.w, parameters_of(tr, delta=d0, beta=beta, c=ROD_C, lam=0.0), "lam", 1.0,
+                              tol, first_step=LAM_FIRST_STEP)
             break
         except (FollowError, SolveError):
             if i == len(betas) - 1:  # else the next rod (beta = ROD_BETA, the path before START_BETA)
