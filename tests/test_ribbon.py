@@ -263,3 +263,25 @@ def test_a_failed_ribbon_solve_names_the_mesh_it_used(monkeypatch):
     with pytest.raises(rib.RibbonSolveError) as err:
         rib.solve_ribbon(0.2, 1, 0.0, mesh=Mesh(24, 5))
     assert err.value.fixed_mesh == Mesh(24, 5)
+
+
+@pytest.mark.slow
+def test_a_flat_arc_loop_is_labelled_with_its_switch_smoothed(capsys):
+    """The discrete ribbon on the unsmoothed density cycles from a flat-arc loop (its switch only C1); with the
+    switch smoothed and the window closed in steps it converges, stays on the loop (energy within 1e-3 of the
+    collocation on 100 edges) and both one-sided second variations are positive; the CLI prints the label."""
+    from atl_ocp.analysis.ribbon_discrete import minimise_flat_arc, minimise_ribbon
+
+    sol = solve_ribbon(0.3, half_twists=1, width=0.0, writhe_points=8)
+    with pytest.raises(RuntimeError, match="not minimised"):
+        minimise_ribbon(0.3, 1, 0.0, edges=100, start=sol)
+    d, path = minimise_flat_arc(sol, 100)
+    assert abs(d.energy / sol.energy - 1.0) < 1e-3 and min(d.one_sided) > 50.0 and d.smoothing == 0.003
+    assert abs(path[-1][1] - path[-2][1]) < 1e-7 * d.energy  # the energy converged as the window closed
+    labelled = solve_ribbon(0.3, half_twists=1, width=0.0, stability=100)
+    assert labelled.stable is True and labelled.smallest_eigenvalue == pytest.approx(min(d.one_sided))
+    assert "switch smoothed" in labelled.stability_note
+    rc, out = _cli(["solve", "--half-twists", "1", "--model", "ribbon", "--width", "0", "--delta", "0.3", "--json"],
+                   capsys)  # the flat arc's phases (a KeyError 'B' in the self-distance before)
+    d = json.loads(out.out)
+    assert rc == 0 and d["stable"] is True and d["flat_arc"] and d["smallest_eigenvalue"] > 50.0

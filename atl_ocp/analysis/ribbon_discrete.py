@@ -41,7 +41,8 @@ from atl_ocp.physics import ribbon as phys
 from atl_ocp.physics import rod
 from atl_ocp.analysis.twisted_rods import _circle, _edges
 
-__all__ = ["DiscreteRibbonResult", "minimise_ribbon", "frames_at_edges", "rod_stability"]
+__all__ = ["DiscreteRibbonResult", "minimise_ribbon", "minimise_flat_arc", "smoothed_sadowsky_density",
+           "frames_at_edges", "rod_stability"]
 
 
 @dataclass(frozen=True)
@@ -71,6 +72,17 @@ class DiscreteRibbonResult:
         Wunderlich: ``eta`` at the joints (joint ``i`` at ``s = h_0 + ... + h_i``; the last is the closing joint).
     closure_force : ndarray, shape (3,) or None
         The multipliers of the closure ``sum h_i d3(q_i) = 0`` (the internal force, up to its sign).
+    smoothing : float
+        Sadowsky: the half-width of the window about the switch ``k^2 = t^2`` where the density was made C2
+        (:func:`smoothed_sadowsky_density`; 0: not smoothed).
+    switch_gap : float
+        Sadowsky: ``min |k^2/t^2 - 1|`` over the joints (how near a joint is to the switch).
+    one_sided : tuple of float
+        With a smoothing: the smallest eigenvalues of the second variation of the unsmoothed density at this
+        point (the multipliers the same) with the joints within ``2 smoothing`` of the switch on its flat and
+        on its classical side; ``min_eigenvalue`` is the smaller.
+    exact_stationarity : float
+        With a smoothing: the scaled stationarity of the unsmoothed density (C1: one gradient) at this point.
     """
 
     delta: float
@@ -87,6 +99,45 @@ class DiscreteRibbonResult:
     v_at_bound: int = 0
     eta: np.ndarray | None = None
     closure_force: np.ndarray | None = None
+    smoothing: float = 0.0
+    switch_gap: float = float("nan")
+    one_sided: tuple = ()
+    exact_stationarity: float = float("nan")
+
+
+#: The switch's smoothing widths of :func:`minimise_flat_arc`, each minimisation started on the last.
+SMOOTHINGS: tuple[float, ...] = (0.1, 0.03, 0.01, 0.003)
+
+
+def _quintic(x0: float, x1: float, left: tuple, right: tuple) -> np.ndarray:
+    """Coefficients in ``s = (x - x0)/(x1 - x0)`` of the quintic with value, slope and curvature (in x)
+    ``left`` at ``x0`` and ``right`` at ``x1``."""
+    H = x1 - x0
+    A = np.array([[1, 0, 0, 0, 0, 0], [0, 1, 0, 0, 0, 0], [0, 0, 2, 0, 0, 0],
+                  [1, 1, 1, 1, 1, 1], [0, 1, 2, 3, 4, 5], [0, 0, 2, 6, 12, 20]], dtype=float)
+    b = np.array([left[0], left[1] * H, left[2] * H * H, right[0], right[1] * H, right[2] * H * H])
+    return np.linalg.solve(A, b)
+
+
+def smoothed_sadowsky_density(k, t, smoothing: float, switch: float = 1.0):
+    """The corrected Sadowsky density (CasADi) with its switch made C2: ``t^2 phi(x)``, ``x = k^2/t^2``.
+
+    ``phi = (1 + x)^2/(2x)`` for ``x >= 1`` and 2 below is only C1 at ``x = 1`` (its curvature jumps from
+    0 to 1); within ``|x - 1| < smoothing`` it is replaced by the quintic matching value, slope and
+    curvature at both ends (:func:`atl_ocp.physics.ribbon.sadowsky_density` outside the window, exactly).
+    ``smoothing = 0``: the density itself, its branch chosen at ``x = switch`` (``switch`` above 1 puts the
+    joints just past the switch on the flat branch, below 1 on the classical one: the two one-sided second
+    variations of a joint at the switch).
+    """
+    k2, t2 = k * k, t * t
+    classical = (k2 + t2) ** 2 / (2.0 * ca.fmax(k2, 1e-300))
+    if smoothing <= 0.0:
+        return ca.if_else(k2 >= switch * t2, classical, 2.0 * t2)
+    x0, x1 = 1.0 - smoothing, 1.0 + smoothing
+    c = _quintic(x0, x1, (2.0, 0.0, 0.0), ((1.0 + x1) ** 2 / (2.0 * x1), 0.5 * (1.0 - 1.0 / x1 ** 2), 1.0 / x1 ** 3))
+    z = (k2 / ca.fmax(t2, 1e-300) - x0) / (x1 - x0)
+    window = t2 * (c[0] + z * (c[1] + z * (c[2] + z * (c[3] + z * (c[4] + z * c[5])))))
+    return ca.if_else(k2 >= x1 * t2, classical, ca.if_else(k2 <= x0 * t2, 2.0 * t2, window))
 
 
 #: Bound on ``|v| = (w/L) |eta'|`` in the discrete Wunderlich problem (the density is singular at 2).
@@ -152,7 +203,7 @@ def _start_from_solution(sol, h: np.ndarray) -> np.ndarray:
 
 
 def minimise_ribbon(delta: float, half_twists: int, width: float = 0.0, edges: int = 200,
-                    start=None) -> DiscreteRibbonResult:
+                    start=None, smoothing: float = 0.0) -> DiscreteRibbonResult:
     """Minimise the discrete ribbon loop's energy on ``edges`` edges.
 
     Parameters
@@ -167,6 +218,9 @@ def minimise_ribbon(delta: float, half_twists: int, width: float = 0.0, edges: i
         Edges of the ring A + B.
     start : RibbonSolution or ndarray (edges, 4), optional
         A start: a collocation solution or quaternions (default: the uniformly twisted circle).
+    smoothing : float
+        Sadowsky only, in [0, 0.5): the density made C2 within ``|k^2/t^2 - 1| < smoothing``
+        (:func:`smoothed_sadowsky_density`; 0: the density itself).
 
     Returns
     -------
@@ -178,6 +232,8 @@ def minimise_ribbon(delta: float, half_twists: int, width: float = 0.0, edges: i
         If IPOPT does not reach a certified KKT point.
     """
     N, width = int(edges), phys.check_width(width)
+    if not 0.0 <= float(smoothing) < 0.5 or (smoothing and width > 0):
+        raise ValueError(f"smoothing must be in [0, 0.5) and only for width 0, got {smoothing!r} at width {width!r}")
     nA, h, kf = _edges(delta, N)
     Q = ca.SX.sym("Q", 4, N)
     qs = [[Q[j, i] for j in range(4)] for i in range(N)]
@@ -186,6 +242,7 @@ def minimise_ribbon(delta: float, half_twists: int, width: float = 0.0, edges: i
     E = 0
     g = []
     us = []
+    dens = []  # (length * k_eff, u) of each joint (Sadowsky), for the one-sided second variations
     for i in range(N):
         j = (i + 1) % N
         qj = qs[j] if j else rod.quat_mul(qs[0], rod.axis_angle((0.0, 0.0, 1.0), half_twists * math.pi))
@@ -195,7 +252,10 @@ def minimise_ribbon(delta: float, half_twists: int, width: float = 0.0, edges: i
         u = [2.0 * rel[m] / length for m in (1, 2, 3)]
         us.append(u)
         g.append(u[0])  # geodesic centreline
-        if eta is None:
+        if eta is None and smoothing:
+            E += length * k_eff * smoothed_sadowsky_density(u[1], u[2], float(smoothing))
+            dens.append((length * k_eff, u))
+        elif eta is None:
             E += length * k_eff * phys.sadowsky_density(u[1], u[2], lib=ca)
         else:
             g.append(u[2] - eta[i] * u[1])
@@ -266,12 +326,62 @@ def minimise_ribbon(delta: float, half_twists: int, width: float = 0.0, edges: i
     ev = sla.eigh(Z.T @ H @ Z, eigvals_only=True, subset_by_index=[0, 0]) / float(np.mean(h))
     U = np.array(ca.Function("u", [x], [ca.horzcat(*[ca.vertcat(*u) for u in us])])(xs))
     k, t = U[1], U[2]
+    extra = {}
+    if dens:
+        extra = _one_sided(x, xs, dens, gv, lam, J, Z, float(np.mean(h)), float(smoothing))
+        extra["switch_gap"] = float(np.min(np.abs(k * k / np.maximum(t * t, 1e-300) - 1.0)))
+        ev = [min(extra["one_sided"])]
     return DiscreteRibbonResult(delta=float(delta), width=width, half_twists=int(half_twists), edges=N,
                                 energy=float(res["f"]), min_eigenvalue=float(ev[0]),
                                 max_t_over_k=float(np.max(np.abs(t) / np.maximum(np.abs(k), 1e-300))),
                                 min_k=float(np.min(np.abs(k))), quaternions=xs[:4 * N].reshape(N, 4), status=status,
                                 max_abs_v=float(np.max(np.abs(v_all))), v_at_bound=len(active),
-                                eta=None if eta is None else xs[4 * N:].copy(), closure_force=lam[4:7].copy())
+                                eta=None if eta is None else xs[4 * N:].copy(), closure_force=lam[4:7].copy(),
+                                smoothing=float(smoothing), **extra)
+
+
+def _one_sided(x, xs, dens, gv, lam, J, Z, mean_h: float, smoothing: float) -> dict:
+    """At a minimiser of the smoothed density: the unsmoothed stationarity and the two one-sided second variations
+    (joints within ``2 smoothing`` of the switch on its flat, then on its classical side), same multipliers."""
+    out = {}
+    for switch in (1.0 + 2.0 * smoothing, 1.0 - 2.0 * smoothing):
+        E = sum(w * smoothed_sadowsky_density(u[1], u[2], 0.0, switch) for w, u in dens)
+        if not out:  # C1: the gradient does not depend on the side
+            grad = np.array(ca.Function("gf", [x], [ca.gradient(E, x)])(xs)).ravel()
+            out["exact_stationarity"] = float(np.max(np.abs(grad + J.T @ lam))) / max(1.0, float(np.max(np.abs(grad))))
+        H = np.array(ca.Function("H", [x], [ca.hessian(E + ca.dot(ca.DM(lam), gv), x)[0]])(xs))
+        out.setdefault("one_sided", ())
+        out["one_sided"] += (float(sla.eigh(Z.T @ H @ Z, eigvals_only=True, subset_by_index=[0, 0])[0]) / mean_h,)
+    return out
+
+
+def minimise_flat_arc(sol, edges: int = 100, smoothings: tuple = SMOOTHINGS) -> tuple[DiscreteRibbonResult, list]:
+    """The discrete Sadowsky ribbon started on a loop with the flat arc, its switch smoothed ever less.
+
+    On the flat arc ``|t| > |k|`` the density ``2 t^2`` does not depend on ``k`` and at its ends it is only C1
+    (its curvature in ``k`` jumps from 0 to 4 ``t^2``): IPOPT's Newton steps on the unsmoothed density cycle
+    (from the loop at delta = 0.3 on 100 edges: 1000 iterations, stationarity 0.9). Minimised instead with
+    the switch made C2 within ``|k^2/t^2 - 1| < smoothing`` (:func:`smoothed_sadowsky_density`), for each of
+    ``smoothings`` in turn, each started on the last minimiser (the first on ``sol``). The smoothed density
+    tends to the density as the window closes, and the label rests on the last point: its unsmoothed
+    stationarity and both one-sided second variations of the unsmoothed density there
+    (:class:`DiscreteRibbonResult`), with the path in the smoothing to show their convergence.
+
+    Returns
+    -------
+    (DiscreteRibbonResult, list of (smoothing, energy, min_eigenvalue))
+
+    Raises
+    ------
+    RuntimeError
+        If a minimisation reaches no certified KKT point.
+    """
+    start, path = sol, []
+    for eps in smoothings:
+        d = minimise_ribbon(sol.delta, sol.half_twists, 0.0, edges=int(edges), start=start, smoothing=float(eps))
+        path.append((float(eps), d.energy, d.min_eigenvalue))
+        start = d.quaternions
+    return d, path
 
 
 def rod_stability(sol, edges: int = 100) -> tuple[float, float]:

@@ -13,7 +13,7 @@ from dataclasses import replace
 
 import numpy as np
 
-from atl_ocp.analysis.ribbon_discrete import _start_from_solution, minimise_ribbon
+from atl_ocp.analysis.ribbon_discrete import _start_from_solution, minimise_flat_arc, minimise_ribbon
 from atl_ocp.analysis.twisted_rods import _edges
 from atl_ocp.ocp.collocation import Mesh
 from atl_ocp.ocp.errors import NotSolvedError
@@ -117,10 +117,21 @@ def label_stability(sol: RibbonSolution, edges: int, look_for_stable: bool = Tru
     (:func:`stable_beside`), labelled in turn and returned as
     ``stable_state`` (None if the collocation did not re-converge: the note says why). If the discrete
     ribbon ends elsewhere and higher, nothing is concluded; if the discrete minimiser fails from it
-    (RuntimeError), neither: ``stable`` is None and the note says why.
+    (RuntimeError), neither: ``stable`` is None and the note says why. A Sadowsky loop with the flat arc is
+    started with its switch smoothed, the smoothing closed in steps
+    (:func:`~atl_ocp.analysis.ribbon_discrete.minimise_flat_arc`: the density is only C1 at the arc's
+    ends); its label is the smaller one-sided eigenvalue there.
     """
+    how = ""
     try:
-        d = minimise_ribbon(sol.delta, sol.half_twists, sol.width, edges=edges, start=sol)
+        if sol.model == "sadowsky" and sol.flat_arc:  # the density only C1 at the arc's ends: the switch smoothed
+            d, path = minimise_flat_arc(sol, edges)
+            how = (f"; switch smoothed to |k^2/t^2 - 1| < {d.smoothing:g} (smallest eigenvalue "
+                   + ", ".join(f"{v:.4g}" for _, _, v in path) + " as it closed), one-sided eigenvalues "
+                   f"{d.one_sided[0]:.4g} (flat) and {d.one_sided[1]:.4g} (classical), unsmoothed stationarity "
+                   f"{d.exact_stationarity:.2g}")
+        else:
+            d = minimise_ribbon(sol.delta, sol.half_twists, sol.width, edges=edges, start=sol)
     except RuntimeError as exc:  # the discrete minimiser reached no certified KKT point from sol: no label
         return replace(sol, stable=None, stability_note=f"not computed ({str(exc).split(': ', 1)[-1][:90]})")
     moved = _shape_change(sol, d)
@@ -142,7 +153,7 @@ def label_stability(sol: RibbonSolution, edges: int, look_for_stable: bool = Tru
     return replace(sol, stable=bool(d.min_eigenvalue > 0), smallest_eigenvalue=float(d.min_eigenvalue),
                    stability_note=(f"{'STABLE' if d.min_eigenvalue > 0 else 'UNSTABLE'} at fixed overlap (smallest "
                                    f"eigenvalue {d.min_eigenvalue:.4g}, discrete ribbon of {edges} edges, energy "
-                                   f"{d.energy:.6g})"))
+                                   f"{d.energy:.6g}{how})"))
 
 
 def ribbon_curve(deltas, half_twists: int = 1, width: float = 0.0, mesh: Mesh | None = None,

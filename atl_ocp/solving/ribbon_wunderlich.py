@@ -227,8 +227,8 @@ def self_distance(sol: "sad.RibbonSolution", points: int = 400) -> float:
     if not 50 <= int(points) <= 4000:
         raise ValueError(f"points must be in [50, 4000], got {points!r}")
     tr = sol.transcription()
-    spans = wdecl.phase_spans(tr, sol.w, sol.width) if sol.model == "wunderlich" else (
-        {"B": (0.0, 1.0)} if sol.delta == 0.0 else {"A": (0.0, sol.s1), "B": (sol.s1, sol.s2 - sol.s1)})
+    # Sadowsky: A and B, the ring's B, or A, B1, the flat arc Bs and B2
+    spans = wdecl.phase_spans(tr, sol.w, sol.width) if sol.model == "wunderlich" else sad.sadowsky_spans(tr, sol.w)
     ring = sol.s2 if sol.delta > 0.0 else 1.0  # the ring A + B closes at s2 (C lies on A)
     s = ring * (np.arange(int(points)) + 0.5) / int(points)
     r = np.zeros((len(s), 3))
