@@ -269,15 +269,18 @@ def test_a_failed_ribbon_solve_names_the_mesh_it_used(monkeypatch):
 def test_a_flat_arc_loop_is_labelled_with_its_switch_smoothed(capsys):
     """The discrete ribbon on the unsmoothed density cycles from a flat-arc loop (its switch only C1); with the
     switch smoothed and the window closed in steps it converges, stays on the loop (energy within 1e-3 of the
-    collocation on 100 edges) and both one-sided second variations are positive; the CLI prints the label."""
+    collocation on 100 edges), ends a KKT point of the unsmoothed problem with a positive second variation;
+    the CLI prints the label."""
     from atl_ocp.analysis.ribbon_discrete import minimise_flat_arc, minimise_ribbon
 
     sol = solve_ribbon(0.3, half_twists=1, width=0.0, writhe_points=8)
     with pytest.raises(RuntimeError, match="not minimised"):
         minimise_ribbon(0.3, 1, 0.0, edges=100, start=sol)
     d, path = minimise_flat_arc(sol, 100)
-    assert abs(d.energy / sol.energy - 1.0) < 1e-3 and min(d.one_sided) > 50.0 and d.smoothing == 0.003
+    assert abs(d.energy / sol.energy - 1.0) < 1e-3 and min(d.one_sided) > 50.0
     assert abs(path[-1][1] - path[-2][1]) < 1e-7 * d.energy  # the energy converged as the window closed
+    # the last window holds no joint: a KKT point of the unsmoothed discrete ribbon, its second variation theirs
+    assert d.switch_gap > 2 * d.smoothing and d.exact_stationarity < 1e-10 and d.one_sided[0] == d.one_sided[1]
     labelled = solve_ribbon(0.3, half_twists=1, width=0.0, stability=100)
     assert labelled.stable is True and labelled.smallest_eigenvalue == pytest.approx(min(d.one_sided))
     assert "switch smoothed" in labelled.stability_note

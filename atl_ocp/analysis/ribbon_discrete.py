@@ -106,7 +106,7 @@ class DiscreteRibbonResult:
 
 
 #: The switch's smoothing widths of :func:`minimise_flat_arc`, each minimisation started on the last.
-SMOOTHINGS: tuple[float, ...] = (0.1, 0.03, 0.01, 0.003)
+SMOOTHINGS: tuple[float, ...] = (0.1, 0.03, 0.01, 0.003, 0.001, 0.0003)
 
 
 def _quintic(x0: float, x1: float, left: tuple, right: tuple) -> np.ndarray:
@@ -362,10 +362,13 @@ def minimise_flat_arc(sol, edges: int = 100, smoothings: tuple = SMOOTHINGS) -> 
     (its curvature in ``k`` jumps from 0 to 4 ``t^2``): IPOPT's Newton steps on the unsmoothed density cycle
     (from the loop at delta = 0.3 on 100 edges: 1000 iterations, stationarity 0.9). Minimised instead with
     the switch made C2 within ``|k^2/t^2 - 1| < smoothing`` (:func:`smoothed_sadowsky_density`), for each of
-    ``smoothings`` in turn, each started on the last minimiser (the first on ``sol``). The smoothed density
-    tends to the density as the window closes, and the label rests on the last point: its unsmoothed
-    stationarity and both one-sided second variations of the unsmoothed density there
-    (:class:`DiscreteRibbonResult`), with the path in the smoothing to show their convergence.
+    ``smoothings`` in turn, each started on the last minimiser (the first on ``sol``), until no joint lies
+    within twice the window (``switch_gap > 2 smoothing``): there the smoothed and the unsmoothed discrete
+    ribbons are the same function near the point, so it is a KKT point of the unsmoothed one (its
+    ``exact_stationarity``: 6e-14 at delta = 0.3 and 0.4 on 100 edges, window 3e-4) and its second variation
+    is theirs (both ``one_sided`` values equal). If the window never empties, the last point's two one-sided
+    second variations bound the unsmoothed one at a joint on the switch from either side (the smallest
+    eigenvalue is concave in that joint's curvature, which lies between them).
 
     Returns
     -------
@@ -381,6 +384,8 @@ def minimise_flat_arc(sol, edges: int = 100, smoothings: tuple = SMOOTHINGS) -> 
         d = minimise_ribbon(sol.delta, sol.half_twists, 0.0, edges=int(edges), start=start, smoothing=float(eps))
         path.append((float(eps), d.energy, d.min_eigenvalue))
         start = d.quaternions
+        if d.switch_gap > 2.0 * eps:  # no joint within twice the window: the unsmoothed problem near this point
+            break
     return d, path
 
 

@@ -126,10 +126,12 @@ def label_stability(sol: RibbonSolution, edges: int, look_for_stable: bool = Tru
     try:
         if sol.model == "sadowsky" and sol.flat_arc:  # the density only C1 at the arc's ends: the switch smoothed
             d, path = minimise_flat_arc(sol, edges)
-            how = (f"; switch smoothed to |k^2/t^2 - 1| < {d.smoothing:g} (smallest eigenvalue "
-                   + ", ".join(f"{v:.4g}" for _, _, v in path) + " as it closed), one-sided eigenvalues "
-                   f"{d.one_sided[0]:.4g} (flat) and {d.one_sided[1]:.4g} (classical), unsmoothed stationarity "
-                   f"{d.exact_stationarity:.2g}")
+            empty = d.switch_gap > 2.0 * d.smoothing
+            how = (f"; the switch smoothed, its window closed to |k^2/t^2 - 1| < {d.smoothing:g}"
+                   + (f" and empty (nearest joint {d.switch_gap:.2g}): a KKT point of the unsmoothed discrete ribbon,"
+                      f" stationarity {d.exact_stationarity:.2g}" if empty else
+                      f" with a joint in it ({d.switch_gap:.2g}): one-sided eigenvalues {d.one_sided[0]:.4g} (flat),"
+                      f" {d.one_sided[1]:.4g} (classical), unsmoothed stationarity {d.exact_stationarity:.2g}"))
         else:
             d = minimise_ribbon(sol.delta, sol.half_twists, sol.width, edges=edges, start=sol)
     except RuntimeError as exc:  # the discrete minimiser reached no certified KKT point from sol: no label
