@@ -140,12 +140,12 @@ def frames_at_edges(tr, w: np.ndarray, spans: dict, h: np.ndarray) -> np.ndarray
 def _start_from_solution(sol, h: np.ndarray) -> np.ndarray:
     """Quaternions (4, N) of a ribbon collocation solution at the edge midpoints (a start only)."""
     from atl_ocp.ocp.transcription import transcribe
-    from atl_ocp.problems import ribbon_wunderlich as wdecl
+    from atl_ocp.problems.ribbon_wunderlich_a import phase_spans
     from atl_ocp.solving.ribbon_sadowsky import declaration_of, sadowsky_spans
 
     tr = transcribe(declaration_of(sol), sol.mesh)
     if sol.model == "wunderlich":
-        spans = wdecl.phase_spans(tr, sol.w, sol.width)
+        spans = phase_spans(tr, sol.w, sol.width)
     else:
         spans = sadowsky_spans(tr, sol.w)  # A and B, the ring's B, or A, B1, the flat arc Bs, B2
     return frames_at_edges(tr, sol.w, spans, h)

@@ -115,7 +115,8 @@ def _stable_state_line(sol) -> str:
     link_note = "" if abs(new.link - sol.link) < 1e-3 else f", another link than the answer's {sol.link:.6f}"
     return (f"energy {new.energy:.9g} ({100 * (1 - new.energy / sol.energy):.1f} % lower), gamma_paper "
             f"{new.gamma_paper:.9g}, gamma_energy {new.gamma_energy:.9g}, link {new.link:.9f}{link_note}, inflection "
-            f"at s = {', '.join(f'{x:.4f}' for x in new.switches) or 'none'}, residual {new.residual:.1e}; "
+            f"at s = {', '.join(f'{x:.4f}' for x in new.switches) or 'none'}"
+            f"{' (in the overlap A)' if getattr(new, 'inflection_in', 'B') == 'A' else ''}, residual {new.residual:.1e}; "
             f"{new.stability_note or 'stability not computed'}; {sol.stable_state_note}")
 
 

@@ -19,7 +19,10 @@ from atl_ocp.ocp.collocation import Mesh
 from atl_ocp.ocp.errors import NotSolvedError
 from atl_ocp.ocp.solve import solve
 from atl_ocp.ocp.tolerance import Tolerance
+from atl_ocp.ocp.transcription import transcribe
 from atl_ocp.physics import ribbon as phys
+from atl_ocp.problems.ribbon_wunderlich import wunderlich_declaration
+from atl_ocp.problems.ribbon_wunderlich_a import wunderlich_a_declaration
 from atl_ocp.solving.ribbon_sadowsky import (  # noqa: F401  (the public names of the ribbon)
     DEFAULT_MESH,
     MAX_HALF_TWISTS,
@@ -215,13 +218,17 @@ def stable_beside(sol, edges: int = 100, margin: float = 2e-2, descended=None) -
     d = descended or minimise_ribbon(sol.delta, sol.half_twists, sol.width, edges=int(edges), start=sol)
     if d.energy >= sol.energy * (1.0 - margin):
         return None, d, "the discrete ribbon stays on this state"
-    tr = sol.transcription()
     _, h, _ = _edges(sol.delta, int(edges))
     where = inflections(d, h, sol.s1, sol.s2)
-    if sol.half_twists % 2 and not where["B"] and where["A"]:
-        return None, d, ("the descended state's inflection lies in the overlap A (s = "
-                         + ", ".join(f"{x:.3f}" for x in where["A"]) + f", A = [0, {sol.s1:.3g}]); the declaration puts "
-                         "it on B")
+    # the declaration the descended shape fits: its inflection on B, or (odd n, none on B) in the overlap A
+    region = "A" if sol.half_twists % 2 and where["A"] and not where["B"] else "B"
+    if region == sol.inflection_in:
+        tr = sol.transcription()
+    else:
+        tr = transcribe((wunderlich_a_declaration if region == "A" else wunderlich_declaration)(sol.half_twists),
+                        sol.mesh)
+    found = "re-converged from the discrete ribbon's descent" + (
+        f" (its inflection in the overlap A, s = {', '.join(f'{x:.3f}' for x in where['A'])})" if region == "A" else "")
     errors = []
     for sign in (-1.0, 1.0):  # the closure multiplier is the force up to the convention's sign
         dd = d if sign > 0 else _with_force(d, -d.closure_force)
@@ -233,8 +240,8 @@ def stable_beside(sol, edges: int = 100, margin: float = 2e-2, descended=None) -
             continue
         new = build_wunderlich_solution(tr, w, sol.delta, sol.half_twists, sol.width, sol.tolerance,
                                         f"re-converged from the discrete ribbon's descent ({edges} edges) off an "
-                                        "unstable state")
+                                        "unstable state" + (", inflection in A" if region == "A" else ""))
         if new.energy < sol.energy * (1.0 - max(margin / 2, 1e-6)):  # not the same state converged back
-            return new, d, "re-converged from the discrete ribbon's descent"
+            return new, d, found
         errors.append(f"converged back to energy {new.energy:.6g}")
     return None, d, "the collocation did not re-converge from the descended shape: " + "; ".join(errors)

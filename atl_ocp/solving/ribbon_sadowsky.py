@@ -486,10 +486,11 @@ def ribbon_surface(sol: RibbonSolution, points: int = 400) -> dict:
     Sadowsky ribbon ``eta = t/k`` (``w/L -> 0``: draw it at any small width).
     """
     from atl_ocp.problems import ribbon_wunderlich as wdecl
+    from atl_ocp.problems.ribbon_wunderlich_a import phase_spans
 
     tr = transcribe(declaration_of(sol), sol.mesh)
     if sol.model == "wunderlich":
-        spans = wdecl.phase_spans(tr, sol.w, sol.width)
+        spans = phase_spans(tr, sol.w, sol.width)
     else:
         spans = sadowsky_spans(tr, sol.w)
     out = {key: [] for key in ("s", "r", "d2", "d3", "eta", "k", "eta_prime")}

@@ -103,6 +103,10 @@ class RibbonSolution(Solution):
         collocation and labelled (:func:`atl_ocp.solving.ribbon.label_stability`); None otherwise.
     stable_state_note : str
         How it was found, or why it was not (empty if not looked for).
+    inflection_in : str
+        Where the Wunderlich declaration puts the Moebius loop's inflection: ``"B"`` (the single layer,
+        :mod:`atl_ocp.problems.ribbon_wunderlich`) or ``"A"`` (the overlap,
+        :mod:`atl_ocp.problems.ribbon_wunderlich_a`).
     """
 
     model: str
@@ -135,6 +139,7 @@ class RibbonSolution(Solution):
     flat_arc: tuple = ()
     stable_state: "RibbonSolution | None" = field(default=None, repr=False)
     stable_state_note: str = ""
+    inflection_in: str = "B"
 
     def transcription(self) -> Transcription:
         """The ribbon problem this solution solves (Sadowsky or Wunderlich, ring or loop)."""
@@ -163,6 +168,7 @@ class RibbonSolution(Solution):
              "smallest_eigenvalue": self.smallest_eigenvalue, "min_k": self.min_k,
              "max_t_over_k": self.max_t_over_k, "max_abs_v": self.max_abs_v, "switches": list(self.switches),
              "switch_on_mesh_point": self.switch_on_mesh_point, "flat_arc": list(self.flat_arc),
+             "inflection_in": self.inflection_in,
              "residual": self.residual,
              "mesh": {"intervals": self.mesh.intervals, "degree": self.mesh.degree, "scheme": self.mesh.scheme},
              "status": self.status}
@@ -185,7 +191,10 @@ def declaration_of(sol: "RibbonSolution"):
     """The declaration a solution was computed on."""
     if sol.model == "wunderlich":
         from atl_ocp.problems import ribbon_wunderlich as wdecl
+        from atl_ocp.problems.ribbon_wunderlich_a import wunderlich_a_declaration
 
+        if sol.inflection_in == "A":
+            return wunderlich_a_declaration(sol.half_twists)
         return (wdecl.wunderlich_ring_declaration if sol.delta == 0.0 else wdecl.wunderlich_declaration)(sol.half_twists)
     if sol.flat_arc:
         return decl.sadowsky_arc_declaration(sol.half_twists)

@@ -39,6 +39,7 @@ from atl_ocp.physics import ribbon as phys
 from atl_ocp.physics import rod
 from atl_ocp.problems import ribbon_wunderlich as wdecl
 from atl_ocp.problems import twisted as rodloop
+from atl_ocp.problems.ribbon_wunderlich_a import inflection_region, phase_spans
 
 __all__ = ["discrete_to_wunderlich", "inflections", "start_from_discrete", "START_EDGES"]
 
@@ -113,12 +114,15 @@ def discrete_to_wunderlich(tr: Transcription, sol, d) -> np.ndarray:
         if name in tr.scalar:
             w[tr.scalar[name]] = getattr(sol, name)
     if "si" in tr.scalar:
-        # the sign change of k on B nearest its middle (odd n: at least one; even n: si is B's midpoint)
-        si, flips = 0.5 * (sol.s1 + sol.s2), inflections(d, h, sol.s1, sol.s2)["B"]
+        # the sign change of k nearest the middle of the region the declaration puts it in (odd n: at least one
+        # on the ring; even n: si is B's midpoint)
+        region = inflection_region(tr.problem)
+        si = 0.5 * (sol.s1 + sol.s2) if region == "B" else 0.5 * sol.s1
+        flips = inflections(d, h, sol.s1, sol.s2)[region]
         if flips and n % 2:
             si = min(flips, key=lambda x: abs(x - si))
         w[tr.scalar["si"]] = si
-    spans = wdecl.phase_spans(tr, w, width)
+    spans = phase_spans(tr, w, width)
     names = sorted(spans, key=lambda m: spans[m][0])
     pts = [spans[m][0] + spans[m][1] * tr.phases[m].xi_points() for m in names]
     s_all = np.concatenate(pts)

@@ -22,6 +22,7 @@ from atl_ocp.physics import ribbon as phys
 from atl_ocp.physics import rod
 from atl_ocp.problems import ribbon_wunderlich as wdecl
 from atl_ocp.problems import twisted as rodloop
+from atl_ocp.problems.ribbon_wunderlich_a import inflection_region, phase_spans
 from atl_ocp.solving import ribbon_sadowsky as sad
 from atl_ocp.solving.loop.solve import Tolerance
 
@@ -74,7 +75,7 @@ def _declaration(delta: float, half_twists: int):
 
 def wunderlich_fields(tr: Transcription, w: np.ndarray, width: float) -> dict:
     """Arc length, ``k``, ``t``, ``eta``, ``v``, the energy density, the Hamiltonian and the phase at the stored points."""
-    spans = wdecl.phase_spans(tr, w, width)
+    spans = phase_spans(tr, w, width)
     out = {key: [] for key in ("s", "k", "t", "eta", "v", "density", "H", "phase")}
     for name, ph in tr.phases.items():
         z = ph.values(w)
@@ -94,7 +95,7 @@ def build_wunderlich_solution(tr: Transcription, w: np.ndarray, delta: float, ha
                               tol: Tolerance, status: str, writhe_points: int | None = None) -> "sad.RibbonSolution":
     """Derived quantities of a certified Wunderlich decision vector ``w``."""
     ode, viol = tr.certify(w, delta, width)
-    spans = wdecl.phase_spans(tr, w, width)
+    spans = phase_spans(tr, w, width)
     ring = "s1" not in tr.scalar
     s1, s2 = (0.0, 1.0) if ring else (float(w[tr.scalar["s1"]]), float(w[tr.scalar["s2"]]))
     energy = twist = 0.0
@@ -110,19 +111,21 @@ def build_wunderlich_solution(tr: Transcription, w: np.ndarray, delta: float, ha
     k = f["k"]
     switches = tuple(float(0.5 * (f["s"][i] + f["s"][i + 1])) for i in np.where(np.sign(k[1:]) * np.sign(k[:-1]) < 0)[0]
                      if f["phase"][i] == f["phase"][i + 1])
-    if "si" in tr.scalar and half_twists % 2:  # the declared inflection (A = 0 there), a joint of two phases
+    if "si" in tr.scalar and half_twists % 2:  # the declared inflection (A = 0 there, on B or in A), a joint of phases
         si = float(w[tr.scalar["si"]])  # a sign change found beside it is its own, seen across the joint
         switches = tuple(sorted([x for x in switches if abs(x - si) > 1e-3] + [si]))
     if ring:
         gp = ge = float("nan")
     else:
-        iA = np.where(f["phase"] == wdecl.A_PHASES[-1])[0][-1]
-        iB = np.where(f["phase"] == "B1")[0][0]
+        along = sorted(spans, key=lambda m: spans[m][0])  # the phases in order along the ring
+        a_names, b_names = [m for m in along if m.startswith("A")], [m for m in along if m.startswith("B")]
+        iA = np.where(f["phase"] == a_names[-1])[0][-1]
+        iB = np.where(f["phase"] == b_names[0])[0][0]
         WA, WB = f["density"][iA] / 2.0, f["density"][iB]  # A's own layer: half the bilayer's density
         gp, ge = WB - WA, f["H"][iB] - f["H"][iA]
         # the other front, at s2 = A's free end (s = 0), where B runs into C: equal on a flip-symmetric loop; on an
         # asymmetric one the front with the larger jump opens first (the Hamiltonian's jump is the same at both)
-        i0, i2 = np.where(f["phase"] == wdecl.A_PHASES[0])[0][0], np.where(f["phase"] == wdecl.B_PHASES[-1])[0][-1]
+        i0, i2 = np.where(f["phase"] == a_names[0])[0][0], np.where(f["phase"] == b_names[-1])[0][-1]
         gp = max(gp, f["density"][i2] - f["density"][i0] / 2.0)
     return sad.RibbonSolution(
         model="wunderlich", width=float(width), delta=float(delta), half_twists=int(half_twists), s1=s1, s2=s2,
@@ -130,7 +133,7 @@ def build_wunderlich_solution(tr: Transcription, w: np.ndarray, delta: float, ha
         link=float(twist + wr), min_k=float(np.min(np.abs(k))),
         max_t_over_k=float(np.max(np.abs(f["eta"]))), switches=switches, switch_on_mesh_point=True,
         residual=float(np.max(ode)), violation=float(viol), mesh=tr.mesh, tolerance=tol, status=status, w=w.copy(),
-        max_abs_v=float(np.max(np.abs(f["v"]))))
+        max_abs_v=float(np.max(np.abs(f["v"]))), inflection_in=inflection_region(tr.problem))
 
 
 def _solve_at(tr: Transcription, w0: np.ndarray, delta: float, width: float, tol: Tolerance,
@@ -200,7 +203,7 @@ def wunderlich_curve(deltas, half_twists: int, width: float, mesh: Mesh | None =
 def continued(sol: "sad.RibbonSolution", delta: float | None = None, width: float | None = None,
               writhe_points: int = 8) -> "sad.RibbonSolution":
     """The Wunderlich solution ``sol`` continued to another overlap and/or width (delta first)."""
-    tr = transcribe(_declaration(sol.delta, sol.half_twists), sol.mesh)
+    tr = sol.transcription()  # either declaration (the inflection on B or in A)
     w, d, wd = sol.w, sol.delta, sol.width
     try:
         if delta is not None and delta != d:
@@ -227,7 +230,7 @@ def self_distance(sol: "sad.RibbonSolution", points: int = 400) -> float:
     if not 50 <= int(points) <= 4000:
         raise ValueError(f"points must be in [50, 4000], got {points!r}")
     tr = sol.transcription()
-    spans = wdecl.phase_spans(tr, sol.w, sol.width) if sol.model == "wunderlich" else (
+    spans = phase_spans(tr, sol.w, sol.width) if sol.model == "wunderlich" else (
         {"B": (0.0, 1.0)} if sol.delta == 0.0 else {"A": (0.0, sol.s1), "B": (sol.s1, sol.s2 - sol.s1)})
     ring = sol.s2 if sol.delta > 0.0 else 1.0  # the ring A + B closes at s2 (C lies on A)
     s = ring * (np.arange(int(points)) + 0.5) / int(points)
