@@ -37,7 +37,9 @@ for w in widths:
                 o = s.stable_state
                 stab += ("; stable state not found: " + s.stable_state_note if o is None else
                          f"; beside it: energy {o.energy:.6f}, gamma_paper {o.gamma_paper:.6f}, gamma_energy "
-                         f"{o.gamma_energy:.6f}, residual {o.residual:.1e}, {o.stability_note}")
+                         f"{o.gamma_energy:.6f}, inflection at s = {', '.join(f'{x:.4f}' for x in o.switches)} (in "
+                         f"{'the overlap A' if o.inflection_in == 'A' else 'B'}), residual {o.residual:.1e}, "
+                         f"{o.stability_note}")
         except RuntimeError as exc:
             stab = f"not computed ({str(exc)[:60]})"
         print(f"| {w:g} | {s.delta:g} | {s.gamma_paper:.6f} | {s.gamma_energy:.6f} | {s.energy:.6f} | {s.link:.7f} | "

@@ -11,11 +11,12 @@ __all__ = ["add_ribbon_arguments", "wants_ribbon", "run_ribbon", "run_ribbon_cur
 #: Keys that ``atl solve --half-twists N --model ribbon --json`` prints, in order.
 RIBBON_JSON_KEYS = ("model", "width", "delta", "half_twists", "s1", "s2", "energy", "gamma_paper", "gamma_energy",
                     "twist", "writhe", "link", "stable", "smallest_eigenvalue", "min_k", "max_t_over_k", "max_abs_v",
-                    "switches", "flat_arc", "residual", "status", "mesh", "ribbon_model", "stability_edges",
+                    "switches", "inflection_in", "flat_arc", "residual", "status", "mesh", "ribbon_model", "stability_edges",
                     "self_distance", "crosses_itself", "stable_state")
 #: Keys of the ``stable_state`` object (the state found beside an unstable answer; null beside a stable one).
 RIBBON_STABLE_STATE_KEYS = ("s1", "s2", "energy", "gamma_paper", "gamma_energy", "twist", "writhe", "link", "stable",
-                            "smallest_eigenvalue", "min_k", "max_abs_v", "switches", "residual", "status")
+                            "smallest_eigenvalue", "min_k", "max_abs_v", "switches", "inflection_in", "residual",
+                            "status")
 #: Columns of ``atl curve --model ribbon``'s CSV.
 RIBBON_CSV_KEYS = ("width", "delta", "half_twists", "s1", "s2", "gamma_paper", "gamma_energy", "energy", "twist",
                    "writhe", "link", "min_k", "max_t_over_k", "max_abs_v", "residual")

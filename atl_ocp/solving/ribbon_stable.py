@@ -34,12 +34,12 @@ from atl_ocp.analysis.ribbon_discrete import minimise_ribbon
 from atl_ocp.analysis.twisted_rods import _edges
 from atl_ocp.ocp.errors import NotSolvedError
 from atl_ocp.ocp.solve import solve
-from atl_ocp.ocp.transcription import Transcription
+from atl_ocp.ocp.transcription import Transcription, transcribe
 from atl_ocp.physics import ribbon as phys
 from atl_ocp.physics import rod
 from atl_ocp.problems import ribbon_wunderlich as wdecl
 from atl_ocp.problems import twisted as rodloop
-from atl_ocp.problems.ribbon_wunderlich_a import inflection_region, phase_spans
+from atl_ocp.problems.ribbon_wunderlich_a import inflection_region, phase_spans, wunderlich_a_declaration
 
 __all__ = ["discrete_to_wunderlich", "inflections", "start_from_discrete", "START_EDGES"]
 
@@ -198,11 +198,15 @@ def _with_force(d, force):
     return replace(d, closure_force=np.asarray(force, dtype=float))
 
 
-def start_from_discrete(tr: Transcription, delta: float, half_twists: int, width: float, tol) -> np.ndarray:
-    """A certified Wunderlich decision vector started from the discrete ribbon minimised from the twisted circle.
+def start_from_discrete(tr: Transcription, delta: float, half_twists: int, width: float, tol) -> tuple:
+    """``(transcription, w)``: a certified Wunderlich solution started from the discrete ribbon minimised from the
+    twisted circle.
 
     The path where the Sadowsky loop (from the rod's) does not exist (n >= 2: the rod's homotopy in beta
     diverges for n = 2). Both signs of the closure multiplier are tried, as in :func:`stable_beside`; Newton only.
+    ``tr`` is the declaration with the inflection on B; for odd n a discrete ribbon whose inflections all lie in
+    the overlap A is solved on :func:`~atl_ocp.problems.ribbon_wunderlich_a.wunderlich_a_declaration` instead
+    (its transcription is returned).
 
     Raises
     ------
@@ -215,11 +219,14 @@ def start_from_discrete(tr: Transcription, delta: float, half_twists: int, width
 
     d = minimise_ribbon(delta, half_twists, width, edges=START_EDGES)
     sol = SimpleNamespace(delta=delta, width=width, half_twists=half_twists, s1=delta, s2=1.0 - delta)
+    where = inflections(d, _edges(delta, START_EDGES)[1], delta, 1.0 - delta)
+    if half_twists % 2 and where["A"] and not where["B"]:
+        tr = transcribe(wunderlich_a_declaration(half_twists), tr.mesh)
     last = None
     for sign in (-1.0, 1.0):
         w0 = discrete_to_wunderlich(tr, sol, _with_force(d, sign * d.closure_force))
         try:
-            return solve(tr, (delta, width), w0, tolerance=tol, ipopt=False).w
+            return tr, solve(tr, (delta, width), w0, tolerance=tol, ipopt=False).w
         except NotSolvedError as exc:
             last = exc
     raise last

@@ -159,7 +159,7 @@ def solve_wunderlich(delta: float, half_twists: int, width: float, mesh: Mesh | 
 
         tr = transcribe(_declaration(delta, half_twists), mesh)
         try:
-            w = start_from_discrete(tr, delta, half_twists, width, tol)
+            tr, w = start_from_discrete(tr, delta, half_twists, width, tol)  # odd n: the inflection may be in A
         except (ProblemSolveError, RuntimeError) as exc:
             raise sad.RibbonSolveError(delta, half_twists, width, f"from the discrete ribbon: {exc}") from None
         return build_wunderlich_solution(tr, w, delta, half_twists, width, tol,
