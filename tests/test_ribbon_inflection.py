@@ -84,3 +84,19 @@ def test_the_energy_criterion_of_the_state_with_its_inflection_in_a_is_the_peeli
     e_delta, e_omega = (e["d+"] - e["d-"]) / (2 * h), (e["w+"] - e["w-"]) / (2 * h)
     g_fd = e_delta * (1 - delta) - new.energy - width * e_omega
     assert abs(g_fd - new.gamma_energy) < 1e-5 * new.gamma_energy
+
+
+@pytest.mark.slow
+def test_a_loop_left_for_a_lower_state_its_discretisation_puts_higher_is_labelled_unstable():
+    """w/L = 0.2, delta = 0.2: the discrete ribbon leaves the symmetric loop (100.695; frames moved by about 0.39)
+    for an asymmetric state that it puts 0.08 % above it, but whose collocation energy is 0.08 % below it."""
+    from atl_ocp.solving.ribbon import label_stability, solve_ribbon
+
+    sym = solve_ribbon(0.2, 1, 0.2)
+    assert abs(sym.switches[0] - 0.5) < 1e-6 and sym.residual < 1e-4
+    lab = label_stability(sym, 100)
+    assert lab.stable is False and "leaves it" in lab.stability_note and "lower" in lab.stability_note
+    new = lab.stable_state
+    assert new is not None and new.inflection_in == "B" and new.residual < 1e-4 and new.stable is True
+    assert sym.energy * (1 - 2e-3) < new.energy < sym.energy * (1 - 1e-4) and abs(new.link - 0.5) < 1e-6
+    assert len(new.switches) == 1 and abs(new.switches[0] - 0.5) > 0.02  # off B's midpoint: asymmetric

@@ -119,7 +119,8 @@ def label_stability(sol: RibbonSolution, edges: int, look_for_stable: bool = Tru
     ``look_for_stable``, the descended shape is re-converged by the collocation
     (:func:`stable_beside`), labelled in turn and returned as
     ``stable_state`` (None if the collocation did not re-converge: the note says why). If the discrete
-    ribbon ends elsewhere and higher, nothing is concluded; if the discrete minimiser fails from it
+    ribbon ends elsewhere (frames moved) and higher, the state it reached is re-converged by the collocation: if
+    that is lower, ``sol`` is labelled UNSTABLE beside it, else nothing is concluded; if the discrete minimiser fails from it
     (RuntimeError), neither: ``stable`` is None and the note says why.
     """
     try:
@@ -138,6 +139,16 @@ def label_stability(sol: RibbonSolution, edges: int, look_for_stable: bool = Tru
                 other = label_stability(other, edges, look_for_stable=False)
         return replace(sol, stable=False, smallest_eigenvalue=float("nan"), stable_state=other,
                        stable_state_note=why, stability_note=note)
+    if moved > SHAPE_MARGIN and look_for_stable and sol.model == "wunderlich":
+        # it left the state for another, ending above it by less than the discretisations' difference (at
+        # w/L = 0.2, delta = 0.2: 0.08 % above); the collocation re-converges that state to compare like with like
+        other, _, why = stable_beside(sol, edges, -1.0, descended=d)  # margin < 0: re-converged whatever its energy
+        if other is not None:  # lower than sol (stable_beside returns no state that is not)
+            return replace(sol, stable=False, smallest_eigenvalue=float("nan"),
+                           stable_state=label_stability(other, edges, look_for_stable=False), stable_state_note=why,
+                           stability_note=(f"UNSTABLE at fixed overlap: the discrete ribbon ({edges} edges) started on "
+                                           f"it leaves it (frames moved by up to {moved:.2g}) for another state, "
+                                           f"re-converged {100 * (1 - other.energy / sol.energy):.2g} % lower"))
     if d.energy > sol.energy * (1.0 + DESCENT_MARGIN) or moved > SHAPE_MARGIN:
         return replace(sol, stable=None, stability_note=(
             f"not computed (the discrete ribbon went to another state, energy {d.energy:.6g}, frames moved by up "
@@ -186,6 +197,10 @@ def _mesh_on_failure(mesh: Mesh | None):
 def stable_beside(sol, edges: int = 100, margin: float = 2e-2, descended=None) -> tuple:
     """The state the discrete ribbon descends to from ``sol``, re-converged by the collocation.
 
+    On the declaration with the inflection on B (:mod:`atl_ocp.problems.ribbon_wunderlich`), or, for odd n
+    when the descended shape's ``k`` changes sign in the overlap A only, on the one with the inflection in A
+    (:mod:`atl_ocp.problems.ribbon_wunderlich_a`; the stable states beside the delta = 0.45 loops).
+
     Parameters
     ----------
     sol : RibbonSolution
@@ -193,7 +208,8 @@ def stable_beside(sol, edges: int = 100, margin: float = 2e-2, descended=None) -
     edges : int
         Edges of the discrete ribbon, in [20, 1000].
     margin : float
-        Relative energy drop below which the discrete ribbon is taken to have stayed on ``sol``.
+        Relative energy drop below which the discrete ribbon is taken to have stayed on ``sol``; negative: the
+        descended shape is re-converged whatever its discrete energy (and returned if the collocation's is lower).
     descended : DiscreteRibbonResult, optional
         The discrete ribbon already minimised from ``sol`` on ``edges`` edges (else it is minimised here).
 

@@ -17,8 +17,9 @@ start of the Wunderlich collocation:
   equation, its constant fitted to ``(w/L) dW/dv`` where ``|v| < 1.5`` (:func:`_p_eta`). (The Sadowsky
   split ``M3 = 2 A eta/(1 + eta^2)``, where ``p_eta' = 0``, was wrong by the whole of ``M3`` at the
   inflection, and Newton diverged from it.)
-- the inflection ``si`` (the free boundary the graded phases of B close in on) where the discrete
-  ``k`` changes sign on B.
+- the inflection ``si`` (the free boundary the graded phases close in on) where the discrete ``k`` changes
+  sign on B, or, on the declaration with the inflection in the overlap
+  (:mod:`atl_ocp.problems.ribbon_wunderlich_a`, for a descent whose sign changes of ``k`` all lie in A), in A.
 
 The collocation is re-converged from it by Newton (no IPOPT: on the Wunderlich loop's 13 phases its
 solver is a 3.8 GB CasADi function and took 15 GB of memory), certified at the
