@@ -163,8 +163,9 @@ def solve_wunderlich(delta: float, half_twists: int, width: float, mesh: Mesh | 
         except (ProblemSolveError, RuntimeError) as exc:
             raise sad.RibbonSolveError(delta, half_twists, width, f"from the discrete ribbon: {exc}") from None
         return build_wunderlich_solution(tr, w, delta, half_twists, width, tol,
-                                         f"discrete ribbon ({START_EDGES} edges, from the twisted circle), "
-                                         "Newton", writhe_points)
+                                         f"discrete ribbon ({START_EDGES} edges, from the twisted circle), Newton"
+                                         + (", inflection in A" if inflection_region(tr.problem) == "A" else ""),
+                                         writhe_points)
     try:
         base = sad.solve_sadowsky(delta, half_twists, writhe_points=8)
         tr = transcribe(_declaration(delta, half_twists), mesh)
