@@ -11,11 +11,12 @@ __all__ = ["add_ribbon_arguments", "wants_ribbon", "run_ribbon", "run_ribbon_cur
 #: Keys that ``atl solve --half-twists N --model ribbon --json`` prints, in order.
 RIBBON_JSON_KEYS = ("model", "width", "delta", "half_twists", "s1", "s2", "energy", "gamma_paper", "gamma_energy",
                     "twist", "writhe", "link", "stable", "smallest_eigenvalue", "min_k", "max_t_over_k", "max_abs_v",
-                    "switches", "flat_arc", "residual", "status", "mesh", "ribbon_model", "stability_edges",
+                    "switches", "inflection_in", "flat_arc", "residual", "status", "mesh", "ribbon_model", "stability_edges",
                     "self_distance", "crosses_itself", "stable_state")
 #: Keys of the ``stable_state`` object (the state found beside an unstable answer; null beside a stable one).
 RIBBON_STABLE_STATE_KEYS = ("s1", "s2", "energy", "gamma_paper", "gamma_energy", "twist", "writhe", "link", "stable",
-                            "smallest_eigenvalue", "min_k", "max_abs_v", "switches", "residual", "status")
+                            "smallest_eigenvalue", "min_k", "max_abs_v", "switches", "inflection_in", "residual",
+                            "status")
 #: Columns of ``atl curve --model ribbon``'s CSV.
 RIBBON_CSV_KEYS = ("width", "delta", "half_twists", "s1", "s2", "gamma_paper", "gamma_energy", "energy", "twist",
                    "writhe", "link", "min_k", "max_t_over_k", "max_abs_v", "residual")
@@ -115,7 +116,8 @@ def _stable_state_line(sol) -> str:
     link_note = "" if abs(new.link - sol.link) < 1e-3 else f", another link than the answer's {sol.link:.6f}"
     return (f"energy {new.energy:.9g} ({100 * (1 - new.energy / sol.energy):.1f} % lower), gamma_paper "
             f"{new.gamma_paper:.9g}, gamma_energy {new.gamma_energy:.9g}, link {new.link:.9f}{link_note}, inflection "
-            f"at s = {', '.join(f'{x:.4f}' for x in new.switches) or 'none'}, residual {new.residual:.1e}; "
+            f"at s = {', '.join(f'{x:.4f}' for x in new.switches) or 'none'}"
+            f"{' (in the overlap A)' if getattr(new, 'inflection_in', 'B') == 'A' else ''}, residual {new.residual:.1e}; "
             f"{new.stability_note or 'stability not computed'}; {sol.stable_state_note}")
 
 

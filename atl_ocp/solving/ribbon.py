@@ -19,7 +19,10 @@ from atl_ocp.ocp.collocation import Mesh
 from atl_ocp.ocp.errors import NotSolvedError
 from atl_ocp.ocp.solve import solve
 from atl_ocp.ocp.tolerance import Tolerance
+from atl_ocp.ocp.transcription import transcribe
 from atl_ocp.physics import ribbon as phys
+from atl_ocp.problems.ribbon_wunderlich import wunderlich_declaration
+from atl_ocp.problems.ribbon_wunderlich_a import wunderlich_a_declaration
 from atl_ocp.solving.ribbon_sadowsky import (  # noqa: F401  (the public names of the ribbon)
     DEFAULT_MESH,
     MAX_HALF_TWISTS,
@@ -116,9 +119,10 @@ def label_stability(sol: RibbonSolution, edges: int, look_for_stable: bool = Tru
     ``look_for_stable``, the descended shape is re-converged by the collocation
     (:func:`stable_beside`), labelled in turn and returned as
     ``stable_state`` (None if the collocation did not re-converge: the note says why). If the discrete
-    ribbon ends elsewhere and higher, nothing is concluded; if the discrete minimiser fails from it
-    (RuntimeError), neither: ``stable`` is None and the note says why. A Sadowsky loop with the flat arc is
-    started with its switch smoothed, the smoothing closed in steps
+    ribbon ends elsewhere (frames moved) and higher, the state it reached is re-converged by the collocation: if
+    that is lower, ``sol`` is labelled UNSTABLE beside it, else nothing is concluded; if the discrete minimiser
+    fails from it (RuntimeError), neither: ``stable`` is None and the note says why. A Sadowsky loop with the
+    flat arc is started with its switch smoothed, the smoothing closed in steps
     (:func:`~atl_ocp.analysis.ribbon_discrete.minimise_flat_arc`: the density is only C1 at the arc's
     ends); its label is the smaller one-sided eigenvalue there.
     """
@@ -148,6 +152,16 @@ def label_stability(sol: RibbonSolution, edges: int, look_for_stable: bool = Tru
                 other = label_stability(other, edges, look_for_stable=False)
         return replace(sol, stable=False, smallest_eigenvalue=float("nan"), stable_state=other,
                        stable_state_note=why, stability_note=note)
+    if moved > SHAPE_MARGIN and look_for_stable and sol.model == "wunderlich":
+        # it left the state for another, ending above it by less than the discretisations' difference (at
+        # w/L = 0.2, delta = 0.2: 0.08 % above); the collocation re-converges that state to compare like with like
+        other, _, why = stable_beside(sol, edges, -1.0, descended=d)  # margin < 0: re-converged whatever its energy
+        if other is not None:  # lower than sol (stable_beside returns no state that is not)
+            return replace(sol, stable=False, smallest_eigenvalue=float("nan"),
+                           stable_state=label_stability(other, edges, look_for_stable=False), stable_state_note=why,
+                           stability_note=(f"UNSTABLE at fixed overlap: the discrete ribbon ({edges} edges) started on "
+                                           f"it leaves it (frames moved by up to {moved:.2g}) for another state, "
+                                           f"re-converged {100 * (1 - other.energy / sol.energy):.2g} % lower"))
     if d.energy > sol.energy * (1.0 + DESCENT_MARGIN) or moved > SHAPE_MARGIN:
         return replace(sol, stable=None, stability_note=(
             f"not computed (the discrete ribbon went to another state, energy {d.energy:.6g}, frames moved by up "
@@ -196,6 +210,10 @@ def _mesh_on_failure(mesh: Mesh | None):
 def stable_beside(sol, edges: int = 100, margin: float = 2e-2, descended=None) -> tuple:
     """The state the discrete ribbon descends to from ``sol``, re-converged by the collocation.
 
+    On the declaration with the inflection on B (:mod:`atl_ocp.problems.ribbon_wunderlich`), or, for odd n
+    when the descended shape's ``k`` changes sign in the overlap A only, on the one with the inflection in A
+    (:mod:`atl_ocp.problems.ribbon_wunderlich_a`; the stable states beside the delta = 0.45 loops).
+
     Parameters
     ----------
     sol : RibbonSolution
@@ -203,7 +221,8 @@ def stable_beside(sol, edges: int = 100, margin: float = 2e-2, descended=None) -
     edges : int
         Edges of the discrete ribbon, in [20, 1000].
     margin : float
-        Relative energy drop below which the discrete ribbon is taken to have stayed on ``sol``.
+        Relative energy drop below which the discrete ribbon is taken to have stayed on ``sol``; negative: the
+        descended shape is re-converged whatever its discrete energy (and returned if the collocation's is lower).
     descended : DiscreteRibbonResult, optional
         The discrete ribbon already minimised from ``sol`` on ``edges`` edges (else it is minimised here).
 
@@ -228,13 +247,17 @@ def stable_beside(sol, edges: int = 100, margin: float = 2e-2, descended=None) -
     d = descended or minimise_ribbon(sol.delta, sol.half_twists, sol.width, edges=int(edges), start=sol)
     if d.energy >= sol.energy * (1.0 - margin):
         return None, d, "the discrete ribbon stays on this state"
-    tr = sol.transcription()
     _, h, _ = _edges(sol.delta, int(edges))
     where = inflections(d, h, sol.s1, sol.s2)
-    if sol.half_twists % 2 and not where["B"] and where["A"]:
-        return None, d, ("the descended state's inflection lies in the overlap A (s = "
-                         + ", ".join(f"{x:.3f}" for x in where["A"]) + f", A = [0, {sol.s1:.3g}]); the declaration puts "
-                         "it on B")
+    # the declaration the descended shape fits: its inflection on B, or (odd n, none on B) in the overlap A
+    region = "A" if sol.half_twists % 2 and where["A"] and not where["B"] else "B"
+    if region == sol.inflection_in:
+        tr = sol.transcription()
+    else:
+        tr = transcribe((wunderlich_a_declaration if region == "A" else wunderlich_declaration)(sol.half_twists),
+                        sol.mesh)
+    found = "re-converged from the discrete ribbon's descent" + (
+        f" (its inflection in the overlap A, s = {', '.join(f'{x:.3f}' for x in where['A'])})" if region == "A" else "")
     errors = []
     for sign in (-1.0, 1.0):  # the closure multiplier is the force up to the convention's sign
         dd = d if sign > 0 else _with_force(d, -d.closure_force)
@@ -246,8 +269,8 @@ def stable_beside(sol, edges: int = 100, margin: float = 2e-2, descended=None) -
             continue
         new = build_wunderlich_solution(tr, w, sol.delta, sol.half_twists, sol.width, sol.tolerance,
                                         f"re-converged from the discrete ribbon's descent ({edges} edges) off an "
-                                        "unstable state")
+                                        "unstable state" + (", inflection in A" if region == "A" else ""))
         if new.energy < sol.energy * (1.0 - max(margin / 2, 1e-6)):  # not the same state converged back
-            return new, d, "re-converged from the discrete ribbon's descent"
+            return new, d, found
         errors.append(f"converged back to energy {new.energy:.6g}")
     return None, d, "the collocation did not re-converge from the descended shape: " + "; ".join(errors)

@@ -17,8 +17,9 @@ start of the Wunderlich collocation:
   equation, its constant fitted to ``(w/L) dW/dv`` where ``|v| < 1.5`` (:func:`_p_eta`). (The Sadowsky
   split ``M3 = 2 A eta/(1 + eta^2)``, where ``p_eta' = 0``, was wrong by the whole of ``M3`` at the
   inflection, and Newton diverged from it.)
-- the inflection ``si`` (the free boundary the graded phases of B close in on) where the discrete
-  ``k`` changes sign on B.
+- the inflection ``si`` (the free boundary the graded phases close in on) where the discrete ``k`` changes
+  sign on B, or, on the declaration with the inflection in the overlap
+  (:mod:`atl_ocp.problems.ribbon_wunderlich_a`, for a descent whose sign changes of ``k`` all lie in A), in A.
 
 The collocation is re-converged from it by Newton (no IPOPT: on the Wunderlich loop's 13 phases its
 solver is a 3.8 GB CasADi function and took 15 GB of memory), certified at the
@@ -34,11 +35,12 @@ from atl_ocp.analysis.ribbon_discrete import minimise_ribbon
 from atl_ocp.analysis.twisted_rods import _edges
 from atl_ocp.ocp.errors import NotSolvedError
 from atl_ocp.ocp.solve import solve
-from atl_ocp.ocp.transcription import Transcription
+from atl_ocp.ocp.transcription import Transcription, transcribe
 from atl_ocp.physics import ribbon as phys
 from atl_ocp.physics import rod
 from atl_ocp.problems import ribbon_wunderlich as wdecl
 from atl_ocp.problems import twisted as rodloop
+from atl_ocp.problems.ribbon_wunderlich_a import inflection_region, phase_spans, wunderlich_a_declaration
 
 __all__ = ["discrete_to_wunderlich", "inflections", "start_from_discrete", "START_EDGES"]
 
@@ -113,12 +115,15 @@ def discrete_to_wunderlich(tr: Transcription, sol, d) -> np.ndarray:
         if name in tr.scalar:
             w[tr.scalar[name]] = getattr(sol, name)
     if "si" in tr.scalar:
-        # the sign change of k on B nearest its middle (odd n: at least one; even n: si is B's midpoint)
-        si, flips = 0.5 * (sol.s1 + sol.s2), inflections(d, h, sol.s1, sol.s2)["B"]
+        # the sign change of k nearest the middle of the region the declaration puts it in (odd n: at least one
+        # on the ring; even n: si is B's midpoint)
+        region = inflection_region(tr.problem)
+        si = 0.5 * (sol.s1 + sol.s2) if region == "B" else 0.5 * sol.s1
+        flips = inflections(d, h, sol.s1, sol.s2)[region]
         if flips and n % 2:
             si = min(flips, key=lambda x: abs(x - si))
         w[tr.scalar["si"]] = si
-    spans = wdecl.phase_spans(tr, w, width)
+    spans = phase_spans(tr, w, width)
     names = sorted(spans, key=lambda m: spans[m][0])
     pts = [spans[m][0] + spans[m][1] * tr.phases[m].xi_points() for m in names]
     s_all = np.concatenate(pts)
@@ -194,11 +199,15 @@ def _with_force(d, force):
     return replace(d, closure_force=np.asarray(force, dtype=float))
 
 
-def start_from_discrete(tr: Transcription, delta: float, half_twists: int, width: float, tol) -> np.ndarray:
-    """A certified Wunderlich decision vector started from the discrete ribbon minimised from the twisted circle.
+def start_from_discrete(tr: Transcription, delta: float, half_twists: int, width: float, tol) -> tuple:
+    """``(transcription, w)``: a certified Wunderlich solution started from the discrete ribbon minimised from the
+    twisted circle.
 
     The path where the Sadowsky loop (from the rod's) does not exist (n >= 2: the rod's homotopy in beta
     diverges for n = 2). Both signs of the closure multiplier are tried, as in :func:`stable_beside`; Newton only.
+    ``tr`` is the declaration with the inflection on B; for odd n a discrete ribbon whose inflections all lie in
+    the overlap A is solved on :func:`~atl_ocp.problems.ribbon_wunderlich_a.wunderlich_a_declaration` instead
+    (its transcription is returned).
 
     Raises
     ------
@@ -211,11 +220,14 @@ def start_from_discrete(tr: Transcription, delta: float, half_twists: int, width
 
     d = minimise_ribbon(delta, half_twists, width, edges=START_EDGES)
     sol = SimpleNamespace(delta=delta, width=width, half_twists=half_twists, s1=delta, s2=1.0 - delta)
+    where = inflections(d, _edges(delta, START_EDGES)[1], delta, 1.0 - delta)
+    if half_twists % 2 and where["A"] and not where["B"]:
+        tr = transcribe(wunderlich_a_declaration(half_twists), tr.mesh)
     last = None
     for sign in (-1.0, 1.0):
         w0 = discrete_to_wunderlich(tr, sol, _with_force(d, sign * d.closure_force))
         try:
-            return solve(tr, (delta, width), w0, tolerance=tol, ipopt=False).w
+            return tr, solve(tr, (delta, width), w0, tolerance=tol, ipopt=False).w
         except NotSolvedError as exc:
             last = exc
     raise last
