@@ -124,3 +124,24 @@ def test_reused_lu_converges_to_the_same_point_or_is_undone():
     d = kept.solve(far.w, 0.31, 0.0)
     assert c.converged and d.converged and d.factorisations == c.factorisations
     assert np.max(np.abs(c.w - d.w) / np.maximum(1.0, np.abs(c.w))) < 1e-9
+
+
+def test_a_non_finite_jacobian_is_refused_before_superlu():
+    """SuperLU may crash the process on inf or NaN (seen: a segmentation fault from a diverged Wunderlich start);
+    the corrector checks the matrix first and reports the failure as a step that did not converge."""
+    import scipy.sparse as sps
+
+    from atl_ocp.ocp.newton import NON_FINITE, check_finite
+
+    J = sps.csc_matrix(np.array([[1.0, 0.0], [0.0, 2.0]]))
+    check_finite(J)  # a finite matrix passes
+    for bad in (np.inf, np.nan):
+        J.data[1] = bad
+        with pytest.raises(RuntimeError, match=NON_FINITE):
+            check_finite(J)
+    mesh = Mesh(8, 5)
+    nc = NewtonCorrector(loop_problem(mesh))
+    w = solve_loop(0.2, 0.0, mesh=mesh).w.copy()
+    nc.jacobian = lambda w, *p: sps.csc_matrix(np.full((len(w), len(w)), np.inf))  # a diverged iterate's
+    res = nc.solve(w + 1e-3, 0.2, 0.0)
+    assert not res.converged and res.reason.startswith(NON_FINITE)

@@ -33,6 +33,7 @@ import scipy.sparse.linalg as spla
 
 from atl_ocp.ocp.arclength import Arclength, correct, scaled_weights, tangent as arc_tangent
 from atl_ocp.ocp.engine import ContinuationOptions, run
+from atl_ocp.ocp.newton import check_finite
 from atl_ocp.ocp.tolerance import Tolerance
 from atl_ocp.ocp.transcription import Transcription
 
@@ -186,6 +187,7 @@ def _factorise(A: sps.csc_matrix):
     partial pivoting (``docs/benchmarks.rst``); a threshold of 0.1 is the
     usual trade of stability for sparsity.
     """
+    check_finite(A)  # SuperLU may crash on inf or NaN instead of raising
     return spla.splu(A, permc_spec="NATURAL", relax=1, panel_size=1, diag_pivot_thresh=0.1, options={"Equil": False})
 
 

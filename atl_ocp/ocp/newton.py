@@ -45,6 +45,23 @@ if TYPE_CHECKING:  # pragma: no cover  (SciPy is imported where the SuperLU path
 __all__ = ["NewtonOptions", "NewtonResult", "CertifiedResult", "NewtonCorrector"]
 
 
+
+#: Start of the message of :func:`check_finite`.
+NON_FINITE = "non-finite Jacobian"
+
+
+def check_finite(J) -> None:
+    """Raise ``RuntimeError`` if the sparse matrix ``J`` has an infinite or NaN entry.
+
+    SuperLU does not check: from a diverged iterate (states of 1e132 whose residual is still finite) it
+    was seen to crash the process (a segmentation fault) instead of raising, so the matrix is checked first.
+    """
+    data = J.data if hasattr(J, "data") else np.asarray(J)
+    if not np.all(np.isfinite(data)):
+        raise RuntimeError(f"{NON_FINITE} ({int(np.count_nonzero(~np.isfinite(data)))} entries inf or NaN: the "
+                           "iterate diverged); not factorised")
+
+
 class NewtonCorrector:
     """Sparse Newton solver for ``g(w, p) = 0`` of one :class:`Transcription`.
 
@@ -266,9 +283,10 @@ class NewtonCorrector:
         Raises
         ------
         RuntimeError
-            If ``J`` is exactly singular (SuperLU).
+            If ``J`` is exactly singular (SuperLU), or has a non-finite entry (a diverged iterate).
         """
         import scipy.sparse.linalg as spla  # here, not at the top (see jacobian)
+        check_finite(J)
         t = time.perf_counter()
         try:
             lu = spla.splu(J, permc_spec="NATURAL", relax=1, panel_size=1, options={"Equil": False})
@@ -330,8 +348,8 @@ class NewtonCorrector:
                 try:
                     lu = self.factorise(self.jacobian(w, *p))
                     lu_at = (w.copy(), p)
-                except RuntimeError as exc:  # SuperLU: "Factor is exactly singular"
-                    reason = f"singular Jacobian ({exc})"
+                except RuntimeError as exc:  # SuperLU: "Factor is exactly singular", or check_finite
+                    reason = str(exc) if NON_FINITE in str(exc) else f"singular Jacobian ({exc})"
                     lu = None
                     break
                 nfact += 1
