@@ -12,20 +12,25 @@ from atl_ocp.solving.ribbon_families import family_end
 
 @pytest.mark.parametrize("width", [0.005, 0.02, 0.1, 0.5])
 @pytest.mark.parametrize("centre", [0.5, 0.29])
-def test_b_phases_are_graded_towards_the_inflection(width, centre):
-    f = np.array(wdecl.b_fractions(width, centre))
-    assert len(f) == len(wdecl.B_PHASES) == 2 * (wdecl.LEVELS + 1)
+@pytest.mark.parametrize("length", [1.0, 0.96, 0.2])
+def test_b_phases_are_graded_towards_the_inflection(width, centre, length):
+    f = np.array(wdecl.b_fractions(width, centre, length))
+    assert len(f) == len(wdecl.B_PHASES) == 2 * wdecl.SIDE == 2 * (wdecl.LEVELS + 2)
     assert abs(f.sum() - 1.0) < 1e-14 and np.all(f > 0)
-    left, right = f[:wdecl.LEVELS + 1], f[wdecl.LEVELS + 1:]
-    assert left.sum() == pytest.approx(centre, abs=1e-15) and np.allclose(left / centre, right[::-1] / (1 - centre))
+    left, right = f[:wdecl.SIDE], f[wdecl.SIDE:]
+    assert left.sum() == pytest.approx(centre, abs=1e-15) and right.sum() == pytest.approx(1 - centre, abs=1e-15)
+    # B's end phases at s1 and s2: a_end of their side, the boundary layer's scale (about 2 w on a long side)
+    for side, end in ((centre * length, left[0]), ((1 - centre) * length, right[-1])):
+        assert end * length == pytest.approx(wdecl.a_end(side, width), rel=1e-12) and end * length < side / 3
     # each nested region GRADING times the one around it: the two phases at the inflection are the shortest
     assert left[-1] == pytest.approx(centre * wdecl.middle_fraction(width) * wdecl.GRADING ** (wdecl.LEVELS - 1),
                                      rel=1e-12)
-    assert np.all(np.diff(left) < 0) and np.all(np.diff(right) > 0)
+    assert np.allclose(left[2:] / centre, right[::-1][2:] / (1 - centre))
+    assert np.all(np.diff(left[2:]) < 0) and np.all(np.diff(right[:-2]) > 0)
 
 
 def test_the_inflection_is_the_loops_free_boundary():
-    """Odd n: si is an unknown with A(si) = 0 at the joint B5 | B6; even n: si = (s1 + s2)/2; the ring: none."""
+    """Odd n: si is an unknown with A(si) = 0 at the joint B6 | B7; even n: si = (s1 + s2)/2; the ring: none."""
     from atl_ocp.ocp.transcription import Transcription
 
     for n, cond in ((1, "A(si) = m2 + m3 eta = 0"), (2, "si = (s1 + s2)/2"), (3, "A(si) = m2 + m3 eta = 0")):

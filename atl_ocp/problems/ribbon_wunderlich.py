@@ -29,7 +29,7 @@ layers; C's ``eta`` is ``(-1)^n`` A's): ``eta`` and ``p_eta`` continuous at
 s1 (A's layer runs on into B; C's free end lies at s1, its ``p_eta`` zero),
 ``eta_B(s2) = (-1)^n eta_A(0)`` and ``p_eta_A(0) = (-1)^n p_eta_B(s2)``
 (B runs on into C; A's free end lies at s = 0). 32 conditions for 32 unknowns, and the continuity of
-every state between the phases A1 | A2 | A3 and B1 | ... | B9 (graded: :data:`B_PHASES`, :data:`A_PHASES`).
+every state between the phases A1 | A2 | A3 and B1 | ... | B12 (graded: :data:`B_PHASES`, :data:`A_PHASES`).
 
 Parameters ``p = (delta, width)``.
 """
@@ -46,7 +46,8 @@ from atl_ocp.physics import rod
 from atl_ocp.problems import twisted as rodloop
 
 __all__ = ["STATES", "wunderlich_declaration", "wunderlich_ring_declaration", "zeta_of_sigma", "controls",
-           "PARAMETERS", "middle_fraction", "b_fractions", "half_fractions", "phase_spans", "B_PHASES", "LEVELS", "GRADING",
+           "PARAMETERS", "middle_fraction", "b_fractions", "side_lengths", "phase_spans", "B_PHASES", "LEVELS", "SIDE",
+           "GRADING",
            "A_PHASES", "a_end"]
 
 #: States of a Wunderlich phase: the rod's, then ``eta = t/k`` and its costate.
@@ -117,18 +118,23 @@ def _rhs(kf: float):
     return rhs
 
 
-#: B is declared as ``2 (LEVELS + 1)`` phases graded geometrically towards the Moebius loop's inflection
+#: B is declared as ``2 SIDE`` phases, ``SIDE = LEVELS + 2`` on each side of the Moebius loop's inflection
 #: (``k = 0``, ``|v| = 2``), which on the loop is a free boundary ``si`` of its own (the joint of the two
 #: innermost phases, where ``A = M2 + M3 eta = 0``): at B's midpoint on a flip-symmetric loop, off it on an
 #: asymmetric one (w/L = 0.3, delta = 0.2: 29 % along B). There ``k ~ A / ln(1/|A|)`` is not smooth, so on a
 #: uniform mesh the fine-grid residual falls only like the interval's length (ring, w/L = 0.1, one middle
 #: phase of 1/8 of B: 1.9e-4 on 16 intervals, 8.2e-5 on 32); nested regions around ``si``, each
 #: :data:`GRADING` times the last, put intervals of a few 1e-4 at the inflection and keep every interval short
-#: against its distance from it (hp-grading), without a non-uniform mesh in the layer.
+#: against its distance from it (hp-grading), without a non-uniform mesh in the layer. Outside the nested
+#: regions each side begins with an end phase :func:`a_end` long at B's end (s1 or s2): eta and p_eta have a
+#: boundary layer about w wide there, which the long outer phase did not resolve (w/L = 0.02: the curve in
+#: delta lost the certificate in B1, in p_eta, at delta = 0.034; w/L = 0.4 at 0.0356, in m2).
 LEVELS = 4
+#: Phases on each side of the inflection: B's end phase, the rest of the outer region, the ``LEVELS`` nested ones.
+SIDE = LEVELS + 2
 #: Ratio of the lengths of two nested middle regions of B.
 GRADING = 1.0 / 5.0
-B_PHASES: tuple[str, ...] = tuple(f"B{i + 1}" for i in range(2 * (LEVELS + 1)))
+B_PHASES: tuple[str, ...] = tuple(f"B{i + 1}" for i in range(2 * SIDE))
 #: A (the bilayer) is declared as three phases, its two ends of length :func:`a_end` each: eta has boundary
 #: layers about w/5 wide at A's free end (s = 0) and at C's (s1), where the natural conditions hold (at
 #: w/L = 0.05, delta = 0.32, A in one phase: residual 4.5e-4 within 1/16 of A's ends, below 1e-7 inside).
@@ -136,7 +142,10 @@ A_PHASES: tuple[str, ...] = ("A1", "A2", "A3")
 
 
 def a_end(s1, width):
-    """Length of each end phase of A: ``2 s1 w / (s1 + 6 w)`` (about 2 w on a long overlap, s1/3 on a short one)."""
+    """Length of an end phase of a region of length ``s1`` (A, or one side of B): ``2 s1 w / (s1 + 6 w)``.
+
+    About 2 w on a long region, less than s1/3 on a short one.
+    """
     return 2.0 * s1 * width / (s1 + 6.0 * width)
 
 
@@ -150,19 +159,26 @@ def middle_fraction(width):
     return (0.25 + 6.0 * width) / (1.0 + 12.0 * width)
 
 
-def half_fractions(width) -> list:
-    """Fractions of one side of B (from its end to the inflection) of its ``LEVELS + 1`` phases (sum 1)."""
-    nested = [middle_fraction(width) * GRADING ** j for j in range(LEVELS)]
-    return [outer - inner for outer, inner in zip([1.0] + nested[:-1], nested)] + [nested[-1]]
+def side_lengths(width, side) -> list:
+    """Lengths of the :data:`SIDE` phases of one side of B of length ``side``, from B's end to the inflection.
 
-
-def b_fractions(width, centre=0.5) -> list:
-    """Fractions of B's length of the phases B1, ..., B(2 LEVELS + 2), graded towards ``centre`` (a fraction of B).
-
-    ``centre = 1/2`` (a flip-symmetric loop, the ring) gives phases symmetric about B's midpoint.
+    B's end phase (:func:`a_end`), the rest of the outer region, then the nested regions (sum ``side``);
+    numbers or CasADi symbols.
     """
-    half = half_fractions(width)
-    return [centre * f for f in half] + [(1.0 - centre) * f for f in half[::-1]]
+    nested = [middle_fraction(width) * GRADING ** j * side for j in range(LEVELS)]
+    end = a_end(side, width)
+    return [end, side - nested[0] - end] + [o - i for o, i in zip(nested[:-1], nested[1:])] + [nested[-1]]
+
+
+def b_fractions(width, centre=0.5, length=1.0) -> list:
+    """Fractions of B's length of the phases B1, ..., B(2 SIDE), graded towards ``centre`` (a fraction of B).
+
+    ``length`` is B's length (the end phases' are absolute, so the fractions depend on it); ``centre = 1/2``
+    (a flip-symmetric loop, the ring) gives phases symmetric about B's midpoint.
+    """
+    left = side_lengths(width, centre * length)
+    right = side_lengths(width, (1.0 - centre) * length)[::-1]
+    return [x / length for x in left + right]
 
 
 def _conditions_for(half_twists: int, ring: bool = False):
@@ -182,7 +198,7 @@ def _conditions_for(half_twists: int, ring: bool = False):
             out += [(f"[{s}]_{left}/{right} = 0", getattr(e, s) - getattr(st, s)) for s in STATES]
         if not ring:
             out += [("[eta]_s1 = 0", a1.eta - b0.eta), ("[p_eta]_s1 = 0", a1.p_eta - b0.p_eta)]
-            e = ends[B_PHASES[LEVELS]].end  # the joint at si
+            e = ends[B_PHASES[SIDE - 1]].end  # the joint at si
             # odd n: k changes sign on B (the topology), at si; even n: no inflection is forced, si is B's midpoint
             out += [("A(si) = m2 + m3 eta = 0", e.m2 + e.m3 * e.eta) if half_twists % 2
                     else ("si = (s1 + s2)/2", q.si - 0.5 * (q.s1 + q.s2))]
@@ -194,12 +210,12 @@ def _conditions_for(half_twists: int, ring: bool = False):
 
 
 def _b_phases(left, right):
-    """B1, ..., B(2 LEVELS + 2): ``LEVELS + 1`` phases over each side of the inflection, of arc lengths
+    """B1, ..., B(2 SIDE): :data:`SIDE` phases over each side of the inflection, of arc lengths
     ``left(q, p)`` (s1 to si) and ``right(q, p)`` (si to s2)."""
     def part(i):
-        if i <= LEVELS:
-            return lambda q, p: half_fractions(p.width)[i] * left(q, p)
-        return lambda q, p: half_fractions(p.width)[2 * LEVELS + 1 - i] * right(q, p)
+        if i < SIDE:
+            return lambda q, p: side_lengths(p.width, left(q, p))[i]
+        return lambda q, p: side_lengths(p.width, right(q, p))[2 * SIDE - 1 - i]
 
     return tuple(Phase(name, STATES, _rhs(1.0), part(i)) for i, name in enumerate(B_PHASES))
 
@@ -253,7 +269,7 @@ def phase_spans(tr, w, width: float) -> dict:
         out.update({"A1": (0.0, e), "A2": (e, s1 - 2.0 * e), "A3": (s1 - e, e)})
     si = float(w[tr.scalar["si"]]) if "si" in tr.scalar else 0.5 * (s1 + s2)
     start = s1
-    for name, f in zip(B_PHASES, b_fractions(width, (si - s1) / (s2 - s1))):
+    for name, f in zip(B_PHASES, b_fractions(width, (si - s1) / (s2 - s1), s2 - s1)):
         out[name] = (start, f * (s2 - s1))
         start += f * (s2 - s1)
     return out
