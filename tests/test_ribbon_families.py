@@ -208,3 +208,16 @@ def test_a_symmetric_loop_left_for_a_state_only_slightly_lower_is_labelled_unsta
     new = lab.stable_state
     assert new is not None and new.residual < 1e-4 and new.stable is True
     assert new.energy < sym.energy * (1 - 1e-3) and abs(new.switches[0] - 0.5) > 0.05 and abs(new.link - 0.5) < 1e-6
+
+
+@pytest.mark.slow
+def test_a_narrow_wunderlich_loop_is_certified_and_lies_between_sadowsky_and_a_wider_strip():
+    """w/L = 0.02, delta = 0.2: with B's outer phase in one piece the certificate was lost next to s1 (p_eta,
+    eta's boundary layer about w wide) from delta = 0.034 on; B's end phases resolve it."""
+    from atl_ocp.solving.ribbon import ribbon_curve
+
+    narrow = ribbon_curve([0.02, 0.05, 0.1, 0.2], 1, 0.02, writhe_points=400)[-1]
+    assert narrow.tolerance == Tolerance() and narrow.residual < 1e-4 and abs(narrow.link - 0.5) < 1e-5
+    sadowsky, wider = solve_ribbon(0.2, 1, 0.0, writhe_points=8), solve_ribbon(0.2, 1, 0.05, writhe_points=8)
+    assert sadowsky.energy < narrow.energy < wider.energy
+    assert sadowsky.gamma_paper < narrow.gamma_paper < wider.gamma_paper

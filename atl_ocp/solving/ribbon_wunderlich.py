@@ -54,7 +54,9 @@ def _guess(tr: Transcription, sol, width: float) -> np.ndarray:
     spans = wdecl.phase_spans(tr, w, width)
     for name, ph in tr.phases.items():
         start, length = spans[name]
-        s = start + length * ph.xi_points()
+        # clipped to the Sadowsky region: a phase's last point may pass s1 or s2 by a rounding, where states_at
+        # has no phase and returns zeros (M = 0: eta not finite)
+        s = np.clip(start + length * ph.xi_points(), *((0.0, sol.s1) if name.startswith("A") else (sol.s1, sol.s2)))
         z = np.zeros((len(s), len(wdecl.STATES)))
         zs = sad.states_at(trs, sol.w, s, "A" if name.startswith("A") else "B")  # B: also past delta*'s flat arc
         u = phys.blended_curvature(zs[:, 10:13].T, _kf(name), pn["beta"], pn["c"], pn["lam"])
