@@ -42,9 +42,9 @@ def test_the_inflection_is_the_loops_free_boundary():
 
 @pytest.mark.parametrize("s1, width", [(0.02, 0.3), (0.3, 0.05), (0.45, 0.01)])
 def test_a_is_cut_at_its_boundary_layers(s1, width):
-    """A1 | A2 | A3 partition A, the ends about 2 w on a long overlap and s1/3 at most."""
+    """A1 | A2 | A3 partition A, the ends about 4 w on a long overlap and s1/3 at most."""
     e = wdecl.a_end(s1, width)
-    assert 0 < e < s1 / 3 and e < 2 * width
+    assert 0 < e < s1 / 3 and e < 4 * width
 
     class _Tr:
         scalar = {"s1": 0, "s2": 1}

@@ -142,11 +142,14 @@ A_PHASES: tuple[str, ...] = ("A1", "A2", "A3")
 
 
 def a_end(s1, width):
-    """Length of an end phase of a region of length ``s1`` (A, or one side of B): ``2 s1 w / (s1 + 6 w)``.
+    """Length of an end phase of a region of length ``s1`` (A, or one side of B): ``4 s1 w / (s1 + 12 w)``.
 
-    About 2 w on a long region, less than s1/3 on a short one.
+    About 4 w on a long region, less than s1/3 on a short one. With ``2 s1 w / (s1 + 6 w)`` (about 2 w) A's
+    middle phase held the largest residual at its ends, the boundary layers' tails, at w/L = 0.02 and
+    delta = 0.36-0.40 (p_eta: 4.9e-5 to 1.0e-4, the certificate lost at delta = 0.3992; the end phases' own
+    residual 2e-7).
     """
-    return 2.0 * s1 * width / (s1 + 6.0 * width)
+    return 4.0 * s1 * width / (s1 + 12.0 * width)
 
 
 def middle_fraction(width):
