@@ -221,3 +221,19 @@ def test_a_narrow_wunderlich_loop_is_certified_and_lies_between_sadowsky_and_a_w
     sadowsky, wider = solve_ribbon(0.2, 1, 0.0, writhe_points=8), solve_ribbon(0.2, 1, 0.05, writhe_points=8)
     assert sadowsky.energy < narrow.energy < wider.energy
     assert sadowsky.gamma_paper < narrow.gamma_paper < wider.gamma_paper
+
+
+@pytest.mark.slow
+def test_the_wide_asymmetric_loop_is_followed_past_the_layer_at_s1():
+    """w/L = 0.4: the stable asymmetric loop's curve in delta stopped at 0.0356 (certificate lost in B's outer
+    phase next to s1, in m2); with B's end phases it passes delta = 0.1 certified, still asymmetric."""
+    from atl_ocp.solving.ribbon import label_stability
+    from atl_ocp.solving.ribbon_wunderlich import DIRECT_WIDTH, continued
+
+    sym = solve_ribbon(0.02, 1, 0.4, writhe_points=8)  # wider than DIRECT_WIDTH: through w/L = 0.1 and the width
+    assert 0.4 > DIRECT_WIDTH and "continuation in width" in sym.status and sym.residual < 1e-4
+    asym = label_stability(sym, 100).stable_state
+    assert asym is not None and asym.energy < sym.energy * (1 - 1e-2) and abs(asym.switches[0] - 0.5) > 0.1
+    far = continued(continued(asym, delta=0.05), delta=0.1, writhe_points=400)
+    assert far.residual < 1e-4 and far.tolerance == Tolerance() and abs(far.link - 0.5) < 1e-5
+    assert abs(far.switches[0] - 0.5) > 0.1 and far.energy > asym.energy and far.gamma_paper > asym.gamma_paper

@@ -25,10 +25,15 @@ from atl_ocp.problems import twisted as rodloop
 from atl_ocp.solving import ribbon_sadowsky as sad
 from atl_ocp.solving.loop.solve import Tolerance
 
-__all__ = ["solve_wunderlich", "wunderlich_curve", "wunderlich_fields", "WIDTH_START", "DEFAULT_MESH"]
+__all__ = ["solve_wunderlich", "wunderlich_curve", "wunderlich_fields", "WIDTH_START", "DIRECT_WIDTH", "DEFAULT_MESH"]
 
 #: Width at which the path from the Sadowsky loop is first solved.
 WIDTH_START = 0.1
+#: Widest strip for which Newton is first tried from the Sadowsky loop at the requested width itself (wider:
+#: Newton at :data:`WIDTH_START`, then continuation in width). At w/L = 0.4, delta = 0.02 that first Newton step
+#: went to states of 1e132 with a finite (clipped) residual, where the Jacobian held inf and NaN and SuperLU
+#: crashed the process (B's end phases declared, this session); at w/L <= 0.3 it converges.
+DIRECT_WIDTH = 0.3
 #: Mesh of each Wunderlich phase when none is given (B is ``2 LEVELS + 1`` phases graded towards the inflection,
 #: :data:`atl_ocp.problems.ribbon_wunderlich.B_PHASES`).
 DEFAULT_MESH = Mesh(16, 5)
@@ -173,9 +178,11 @@ def solve_wunderlich(delta: float, half_twists: int, width: float, mesh: Mesh | 
             status = "planar loop embedded, Newton"
         else:
             try:
-                w = _solve_at(tr, w0, delta, width, tol)
+                w = _solve_at(tr, w0, delta, width, tol) if width <= DIRECT_WIDTH else None
                 status = f"Sadowsky loop, eta smoothed over w/L={width:g}, Newton"
             except ProblemSolveError:
+                w = None
+            if w is None:
                 w = _solve_at(tr, _guess(tr, base, WIDTH_START), delta, WIDTH_START, tol)
                 w = sad.follow_ribbon(tr, w, (delta, WIDTH_START), "width", width, tol)
                 status = f"Sadowsky loop, Newton at w/L={WIDTH_START:g}, continuation in width"
