@@ -34,8 +34,8 @@ WIDTH_START = 0.1
 #: went to states of 1e132 with a finite (clipped) residual, where the Jacobian held inf and NaN and SuperLU
 #: crashed the process (B's end phases declared, this session); at w/L <= 0.3 it converges.
 DIRECT_WIDTH = 0.3
-#: Mesh of each Wunderlich phase when none is given (B is ``2 LEVELS + 1`` phases graded towards the inflection,
-#: :data:`atl_ocp.problems.ribbon_wunderlich.B_PHASES`).
+#: Mesh of each Wunderlich phase when none is given (B is ``2 SIDE`` phases, its ends and nested regions graded
+#: towards the inflection, :data:`atl_ocp.problems.ribbon_wunderlich.B_PHASES`).
 DEFAULT_MESH = Mesh(16, 5)
 #: Tolerance when none is given: the package's own (fine-grid residual 1e-4). With one middle phase of B the
 #: residual of the interval holding the inflection (``|v| -> 2``, ``k ~ A / ln(1/|A|)``, not smooth) fell only
