@@ -12,20 +12,25 @@ from atl_ocp.solving.ribbon_families import family_end
 
 @pytest.mark.parametrize("width", [0.005, 0.02, 0.1, 0.5])
 @pytest.mark.parametrize("centre", [0.5, 0.29])
-def test_b_phases_are_graded_towards_the_inflection(width, centre):
-    f = np.array(wdecl.b_fractions(width, centre))
-    assert len(f) == len(wdecl.B_PHASES) == 2 * (wdecl.LEVELS + 1)
+@pytest.mark.parametrize("length", [1.0, 0.96, 0.2])
+def test_b_phases_are_graded_towards_the_inflection(width, centre, length):
+    f = np.array(wdecl.b_fractions(width, centre, length))
+    assert len(f) == len(wdecl.B_PHASES) == 2 * wdecl.SIDE == 2 * (wdecl.LEVELS + 2)
     assert abs(f.sum() - 1.0) < 1e-14 and np.all(f > 0)
-    left, right = f[:wdecl.LEVELS + 1], f[wdecl.LEVELS + 1:]
-    assert left.sum() == pytest.approx(centre, abs=1e-15) and np.allclose(left / centre, right[::-1] / (1 - centre))
+    left, right = f[:wdecl.SIDE], f[wdecl.SIDE:]
+    assert left.sum() == pytest.approx(centre, abs=1e-15) and right.sum() == pytest.approx(1 - centre, abs=1e-15)
+    # B's end phases at s1 and s2: a_end of their side, the boundary layer's scale (about 2 w on a long side)
+    for side, end in ((centre * length, left[0]), ((1 - centre) * length, right[-1])):
+        assert end * length == pytest.approx(wdecl.a_end(side, width), rel=1e-12) and end * length < side / 3
     # each nested region GRADING times the one around it: the two phases at the inflection are the shortest
     assert left[-1] == pytest.approx(centre * wdecl.middle_fraction(width) * wdecl.GRADING ** (wdecl.LEVELS - 1),
                                      rel=1e-12)
-    assert np.all(np.diff(left) < 0) and np.all(np.diff(right) > 0)
+    assert np.allclose(left[2:] / centre, right[::-1][2:] / (1 - centre))
+    assert np.all(np.diff(left[2:]) < 0) and np.all(np.diff(right[:-2]) > 0)
 
 
 def test_the_inflection_is_the_loops_free_boundary():
-    """Odd n: si is an unknown with A(si) = 0 at the joint B5 | B6; even n: si = (s1 + s2)/2; the ring: none."""
+    """Odd n: si is an unknown with A(si) = 0 at the joint B6 | B7; even n: si = (s1 + s2)/2; the ring: none."""
     from atl_ocp.ocp.transcription import Transcription
 
     for n, cond in ((1, "A(si) = m2 + m3 eta = 0"), (2, "si = (s1 + s2)/2"), (3, "A(si) = m2 + m3 eta = 0")):
@@ -37,9 +42,9 @@ def test_the_inflection_is_the_loops_free_boundary():
 
 @pytest.mark.parametrize("s1, width", [(0.02, 0.3), (0.3, 0.05), (0.45, 0.01)])
 def test_a_is_cut_at_its_boundary_layers(s1, width):
-    """A1 | A2 | A3 partition A, the ends about 2 w on a long overlap and s1/3 at most."""
+    """A1 | A2 | A3 partition A, the ends about 4 w on a long overlap and s1/3 at most."""
     e = wdecl.a_end(s1, width)
-    assert 0 < e < s1 / 3 and e < 2 * width
+    assert 0 < e < s1 / 3 and e < 4 * width
 
     class _Tr:
         scalar = {"s1": 0, "s2": 1}
@@ -203,3 +208,32 @@ def test_a_symmetric_loop_left_for_a_state_only_slightly_lower_is_labelled_unsta
     new = lab.stable_state
     assert new is not None and new.residual < 1e-4 and new.stable is True
     assert new.energy < sym.energy * (1 - 1e-3) and abs(new.switches[0] - 0.5) > 0.05 and abs(new.link - 0.5) < 1e-6
+
+
+@pytest.mark.slow
+def test_a_narrow_wunderlich_loop_is_certified_and_lies_between_sadowsky_and_a_wider_strip():
+    """w/L = 0.02, delta = 0.2: with B's outer phase in one piece the certificate was lost next to s1 (p_eta,
+    eta's boundary layer about w wide) from delta = 0.034 on; B's end phases resolve it."""
+    from atl_ocp.solving.ribbon import ribbon_curve
+
+    narrow = ribbon_curve([0.02, 0.05, 0.1, 0.2], 1, 0.02, writhe_points=400)[-1]
+    assert narrow.tolerance == Tolerance() and narrow.residual < 1e-4 and abs(narrow.link - 0.5) < 1e-5
+    sadowsky, wider = solve_ribbon(0.2, 1, 0.0, writhe_points=8), solve_ribbon(0.2, 1, 0.05, writhe_points=8)
+    assert sadowsky.energy < narrow.energy < wider.energy
+    assert sadowsky.gamma_paper < narrow.gamma_paper < wider.gamma_paper
+
+
+@pytest.mark.slow
+def test_the_wide_asymmetric_loop_is_followed_past_the_layer_at_s1():
+    """w/L = 0.4: the stable asymmetric loop's curve in delta stopped at 0.0356 (certificate lost in B's outer
+    phase next to s1, in m2); with B's end phases it passes delta = 0.1 certified, still asymmetric."""
+    from atl_ocp.solving.ribbon import label_stability
+    from atl_ocp.solving.ribbon_wunderlich import DIRECT_WIDTH, continued
+
+    sym = solve_ribbon(0.02, 1, 0.4, writhe_points=8)  # wider than DIRECT_WIDTH: through w/L = 0.1 and the width
+    assert 0.4 > DIRECT_WIDTH and "continuation in width" in sym.status and sym.residual < 1e-4
+    asym = label_stability(sym, 100).stable_state
+    assert asym is not None and asym.energy < sym.energy * (1 - 1e-2) and abs(asym.switches[0] - 0.5) > 0.1
+    far = continued(continued(asym, delta=0.05), delta=0.1, writhe_points=400)
+    assert far.residual < 1e-4 and far.tolerance == Tolerance() and abs(far.link - 0.5) < 1e-5
+    assert abs(far.switches[0] - 0.5) > 0.1 and far.energy > asym.energy and far.gamma_paper > asym.gamma_paper

@@ -9,11 +9,11 @@ n = 3 loop at delta = 0.2 are of this kind (the discrete ribbon's descents, docs
 
 Phases, along the ring (:data:`A_PHASES`, :data:`B_PHASES`):
 
-- A1 and A(2 LEVELS + 4): A's ends, :func:`~atl_ocp.problems.ribbon_wunderlich.a_end` of their side's length
-  long, for eta's boundary layers at A's free end (s = 0) and at C's (s1), where the natural conditions hold;
-- between them ``LEVELS + 1`` phases on each side of ``si``, graded geometrically towards it
-  (:func:`~atl_ocp.problems.ribbon_wunderlich.half_fractions`, as B's around its inflection in the other
-  declaration): ``k ~ A / ln(1/|A|)`` is not smooth there;
+- A1, ..., A(2 SIDE): each side of ``si`` laid out as a side of B in the other declaration
+  (:func:`~atl_ocp.problems.ribbon_wunderlich.side_lengths`): an end phase
+  :func:`~atl_ocp.problems.ribbon_wunderlich.a_end` of the side's length long, for eta's boundary layers at
+  A's free end (s = 0) and at C's (s1), where the natural conditions hold; then phases graded geometrically
+  towards ``si``, where ``k ~ A / ln(1/|A|)`` is not smooth;
 - B (no inflection) in three phases, its ends ``a_end`` of B's length long (eta's boundary layers at s1 and s2).
 
 Conditions: the twisted rod's (closure, continuity of r, q, n, M at s1), eta and p_eta continuous at s1,
@@ -35,22 +35,20 @@ __all__ = ["wunderlich_a_declaration", "phase_spans", "inflection_region", "ribb
 
 #: Name (and cache key) prefix of the declaration.
 NAME = "wunderlich_a"
-#: A: its two end phases and ``LEVELS + 1`` graded phases on each side of the inflection.
-A_PHASES: tuple[str, ...] = tuple(f"A{i + 1}" for i in range(2 * (wdecl.LEVELS + 1) + 2))
+#: A: :data:`~atl_ocp.problems.ribbon_wunderlich.SIDE` phases on each side of the inflection (an end phase, then graded).
+A_PHASES: tuple[str, ...] = tuple(f"A{i + 1}" for i in range(2 * wdecl.SIDE))
 #: B: two end phases and a middle one.
 B_PHASES: tuple[str, ...] = ("B1", "B2", "B3")
 #: The phase whose end is the inflection ``si`` (A's innermost phase on the side of s = 0).
-INFLECTION_AFTER = A_PHASES[wdecl.LEVELS + 1]
+INFLECTION_AFTER = A_PHASES[wdecl.SIDE - 1]
 SOURCES: tuple[str, ...] = wdecl.SOURCES + ("atl_ocp.problems.ribbon_wunderlich_a",)
 
 
 def lengths(s1, s2, si, width) -> list:
     """Arc lengths of :data:`A_PHASES` then :data:`B_PHASES` (numbers or CasADi symbols)."""
-    left, right = si, s1 - si
-    e0, e1 = wdecl.a_end(left, width), wdecl.a_end(right, width)
-    half = wdecl.half_fractions(width)
+    # each side of the inflection as a side of B in the other declaration: its end phase, then graded towards si
     b, eb = s2 - s1, wdecl.a_end(s2 - s1, width)
-    return ([e0] + [f * (left - e0) for f in half] + [f * (right - e1) for f in half[::-1]] + [e1]
+    return (wdecl.side_lengths(width, si) + wdecl.side_lengths(width, s1 - si)[::-1]
             + [eb, b - 2.0 * eb, eb])
 
 

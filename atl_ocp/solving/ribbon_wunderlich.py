@@ -26,12 +26,17 @@ from atl_ocp.problems.ribbon_wunderlich_a import inflection_region, phase_spans
 from atl_ocp.solving import ribbon_sadowsky as sad
 from atl_ocp.solving.loop.solve import Tolerance
 
-__all__ = ["solve_wunderlich", "wunderlich_curve", "wunderlich_fields", "WIDTH_START", "DEFAULT_MESH"]
+__all__ = ["solve_wunderlich", "wunderlich_curve", "wunderlich_fields", "WIDTH_START", "DIRECT_WIDTH", "DEFAULT_MESH"]
 
 #: Width at which the path from the Sadowsky loop is first solved.
 WIDTH_START = 0.1
-#: Mesh of each Wunderlich phase when none is given (B is ``2 LEVELS + 1`` phases graded towards the inflection,
-#: :data:`atl_ocp.problems.ribbon_wunderlich.B_PHASES`).
+#: Widest strip for which Newton is first tried from the Sadowsky loop at the requested width itself (wider:
+#: Newton at :data:`WIDTH_START`, then continuation in width). At w/L = 0.4, delta = 0.02 that first Newton step
+#: went to states of 1e132 with a finite (clipped) residual, where the Jacobian held inf and NaN and SuperLU
+#: crashed the process (B's end phases declared, this session); at w/L <= 0.3 it converges.
+DIRECT_WIDTH = 0.3
+#: Mesh of each Wunderlich phase when none is given (B is ``2 SIDE`` phases, its ends and nested regions graded
+#: towards the inflection, :data:`atl_ocp.problems.ribbon_wunderlich.B_PHASES`).
 DEFAULT_MESH = Mesh(16, 5)
 #: Tolerance when none is given: the package's own (fine-grid residual 1e-4). With one middle phase of B the
 #: residual of the interval holding the inflection (``|v| -> 2``, ``k ~ A / ln(1/|A|)``, not smooth) fell only
@@ -55,7 +60,9 @@ def _guess(tr: Transcription, sol, width: float) -> np.ndarray:
     spans = wdecl.phase_spans(tr, w, width)
     for name, ph in tr.phases.items():
         start, length = spans[name]
-        s = start + length * ph.xi_points()
+        # clipped to the Sadowsky region: a phase's last point may pass s1 or s2 by a rounding, where states_at
+        # has no phase and returns zeros (M = 0: eta not finite)
+        s = np.clip(start + length * ph.xi_points(), *((0.0, sol.s1) if name.startswith("A") else (sol.s1, sol.s2)))
         z = np.zeros((len(s), len(wdecl.STATES)))
         zs = sad.states_at(trs, sol.w, s, "A" if name.startswith("A") else "B")  # B: also past delta*'s flat arc
         u = phys.blended_curvature(zs[:, 10:13].T, _kf(name), pn["beta"], pn["c"], pn["lam"])
@@ -175,9 +182,11 @@ def solve_wunderlich(delta: float, half_twists: int, width: float, mesh: Mesh | 
             status = "planar loop embedded, Newton"
         else:
             try:
-                w = _solve_at(tr, w0, delta, width, tol)
+                w = _solve_at(tr, w0, delta, width, tol) if width <= DIRECT_WIDTH else None
                 status = f"Sadowsky loop, eta smoothed over w/L={width:g}, Newton"
             except ProblemSolveError:
+                w = None
+            if w is None:
                 w = _solve_at(tr, _guess(tr, base, WIDTH_START), delta, WIDTH_START, tol)
                 w = sad.follow_ribbon(tr, w, (delta, WIDTH_START), "width", width, tol)
                 status = f"Sadowsky loop, Newton at w/L={WIDTH_START:g}, continuation in width"
