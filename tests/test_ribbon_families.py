@@ -237,3 +237,21 @@ def test_the_wide_asymmetric_loop_is_followed_past_the_layer_at_s1():
     far = continued(continued(asym, delta=0.05), delta=0.1, writhe_points=400)
     assert far.residual < 1e-4 and far.tolerance == Tolerance() and abs(far.link - 0.5) < 1e-5
     assert abs(far.switches[0] - 0.5) > 0.1 and far.energy > asym.energy and far.gamma_paper > asym.gamma_paper
+
+
+@pytest.mark.slow
+def test_a_descent_too_coarse_for_newton_is_mapped_again_from_a_finer_discrete_ribbon():
+    """w/L = 0.3, delta = 0.05: from the 100-edge descent's shape Newton diverges; from 200 edges it converges to
+    the stable asymmetric state, the one continuation from delta = 0.1 reaches (88.3714602034)."""
+    from atl_ocp.solving.ribbon import label_stability, solve_ribbon
+    from atl_ocp.solving.ribbon_wunderlich import continued
+
+    near = solve_ribbon(0.1, 1, 0.3, writhe_points=8)
+    sym = continued(near, delta=0.05)
+    lab = label_stability(sym, 100)
+    new = lab.stable_state
+    assert lab.stable is False and new is not None, lab.stable_state_note
+    assert "200 edges" in new.status and new.residual < 1e-4 and new.stable is True
+    by_continuation = continued(label_stability(near, 100).stable_state, delta=0.05)
+    assert abs(new.energy - by_continuation.energy) < 1e-8 * new.energy < sym.energy - new.energy
+    assert abs(new.gamma_paper - by_continuation.gamma_paper) < 1e-6 * new.gamma_paper

@@ -258,6 +258,21 @@ def stable_beside(sol, edges: int = 100, margin: float = 2e-2, descended=None) -
                         sol.mesh)
     found = "re-converged from the discrete ribbon's descent" + (
         f" (its inflection in the overlap A, s = {', '.join(f'{x:.3f}' for x in where['A'])})" if region == "A" else "")
+    new, errors = _reconverge(tr, sol, d, margin, int(edges), region)
+    if new is None and 2 * int(edges) <= 1000:
+        # a coarse descent's shape can lie too far from the state for Newton (w/L = 0.3, delta = 0.05: from 100
+        # edges the iterate diverges, from 120-200 it converges to the same state, 88.3714602034): the shape of
+        # a discrete ribbon twice as fine, minimised from sol in turn, is mapped once more
+        fine = minimise_ribbon(sol.delta, sol.half_twists, sol.width, edges=2 * int(edges), start=sol)
+        new, more = _reconverge(tr, sol, fine, margin, 2 * int(edges), region)
+        errors += [f"{2 * int(edges)} edges: " + e for e in more]
+    if new is not None:
+        return new, d, found
+    return None, d, "the collocation did not re-converge from the descended shape: " + "; ".join(errors)
+
+
+def _reconverge(tr, sol, d, margin: float, edges: int, region: str) -> tuple:
+    """``(solution or None, errors)``: Newton on ``tr`` from the discrete ribbon ``d``'s shape, mapped."""
     errors = []
     for sign in (-1.0, 1.0):  # the closure multiplier is the force up to the convention's sign
         dd = d if sign > 0 else _with_force(d, -d.closure_force)
@@ -271,6 +286,6 @@ def stable_beside(sol, edges: int = 100, margin: float = 2e-2, descended=None) -
                                         f"re-converged from the discrete ribbon's descent ({edges} edges) off an "
                                         "unstable state" + (", inflection in A" if region == "A" else ""))
         if new.energy < sol.energy * (1.0 - max(margin / 2, 1e-6)):  # not the same state converged back
-            return new, d, found
+            return new, errors
         errors.append(f"converged back to energy {new.energy:.6g}")
-    return None, d, "the collocation did not re-converge from the descended shape: " + "; ".join(errors)
+    return None, errors
