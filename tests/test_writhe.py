@@ -119,7 +119,8 @@ def test_the_default_rule_on_a_moebius_loop_is_within_1e_10_of_a_much_finer_one(
     curve, edges = _centreline(sol.transcription(), sol.w, sol.s1, sol.s2)
     fine = np.sort(np.r_[edges, 0.5 * (edges[1:] + edges[:-1])])
     reference = rod.writhe_gauss(curve, fine, order=16, near_order=16)
-    assert sol.writhe == rod.writhe_gauss(curve, edges)
+    # the solution's writhe is this rule, evaluated from the polynomials' samples (physics/panel_writhe.py)
+    assert abs(sol.writhe - rod.writhe_gauss(curve, edges)) < 1e-13
     assert abs(sol.writhe - reference) < 1e-10
     assert abs(rod.writhe_gauss(curve, edges, order=4, near_order=3) - reference) > 1e-9  # the test can fail
 

@@ -52,7 +52,8 @@ def solve_twisted(delta: float, tau: float = 0.0, half_twists: int = 1, beta: fl
         For ``tau > 0``: vertices of the coarser of the two polygons of the
         offset ribbon whose twist and exact polygon writhe are extrapolated.
         Not used at ``tau = 0``, where the writhe is the panel quadrature of
-        the collocation centreline (:func:`atl_ocp.physics.rod.writhe_gauss`).
+        the collocation centreline (the rule of :func:`atl_ocp.physics.rod.writhe_gauss`, by
+        :func:`atl_ocp.physics.panel_writhe.writhe_piecewise_polynomial`).
 
     Returns
     -------

@@ -29,6 +29,7 @@ from atl_ocp.ocp.engine import ContinuationOptions, FollowError, Leg, along, fol
 from atl_ocp.ocp.solve import ProblemSolveError, solve, solved
 from atl_ocp.ocp.transcription import Transcription, transcribe
 from atl_ocp.physics import rod
+from atl_ocp.physics.panel_writhe import writhe_piecewise_polynomial
 from atl_ocp.problems import twisted as decl
 from atl_ocp.solving.loop.checks import NamedSolveError
 from atl_ocp.solving.loop.solve import Tolerance
@@ -324,7 +325,7 @@ def solve_twisted_thin(delta: float, tau: float = 0.0, half_twists: int = 1, bet
 
 
 def _centreline(tr: Transcription, w: np.ndarray, s1: float, s2: float):
-    """``(curve, edges)`` of :func:`~atl_ocp.physics.rod.writhe_gauss`: the centreline of A then B by arc length,
+    """``(curve, edges)`` of the panel writhe (:mod:`atl_ocp.physics.panel_writhe`): the centreline of A then B by arc length,
     each collocation interval a panel (:func:`atl_ocp.ocp.curve.piecewise_curve`)."""
     pieces = ([(tr.phases["A"], 0.0, s1)] if s1 > 0 else []) + [(tr.phases["B"], s1, s2 - s1)]
     return piecewise_curve(pieces, w)
@@ -351,10 +352,11 @@ def build_solution(tr: Transcription, w: np.ndarray, delta: float, half_twists: 
             out = max(out, float(np.max(np.abs(u[:, 0]))), float(np.max(np.abs(u[:, 2]))))
     twist /= 2 * math.pi
 
-    # the Gauss integral of the collocation curve itself, by panel quadrature (rod.writhe_gauss): the midpoint
-    # sum of a polygon at writhe_points vertices converged at order 1.84 and left |link - 1/2| ~ 3e-7
+    # the Gauss integral of the collocation curve itself, by panel quadrature (rod.writhe_gauss's rule, from
+    # the polynomials' samples, as the ribbon's): the midpoint sum of a polygon at writhe_points vertices
+    # converged at order 1.84 and left |link - 1/2| ~ 3e-7
     curve, edges = _centreline(tr, w, s1, s2)
-    wr = rod.writhe_gauss(curve, edges)
+    wr = writhe_piecewise_polynomial(curve, edges, tr.mesh.degree)
     if ring:
         WA = WB = float("nan")  # no overlap, no front
     else:
